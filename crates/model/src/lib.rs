@@ -1,1 +1,36 @@
-//! placeholder
+//! # rollsweep-model
+//!
+//! Pure numerics of the coupled vehicle model of Li et al., "Effect of vertical and
+//! lateral coupling between tyre and road on vehicle rollover", Vehicle System Dynamics
+//! 51(8), 2013 ("the paper"); equation numbers (n) below are the paper's. Conventions
+//! (MODEL.md): x forward, y left, z up; tyres 1 LF, 2 LR, 3 RF, 4 RR (array index 0..3);
+//! roll phi > 0 lifts the left side; a left turn has ay > 0. SI units inside.
+//!
+//! No I/O, clock, environment or global RNG here: roads come in as a function of time.
+//!
+//! - [`tyre`]: Magic Formula (1), the Table 2 fit and presets.
+//! - [`vehicle`]: parameters and geometry.
+//! - [`manoeuvre`]: fishhook 1a, SIS, J-turn, sine with dwell, step steer, slalom.
+//! - [`dynamics`]: equations of motion (2)-(15), RK4 step, RCFs (17)-(21).
+//! - [`simulate`]: one run reduced to a [`Summary`]; the SIS test.
+//! - [`case`]: a user-level case and its resolution (NHTSA amplitude rule).
+//! - [`linear`]: modal analysis (16) and frequency responses of the ride/roll model.
+//! - [`calibrate`]: the grip calibration that makes the reference case hit Table 6.
+
+pub mod calibrate;
+pub mod case;
+pub mod dynamics;
+mod error;
+pub mod linear;
+pub mod manoeuvre;
+pub mod simulate;
+pub mod tyre;
+pub mod vehicle;
+
+pub use case::{AmplitudeSource, Case, ResolvedCase, TyreSpec};
+pub use dynamics::{Contact, Model, ModelOptions, Outputs, Rcf, RollEquation, SlipAngle, State};
+pub use error::ModelError;
+pub use manoeuvre::{Direction, Manoeuvre, ManoeuvreKind, Steer};
+pub use simulate::{Integration, Recorder, Run, Sample, Status, Summary, simulate};
+pub use tyre::MagicFormula;
+pub use vehicle::{PerCorner, Vehicle};

@@ -1,0 +1,193 @@
+//! A complete single-run case as users write it, and its resolution to numbers.
+
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::{Contact, Model, ModelOptions, RollEquation, SlipAngle};
+use crate::manoeuvre::{Manoeuvre, ManoeuvreKind, Steer};
+use crate::simulate::{Integration, Recorder, Run, simulate, sis_road_wheel_deg};
+use crate::tyre::{MagicFormula, preset};
+use crate::vehicle::Vehicle;
+use crate::ModelError;
+
+/// The tyre on all four corners: a preset name or explicit coefficients.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum TyreSpec {
+    /// A shipped preset: "A" (default, grip-calibrated), "A-table2", "B".
+    Preset(String),
+    /// Explicit Magic Formula coefficients.
+    Custom(MagicFormula),
+}
+
+impl TyreSpec {
+    /// Coefficients and a display name.
+    pub fn resolve(&self) -> Result<(String, MagicFormula), ModelError> {
+        match self {
+            Self::Preset(name) => {
+                let p = preset(name)?;
+                Ok((p.name, p.coefficients))
+            }
+            Self::Custom(c) => Ok(("custom".into(), *c)),
+        }
+    }
+}
+
+/// One case: vehicle, tyre, manoeuvre, speed, model options and integration.
+/// `Default` is the paper's reference case (tyre A, 54 km/h, fishhook 1a, no road).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Case {
+    /// Vehicle parameters (preset: the paper's sedan; any field can be overridden).
+    pub vehicle: Vehicle,
+    /// Tyre.
+    pub tyre: TyreSpec,
+    /// Multiplier on the tyre's grip (peak force and cornering stiffness) [-].
+    pub tyre_grip_scale: f64,
+    /// Steering input.
+    pub manoeuvre: Manoeuvre,
+    /// Forward speed [km/h], constant.
+    pub speed_kmh: f64,
+    /// Contact model.
+    pub contact: Contact,
+    /// Roll equation.
+    pub roll_equation: RollEquation,
+    /// Slip-angle kinematics.
+    pub slip_angle: SlipAngle,
+    /// Fixed RK4 step [s].
+    pub dt_s: f64,
+    /// Simulated time [s].
+    pub duration_s: f64,
+    /// Stop at two-wheel lift-off.
+    pub stop_at_two_wheel_lift: bool,
+}
+
+impl Default for Case {
+    fn default() -> Self {
+        let integration = Integration::default();
+        Self {
+            vehicle: Vehicle::default(),
+            tyre: TyreSpec::Preset("A".into()),
+            tyre_grip_scale: 1.0,
+            manoeuvre: Manoeuvre::fishhook(),
+            speed_kmh: 54.0,
+            contact: Contact::default(),
+            roll_equation: RollEquation::default(),
+            slip_angle: SlipAngle::default(),
+            dt_s: integration.dt_s,
+            duration_s: integration.duration_s,
+            stop_at_two_wheel_lift: integration.stop_at_two_wheel_lift,
+        }
+    }
+}
+
+/// Where a handwheel amplitude came from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "source", rename_all = "snake_case")]
+pub enum AmplitudeSource {
+    /// Given in the case.
+    Given,
+    /// NHTSA rule: multiplier x handwheel at `ay_g` in a simulated SIS test.
+    SisRule {
+        /// Road-wheel angle at which the SIS test reached `ay_g` [deg].
+        sis_road_wheel_deg: f64,
+        /// The SIS handwheel angle (road-wheel x steering ratio) [deg].
+        sis_handwheel_deg: f64,
+        /// Multiplier applied.
+        multiplier: f64,
+        /// SIS test speed [km/h].
+        speed_kmh: f64,
+        /// Lateral acceleration of the reading [g].
+        ay_g: f64,
+    },
+    /// The manoeuvre has no amplitude (SIS ramp).
+    None,
+}
+
+/// A case with every number fixed, ready to simulate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResolvedCase {
+    /// The prepared model.
+    pub model: Model,
+    /// Tyre display name.
+    pub tyre_name: String,
+    /// The steering input.
+    pub steer: Steer,
+    /// Handwheel amplitude [deg] (0 for SIS).
+    pub amplitude_deg: f64,
+    /// How the amplitude was obtained.
+    pub amplitude_source: AmplitudeSource,
+    /// Step, duration, stop rule.
+    pub integration: Integration,
+}
+
+impl Case {
+    /// Model options of this case.
+    pub fn options(&self) -> ModelOptions {
+        ModelOptions { contact: self.contact, roll_equation: self.roll_equation, slip_angle: self.slip_angle }
+    }
+
+    /// Integration settings of this case.
+    pub fn integration(&self) -> Integration {
+        Integration { dt_s: self.dt_s, duration_s: self.duration_s, stop_at_two_wheel_lift: self.stop_at_two_wheel_lift }
+    }
+
+    /// The tyre coefficients in force (preset times grip scale).
+    pub fn tyre_coefficients(&self) -> Result<(String, MagicFormula), ModelError> {
+        if !(self.tyre_grip_scale.is_finite() && self.tyre_grip_scale > 0.0) {
+            return Err(ModelError::invalid("tyre_grip_scale", self.tyre_grip_scale, "must be > 0"));
+        }
+        let (name, mf) = self.tyre.resolve()?;
+        Ok((name, mf.with_grip_scaled(self.tyre_grip_scale)))
+    }
+
+    /// Validates everything and fixes the steering amplitude (running the SIS test if
+    /// the amplitude is not given).
+    pub fn resolve(&self) -> Result<ResolvedCase, ModelError> {
+        if !(self.speed_kmh.is_finite() && self.speed_kmh > 0.0) {
+            return Err(ModelError::invalid("speed_kmh", self.speed_kmh, "must be > 0"));
+        }
+        let integration = self.integration();
+        integration.validate()?;
+        self.manoeuvre.validate()?;
+        let (tyre_name, tyre) = self.tyre_coefficients()?;
+        let model = Model::new(self.vehicle, tyre, self.options(), self.speed_kmh / 3.6)?;
+        let m = &self.manoeuvre;
+        let (amplitude_deg, amplitude_source) = match (m.kind, m.amplitude_deg) {
+            (ManoeuvreKind::Sis, _) => (0.0, AmplitudeSource::None),
+            (_, Some(a)) => (a, AmplitudeSource::Given),
+            (_, None) => {
+                let sis_model = model.at_speed(m.sis.speed_kmh / 3.6)?;
+                let rw = sis_road_wheel_deg(&sis_model, m.sis.ay_g, m.sis.rate_dps / m.steering_ratio, self.dt_s)?;
+                let hw = rw * m.steering_ratio;
+                let multiplier = m.sis_multiplier();
+                (
+                    multiplier * hw,
+                    AmplitudeSource::SisRule {
+                        sis_road_wheel_deg: rw,
+                        sis_handwheel_deg: hw,
+                        multiplier,
+                        speed_kmh: m.sis.speed_kmh,
+                        ay_g: m.sis.ay_g,
+                    },
+                )
+            }
+        };
+        Ok(ResolvedCase { model, tyre_name, steer: m.resolve(amplitude_deg), amplitude_deg, amplitude_source, integration })
+    }
+}
+
+impl ResolvedCase {
+    /// Runs on the given road heights `road(t)` [m].
+    pub fn run_on<R, O>(&self, road: R, recorder: &mut O) -> Run
+    where
+        R: Fn(f64) -> [f64; 4],
+        O: Recorder + ?Sized,
+    {
+        simulate(&self.model, &self.steer, road, &self.integration, recorder)
+    }
+
+    /// Runs on a flat road.
+    pub fn run_flat<O: Recorder + ?Sized>(&self, recorder: &mut O) -> Run {
+        self.run_on(|_| [0.0; 4], recorder)
+    }
+}

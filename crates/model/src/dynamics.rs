@@ -1,0 +1,329 @@
+//! Equations of motion: the 2-DOF steering model (2)-(6) coupled to the 7-DOF
+//! ride/roll model (7)-(15) through the per-tyre loads (13), and one RK4 step.
+
+use serde::{Deserialize, Serialize};
+
+use crate::tyre::MagicFormula;
+use crate::vehicle::{LF, LR, RF, RR, Vehicle, is_front};
+use crate::ModelError;
+
+/// Tyre/road vertical contact (MODEL.md section 4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Contact {
+    /// The paper's linear tyre spring (it can pull on the road); the tyre force model
+    /// sees max(Fz, 0).
+    #[default]
+    Linear,
+    /// The vertical tyre force is also max(Fz, 0) - Fzs in the unsprung equation: a
+    /// lifted wheel leaves the road.
+    Unilateral,
+}
+
+/// Roll equation form.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum RollEquation {
+    /// The paper's (8): ms ay d + ms g d phi.
+    #[default]
+    SmallAngle,
+    /// (7): ms ay d cos(phi) + ms g d sin(phi).
+    Full,
+}
+
+/// Slip-angle kinematics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SlipAngle {
+    /// alpha1 = delta1 - (vy + a r)/vx, alpha2 = -(vy - b r)/vx (the paper's form).
+    #[default]
+    SmallAngle,
+    /// The same with atan((vy +- .. r)/vx).
+    Atan,
+}
+
+/// Model options (all default to the paper's choices).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelOptions {
+    /// Vertical contact.
+    pub contact: Contact,
+    /// Roll equation (7) or (8).
+    pub roll_equation: RollEquation,
+    /// Slip-angle kinematics.
+    pub slip_angle: SlipAngle,
+}
+
+/// Number of integrated states.
+pub const N_STATES: usize = 19;
+
+/// The integrated state. SI units; angles in rad.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct State {
+    /// Lateral velocity of the CG in the body frame [m/s].
+    pub vy: f64,
+    /// Yaw rate r [rad/s] (the paper's gamma-dot).
+    pub r: f64,
+    /// Heading psi [rad].
+    pub psi: f64,
+    /// Ground position X [m].
+    pub x: f64,
+    /// Ground position Y [m] (left positive).
+    pub y: f64,
+    /// Sprung-mass bounce z [m], up positive, from static equilibrium.
+    pub z: f64,
+    /// dz/dt [m/s].
+    pub z_dot: f64,
+    /// Pitch theta [rad] (front down for theta > 0, since zs_front = z - a theta).
+    pub theta: f64,
+    /// d theta/dt [rad/s].
+    pub theta_dot: f64,
+    /// Roll phi [rad], > 0 lifts the left side.
+    pub phi: f64,
+    /// d phi/dt [rad/s].
+    pub phi_dot: f64,
+    /// Unsprung displacements zu_i [m], up positive, from static equilibrium.
+    pub zu: [f64; 4],
+    /// dzu_i/dt [m/s].
+    pub zu_dot: [f64; 4],
+}
+
+impl State {
+    /// Flattens to the integrator's vector.
+    #[inline]
+    pub fn to_array(&self) -> [f64; N_STATES] {
+        let [u0, u1, u2, u3] = self.zu;
+        let [w0, w1, w2, w3] = self.zu_dot;
+        [
+            self.vy, self.r, self.psi, self.x, self.y, self.z, self.z_dot, self.theta, self.theta_dot, self.phi,
+            self.phi_dot, u0, u1, u2, u3, w0, w1, w2, w3,
+        ]
+    }
+
+    /// Inverse of [`State::to_array`].
+    #[inline]
+    pub fn from_array(a: &[f64; N_STATES]) -> Self {
+        Self {
+            vy: a[0],
+            r: a[1],
+            psi: a[2],
+            x: a[3],
+            y: a[4],
+            z: a[5],
+            z_dot: a[6],
+            theta: a[7],
+            theta_dot: a[8],
+            phi: a[9],
+            phi_dot: a[10],
+            zu: [a[11], a[12], a[13], a[14]],
+            zu_dot: [a[15], a[16], a[17], a[18]],
+        }
+    }
+
+    /// `self + h * rate`, component-wise.
+    #[inline]
+    fn add_scaled(&self, rate: &Self, h: f64) -> Self {
+        let (a, b) = (self.to_array(), rate.to_array());
+        Self::from_array(&std::array::from_fn(|i| a[i] + h * b[i]))
+    }
+
+    /// True when every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.to_array().iter().all(|v| v.is_finite())
+    }
+}
+
+/// Quantities computed with the state derivative, at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Outputs {
+    /// Lateral acceleration ay = dvy/dt + vx r [m/s^2] (4).
+    pub ay: f64,
+    /// Front slip angle alpha1 [rad] (tyres 1 and 3).
+    pub alpha_front: f64,
+    /// Rear slip angle alpha2 [rad] (tyres 2 and 4).
+    pub alpha_rear: f64,
+    /// Tyre loads Fz_i [N] (13), as the linear spring gives them (may be < 0).
+    pub fz: [f64; 4],
+    /// Lateral tyre forces Fy_i [N].
+    pub fy: [f64; 4],
+    /// Roll acceleration d2phi/dt2 [rad/s^2].
+    pub phi_ddot: f64,
+}
+
+/// The coupled model at one forward speed, with every constant precomputed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Model {
+    /// Vehicle parameters.
+    pub vehicle: Vehicle,
+    /// Tyre (all four corners).
+    pub tyre: MagicFormula,
+    /// Options.
+    pub options: ModelOptions,
+    /// Forward speed vx [m/s], constant.
+    pub speed_mps: f64,
+    fzs: [f64; 4],
+    geometry: [[f64; 3]; 4],
+    inv_mu: [f64; 4],
+    ms_d: f64,
+}
+
+impl Model {
+    /// Builds the model; validates the vehicle, the tyre and the speed.
+    pub fn new(vehicle: Vehicle, tyre: MagicFormula, options: ModelOptions, speed_mps: f64) -> Result<Self, ModelError> {
+        vehicle.validate()?;
+        tyre.validate("tyre")?;
+        if !(speed_mps.is_finite() && speed_mps > 0.0) {
+            return Err(ModelError::invalid("speed_kmh", speed_mps * 3.6, "must be > 0"));
+        }
+        Ok(Self {
+            vehicle,
+            tyre,
+            options,
+            speed_mps,
+            fzs: vehicle.static_loads_n(),
+            geometry: std::array::from_fn(|i| vehicle.corner_geometry(i)),
+            inv_mu: vehicle.unsprung_mass_kg.0.map(|m| 1.0 / m),
+            ms_d: vehicle.sprung_mass_kg * vehicle.roll_arm_m,
+        })
+    }
+
+    /// The same model at another forward speed [m/s].
+    pub fn at_speed(&self, speed_mps: f64) -> Result<Self, ModelError> {
+        Self::new(self.vehicle, self.tyre, self.options, speed_mps)
+    }
+
+    /// Static tyre loads Fzs_i [N].
+    pub fn static_loads_n(&self) -> [f64; 4] {
+        self.fzs
+    }
+
+    /// State derivative and outputs at road-wheel steer `delta` [rad] and road heights
+    /// `zg` [m].
+    #[inline]
+    pub fn derivative(&self, x: &State, delta: f64, zg: &[f64; 4]) -> (State, Outputs) {
+        let v = &self.vehicle;
+        let vx = self.speed_mps;
+
+        // Tyre loads (13) and slip angles.
+        let kt = &v.tyre_vertical_stiffness_n_per_m.0;
+        let fz: [f64; 4] = std::array::from_fn(|i| self.fzs[i] + kt[i] * (zg[i] - x.zu[i]));
+        let (front_kin, rear_kin) = ((x.vy + v.a_m * x.r) / vx, (x.vy - v.b_m * x.r) / vx);
+        let (alpha_front, alpha_rear) = match self.options.slip_angle {
+            SlipAngle::SmallAngle => (delta - front_kin, -rear_kin),
+            SlipAngle::Atan => (delta - front_kin.atan(), -rear_kin.atan()),
+        };
+        let fy: [f64; 4] = std::array::from_fn(|i| {
+            let alpha = if is_front(i) { alpha_front } else { alpha_rear };
+            self.tyre.lateral_force(alpha, fz[i])
+        });
+
+        // Steering model (2)-(4).
+        let front = (fy[LF] + fy[RF]) * delta.cos();
+        let rear = fy[LR] + fy[RR];
+        let ay = (front + rear) / v.total_mass_kg;
+        let vy_dot = ay - vx * x.r;
+        let r_dot = (v.a_m * front - v.b_m * rear) / v.yaw_inertia_kgm2;
+        let (sin_psi, cos_psi) = x.psi.sin_cos();
+
+        // Suspension forces on the body (9), with zs = H [z theta phi] (14).
+        let ks = &v.suspension_stiffness_n_per_m.0;
+        let cs = &v.suspension_damping_ns_per_m.0;
+        let mut fs = [0.0; 4];
+        for i in 0..4 {
+            let [hz, ht, hp] = self.geometry[i];
+            let zs = hz * x.z + ht * x.theta + hp * x.phi;
+            let zs_dot = hz * x.z_dot + ht * x.theta_dot + hp * x.phi_dot;
+            fs[i] = cs[i] * (x.zu_dot[i] - zs_dot) + ks[i] * (x.zu[i] - zs);
+        }
+        let z_ddot = (fs[LF] + fs[LR] + fs[RF] + fs[RR]) / v.sprung_mass_kg;
+        let theta_ddot = ((fs[LR] + fs[RR]) * v.b_m - (fs[LF] + fs[RF]) * v.a_m) / v.pitch_inertia_kgm2;
+        let g = v.gravity_mps2;
+        let roll_moment = match self.options.roll_equation {
+            RollEquation::SmallAngle => self.ms_d * (ay + g * x.phi),
+            RollEquation::Full => self.ms_d * (ay * x.phi.cos() + g * x.phi.sin()),
+        };
+        let phi_ddot = ((fs[LF] - fs[RF]) * 0.5 * v.track_front_m
+            + (fs[LR] - fs[RR]) * 0.5 * v.track_rear_m
+            + roll_moment)
+            / v.roll_inertia_kgm2;
+
+        // Unsprung masses: tyre force up, suspension force (reaction of fs) down.
+        let zu_ddot: [f64; 4] = std::array::from_fn(|i| {
+            // Tyre force minus its static part: kt (zg - zu), or for a lifted wheel
+            // under unilateral contact max(Fz, 0) - Fzs = -Fzs.
+            let spring = kt[i] * (zg[i] - x.zu[i]);
+            let tyre = match self.options.contact {
+                Contact::Unilateral if fz[i] <= 0.0 => -self.fzs[i],
+                _ => spring,
+            };
+            (tyre - fs[i]) * self.inv_mu[i]
+        });
+
+        let rate = State {
+            vy: vy_dot,
+            r: r_dot,
+            psi: x.r,
+            x: vx * cos_psi - x.vy * sin_psi,
+            y: vx * sin_psi + x.vy * cos_psi,
+            z: x.z_dot,
+            z_dot: z_ddot,
+            theta: x.theta_dot,
+            theta_dot: theta_ddot,
+            phi: x.phi_dot,
+            phi_dot: phi_ddot,
+            zu: x.zu_dot,
+            zu_dot: zu_ddot,
+        };
+        (rate, Outputs { ay, alpha_front, alpha_rear, fz, fy, phi_ddot })
+    }
+
+    /// One classical RK4 step of size `h` from `(t, x)`, given the derivative `k1`
+    /// already evaluated there. `steer(t)` is the road-wheel angle [rad], `road(t)` the
+    /// four road heights [m].
+    #[inline]
+    pub fn rk4_step<S, R>(&self, t: f64, x: &State, k1: &State, h: f64, steer: &S, road: &R) -> State
+    where
+        S: Fn(f64) -> f64,
+        R: Fn(f64) -> [f64; 4],
+    {
+        let tm = t + 0.5 * h;
+        let (dm, zm) = (steer(tm), road(tm));
+        let (k2, _) = self.derivative(&x.add_scaled(k1, 0.5 * h), dm, &zm);
+        let (k3, _) = self.derivative(&x.add_scaled(&k2, 0.5 * h), dm, &zm);
+        let te = t + h;
+        let (k4, _) = self.derivative(&x.add_scaled(&k3, h), steer(te), &road(te));
+        let (a, b1, b2, b3, b4) = (x.to_array(), k1.to_array(), k2.to_array(), k3.to_array(), k4.to_array());
+        State::from_array(&std::array::from_fn(|i| a[i] + h / 6.0 * (b1[i] + 2.0 * (b2[i] + b3[i]) + b4[i])))
+    }
+}
+
+/// Rollover critical factors (17)-(21) at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Rcf {
+    /// RCF1 (17) [m/s^2]: g(m+n)/4 - |phi| d g - |ay| (h + z) - |phi''| Ix/ms.
+    pub rcf1: f64,
+    /// RCF1n (21): 1 / (0.5 RCF1 / (g(m+n)/4) + 0.5) - 1; 0 at rest, 1 at RCF1 = 0.
+    pub rcf1n: f64,
+    /// RCF2: |4 h ay / ((m+n) g)|.
+    pub rcf2: f64,
+    /// RCF3 = LTR: |(Fz1 + Fz2 - Fz3 - Fz4) / sum Fz|.
+    pub rcf3: f64,
+}
+
+impl Rcf {
+    /// Evaluates the factors from the state and the outputs of [`Model::derivative`].
+    #[inline]
+    pub fn new(v: &Vehicle, x: &State, out: &Outputs) -> Self {
+        let g = v.gravity_mps2;
+        let reference = v.rcf1_reference();
+        let rcf1 = reference
+            - x.phi.abs() * v.roll_arm_m * g
+            - out.ay.abs() * (v.cg_height_m + x.z)
+            - out.phi_ddot.abs() * v.roll_inertia_kgm2 / v.sprung_mass_kg;
+        let rcf1n = 1.0 / (0.5 * rcf1 / reference + 0.5) - 1.0;
+        let rcf2 = (4.0 * v.cg_height_m * out.ay / ((v.track_front_m + v.track_rear_m) * g)).abs();
+        let f = &out.fz;
+        let rcf3 = ((f[LF] + f[LR] - f[RF] - f[RR]) / (f[LF] + f[LR] + f[RF] + f[RR])).abs();
+        Self { rcf1, rcf1n, rcf2, rcf3 }
+    }
+}

@@ -1,0 +1,272 @@
+//! Linear analyses of the 7-DOF ride/roll model: undamped modes (16) and damped
+//! frequency responses to lateral acceleration and to road input.
+//!
+//! Generalised coordinates q = [z, theta, phi, zu1, zu2, zu3, zu4]. With H the 4x3
+//! geometry matrix (14), Ks, Cs, Kt diagonal:
+//! M = diag(ms, Iy, Ix, mu_i), K = [[H'KsH, -H'Ks], [-KsH, Ks+Kt]], C likewise with Cs.
+//! Inputs: lateral acceleration ay enters as the roll moment ms d ay; road heights zg
+//! enter the unsprung equations as Kt zg.
+
+use nalgebra::{Complex, SMatrix, SVector, SymmetricEigen};
+use serde::Serialize;
+
+use crate::vehicle::Vehicle;
+
+type Mat7 = SMatrix<f64, 7, 7>;
+
+/// Names of the seven DOFs, in order.
+pub const DOF_NAMES: [&str; 7] = ["z", "theta", "phi", "zu1", "zu2", "zu3", "zu4"];
+
+/// Whether the gravity (overturning) term ms g d phi of the roll equation counts as a
+/// (negative) roll stiffness. The paper's (16) leaves it out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum GravityStiffness {
+    /// As the paper's modal analysis (16).
+    #[default]
+    Excluded,
+    /// K[phi, phi] -= ms g d, consistent with the time-domain roll equation (8).
+    Included,
+}
+
+/// Mass, stiffness and damping matrices.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Matrices {
+    /// Mass matrix M (diagonal).
+    pub m: Mat7,
+    /// Stiffness matrix K.
+    pub k: Mat7,
+    /// Damping matrix C.
+    pub c: Mat7,
+}
+
+impl Matrices {
+    /// Assembles M, K, C for `vehicle`.
+    pub fn new(v: &Vehicle, gravity: GravityStiffness) -> Self {
+        let mut m = Mat7::zeros();
+        m[(0, 0)] = v.sprung_mass_kg;
+        m[(1, 1)] = v.pitch_inertia_kgm2;
+        m[(2, 2)] = v.roll_inertia_kgm2;
+        for i in 0..4 {
+            m[(3 + i, 3 + i)] = v.unsprung_mass_kg.0[i];
+        }
+        let assemble = |spring: &[f64; 4], tyre: &[f64; 4]| {
+            let mut k = Mat7::zeros();
+            for i in 0..4 {
+                let h = v.corner_geometry(i);
+                for r in 0..3 {
+                    for c in 0..3 {
+                        k[(r, c)] += h[r] * spring[i] * h[c];
+                    }
+                    k[(r, 3 + i)] -= h[r] * spring[i];
+                    k[(3 + i, r)] -= spring[i] * h[r];
+                }
+                k[(3 + i, 3 + i)] += spring[i] + tyre[i];
+            }
+            k
+        };
+        let mut k = assemble(&v.suspension_stiffness_n_per_m.0, &v.tyre_vertical_stiffness_n_per_m.0);
+        if gravity == GravityStiffness::Included {
+            k[(2, 2)] -= v.sprung_mass_kg * v.gravity_mps2 * v.roll_arm_m;
+        }
+        let c = assemble(&v.suspension_damping_ns_per_m.0, &[0.0; 4]);
+        Self { m, k, c }
+    }
+}
+
+/// One undamped mode.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Mode {
+    /// Natural frequency [Hz].
+    pub frequency_hz: f64,
+    /// Share of the mode's kinetic energy in each DOF [%], in [`DOF_NAMES`] order.
+    pub energy_pct: [f64; 7],
+}
+
+/// Undamped modes (16), sorted by frequency. With M diagonal, the mass-normalised
+/// problem M^-1/2 K M^-1/2 u = w^2 u is symmetric and u_i^2 is DOF i's share of the
+/// kinetic energy.
+pub fn modes(v: &Vehicle, gravity: GravityStiffness) -> Vec<Mode> {
+    let mats = Matrices::new(v, gravity);
+    let s: SVector<f64, 7> = SVector::from_fn(|i, _| 1.0 / mats.m[(i, i)].sqrt());
+    let a = Mat7::from_fn(|r, c| s[r] * mats.k[(r, c)] * s[c]);
+    let eig = SymmetricEigen::new(a);
+    let mut out: Vec<Mode> = (0..7)
+        .map(|j| {
+            let u = eig.eigenvectors.column(j);
+            let norm: f64 = u.iter().map(|x| x * x).sum();
+            Mode {
+                frequency_hz: eig.eigenvalues[j].max(0.0).sqrt() / std::f64::consts::TAU,
+                energy_pct: std::array::from_fn(|i| 100.0 * u[i] * u[i] / norm),
+            }
+        })
+        .collect();
+    out.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
+    out
+}
+
+/// Input of a frequency response.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Input {
+    /// Lateral acceleration [m/s^2], as the roll moment ms d ay.
+    LateralAcceleration,
+    /// Road: unit amplitude on the right track, the left lagging by `phase_deg`
+    /// (zg1 = e^{-j sigma}, zg3 = 1), rear tracks in phase with the front.
+    Road {
+        /// Left/right phase difference sigma [deg].
+        phase_deg: f64,
+    },
+}
+
+/// Output of a frequency response.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Output {
+    /// Roll angle phi [rad].
+    Roll,
+    /// Left-front wheel bounce zu1 [m].
+    WheelBounce,
+}
+
+/// Complex response q(jw) of all 7 DOFs to `input` at `f_hz`.
+pub fn response(mats: &Matrices, v: &Vehicle, input: Input, f_hz: f64) -> [Complex<f64>; 7] {
+    let w = std::f64::consts::TAU * f_hz;
+    let a = SMatrix::<Complex<f64>, 7, 7>::from_fn(|r, c| {
+        Complex::new(mats.k[(r, c)] - w * w * mats.m[(r, c)], w * mats.c[(r, c)])
+    });
+    let mut f = SVector::<Complex<f64>, 7>::zeros();
+    match input {
+        Input::LateralAcceleration => f[2] = Complex::new(v.sprung_mass_kg * v.roll_arm_m, 0.0),
+        Input::Road { phase_deg } => {
+            let left = Complex::from_polar(1.0, -phase_deg.to_radians());
+            let kt = &v.tyre_vertical_stiffness_n_per_m.0;
+            for (i, zg) in [left, left, Complex::new(1.0, 0.0), Complex::new(1.0, 0.0)].into_iter().enumerate() {
+                f[3 + i] = zg * kt[i];
+            }
+        }
+    }
+    // K - w^2 M + jwC is non-singular for w > 0 with any damping; at an undamped
+    // resonance the caller gets infinities, which is the truth.
+    let q = a.lu().solve(&f).unwrap_or_else(|| SVector::from_element(Complex::new(f64::INFINITY, 0.0)));
+    std::array::from_fn(|i| q[i])
+}
+
+/// A frequency response curve.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FrequencyResponse {
+    /// Input.
+    pub input: Input,
+    /// Output.
+    pub output: Output,
+    /// Frequency of the largest magnitude [Hz].
+    pub peak_hz: f64,
+    /// Largest magnitude (rad per m/s^2, rad/m, m per m/s^2 or m/m).
+    pub peak_magnitude: f64,
+    /// Every local maximum of the magnitude [Hz], ascending.
+    pub resonances_hz: Vec<f64>,
+    /// Frequencies [Hz], log-spaced.
+    pub frequency_hz: Vec<f64>,
+    /// |output/input|.
+    pub magnitude: Vec<f64>,
+    /// Phase of output/input [deg].
+    pub phase_deg: Vec<f64>,
+}
+
+/// Frequency responses of roll and wheel bounce to `input`, `points` log-spaced
+/// frequencies over [f_min, f_max] Hz.
+pub fn frequency_responses(v: &Vehicle, input: Input, f_min: f64, f_max: f64, points: usize) -> Vec<FrequencyResponse> {
+    let mats = Matrices::new(v, GravityStiffness::Included);
+    let freqs: Vec<f64> = (0..points)
+        .map(|i| f_min * (f_max / f_min).powf(i as f64 / (points.max(2) - 1) as f64))
+        .collect();
+    let q: Vec<[Complex<f64>; 7]> = freqs.iter().map(|&f| response(&mats, v, input, f)).collect();
+    [(Output::Roll, 2), (Output::WheelBounce, 3)]
+        .into_iter()
+        .map(|(output, dof)| {
+            let magnitude: Vec<f64> = q.iter().map(|x| x[dof].norm()).collect();
+            let phase_deg = q.iter().map(|x| x[dof].arg().to_degrees()).collect();
+            let (ipk, &peak_magnitude) =
+                magnitude.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).unwrap_or((0, &0.0));
+            let resonances_hz = (1..magnitude.len().saturating_sub(1))
+                .filter(|&i| magnitude[i] > magnitude[i - 1] && magnitude[i] >= magnitude[i + 1])
+                .map(|i| freqs[i])
+                .collect();
+            FrequencyResponse {
+                input,
+                output,
+                peak_hz: freqs[ipk],
+                peak_magnitude,
+                resonances_hz,
+                frequency_hz: freqs.clone(),
+                magnitude,
+                phase_deg,
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wheel_hop_frequency_is_sqrt_ks_plus_kt_over_mu() {
+        let v = Vehicle::default();
+        let want = ((20_000.0_f64 + 200_000.0) / v.unsprung_mass_kg.0[0]).sqrt() / std::f64::consts::TAU;
+        let modes = modes(&v, GravityStiffness::Excluded);
+        let hop: Vec<&Mode> = modes.iter().filter(|m| m.energy_pct[3..].iter().sum::<f64>() > 90.0).collect();
+        assert_eq!(hop.len(), 4, "four wheel-hop modes");
+        for m in hop {
+            assert!((m.frequency_hz / want - 1.0).abs() < 0.01, "{} vs {want}", m.frequency_hz);
+        }
+    }
+
+    #[test]
+    fn roll_mode_is_almost_pure_roll() {
+        let v = Vehicle::default();
+        let modes = modes(&v, GravityStiffness::Excluded);
+        let roll = modes.iter().max_by(|a, b| a.energy_pct[2].total_cmp(&b.energy_pct[2])).unwrap();
+        assert!(roll.energy_pct[2] > 95.0, "{:?}", roll);
+        // Quasi-static roll frequency with the tyre springs in series: about 1.4 Hz.
+        let k_roll = v.roll_stiffness_nm_per_rad();
+        let series = 1.0 / (1.0 / 20_000.0 + 1.0 / 200_000.0) / 20_000.0;
+        let want = (k_roll * series / v.roll_inertia_kgm2).sqrt() / std::f64::consts::TAU;
+        assert!((roll.frequency_hz / want - 1.0).abs() < 0.02, "{} vs {want}", roll.frequency_hz);
+    }
+
+    #[test]
+    fn frequencies_do_not_depend_on_damping() {
+        let v = Vehicle::default();
+        let stiff = Vehicle { suspension_damping_ns_per_m: crate::PerCorner::all(9_000.0), ..v };
+        let (a, b) = (modes(&v, GravityStiffness::Excluded), modes(&stiff, GravityStiffness::Excluded));
+        for (x, y) in a.iter().zip(&b) {
+            assert_eq!(x.frequency_hz, y.frequency_hz);
+        }
+    }
+
+    #[test]
+    fn energy_shares_sum_to_100() {
+        for m in modes(&Vehicle::default(), GravityStiffness::Included) {
+            assert!((m.energy_pct.iter().sum::<f64>() - 100.0).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn roll_response_to_ay_tends_to_the_static_roll_gain() {
+        let v = Vehicle::default();
+        let fr = frequency_responses(&v, Input::LateralAcceleration, 0.001, 20.0, 200);
+        let roll = &fr[0];
+        let ms_d = v.sprung_mass_kg * v.roll_arm_m;
+        // Static roll gain of the small-angle model with tyre compliance in series.
+        let mats = Matrices::new(&v, GravityStiffness::Included);
+        let q = response(&mats, &v, Input::LateralAcceleration, 1e-6);
+        assert!((roll.magnitude[0] / q[2].norm() - 1.0).abs() < 1e-3);
+        let rigid = ms_d / (v.roll_stiffness_nm_per_rad() - ms_d * v.gravity_mps2);
+        assert!(roll.magnitude[0] > rigid, "tyre compliance adds roll");
+        assert!((1.0..2.0).contains(&roll.peak_hz), "roll resonance {}", roll.peak_hz);
+        let road = frequency_responses(&v, Input::Road { phase_deg: 0.0 }, 0.2, 20.0, 200);
+        assert!(road[0].peak_magnitude < 1e-9, "in-phase road excites no roll");
+        let hop = frequency_responses(&v, Input::Road { phase_deg: 180.0 }, 0.2, 20.0, 400);
+        assert!((10.0..14.0).contains(&hop[1].peak_hz), "wheel hop {}", hop[1].peak_hz);
+    }
+}

@@ -1,0 +1,324 @@
+//! One run: fixed-step RK4 over a manoeuvre and a road, reduced on the fly to a
+//! [`Summary`] of peaks, with an optional [`Recorder`] for the full time history.
+
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::{Model, Outputs, Rcf, State};
+use crate::manoeuvre::{ManoeuvreKind, Steer, SteerShape};
+use crate::ModelError;
+
+/// Integration settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Integration {
+    /// Fixed RK4 step [s]. Default 1 ms (see the convergence test).
+    pub dt_s: f64,
+    /// Simulated time [s]. Default 10 s (the paper's figures).
+    pub duration_s: f64,
+    /// Stop at the first two-wheel lift-off (the paper's termination test). Default
+    /// false: record and continue, since the paper reports RCF values above 1.
+    pub stop_at_two_wheel_lift: bool,
+}
+
+impl Default for Integration {
+    fn default() -> Self {
+        Self { dt_s: 1e-3, duration_s: 10.0, stop_at_two_wheel_lift: false }
+    }
+}
+
+impl Integration {
+    /// Checks the step and duration.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        if !(self.dt_s.is_finite() && self.dt_s > 0.0 && self.dt_s <= 0.02) {
+            return Err(ModelError::invalid("dt_s", self.dt_s, "must be in (0, 0.02] s (RK4 stability at wheel hop)"));
+        }
+        if !(self.duration_s.is_finite() && self.duration_s > 0.0 && self.duration_s <= 3600.0) {
+            return Err(ModelError::invalid("duration_s", self.duration_s, "must be in (0, 3600] s"));
+        }
+        Ok(())
+    }
+
+    /// Number of steps.
+    pub fn steps(&self) -> usize {
+        (self.duration_s / self.dt_s).round() as usize
+    }
+}
+
+/// One instant of a run, as handed to a [`Recorder`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Time [s].
+    pub t: f64,
+    /// Handwheel angle [rad].
+    pub handwheel: f64,
+    /// Road-wheel angle delta1 [rad].
+    pub delta: f64,
+    /// Road heights zg_i [m].
+    pub zg: [f64; 4],
+    /// State.
+    pub state: State,
+    /// Forces, accelerations, slip angles.
+    pub out: Outputs,
+    /// Rollover critical factors.
+    pub rcf: Rcf,
+}
+
+/// Receives every sample of a run (a trace writer, a plot, a test). `()` ignores them.
+pub trait Recorder {
+    /// Called once per step, in time order, including t = 0 and the last step.
+    fn record(&mut self, sample: &Sample);
+}
+
+impl Recorder for () {
+    #[inline]
+    fn record(&mut self, _: &Sample) {}
+}
+
+impl Recorder for Vec<Sample> {
+    fn record(&mut self, sample: &Sample) {
+        self.push(*sample);
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum Status {
+    /// Ran to the end.
+    Ok,
+    /// Stopped at two-wheel lift-off because `stop_at_two_wheel_lift` was set.
+    StoppedAtLiftOff {
+        /// Time [s].
+        t_s: f64,
+    },
+    /// A state became non-finite or left the model's range (|roll| > 1 rad).
+    Diverged {
+        /// Time [s].
+        t_s: f64,
+        /// What happened.
+        reason: String,
+    },
+}
+
+/// Peak figures of one run (the `simulate --json` keys). Tyre arrays in order 1..4.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Peak RCF1n (21) over the run [-].
+    pub peak_rcf1n: f64,
+    /// Time of the peak RCF1n [s].
+    pub t_peak_rcf1n_s: f64,
+    /// Minimum RCF1 (17) over the run [m/s^2].
+    pub min_rcf1_mps2: f64,
+    /// Peak RCF2 [-].
+    pub peak_rcf2: f64,
+    /// Peak RCF3 = LTR [-].
+    pub peak_rcf3: f64,
+    /// Time of the peak RCF3 [s].
+    pub t_peak_rcf3_s: f64,
+    /// max |alpha1| (front) [deg].
+    pub max_abs_alpha_front_deg: f64,
+    /// max |alpha2| (rear) [deg].
+    pub max_abs_alpha_rear_deg: f64,
+    /// max |phi| [deg].
+    pub max_abs_roll_deg: f64,
+    /// max |dphi/dt| [deg/s].
+    pub max_abs_roll_rate_dps: f64,
+    /// max |ay| [m/s^2].
+    pub max_abs_ay_mps2: f64,
+    /// Minimum tyre load per tyre [N].
+    pub min_fz_n: [f64; 4],
+    /// Maximum tyre load per tyre [N].
+    pub max_fz_n: [f64; 4],
+    /// Minimum lateral force per tyre [N].
+    pub min_fy_n: [f64; 4],
+    /// Maximum lateral force per tyre [N].
+    pub max_fy_n: [f64; 4],
+    /// First time each tyre's load reached zero [s], if it did.
+    pub t_lift_off_s: [Option<f64>; 4],
+    /// Whether both tyres of one side were off the ground at once.
+    pub two_wheel_lift: bool,
+    /// First time of two-wheel lift-off [s].
+    pub t_two_wheel_lift_s: Option<f64>,
+    /// Final heading [deg].
+    pub final_heading_deg: f64,
+    /// Final ground position X [m].
+    pub final_x_m: f64,
+    /// Final ground position Y [m].
+    pub final_y_m: f64,
+}
+
+impl Summary {
+    fn new() -> Self {
+        Self {
+            peak_rcf1n: f64::NEG_INFINITY,
+            t_peak_rcf1n_s: 0.0,
+            min_rcf1_mps2: f64::INFINITY,
+            peak_rcf2: 0.0,
+            peak_rcf3: f64::NEG_INFINITY,
+            t_peak_rcf3_s: 0.0,
+            max_abs_alpha_front_deg: 0.0,
+            max_abs_alpha_rear_deg: 0.0,
+            max_abs_roll_deg: 0.0,
+            max_abs_roll_rate_dps: 0.0,
+            max_abs_ay_mps2: 0.0,
+            min_fz_n: [f64::INFINITY; 4],
+            max_fz_n: [f64::NEG_INFINITY; 4],
+            min_fy_n: [f64::INFINITY; 4],
+            max_fy_n: [f64::NEG_INFINITY; 4],
+            t_lift_off_s: [None; 4],
+            two_wheel_lift: false,
+            t_two_wheel_lift_s: None,
+            final_heading_deg: 0.0,
+            final_x_m: 0.0,
+            final_y_m: 0.0,
+        }
+    }
+
+    /// Folds one sample in. Angles are kept in rad until [`Summary::finish`].
+    #[inline]
+    fn update(&mut self, s: &Sample) {
+        let (x, o, rcf) = (&s.state, &s.out, &s.rcf);
+        if rcf.rcf1n > self.peak_rcf1n {
+            self.peak_rcf1n = rcf.rcf1n;
+            self.t_peak_rcf1n_s = s.t;
+        }
+        self.min_rcf1_mps2 = self.min_rcf1_mps2.min(rcf.rcf1);
+        self.peak_rcf2 = self.peak_rcf2.max(rcf.rcf2);
+        if rcf.rcf3 > self.peak_rcf3 {
+            self.peak_rcf3 = rcf.rcf3;
+            self.t_peak_rcf3_s = s.t;
+        }
+        self.max_abs_alpha_front_deg = self.max_abs_alpha_front_deg.max(o.alpha_front.abs());
+        self.max_abs_alpha_rear_deg = self.max_abs_alpha_rear_deg.max(o.alpha_rear.abs());
+        self.max_abs_roll_deg = self.max_abs_roll_deg.max(x.phi.abs());
+        self.max_abs_roll_rate_dps = self.max_abs_roll_rate_dps.max(x.phi_dot.abs());
+        self.max_abs_ay_mps2 = self.max_abs_ay_mps2.max(o.ay.abs());
+        for i in 0..4 {
+            self.min_fz_n[i] = self.min_fz_n[i].min(o.fz[i]);
+            self.max_fz_n[i] = self.max_fz_n[i].max(o.fz[i]);
+            self.min_fy_n[i] = self.min_fy_n[i].min(o.fy[i]);
+            self.max_fy_n[i] = self.max_fy_n[i].max(o.fy[i]);
+            if o.fz[i] <= 0.0 && self.t_lift_off_s[i].is_none() {
+                self.t_lift_off_s[i] = Some(s.t);
+            }
+        }
+        let off = o.fz.map(|f| f <= 0.0);
+        if !self.two_wheel_lift && ((off[0] && off[1]) || (off[2] && off[3])) {
+            self.two_wheel_lift = true;
+            self.t_two_wheel_lift_s = Some(s.t);
+        }
+    }
+
+    fn finish(&mut self, last: &State) {
+        self.max_abs_alpha_front_deg = self.max_abs_alpha_front_deg.to_degrees();
+        self.max_abs_alpha_rear_deg = self.max_abs_alpha_rear_deg.to_degrees();
+        self.max_abs_roll_deg = self.max_abs_roll_deg.to_degrees();
+        self.max_abs_roll_rate_dps = self.max_abs_roll_rate_dps.to_degrees();
+        self.final_heading_deg = last.psi.to_degrees();
+        self.final_x_m = last.x;
+        self.final_y_m = last.y;
+    }
+}
+
+/// Result of one run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Run {
+    /// How it ended.
+    pub status: Status,
+    /// Peaks over the simulated part.
+    pub summary: Summary,
+}
+
+/// Largest roll angle [rad] the model is trusted at; beyond it a run counts as diverged.
+pub const MAX_ROLL_RAD: f64 = 1.0;
+
+/// Simulates one run from rest (static equilibrium) with steer `steer` and road heights
+/// `road(t)` [m], sampling every step into `recorder`.
+pub fn simulate<R, O>(model: &Model, steer: &Steer, road: R, integration: &Integration, recorder: &mut O) -> Run
+where
+    R: Fn(f64) -> [f64; 4],
+    O: Recorder + ?Sized,
+{
+    let h = integration.dt_s;
+    let n = integration.steps();
+    let steer_at = |t: f64| steer.road_wheel(t);
+    let mut x = State::default();
+    let mut summary = Summary::new();
+    let mut status = Status::Ok;
+    for k in 0..=n {
+        let t = k as f64 * h;
+        let (delta, zg) = (steer_at(t), road(t));
+        let (k1, out) = model.derivative(&x, delta, &zg);
+        let sample = Sample { t, handwheel: steer.handwheel(t), delta, zg, state: x, out, rcf: Rcf::new(&model.vehicle, &x, &out) };
+        summary.update(&sample);
+        recorder.record(&sample);
+        if integration.stop_at_two_wheel_lift && summary.two_wheel_lift {
+            status = Status::StoppedAtLiftOff { t_s: t };
+            break;
+        }
+        if k == n {
+            break;
+        }
+        let next = model.rk4_step(t, &x, &k1, h, &steer_at, &road);
+        if !next.is_finite() {
+            status = Status::Diverged { t_s: t + h, reason: "non-finite state".into() };
+            break;
+        }
+        if next.phi.abs() > MAX_ROLL_RAD {
+            status = Status::Diverged {
+                t_s: t + h,
+                reason: format!("roll angle {:.1} deg beyond the model's range (rollover)", next.phi.to_degrees()),
+            };
+            break;
+        }
+        x = next;
+    }
+    summary.finish(&x);
+    Run { status, summary }
+}
+
+/// The slowly increasing steer test: the road-wheel angle [deg] at which |ay| first
+/// reaches `ay_g` g, for a steer ramp at `rate_dps` (road-wheel deg/s), on a flat road, at the model's
+/// speed. Linear interpolation between steps.
+pub fn sis_road_wheel_deg(model: &Model, ay_g: f64, rate_dps: f64, dt_s: f64) -> Result<f64, ModelError> {
+    let start_s = 0.5;
+    let steer = Steer { shape: SteerShape::Ramp { rate: rate_dps.to_radians() }, start_s, sign: 1.0, ratio: 1.0 };
+    let target = ay_g * model.vehicle.gravity_mps2;
+    // Give up at 720 deg of road-wheel-equivalent handwheel (no car needs that).
+    let duration_s = start_s + 720.0 / rate_dps;
+    let integration = Integration { dt_s, duration_s, stop_at_two_wheel_lift: false };
+
+    struct Crossing {
+        target: f64,
+        prev: Option<(f64, f64)>,
+        found: Option<f64>,
+    }
+    impl Recorder for Crossing {
+        fn record(&mut self, s: &Sample) {
+            if self.found.is_some() {
+                return;
+            }
+            let ay = s.out.ay.abs();
+            if let Some((hw0, ay0)) = self.prev {
+                if ay >= self.target {
+                    let f = (self.target - ay0) / (ay - ay0);
+                    self.found = Some(hw0 + f * (s.handwheel - hw0));
+                }
+            }
+            self.prev = Some((s.handwheel, ay));
+        }
+    }
+    let mut crossing = Crossing { target, prev: None, found: None };
+    // The ratio-1 steer means the handwheel equals the road-wheel angle here; callers
+    // multiply by the steering ratio.
+    simulate(model, &steer, |_| [0.0; 4], &integration, &mut crossing);
+    crossing.found.map(f64::to_degrees).ok_or_else(|| ModelError::SisUnreached {
+        ay_g,
+        speed_kmh: model.speed_mps * 3.6,
+    })
+}
+
+/// True when `kind` needs an amplitude.
+pub fn needs_amplitude(kind: ManoeuvreKind) -> bool {
+    kind != ManoeuvreKind::Sis
+}

@@ -1,0 +1,267 @@
+//! ISO 8608 random tracks, eqs (26)-(30).
+//!
+//! # Noise-intensity convention
+//!
+//! `Gd(n)` is the **one-sided** displacement PSD in spatial frequency `n` [cycles/m]
+//! (`var z = integral_0^inf Gd(n) dn`), in m^3. The generated track is the
+//! Ornstein-Uhlenbeck process whose one-sided PSD is
+//!
+//! `Gd(n) = Gd(n0) n0^2 / (n^2 + n00^2)`, n0 = 0.1 cycles/m,
+//!
+//! i.e. the ISO line `Gd(n0) (n / n0)^-2` for `n >> n00`, flattened below the cut-off
+//! `n00`. Its stationary variance is `sigma^2 = integral_0^inf Gd dn = pi Gd(n0) n0^2 / (2 n00)`
+//! and its autocovariance `sigma^2 exp(-alpha |ds|)` with `alpha = 2 pi n00` [1/m]. In time
+//! at speed vx (`f = vx n`, `f0 = vx n00`) this is
+//! `dz/dt = -2 pi f0 z + 2 pi n0 sqrt(Gd(n0) vx) w(t)` with `w` a white noise of unit
+//! **one-sided** PSD (`E[w(t) w(t')] = delta(t - t') / 2`); with a unit-intensity Wiener
+//! increment (`E[w w'] = delta`) the gain is `pi n0 sqrt(2 Gd(n0) vx)`. The paper prints the
+//! gain without the factor n0, which would make the PSD `1 / n0^2 = 100` times too large;
+//! MODEL.md restores it and we follow MODEL.md.
+//!
+//! # Exact discretisation
+//!
+//! On the distance grid `s_k = s_start + k dx` the track is the AR(1) sequence
+//! `z_{k+1} = rho z_k + sigma sqrt(1 - rho^2) N_k`, `rho = exp(-alpha dx)`, with
+//! `z_0 = sigma N_0`: the OU process sampled exactly, so the distribution of the samples
+//! does not depend on `dx` (only their spacing does).
+//!
+//! # Tracks
+//!
+//! Left front: the AR(1) track above (stream 0). Right front: `G31 zg1` (paper mode) or
+//! `G31 zg1 + H zg1'` (PSD-preserving, `zg1'` from stream 1), see [`crate::coherence`].
+//! Rear: the exact delay line or the Pade filter, see [`crate::delay`].
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::RoadError;
+use crate::filter::Biquad;
+use crate::rng::{
+    NormalStream, STREAM_INCOHERENT, STREAM_INIT_INCOHERENT, STREAM_INIT_LEFT, STREAM_LEFT,
+};
+use crate::spec::{CoherenceMode, IsoSpec, RearDelay};
+use crate::stationary::{Chain, Input, Node};
+
+/// Reference spatial frequency n0 [cycles/m].
+pub const N0_CPM: f64 = 0.1;
+
+/// Upper bound of class H, Gd(n0) [m^3].
+pub const GD_MAX_M3: f64 = 524_288e-6;
+
+/// ISO 8608 road class (Table 5 of the paper).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+pub enum IsoClass {
+    /// Gd(n0) = 16e-6 m^3 (range (0, 32e-6]).
+    A,
+    /// 64e-6 m^3 (32e-6, 128e-6].
+    B,
+    /// 256e-6 m^3 (128e-6, 512e-6]. The default.
+    #[default]
+    C,
+    /// 1024e-6 m^3 (512e-6, 2048e-6].
+    D,
+    /// 4096e-6 m^3 (2048e-6, 8192e-6].
+    E,
+    /// 16384e-6 m^3 (8192e-6, 32768e-6].
+    F,
+    /// 65536e-6 m^3 (32768e-6, 131072e-6].
+    G,
+    /// 262144e-6 m^3 (131072e-6, 524288e-6].
+    H,
+}
+
+impl IsoClass {
+    /// All classes, A to H.
+    pub const ALL: [IsoClass; 8] = [
+        IsoClass::A,
+        IsoClass::B,
+        IsoClass::C,
+        IsoClass::D,
+        IsoClass::E,
+        IsoClass::F,
+        IsoClass::G,
+        IsoClass::H,
+    ];
+
+    /// The class's geometric-mean Gd(n0) [m^3]: `16e-6 * 4^k` for class index k.
+    pub fn gd_n0_m3(self) -> f64 {
+        16e-6 * 4f64.powi(self as i32)
+    }
+
+    /// The class's range of Gd(n0) [m^3], `(lower, upper]`; class A's lower bound is 0.
+    pub fn range_m3(self) -> (f64, f64) {
+        let g = self.gd_n0_m3();
+        let lower = if self == IsoClass::A { 0.0 } else { g / 2.0 };
+        (lower, 2.0 * g)
+    }
+}
+
+/// The ISO line `Gd(n0) (n / n0)^-2` [m^3] at `n` [cycles/m].
+pub fn iso_line(gd_n0_m3: f64, n_cpm: f64) -> f64 {
+    gd_n0_m3 * (N0_CPM / n_cpm).powi(2)
+}
+
+/// The generated track's one-sided PSD `Gd(n0) n0^2 / (n^2 + n00^2)` [m^3].
+pub fn shaped_psd(gd_n0_m3: f64, n00_cpm: f64, n_cpm: f64) -> f64 {
+    gd_n0_m3 * N0_CPM * N0_CPM / (n_cpm * n_cpm + n00_cpm * n00_cpm)
+}
+
+/// Stationary standard deviation of a track, `sqrt(pi Gd(n0) n0^2 / (2 n00))` [m].
+pub fn track_sigma(gd_n0_m3: f64, n00_cpm: f64) -> f64 {
+    (std::f64::consts::PI * gd_n0_m3 * N0_CPM * N0_CPM / (2.0 * n00_cpm)).sqrt()
+}
+
+/// The four grid tracks of a generated ISO road: front `[left, right]` per grid point,
+/// and the rear tracks when they are filtered (Pade); `None` for the exact delay line.
+#[derive(Debug, Clone)]
+pub(crate) struct IsoTracks {
+    pub front: Vec<[f64; 2]>,
+    pub rear: Option<Vec<[f64; 2]>>,
+}
+
+/// Generates `n` grid samples spaced `dx` [m] of the spec's tracks at speed `vx` [m/s],
+/// with the Pade delay `td` [s] if that mode is chosen. The spec must be valid.
+pub(crate) fn generate_tracks(
+    spec: &IsoSpec,
+    vx: f64,
+    td: f64,
+    n: usize,
+    seed: u64,
+) -> Result<IsoTracks, RoadError> {
+    let dx = spec.grid_dx_m;
+    let dt = dx / vx;
+    let n00 = spec.cutoff.spatial_cpm(vx);
+    let sigma = track_sigma(spec.gd_n0(), n00);
+    let rho = (-2.0 * std::f64::consts::PI * n00 * dx).exp();
+    // sqrt(1 - rho^2) without cancellation: 1 - rho^2 = -expm1(-2 alpha dx).
+    let q = sigma * (-(-4.0 * std::f64::consts::PI * n00 * dx).exp_m1()).sqrt();
+
+    let g31 = spec.coherence.tf("iso.coherence")?.bilinear(dt);
+    let pade: Option<Biquad> = match spec.rear_delay {
+        RearDelay::Exact => None,
+        RearDelay::Pade => Some(crate::delay::pade_tf(td).bilinear(dt)),
+    };
+    let node = |input, filter| Node { input, filter };
+
+    // Chain A, fed by the left track: [G31, Pade(left), Pade(G31 left)].
+    let mut nodes_a = vec![node(Input::Source, g31)];
+    if let Some(p) = pade {
+        nodes_a.push(node(Input::Source, p));
+        nodes_a.push(node(Input::Node(0), p));
+    }
+    let chain_a = Chain {
+        rho,
+        q,
+        sigma,
+        nodes: nodes_a,
+    };
+    let mut out_a = run_chain(&chain_a, n, seed, STREAM_LEFT, STREAM_INIT_LEFT);
+
+    // Chain B (PSD-preserving), fed by the independent track: [H, Pade(H zg1')].
+    let out_b = match spec.mode {
+        CoherenceMode::Paper => None,
+        CoherenceMode::PsdPreserving => {
+            let h = spec.coherence.complementary_tf("iso.coherence")?.bilinear(dt);
+            let mut nodes_b = vec![node(Input::Source, h)];
+            if let Some(p) = pade {
+                nodes_b.push(node(Input::Node(0), p));
+            }
+            let chain_b = Chain {
+                rho,
+                q,
+                sigma,
+                nodes: nodes_b,
+            };
+            Some(run_chain(
+                &chain_b,
+                n,
+                seed,
+                STREAM_INCOHERENT,
+                STREAM_INIT_INCOHERENT,
+            ))
+        }
+    };
+    // out_a = [zg1, G zg1, (Pade zg1, Pade G zg1)], out_b = [zg1', H zg1', (Pade H zg1')].
+    if let Some(b) = &out_b {
+        add_assign(&mut out_a[1], &b[1]);
+        if pade.is_some() {
+            add_assign(&mut out_a[3], &b[2]);
+        }
+    }
+    let zip = |l: &[f64], r: &[f64]| l.iter().zip(r).map(|(&l, &r)| [l, r]).collect();
+    let front = zip(&out_a[0], &out_a[1]);
+    let rear = pade.map(|_| zip(&out_a[2], &out_a[3]));
+    Ok(IsoTracks { front, rear })
+}
+
+fn add_assign(a: &mut [f64], b: &[f64]) {
+    for (x, y) in a.iter_mut().zip(b) {
+        *x += y;
+    }
+}
+
+/// Runs a chain for `n` samples: the source from `stream`, the filters' initial states
+/// from `init_stream`. Returns the source followed by every node's output.
+fn run_chain(chain: &Chain, n: usize, seed: u64, stream: u64, init_stream: u64) -> Vec<Vec<f64>> {
+    let mut rng = NormalStream::new(seed, stream);
+    let mut z = Vec::with_capacity(n);
+    let z0 = chain.sigma * rng.normal();
+    let mut prev = z0;
+    z.push(z0);
+    for _ in 1..n {
+        prev = chain.rho * prev + chain.q * rng.normal();
+        z.push(prev);
+    }
+    let mut init = NormalStream::new(seed, init_stream);
+    let states = chain.initial_states(z0, &mut init);
+    let mut out: Vec<Vec<f64>> = Vec::with_capacity(chain.nodes.len() + 1);
+    out.push(z);
+    for (node, st) in chain.nodes.iter().zip(states) {
+        let input = match node.input {
+            Input::Source => &out[0],
+            Input::Node(i) => &out[i + 1],
+        };
+        let y = node.filter.filter(input, st);
+        out.push(y);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn class_table_matches_model_md() {
+        let gm: Vec<f64> = IsoClass::ALL.iter().map(|c| c.gd_n0_m3() * 1e6).collect();
+        let want = [
+            16.0, 64.0, 256.0, 1024.0, 4096.0, 16384.0, 65536.0, 262144.0,
+        ];
+        for (g, w) in gm.iter().zip(want) {
+            assert!((g - w).abs() < 1e-9 * w, "{g} vs {w}");
+        }
+        assert_eq!(IsoClass::A.range_m3().0, 0.0);
+        assert!((IsoClass::A.range_m3().1 - 32e-6).abs() < 1e-18);
+        assert!((IsoClass::H.range_m3().1 - GD_MAX_M3).abs() < 1e-12);
+        assert!((IsoClass::D.range_m3().0 - 512e-6).abs() < 1e-15);
+    }
+
+    #[test]
+    fn sigma_is_the_integral_of_the_shaped_psd() {
+        // Trapezoid on a log grid from 1e-7 to 1e5 cycles/m (tails: n00^2/n and 1/n).
+        let (gd, n00) = (256e-6, 0.011);
+        let m = 200_000;
+        let (lo, hi) = (1e-7f64.ln(), 1e5f64.ln());
+        let mut s = 0.0;
+        for i in 0..m {
+            let (a, b) = (
+                lo + (hi - lo) * i as f64 / m as f64,
+                lo + (hi - lo) * (i + 1) as f64 / m as f64,
+            );
+            let fa = shaped_psd(gd, n00, a.exp()) * a.exp();
+            let fb = shaped_psd(gd, n00, b.exp()) * b.exp();
+            s += 0.5 * (fa + fb) * (b - a);
+        }
+        let sig = track_sigma(gd, n00);
+        assert!((s / (sig * sig) - 1.0).abs() < 1e-4, "{s} vs {}", sig * sig);
+    }
+}

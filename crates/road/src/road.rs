@@ -1,0 +1,270 @@
+//! A generated road realisation and its O(1) evaluation.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{RoadError, non_negative, positive};
+use crate::iso8608::generate_tracks;
+use crate::periodic::PeriodicRoad;
+use crate::spec::{RearDelay, RoadSpec};
+
+/// Largest number of samples of a road grid (per track) or of a [`Road::sample`] call.
+pub const MAX_SAMPLES: u64 = 1 << 26;
+
+/// One sample of the four tracks.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RoadSample {
+    /// Time [s].
+    pub t_s: f64,
+    /// `[zg1, zg2, zg3, zg4]` [m] (left front, left rear, right front, right rear).
+    pub heights_m: [f64; 4],
+}
+
+/// The four tracks of an ISO road on its own grid, as seen by the vehicle: sample `k` is
+/// at front-axle position `k dx` [m], time `k dx / vx` [s], `k = 0..=floor(vx T / dx)`.
+/// Front tracks are the grid values; rear tracks are read exactly as
+/// [`Road::heights`] reads them (interpolated for the exact delay line).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RoadGrid {
+    /// Grid step [m].
+    pub dx_m: f64,
+    /// Vehicle speed [m/s]; the time step is `dx_m / speed_mps`.
+    pub speed_mps: f64,
+    /// `[zg1, zg2, zg3, zg4]` [m], one vector per track.
+    pub tracks_m: [Vec<f64>; 4],
+}
+
+/// A generated road: a pure function of (spec, speed, wheelbase, duration, seed).
+///
+/// Random roads are generated on their own distance grid from `-L` to
+/// `vx * duration + dx` and read by linear interpolation, so the road does not depend
+/// on the vehicle integrator's step. The grid sequence has the prefix property: a longer
+/// duration extends the same road.
+#[derive(Debug, Clone)]
+pub struct Road {
+    profile: Profile,
+    speed_mps: f64,
+    wheelbase_m: f64,
+    duration_s: f64,
+}
+
+#[derive(Debug, Clone)]
+enum Profile {
+    Flat,
+    Periodic(PeriodicRoad),
+    Grid(GridRoad),
+}
+
+/// An ISO road on its grid: index `u = t vx/dx + k0` (fractional), grid point `i` at
+/// distance `(i - k0) dx`.
+#[derive(Debug, Clone)]
+struct GridRoad {
+    dx: f64,
+    /// Grid points per second of travel, `vx / dx` [1/s].
+    per_s: f64,
+    /// Index of distance 0 (`ceil(L / dx)`).
+    k0: f64,
+    /// Front `[zg1, zg3]` per grid point.
+    front: Vec<[f64; 2]>,
+    rear: Rear,
+}
+
+#[derive(Debug, Clone)]
+enum Rear {
+    /// Exact delay line: the front arrays at `u - shift`, `shift = L / dx`.
+    Shift(f64),
+    /// Pade-filtered rear `[zg2, zg4]` per grid point.
+    Filtered(Vec<[f64; 2]>),
+}
+
+/// Linear interpolation of a pair track at fractional index `u`, held constant beyond the
+/// ends (a NaN index gives NaN). `v` has at least two points.
+#[inline]
+fn lerp(v: &[[f64; 2]], u: f64) -> [f64; 2] {
+    let last = v.len() - 1;
+    let u = u.clamp(0.0, last as f64);
+    let i = (u as usize).min(last - 1);
+    let f = u - i as f64;
+    let (a, b) = (v[i], v[i + 1]);
+    [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
+}
+
+impl GridRoad {
+    #[inline]
+    fn at_index(&self, u: f64) -> [f64; 4] {
+        let f = lerp(&self.front, u);
+        let r = match &self.rear {
+            Rear::Shift(shift) => lerp(&self.front, u - shift),
+            Rear::Filtered(rear) => lerp(rear, u),
+        };
+        [f[0], r[0], f[1], r[1]]
+    }
+}
+
+impl Road {
+    /// A flat road (all heights zero).
+    pub fn flat() -> Self {
+        Self {
+            profile: Profile::Flat,
+            speed_mps: 0.0,
+            wheelbase_m: 0.0,
+            duration_s: 0.0,
+        }
+    }
+
+    /// Generates the road of `spec` for a vehicle at constant `speed_mps` [m/s] (> 0) with
+    /// wheelbase `wheelbase_m` [m] (`a + b`, >= 0), covering `duration_s` [s] (>= 0), from
+    /// `seed` (used by ISO roads only; see [`crate::rng`] for the mapping).
+    pub fn generate(
+        spec: &RoadSpec,
+        speed_mps: f64,
+        wheelbase_m: f64,
+        duration_s: f64,
+        seed: u64,
+    ) -> Result<Road, RoadError> {
+        spec.validate()?;
+        let vx = positive("speed_mps", speed_mps)?;
+        let l = non_negative("wheelbase_m", wheelbase_m)?;
+        let duration = non_negative("duration_s", duration_s)?;
+        let profile = match spec {
+            RoadSpec::None => Profile::Flat,
+            RoadSpec::Periodic(p) => Profile::Periodic(PeriodicRoad::new(p, vx, l)),
+            RoadSpec::Iso(iso) => {
+                let dx = iso.grid_dx_m;
+                let k0 = (l / dx).ceil();
+                let ahead = (vx * duration / dx).ceil() + 1.0;
+                let n = k0 + ahead + 1.0;
+                if n > MAX_SAMPLES as f64 {
+                    return Err(RoadError::GridTooLarge {
+                        field: "iso.grid_dx_m",
+                        samples: n as u64,
+                        limit: MAX_SAMPLES,
+                    });
+                }
+                let tracks = generate_tracks(iso, vx, l / vx, n as usize, seed)?;
+                let rear = match (iso.rear_delay, tracks.rear) {
+                    (RearDelay::Pade, Some(r)) => Rear::Filtered(r),
+                    _ => Rear::Shift(l / dx),
+                };
+                Profile::Grid(GridRoad {
+                    dx,
+                    per_s: vx / dx,
+                    k0,
+                    front: tracks.front,
+                    rear,
+                })
+            }
+        };
+        Ok(Road {
+            profile,
+            speed_mps: vx,
+            wheelbase_m: l,
+            duration_s: duration,
+        })
+    }
+
+    /// `[zg1, zg2, zg3, zg4]` [m] at time `t_s` [s]: O(1), no allocation, a pure function
+    /// of `t_s`. ISO roads interpolate their grid linearly and hold the end values outside
+    /// it (before `t = 0` the front tracks hold their value at distance 0 only once the
+    /// grid start `-L` is passed; after `duration + dx/vx` all tracks hold their last
+    /// value). Periodic roads are evaluated analytically at any `t`; flat roads are zero.
+    #[inline]
+    pub fn heights(&self, t_s: f64) -> [f64; 4] {
+        match &self.profile {
+            Profile::Flat => [0.0; 4],
+            Profile::Periodic(p) => p.heights(t_s),
+            Profile::Grid(g) => g.at_index(t_s * g.per_s + g.k0),
+        }
+    }
+
+    /// The tracks at times `k dt_s`, `k = 0..=floor(duration_s / dt_s)`.
+    pub fn sample(&self, dt_s: f64, duration_s: f64) -> Result<Vec<RoadSample>, RoadError> {
+        let dt = positive("dt_s", dt_s)?;
+        let duration = non_negative("duration_s", duration_s)?;
+        let steps = (duration / dt * (1.0 + 1e-12)).floor();
+        if steps + 1.0 > MAX_SAMPLES as f64 {
+            return Err(RoadError::GridTooLarge {
+                field: "dt_s",
+                samples: (steps + 1.0) as u64,
+                limit: MAX_SAMPLES,
+            });
+        }
+        Ok((0..=steps as usize)
+            .map(|k| {
+                let t_s = k as f64 * dt;
+                RoadSample {
+                    t_s,
+                    heights_m: self.heights(t_s),
+                }
+            })
+            .collect())
+    }
+
+    /// The ISO road's tracks on its own grid over `[0, duration]` (see [`RoadGrid`]);
+    /// `None` for flat and periodic roads (use [`Road::sample`]).
+    pub fn grid(&self) -> Option<RoadGrid> {
+        let Profile::Grid(g) = &self.profile else {
+            return None;
+        };
+        let steps = (self.speed_mps * self.duration_s / g.dx * (1.0 + 1e-12)).floor() as usize;
+        let mut tracks: [Vec<f64>; 4] = std::array::from_fn(|_| Vec::with_capacity(steps + 1));
+        for k in 0..=steps {
+            let z = g.at_index(g.k0 + k as f64);
+            for (t, v) in tracks.iter_mut().zip(z) {
+                t.push(v);
+            }
+        }
+        Some(RoadGrid {
+            dx_m: g.dx,
+            speed_mps: self.speed_mps,
+            tracks_m: tracks,
+        })
+    }
+
+    /// Vehicle speed [m/s] the road was generated for.
+    pub fn speed_mps(&self) -> f64 {
+        self.speed_mps
+    }
+
+    /// Wheelbase [m] the road was generated for.
+    pub fn wheelbase_m(&self) -> f64 {
+        self.wheelbase_m
+    }
+
+    /// Duration [s] the road covers.
+    pub fn duration_s(&self) -> f64 {
+        self.duration_s
+    }
+
+    /// Front-to-rear delay `td = L / vx` [s] (0 for a flat road).
+    pub fn delay_s(&self) -> f64 {
+        if self.speed_mps > 0.0 {
+            self.wheelbase_m / self.speed_mps
+        } else {
+            0.0
+        }
+    }
+
+    /// The ISO road's grid step [m]; `None` for flat and periodic roads.
+    pub fn grid_dx_m(&self) -> Option<f64> {
+        match &self.profile {
+            Profile::Grid(g) => Some(g.dx),
+            _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lerp_clamps_and_interpolates() {
+        let v = [[0.0, 10.0], [1.0, 20.0], [3.0, 40.0]];
+        assert_eq!(lerp(&v, -5.0), [0.0, 10.0]);
+        assert_eq!(lerp(&v, 0.5), [0.5, 15.0]);
+        assert_eq!(lerp(&v, 1.5), [2.0, 30.0]);
+        assert_eq!(lerp(&v, 2.0), [3.0, 40.0]);
+        assert_eq!(lerp(&v, 9.0), [3.0, 40.0]);
+        assert!(lerp(&v, f64::NAN)[0].is_nan());
+    }
+}

@@ -1,0 +1,315 @@
+//! The road description, as read from a study file, and its validation.
+//!
+//! TOML form (internally tagged by `kind`; every field but the periodic road's amplitude
+//! and wavelength-or-frequency has a default):
+//!
+//! ```toml
+//! [road]
+//! kind = "iso"
+//! class = "C"                      # "A".."H"; default "C"
+//! # gd_n0_m3 = 3.0e-4              # explicit Gd(n0) [m^3], overrides class
+//! allow_out_of_range = false
+//! cutoff = { temporal_hz = 0.01 }  # or { spatial_cpm = 0.011 }; default: the paper's 0.01 Hz
+//! coherence = "coh3"               # coh1..coh4 or { custom = { a0 = 1.0, b0 = 1.0, b1 = 0.1 } }
+//! mode = "paper"                   # or "psd_preserving"
+//! rear_delay = "exact"             # or "pade"
+//! grid_dx_m = 0.01
+//! ```
+//!
+//! ```toml
+//! [road]
+//! kind = "periodic"
+//! amplitude_m = 0.02
+//! wavelength_m = 10.0              # or frequency_hz = 1.5
+//! phase_deg = 90.0                 # left/right phase difference sigma
+//! road_phase_deg = 0.0             # phase of the road at t = 0
+//! rear = "in_phase"                # or "wheelbase_delay"
+//! ```
+//!
+//! and `kind = "none"` for a flat road.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{RoadError, finite, non_negative, positive};
+use crate::iso8608::{GD_MAX_M3, IsoClass};
+
+/// A road: flat, periodic (22)-(25) or ISO 8608 random (26)-(30).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum RoadSpec {
+    /// A flat road: all heights zero.
+    #[default]
+    None,
+    /// Sinusoidal tracks, eqs (22)-(25).
+    Periodic(PeriodicSpec),
+    /// ISO 8608 random tracks with left/right coherence, eqs (26)-(30).
+    Iso(IsoSpec),
+}
+
+impl RoadSpec {
+    /// The TOML `kind` of this road.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            RoadSpec::None => "none",
+            RoadSpec::Periodic(_) => "periodic",
+            RoadSpec::Iso(_) => "iso",
+        }
+    }
+
+    /// Checks every field; the error names the field and the value.
+    pub fn validate(&self) -> Result<(), RoadError> {
+        match self {
+            RoadSpec::None => Ok(()),
+            RoadSpec::Periodic(p) => p.validate(),
+            RoadSpec::Iso(s) => s.validate(),
+        }
+    }
+}
+
+/// How the rear tyres of a periodic road follow the front ones.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PeriodicRear {
+    /// Rear in phase with the front: the paper's assumption (wavelength >> wheelbase).
+    #[default]
+    InPhase,
+    /// Rear delayed by the wheelbase travel time `td = L / vx`.
+    WheelbaseDelay,
+}
+
+/// Periodic road, eqs (22)-(25):
+/// `zg1 = G0 sin(2 pi f t - sigma + psi0)`, `zg3 = G0 sin(2 pi f t + psi0)`, `f = vx / lambda`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PeriodicSpec {
+    /// Amplitude G0 [m], >= 0. Required.
+    pub amplitude_m: f64,
+    /// Wavelength lambda [m], > 0; the frequency is `vx / lambda`. Give this or
+    /// `frequency_hz`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wavelength_m: Option<f64>,
+    /// Frequency f [Hz], > 0, whatever the speed. Give this or `wavelength_m`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frequency_hz: Option<f64>,
+    /// Left/right phase difference sigma [deg] (left lags right by sigma). Default 0.
+    #[serde(default)]
+    pub phase_deg: f64,
+    /// Road phase psi0 [deg]: the phase of the right track at t = 0 (the paper does not
+    /// give it; studies sweep it). Default 0.
+    #[serde(default)]
+    pub road_phase_deg: f64,
+    /// Rear tyres in phase (default, the paper) or delayed by the wheelbase.
+    #[serde(default)]
+    pub rear: PeriodicRear,
+}
+
+impl PeriodicSpec {
+    /// Checks the fields.
+    pub fn validate(&self) -> Result<(), RoadError> {
+        non_negative("periodic.amplitude_m", self.amplitude_m)?;
+        match (self.wavelength_m, self.frequency_hz) {
+            (Some(l), None) => {
+                positive("periodic.wavelength_m", l)?;
+            }
+            (None, Some(f)) => {
+                positive("periodic.frequency_hz", f)?;
+            }
+            (wavelength_m, frequency_hz) => {
+                return Err(RoadError::PeriodicFrequency {
+                    wavelength_m,
+                    frequency_hz,
+                });
+            }
+        }
+        finite("periodic.phase_deg", self.phase_deg)?;
+        finite("periodic.road_phase_deg", self.road_phase_deg)?;
+        Ok(())
+    }
+
+    /// The temporal frequency at speed `speed_mps` [Hz] (validated spec assumed).
+    pub fn frequency_at(&self, speed_mps: f64) -> f64 {
+        match (self.frequency_hz, self.wavelength_m) {
+            (Some(f), _) => f,
+            (None, Some(l)) => speed_mps / l,
+            (None, None) => 0.0,
+        }
+    }
+}
+
+/// Low-frequency cut-off of the ISO shaping filter.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Cutoff {
+    /// Temporal cut-off f0 [Hz]; the spatial one is `n00 = f0 / vx`. The paper: 0.01 Hz.
+    TemporalHz(f64),
+    /// Spatial cut-off n00 [cycles/m], whatever the speed (0.011 is common in the
+    /// literature).
+    SpatialCpm(f64),
+}
+
+impl Default for Cutoff {
+    /// The paper's temporal f0 = 0.01 Hz (we reproduce the paper).
+    fn default() -> Self {
+        Cutoff::TemporalHz(0.01)
+    }
+}
+
+impl Cutoff {
+    /// The spatial cut-off n00 [cycles/m] at speed `speed_mps` [m/s].
+    pub fn spatial_cpm(&self, speed_mps: f64) -> f64 {
+        match *self {
+            Cutoff::TemporalHz(f0) => f0 / speed_mps,
+            Cutoff::SpatialCpm(n00) => n00,
+        }
+    }
+
+    fn validate(&self) -> Result<(), RoadError> {
+        match *self {
+            Cutoff::TemporalHz(f) => positive("iso.cutoff.temporal_hz", f).map(|_| ()),
+            Cutoff::SpatialCpm(n) => positive("iso.cutoff.spatial_cpm", n).map(|_| ()),
+        }
+    }
+}
+
+/// Coefficients of `G31(s) = (a0 + a1 s + a2 s^2) / (b0 + b1 s + b2 s^2)`, eq (27); s in
+/// rad/s (time domain at the vehicle's speed), so `a1, b1` are in s and `a2, b2` in s^2.
+/// Missing fields default to 0.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct TfCoefficients {
+    /// Numerator constant [-].
+    pub a0: f64,
+    /// Numerator s coefficient [s].
+    pub a1: f64,
+    /// Numerator s^2 coefficient [s^2].
+    pub a2: f64,
+    /// Denominator constant [-].
+    pub b0: f64,
+    /// Denominator s coefficient [s].
+    pub b1: f64,
+    /// Denominator s^2 coefficient [s^2].
+    pub b2: f64,
+}
+
+/// Left/right coherence `|G31(j w)|`, eqs (27), (31)-(34). See [`crate::coherence`] for the
+/// built-in profiles.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum CoherenceSpec {
+    /// Low (0.15) over the whole band.
+    Coh1,
+    /// Low around the roll mode (about 1.4 Hz), high elsewhere (a notch).
+    Coh2,
+    /// High at low frequency, low around the wheel-hop mode (about 12 Hz): a low-pass;
+    /// the most common road. The default.
+    #[default]
+    Coh3,
+    /// High (0.95) everywhere.
+    Coh4,
+    /// User coefficients; validated (stable denominator, `|G31| <= 1` at every frequency).
+    Custom(TfCoefficients),
+}
+
+/// How the right track is made from the left.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CoherenceMode {
+    /// The paper's eq (27): `zg3 = G31 zg1`, so `PSD3 = |G31|^2 PSD1`. The default (we
+    /// reproduce the paper).
+    #[default]
+    Paper,
+    /// `zg3 = G31 zg1 + H zg1'` with `zg1'` an independent track of the same PSD and
+    /// `|G31|^2 + |H|^2 = 1`: both tracks have the ISO PSD and the coherence is `|G31|`.
+    PsdPreserving,
+}
+
+/// How the rear tracks are delayed from the front ones, eq (28)-(30).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum RearDelay {
+    /// The front track evaluated at the distance `s - L` (linear interpolation on the
+    /// road grid): exact to the grid's resolution. The default (more accurate than (29)).
+    #[default]
+    Exact,
+    /// The paper's second-order Pade approximation (29) of `exp(-s td)`, run as a filter.
+    Pade,
+}
+
+/// ISO 8608 random road, eqs (26)-(30).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IsoSpec {
+    /// Road class; its geometric-mean Gd(n0) is used unless `gd_n0_m3` is given.
+    /// Default C.
+    pub class: IsoClass,
+    /// Explicit Gd(n0) [m^3] at n0 = 0.1 cycles/m; overrides `class`. Must lie in
+    /// (0, 524288e-6] (classes A..H) unless `allow_out_of_range`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gd_n0_m3: Option<f64>,
+    /// Accept an explicit Gd(n0) above class H. Default false.
+    pub allow_out_of_range: bool,
+    /// Low-frequency cut-off of the shaping filter. Default: temporal 0.01 Hz (the paper).
+    pub cutoff: Cutoff,
+    /// Left/right coherence. Default coh3.
+    pub coherence: CoherenceSpec,
+    /// Paper (default) or PSD-preserving right track.
+    pub mode: CoherenceMode,
+    /// Exact (default) or Pade rear delay.
+    pub rear_delay: RearDelay,
+    /// Spacing of the road's own distance grid [m], in (0, 1]. Default 0.01 m: the
+    /// linearly interpolated road follows the ISO line within about 5 % up to
+    /// 10 cycles/m (PSD of the interpolant = ISO x sinc^2(n dx)).
+    pub grid_dx_m: f64,
+}
+
+impl Default for IsoSpec {
+    fn default() -> Self {
+        Self {
+            class: IsoClass::C,
+            gd_n0_m3: None,
+            allow_out_of_range: false,
+            cutoff: Cutoff::default(),
+            coherence: CoherenceSpec::default(),
+            mode: CoherenceMode::default(),
+            rear_delay: RearDelay::default(),
+            grid_dx_m: DEFAULT_GRID_DX_M,
+        }
+    }
+}
+
+/// Default road grid step [m].
+pub const DEFAULT_GRID_DX_M: f64 = 0.01;
+
+/// Largest road grid step accepted [m].
+pub const MAX_GRID_DX_M: f64 = 1.0;
+
+impl IsoSpec {
+    /// Gd(n0) in use [m^3]: the explicit value, else the class's geometric mean.
+    pub fn gd_n0(&self) -> f64 {
+        self.gd_n0_m3.unwrap_or_else(|| self.class.gd_n0_m3())
+    }
+
+    /// Checks the fields.
+    pub fn validate(&self) -> Result<(), RoadError> {
+        if let Some(gd) = self.gd_n0_m3 {
+            positive("iso.gd_n0_m3", gd)?;
+            if gd > GD_MAX_M3 && !self.allow_out_of_range {
+                return Err(RoadError::RoughnessOutOfRange {
+                    value: gd,
+                    max: GD_MAX_M3,
+                });
+            }
+        }
+        self.cutoff.validate()?;
+        self.coherence.validate()?;
+        let dx = positive("iso.grid_dx_m", self.grid_dx_m)?;
+        if dx > MAX_GRID_DX_M {
+            return Err(RoadError::InvalidValue {
+                field: "iso.grid_dx_m",
+                value: dx,
+                requirement: "<= 1 m",
+            });
+        }
+        Ok(())
+    }
+}

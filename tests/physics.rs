@@ -1,0 +1,265 @@
+//! Physics checks of the coupled model against analytic results and limits.
+
+use rollsweep_model::dynamics::{Model, ModelOptions, State};
+use rollsweep_model::manoeuvre::{Manoeuvre, ManoeuvreKind};
+use rollsweep_model::*;
+
+fn reference() -> ResolvedCase {
+    Case::default().resolve().expect("reference case resolves")
+}
+
+/// A J-turn with a small handwheel amplitude held to the end: a steady turn.
+fn steady_turn(amplitude_deg: f64, speed_kmh: f64, vehicle: Vehicle, dt_s: f64) -> (ResolvedCase, Vec<Sample>) {
+    let case = Case {
+        vehicle,
+        dt_s,
+        speed_kmh,
+        duration_s: 12.0,
+        manoeuvre: Manoeuvre { amplitude_deg: Some(amplitude_deg), ..Manoeuvre::new(ManoeuvreKind::JTurn) },
+        ..Case::default()
+    };
+    let r = case.resolve().expect("resolves");
+    let mut trace = Vec::new();
+    r.run_flat(&mut trace);
+    (r, trace)
+}
+
+#[test]
+fn no_input_no_motion_and_static_loads() {
+    let r = reference();
+    let mut trace = Vec::new();
+    let case = Case { manoeuvre: Manoeuvre { amplitude_deg: Some(1e-300), ..Manoeuvre::fishhook() }, ..Case::default() };
+    let flat = case.resolve().unwrap();
+    let model = flat.model;
+    let idle = Steer { sign: 0.0, ..r.steer };
+    let run = simulate(&model, &idle, |_| [0.0; 4], &Integration::default(), &mut trace);
+    assert_eq!(run.status, Status::Ok);
+    let v = Vehicle::default();
+    let w = v.total_mass_kg * v.gravity_mps2;
+    let (front, rear) = (v.b_m * w / (2.0 * v.wheelbase_m()), v.a_m * w / (2.0 * v.wheelbase_m()));
+    for s in &trace {
+        assert_eq!(s.state, State { x: s.state.x, ..State::default() }, "only X advances");
+        assert_eq!(s.out.fz, [front, rear, front, rear]);
+        assert!((s.out.fz.iter().sum::<f64>() - w).abs() < 1e-9);
+        assert_eq!(s.rcf.rcf1n, 0.0);
+    }
+    let last = trace.last().unwrap();
+    assert!((last.state.x - 15.0 * 10.0).abs() < 1e-9, "straight at vx");
+}
+
+#[test]
+fn steady_turn_gives_the_static_roll_angle() {
+    // Near-rigid tyres (kt = 1e9 N/m, ks/kt = 2e-5; the step resolves their 800 Hz
+    // wheel hop): the formula phi = ms ay d / (K_roll - ms g d).
+    let rigid = Vehicle { tyre_vertical_stiffness_n_per_m: PerCorner::all(1e9), ..Vehicle::default() };
+    for (v, series, dt) in [(rigid, false, 1e-4), (Vehicle::default(), true, 1e-3)] {
+        let (_, trace) = steady_turn(20.0, 54.0, v, dt);
+        let s = trace.last().unwrap();
+        assert!(s.state.phi_dot.abs() < 1e-6 && (s.state.vy - trace[trace.len() - 100].state.vy).abs() < 1e-6, "steady");
+        let ms_d = v.sprung_mass_kg * v.roll_arm_m;
+        let k_roll: f64 = if series {
+            // Suspension and tyre springs in series at each corner.
+            (0..4)
+                .map(|i| {
+                    let (ks, kt) = (v.suspension_stiffness_n_per_m.0[i], v.tyre_vertical_stiffness_n_per_m.0[i]);
+                    let y = v.corner_geometry(i)[2];
+                    ks * kt / (ks + kt) * y * y
+                })
+                .sum()
+        } else {
+            v.roll_stiffness_nm_per_rad()
+        };
+        let want = ms_d * s.out.ay / (k_roll - ms_d * v.gravity_mps2);
+        assert!(s.out.ay > 1.0, "a real turn: ay = {}", s.out.ay);
+        assert!((s.state.phi / want - 1.0).abs() < 1e-4, "phi {} vs {want} (series tyre: {series})", s.state.phi);
+    }
+}
+
+#[test]
+fn small_steer_matches_the_linear_bicycle_model() {
+    let v = Vehicle::default();
+    for speed_kmh in [36.0, 54.0, 90.0] {
+        let (r, trace) = steady_turn(4.0, speed_kmh, v, 1e-3);
+        let s = trace.last().unwrap();
+        let vx = speed_kmh / 3.6;
+        let l = v.wheelbase_m();
+        let fzs = v.static_loads_n();
+        let cf = 2.0 * r.model.tyre.cornering_stiffness_n_per_rad(fzs[0]);
+        let cr = 2.0 * r.model.tyre.cornering_stiffness_n_per_rad(fzs[1]);
+        // Understeer gradient [rad/(m/s^2)] from the axle loads and cornering stiffness.
+        let k_us = v.total_mass_kg / l * (v.b_m / cf - v.a_m / cr);
+        let delta = s.delta;
+        let yaw_rate = vx * delta / (l + k_us * vx * vx);
+        assert!(k_us > 0.0, "the sedan understeers");
+        assert!((s.state.r / yaw_rate - 1.0).abs() < 2e-3, "{speed_kmh} km/h: r {} vs {yaw_rate}", s.state.r);
+        // Steady state: ay = vx r.
+        assert!((s.out.ay / (vx * s.state.r) - 1.0).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn undamped_free_vibration_conserves_energy() {
+    let v = Vehicle { suspension_damping_ns_per_m: PerCorner::all(0.0), ..Vehicle::default() };
+    let tyre = tyre::preset("A").unwrap().coefficients;
+    let model = Model::new(v, tyre, ModelOptions::default(), 15.0).unwrap();
+    let energy = |x: &State| {
+        let mut e = 0.5 * v.sprung_mass_kg * x.z_dot.powi(2)
+            + 0.5 * v.pitch_inertia_kgm2 * x.theta_dot.powi(2)
+            + 0.5 * v.roll_inertia_kgm2 * x.phi_dot.powi(2)
+            - 0.5 * v.sprung_mass_kg * v.gravity_mps2 * v.roll_arm_m * x.phi.powi(2);
+        for i in 0..4 {
+            let h = v.corner_geometry(i);
+            let zs = h[0] * x.z + h[1] * x.theta + h[2] * x.phi;
+            e += 0.5 * v.unsprung_mass_kg.0[i] * x.zu_dot[i].powi(2)
+                + 0.5 * v.suspension_stiffness_n_per_m.0[i] * (x.zu[i] - zs).powi(2)
+                + 0.5 * v.tyre_vertical_stiffness_n_per_m.0[i] * x.zu[i].powi(2);
+        }
+        e
+    };
+    let mut x = State { z: 0.02, phi: 0.03, theta: -0.01, zu: [0.004, -0.002, 0.0, 0.003], ..State::default() };
+    let e0 = energy(&x);
+    let h = 1e-3;
+    let (no_steer, no_road) = (|_: f64| 0.0, |_: f64| [0.0; 4]);
+    // 60 s: ~80 roll periods and ~700 wheel-hop periods.
+    for k in 0..60_000 {
+        let (k1, _) = model.derivative(&x, 0.0, &[0.0; 4]);
+        x = model.rk4_step(k as f64 * h, &x, &k1, h, &no_steer, &no_road);
+        if k % 1000 == 0 {
+            assert!((energy(&x) / e0 - 1.0).abs() < 1e-4, "t = {} s: {} vs {e0}", k as f64 * h, energy(&x));
+        }
+    }
+    assert!(x.z.abs() > 1e-4, "still oscillating");
+    // With damping the same start decays.
+    let damped = Model::new(Vehicle::default(), tyre, ModelOptions::default(), 15.0).unwrap();
+    let mut y = State { z: 0.02, phi: 0.03, ..State::default() };
+    for k in 0..10_000 {
+        let (k1, _) = damped.derivative(&y, 0.0, &[0.0; 4]);
+        y = damped.rk4_step(k as f64 * h, &y, &k1, h, &no_steer, &no_road);
+    }
+    assert!(energy(&y) < 1e-6 * e0);
+}
+
+#[test]
+fn default_step_is_converged_on_the_reference_case() {
+    let base = reference();
+    let fine = Case { dt_s: Integration::default().dt_s / 10.0, ..Case::default() }.resolve().unwrap();
+    let (a, b) = (base.run_flat(&mut ()).summary, fine.run_flat(&mut ()).summary);
+    let rel = |x: f64, y: f64| (x / y - 1.0).abs();
+    assert!(rel(a.peak_rcf1n, b.peak_rcf1n) < 1e-3, "{} vs {}", a.peak_rcf1n, b.peak_rcf1n);
+    assert!(rel(a.peak_rcf3, b.peak_rcf3) < 1e-3);
+    for i in 0..4 {
+        assert!(rel(a.min_fz_n[i], b.min_fz_n[i]) < 1e-3 && rel(a.max_fy_n[i], b.max_fy_n[i]) < 1e-3);
+    }
+}
+
+#[test]
+fn runs_are_bit_identical() {
+    let r = reference();
+    let (mut t1, mut t2) = (Vec::new(), Vec::new());
+    let (a, b) = (r.run_flat(&mut t1), r.run_flat(&mut t2));
+    assert_eq!(a, b);
+    assert_eq!(t1, t2);
+}
+
+#[test]
+fn right_fishhook_mirrors_the_left_one() {
+    let left = reference();
+    let mut case = Case::default();
+    case.manoeuvre.direction = Direction::Right;
+    let right = case.resolve().unwrap();
+    let (mut tl, mut tr) = (Vec::new(), Vec::new());
+    let (a, b) = (left.run_flat(&mut tl), right.run_flat(&mut tr));
+    assert!((a.summary.peak_rcf1n - b.summary.peak_rcf1n).abs() < 1e-12);
+    // Mirror image up to rounding (sums run in a different order on each side).
+    let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-9 * scale;
+    for (l, r) in tl.iter().zip(&tr) {
+        assert!(close(l.state.phi, -r.state.phi, 1.0));
+        assert!(close(l.out.fz[0], r.out.fz[2], 1e4) && close(l.out.fz[1], r.out.fz[3], 1e4));
+        assert!(close(l.out.fy[3], -r.out.fy[1], 1e4));
+    }
+}
+
+#[test]
+fn left_fishhook_loads_the_right_tyres_first() {
+    let mut trace = Vec::new();
+    reference().run_flat(&mut trace);
+    // During the first (left) steer the body rolls to the right (phi > 0 lifts the left)
+    // and tyres 3, 4 carry more load.
+    let s = trace.iter().find(|s| s.t >= 1.35).unwrap();
+    assert!(s.out.ay > 0.0 && s.state.phi > 0.0 && s.out.fz[2] > s.out.fz[0] && s.out.fz[3] > s.out.fz[1]);
+    // After the counter-steer it is the other way round.
+    let s = trace.iter().find(|s| s.t >= 3.0).unwrap();
+    assert!(s.out.ay < 0.0 && s.state.phi < 0.0 && s.out.fz[0] > s.out.fz[2]);
+}
+
+#[test]
+fn rcf_definitions() {
+    let mut trace = Vec::new();
+    reference().run_flat(&mut trace);
+    let v = Vehicle::default();
+    let r0 = v.gravity_mps2 * (v.track_front_m + v.track_rear_m) / 4.0;
+    for s in trace.iter().step_by(97) {
+        let rcf1 = r0
+            - s.state.phi.abs() * v.roll_arm_m * v.gravity_mps2
+            - s.out.ay.abs() * (v.cg_height_m + s.state.z)
+            - s.out.phi_ddot.abs() * v.roll_inertia_kgm2 / v.sprung_mass_kg;
+        assert!((s.rcf.rcf1 - rcf1).abs() < 1e-12);
+        // RCF1n = x / (2 - x) with x = 1 - RCF1/r0: 0 at rest, 1 at RCF1 = 0.
+        let x = 1.0 - rcf1 / r0;
+        assert!((s.rcf.rcf1n - x / (2.0 - x)).abs() < 1e-12);
+        let f = s.out.fz;
+        assert!((s.rcf.rcf3 - ((f[0] + f[1] - f[2] - f[3]) / f.iter().sum::<f64>()).abs()).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn lift_off_is_recorded_and_can_stop_the_run() {
+    // This model transfers load only through the suspension (roll moment ms ay d, no
+    // roll centre), so the sedan keeps its wheels down; a vehicle with a long roll arm
+    // (an SUV-like d = 0.7 m) lifts both inner wheels.
+    let tall = Vehicle { roll_arm_m: 0.7, cg_height_m: 0.75, ..Vehicle::default() };
+    let case = Case { vehicle: tall, speed_kmh: 72.0, ..Case::default() };
+    let run = case.resolve().unwrap().run_flat(&mut ());
+    let s = &run.summary;
+    assert!(s.two_wheel_lift, "{s:?}");
+    let t = s.t_two_wheel_lift_s.unwrap();
+    // One side's two tyres lifted, the later of them at t.
+    let side_lift = |a: usize, b: usize| match (s.t_lift_off_s[a], s.t_lift_off_s[b]) {
+        (Some(x), Some(y)) => Some(x.max(y)),
+        _ => None,
+    };
+    assert!(side_lift(0, 1) == Some(t) || side_lift(2, 3) == Some(t), "{:?} at {t}", s.t_lift_off_s);
+    let stop = Case { stop_at_two_wheel_lift: true, ..case.clone() }.resolve().unwrap().run_flat(&mut ());
+    assert_eq!(stop.status, Status::StoppedAtLiftOff { t_s: t });
+    // Linear and unilateral contact agree until the first wheel lifts, then differ.
+    let uni = Case { contact: Contact::Unilateral, ..case.clone() }.resolve().unwrap();
+    let (mut tl, mut tu) = (Vec::new(), Vec::new());
+    case.resolve().unwrap().run_flat(&mut tl);
+    uni.run_flat(&mut tu);
+    let first = s.t_lift_off_s.iter().flatten().fold(f64::INFINITY, |a, &b| a.min(b));
+    // (RK4's inner stages of the step that ends at `first` may already see Fz < 0.)
+    let dt = case.dt_s;
+    let before = tl.iter().zip(&tu).take_while(|(a, _)| a.t + dt < first);
+    for (a, b) in before {
+        assert_eq!(a.state, b.state);
+    }
+    assert_ne!(tl.last().unwrap().state, tu.last().unwrap().state);
+}
+
+#[test]
+fn diverged_runs_are_reported_not_panicked() {
+    // Roll stiffness below ms g d: the body falls over, past the model's range.
+    let soft = Vehicle { suspension_stiffness_n_per_m: PerCorner::all(1000.0), ..Vehicle::default() };
+    let run = Case { vehicle: soft, ..Case::default() }.resolve().unwrap().run_flat(&mut ());
+    match run.status {
+        Status::Diverged { t_s, reason } => assert!(t_s > 1.0 && reason.contains("roll angle"), "{reason}"),
+        other => panic!("{other:?}"),
+    }
+    // A non-finite input is caught at once.
+    let r = reference();
+    let run = r.run_on(|t| if t > 3.0 { [f64::NAN; 4] } else { [0.0; 4] }, &mut ());
+    match run.status {
+        Status::Diverged { t_s, reason } => assert!((3.0..3.01).contains(&t_s) && reason.contains("non-finite")),
+        other => panic!("{other:?}"),
+    }
+}
