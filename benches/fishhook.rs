@@ -1,1 +1,32 @@
-fn main(){}
+//! Criterion bench: one 10 s reference fishhook (tyre A, 54 km/h, default step) on a
+//! flat road, from a resolved case (the SIS amplitude is resolved once, outside).
+//! Run: `cargo bench -p rollsweep-model --bench fishhook`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use rollsweep_model::Case;
+use std::hint::black_box;
+
+fn fishhook(c: &mut Criterion) {
+    let case = Case::default().resolve().expect("reference case");
+    c.bench_function("fishhook_10s_no_road", |b| {
+        b.iter(|| black_box(case.run_flat(&mut ())).summary.peak_rcf1n)
+    });
+    let periodic_road = |t: f64| {
+        let w = std::f64::consts::TAU * 15.0 / 13.0;
+        let (l, r) = (0.02 * (w * t - 1.0).sin(), 0.02 * (w * t).sin());
+        [l, l, r, r]
+    };
+    c.bench_function("fishhook_10s_periodic_road", |b| {
+        b.iter(|| {
+            black_box(case.run_on(periodic_road, &mut ()))
+                .summary
+                .peak_rcf1n
+        })
+    });
+    c.bench_function("resolve_reference_case_with_sis", |b| {
+        b.iter(|| black_box(Case::default().resolve()))
+    });
+}
+
+criterion_group!(benches, fishhook);
+criterion_main!(benches);

@@ -1,5 +1,7 @@
 //! Physics checks of the coupled model against analytic results and limits.
 
+#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
+
 use rollsweep_model::dynamics::{Model, ModelOptions, State};
 use rollsweep_model::manoeuvre::{Manoeuvre, ManoeuvreKind};
 use rollsweep_model::*;
@@ -9,13 +11,21 @@ fn reference() -> ResolvedCase {
 }
 
 /// A J-turn with a small handwheel amplitude held to the end: a steady turn.
-fn steady_turn(amplitude_deg: f64, speed_kmh: f64, vehicle: Vehicle, dt_s: f64) -> (ResolvedCase, Vec<Sample>) {
+fn steady_turn(
+    amplitude_deg: f64,
+    speed_kmh: f64,
+    vehicle: Vehicle,
+    dt_s: f64,
+) -> (ResolvedCase, Vec<Sample>) {
     let case = Case {
         vehicle,
         dt_s,
         speed_kmh,
         duration_s: 12.0,
-        manoeuvre: Manoeuvre { amplitude_deg: Some(amplitude_deg), ..Manoeuvre::new(ManoeuvreKind::JTurn) },
+        manoeuvre: Manoeuvre {
+            amplitude_deg: Some(amplitude_deg),
+            ..Manoeuvre::new(ManoeuvreKind::JTurn)
+        },
         ..Case::default()
     };
     let r = case.resolve().expect("resolves");
@@ -28,17 +38,42 @@ fn steady_turn(amplitude_deg: f64, speed_kmh: f64, vehicle: Vehicle, dt_s: f64) 
 fn no_input_no_motion_and_static_loads() {
     let r = reference();
     let mut trace = Vec::new();
-    let case = Case { manoeuvre: Manoeuvre { amplitude_deg: Some(1e-300), ..Manoeuvre::fishhook() }, ..Case::default() };
+    let case = Case {
+        manoeuvre: Manoeuvre {
+            amplitude_deg: Some(1e-300),
+            ..Manoeuvre::fishhook()
+        },
+        ..Case::default()
+    };
     let flat = case.resolve().unwrap();
     let model = flat.model;
-    let idle = Steer { sign: 0.0, ..r.steer };
-    let run = simulate(&model, &idle, |_| [0.0; 4], &Integration::default(), &mut trace);
+    let idle = Steer {
+        sign: 0.0,
+        ..r.steer
+    };
+    let run = simulate(
+        &model,
+        &idle,
+        |_| [0.0; 4],
+        &Integration::default(),
+        &mut trace,
+    );
     assert_eq!(run.status, Status::Ok);
     let v = Vehicle::default();
     let w = v.total_mass_kg * v.gravity_mps2;
-    let (front, rear) = (v.b_m * w / (2.0 * v.wheelbase_m()), v.a_m * w / (2.0 * v.wheelbase_m()));
+    let (front, rear) = (
+        v.b_m * w / (2.0 * v.wheelbase_m()),
+        v.a_m * w / (2.0 * v.wheelbase_m()),
+    );
     for s in &trace {
-        assert_eq!(s.state, State { x: s.state.x, ..State::default() }, "only X advances");
+        assert_eq!(
+            s.state,
+            State {
+                x: s.state.x,
+                ..State::default()
+            },
+            "only X advances"
+        );
         assert_eq!(s.out.fz, [front, rear, front, rear]);
         assert!((s.out.fz.iter().sum::<f64>() - w).abs() < 1e-9);
         assert_eq!(s.rcf.rcf1n, 0.0);
@@ -51,17 +86,27 @@ fn no_input_no_motion_and_static_loads() {
 fn steady_turn_gives_the_static_roll_angle() {
     // Near-rigid tyres (kt = 1e9 N/m, ks/kt = 2e-5; the step resolves their 800 Hz
     // wheel hop): the formula phi = ms ay d / (K_roll - ms g d).
-    let rigid = Vehicle { tyre_vertical_stiffness_n_per_m: PerCorner::all(1e9), ..Vehicle::default() };
+    let rigid = Vehicle {
+        tyre_vertical_stiffness_n_per_m: PerCorner::all(1e9),
+        ..Vehicle::default()
+    };
     for (v, series, dt) in [(rigid, false, 1e-4), (Vehicle::default(), true, 1e-3)] {
         let (_, trace) = steady_turn(20.0, 54.0, v, dt);
         let s = trace.last().unwrap();
-        assert!(s.state.phi_dot.abs() < 1e-6 && (s.state.vy - trace[trace.len() - 100].state.vy).abs() < 1e-6, "steady");
+        assert!(
+            s.state.phi_dot.abs() < 1e-6
+                && (s.state.vy - trace[trace.len() - 100].state.vy).abs() < 1e-6,
+            "steady"
+        );
         let ms_d = v.sprung_mass_kg * v.roll_arm_m;
         let k_roll: f64 = if series {
             // Suspension and tyre springs in series at each corner.
             (0..4)
                 .map(|i| {
-                    let (ks, kt) = (v.suspension_stiffness_n_per_m.0[i], v.tyre_vertical_stiffness_n_per_m.0[i]);
+                    let (ks, kt) = (
+                        v.suspension_stiffness_n_per_m.0[i],
+                        v.tyre_vertical_stiffness_n_per_m.0[i],
+                    );
                     let y = v.corner_geometry(i)[2];
                     ks * kt / (ks + kt) * y * y
                 })
@@ -71,7 +116,11 @@ fn steady_turn_gives_the_static_roll_angle() {
         };
         let want = ms_d * s.out.ay / (k_roll - ms_d * v.gravity_mps2);
         assert!(s.out.ay > 1.0, "a real turn: ay = {}", s.out.ay);
-        assert!((s.state.phi / want - 1.0).abs() < 1e-4, "phi {} vs {want} (series tyre: {series})", s.state.phi);
+        assert!(
+            (s.state.phi / want - 1.0).abs() < 1e-4,
+            "phi {} vs {want} (series tyre: {series})",
+            s.state.phi
+        );
     }
 }
 
@@ -91,7 +140,11 @@ fn small_steer_matches_the_linear_bicycle_model() {
         let delta = s.delta;
         let yaw_rate = vx * delta / (l + k_us * vx * vx);
         assert!(k_us > 0.0, "the sedan understeers");
-        assert!((s.state.r / yaw_rate - 1.0).abs() < 2e-3, "{speed_kmh} km/h: r {} vs {yaw_rate}", s.state.r);
+        assert!(
+            (s.state.r / yaw_rate - 1.0).abs() < 2e-3,
+            "{speed_kmh} km/h: r {} vs {yaw_rate}",
+            s.state.r
+        );
         // Steady state: ay = vx r.
         assert!((s.out.ay / (vx * s.state.r) - 1.0).abs() < 1e-6);
     }
@@ -99,7 +152,10 @@ fn small_steer_matches_the_linear_bicycle_model() {
 
 #[test]
 fn undamped_free_vibration_conserves_energy() {
-    let v = Vehicle { suspension_damping_ns_per_m: PerCorner::all(0.0), ..Vehicle::default() };
+    let v = Vehicle {
+        suspension_damping_ns_per_m: PerCorner::all(0.0),
+        ..Vehicle::default()
+    };
     let tyre = tyre::preset("A").unwrap().coefficients;
     let model = Model::new(v, tyre, ModelOptions::default(), 15.0).unwrap();
     let energy = |x: &State| {
@@ -116,7 +172,13 @@ fn undamped_free_vibration_conserves_energy() {
         }
         e
     };
-    let mut x = State { z: 0.02, phi: 0.03, theta: -0.01, zu: [0.004, -0.002, 0.0, 0.003], ..State::default() };
+    let mut x = State {
+        z: 0.02,
+        phi: 0.03,
+        theta: -0.01,
+        zu: [0.004, -0.002, 0.0, 0.003],
+        ..State::default()
+    };
     let e0 = energy(&x);
     let h = 1e-3;
     let (no_steer, no_road) = (|_: f64| 0.0, |_: f64| [0.0; 4]);
@@ -125,13 +187,22 @@ fn undamped_free_vibration_conserves_energy() {
         let (k1, _) = model.derivative(&x, 0.0, &[0.0; 4]);
         x = model.rk4_step(k as f64 * h, &x, &k1, h, &no_steer, &no_road);
         if k % 1000 == 0 {
-            assert!((energy(&x) / e0 - 1.0).abs() < 1e-4, "t = {} s: {} vs {e0}", k as f64 * h, energy(&x));
+            assert!(
+                (energy(&x) / e0 - 1.0).abs() < 1e-4,
+                "t = {} s: {} vs {e0}",
+                k as f64 * h,
+                energy(&x)
+            );
         }
     }
     assert!(x.z.abs() > 1e-4, "still oscillating");
     // With damping the same start decays.
     let damped = Model::new(Vehicle::default(), tyre, ModelOptions::default(), 15.0).unwrap();
-    let mut y = State { z: 0.02, phi: 0.03, ..State::default() };
+    let mut y = State {
+        z: 0.02,
+        phi: 0.03,
+        ..State::default()
+    };
     for k in 0..10_000 {
         let (k1, _) = damped.derivative(&y, 0.0, &[0.0; 4]);
         y = damped.rk4_step(k as f64 * h, &y, &k1, h, &no_steer, &no_road);
@@ -142,13 +213,28 @@ fn undamped_free_vibration_conserves_energy() {
 #[test]
 fn default_step_is_converged_on_the_reference_case() {
     let base = reference();
-    let fine = Case { dt_s: Integration::default().dt_s / 10.0, ..Case::default() }.resolve().unwrap();
-    let (a, b) = (base.run_flat(&mut ()).summary, fine.run_flat(&mut ()).summary);
+    let fine = Case {
+        dt_s: Integration::default().dt_s / 10.0,
+        ..Case::default()
+    }
+    .resolve()
+    .unwrap();
+    let (a, b) = (
+        base.run_flat(&mut ()).summary,
+        fine.run_flat(&mut ()).summary,
+    );
     let rel = |x: f64, y: f64| (x / y - 1.0).abs();
-    assert!(rel(a.peak_rcf1n, b.peak_rcf1n) < 1e-3, "{} vs {}", a.peak_rcf1n, b.peak_rcf1n);
+    assert!(
+        rel(a.peak_rcf1n, b.peak_rcf1n) < 1e-3,
+        "{} vs {}",
+        a.peak_rcf1n,
+        b.peak_rcf1n
+    );
     assert!(rel(a.peak_rcf3, b.peak_rcf3) < 1e-3);
     for i in 0..4 {
-        assert!(rel(a.min_fz_n[i], b.min_fz_n[i]) < 1e-3 && rel(a.max_fy_n[i], b.max_fy_n[i]) < 1e-3);
+        assert!(
+            rel(a.min_fz_n[i], b.min_fz_n[i]) < 1e-3 && rel(a.max_fy_n[i], b.max_fy_n[i]) < 1e-3
+        );
     }
 }
 
@@ -186,7 +272,12 @@ fn left_fishhook_loads_the_right_tyres_first() {
     // During the first (left) steer the body rolls to the right (phi > 0 lifts the left)
     // and tyres 3, 4 carry more load.
     let s = trace.iter().find(|s| s.t >= 1.35).unwrap();
-    assert!(s.out.ay > 0.0 && s.state.phi > 0.0 && s.out.fz[2] > s.out.fz[0] && s.out.fz[3] > s.out.fz[1]);
+    assert!(
+        s.out.ay > 0.0
+            && s.state.phi > 0.0
+            && s.out.fz[2] > s.out.fz[0]
+            && s.out.fz[3] > s.out.fz[1]
+    );
     // After the counter-steer it is the other way round.
     let s = trace.iter().find(|s| s.t >= 3.0).unwrap();
     assert!(s.out.ay < 0.0 && s.state.phi < 0.0 && s.out.fz[0] > s.out.fz[2]);
@@ -208,7 +299,10 @@ fn rcf_definitions() {
         let x = 1.0 - rcf1 / r0;
         assert!((s.rcf.rcf1n - x / (2.0 - x)).abs() < 1e-12);
         let f = s.out.fz;
-        assert!((s.rcf.rcf3 - ((f[0] + f[1] - f[2] - f[3]) / f.iter().sum::<f64>()).abs()).abs() < 1e-12);
+        assert!(
+            (s.rcf.rcf3 - ((f[0] + f[1] - f[2] - f[3]) / f.iter().sum::<f64>()).abs()).abs()
+                < 1e-12
+        );
     }
 }
 
@@ -217,8 +311,16 @@ fn lift_off_is_recorded_and_can_stop_the_run() {
     // This model transfers load only through the suspension (roll moment ms ay d, no
     // roll centre), so the sedan keeps its wheels down; a vehicle with a long roll arm
     // (an SUV-like d = 0.7 m) lifts both inner wheels.
-    let tall = Vehicle { roll_arm_m: 0.7, cg_height_m: 0.75, ..Vehicle::default() };
-    let case = Case { vehicle: tall, speed_kmh: 72.0, ..Case::default() };
+    let tall = Vehicle {
+        roll_arm_m: 0.7,
+        cg_height_m: 0.75,
+        ..Vehicle::default()
+    };
+    let case = Case {
+        vehicle: tall,
+        speed_kmh: 72.0,
+        ..Case::default()
+    };
     let run = case.resolve().unwrap().run_flat(&mut ());
     let s = &run.summary;
     assert!(s.two_wheel_lift, "{s:?}");
@@ -228,15 +330,34 @@ fn lift_off_is_recorded_and_can_stop_the_run() {
         (Some(x), Some(y)) => Some(x.max(y)),
         _ => None,
     };
-    assert!(side_lift(0, 1) == Some(t) || side_lift(2, 3) == Some(t), "{:?} at {t}", s.t_lift_off_s);
-    let stop = Case { stop_at_two_wheel_lift: true, ..case.clone() }.resolve().unwrap().run_flat(&mut ());
+    assert!(
+        side_lift(0, 1) == Some(t) || side_lift(2, 3) == Some(t),
+        "{:?} at {t}",
+        s.t_lift_off_s
+    );
+    let stop = Case {
+        stop_at_two_wheel_lift: true,
+        ..case.clone()
+    }
+    .resolve()
+    .unwrap()
+    .run_flat(&mut ());
     assert_eq!(stop.status, Status::StoppedAtLiftOff { t_s: t });
     // Linear and unilateral contact agree until the first wheel lifts, then differ.
-    let uni = Case { contact: Contact::Unilateral, ..case.clone() }.resolve().unwrap();
+    let uni = Case {
+        contact: Contact::Unilateral,
+        ..case.clone()
+    }
+    .resolve()
+    .unwrap();
     let (mut tl, mut tu) = (Vec::new(), Vec::new());
     case.resolve().unwrap().run_flat(&mut tl);
     uni.run_flat(&mut tu);
-    let first = s.t_lift_off_s.iter().flatten().fold(f64::INFINITY, |a, &b| a.min(b));
+    let first = s
+        .t_lift_off_s
+        .iter()
+        .flatten()
+        .fold(f64::INFINITY, |a, &b| a.min(b));
     // (RK4's inner stages of the step that ends at `first` may already see Fz < 0.)
     let dt = case.dt_s;
     let before = tl.iter().zip(&tu).take_while(|(a, _)| a.t + dt < first);
@@ -249,17 +370,30 @@ fn lift_off_is_recorded_and_can_stop_the_run() {
 #[test]
 fn diverged_runs_are_reported_not_panicked() {
     // Roll stiffness below ms g d: the body falls over, past the model's range.
-    let soft = Vehicle { suspension_stiffness_n_per_m: PerCorner::all(1000.0), ..Vehicle::default() };
-    let run = Case { vehicle: soft, ..Case::default() }.resolve().unwrap().run_flat(&mut ());
+    let soft = Vehicle {
+        suspension_stiffness_n_per_m: PerCorner::all(1000.0),
+        ..Vehicle::default()
+    };
+    let run = Case {
+        vehicle: soft,
+        ..Case::default()
+    }
+    .resolve()
+    .unwrap()
+    .run_flat(&mut ());
     match run.status {
-        Status::Diverged { t_s, reason } => assert!(t_s > 1.0 && reason.contains("roll angle"), "{reason}"),
+        Status::Diverged { t_s, reason } => {
+            assert!(t_s > 1.0 && reason.contains("roll angle"), "{reason}")
+        }
         other => panic!("{other:?}"),
     }
     // A non-finite input is caught at once.
     let r = reference();
     let run = r.run_on(|t| if t > 3.0 { [f64::NAN; 4] } else { [0.0; 4] }, &mut ());
     match run.status {
-        Status::Diverged { t_s, reason } => assert!((3.0..3.01).contains(&t_s) && reason.contains("non-finite")),
+        Status::Diverged { t_s, reason } => {
+            assert!((3.0..3.01).contains(&t_s) && reason.contains("non-finite"))
+        }
         other => panic!("{other:?}"),
     }
 }

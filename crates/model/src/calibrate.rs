@@ -9,10 +9,10 @@
 //! stiffness, so the peak slip angle stays 8 deg) scaled by the factor found here, by
 //! bisection, that makes the reference case's peak RCF1n equal 0.7227.
 
+use crate::ModelError;
 use crate::case::{Case, TyreSpec};
 use crate::tyre::{self, ShapeChoice, Table2Target, TyrePreset, fit_table2};
 use crate::vehicle::Vehicle;
-use crate::ModelError;
 
 /// Table 6, "without road": the reference case's peak RCF1n.
 pub const TABLE6_REFERENCE_PEAK_RCF1N: f64 = 0.7227;
@@ -32,7 +32,11 @@ pub struct GripCalibration {
 
 /// Peak RCF1n of `case` with the tyre replaced by "A-table2" times `scale`.
 fn peak_with_grip(case: &Case, scale: f64) -> Result<f64, ModelError> {
-    let c = Case { tyre: TyreSpec::Preset("A-table2".into()), tyre_grip_scale: scale, ..case.clone() };
+    let c = Case {
+        tyre: TyreSpec::Preset("A-table2".into()),
+        tyre_grip_scale: scale,
+        ..case.clone()
+    };
     Ok(c.resolve()?.run_flat(&mut ()).summary.peak_rcf1n)
 }
 
@@ -46,7 +50,9 @@ pub fn calibrate_grip(case: &Case, target: f64) -> Result<GripCalibration, Model
         return Err(ModelError::Invalid {
             key: "calibration target".into(),
             value: format!("{target}"),
-            reason: format!("not bracketed by grip scales 1 and 2 (peak RCF1n {at_one:.4} .. {at_two:.4})"),
+            reason: format!(
+                "not bracketed by grip scales 1 and 2 (peak RCF1n {at_one:.4} .. {at_two:.4})"
+            ),
         });
     }
     while hi - lo > 1e-7 {
@@ -71,17 +77,26 @@ pub fn calibrate_grip(case: &Case, target: f64) -> Result<GripCalibration, Model
 pub fn build_presets(grip_scale_a: f64) -> Vec<TyrePreset> {
     let reference_load_n = Vehicle::default().static_loads_n()[0];
     let shape = ShapeChoice::PASSENGER_CAR;
-    let a = Table2Target { peak_slip_deg: 8.0, peak_mu: 0.9064, reference_load_n };
-    let b = Table2Target { peak_slip_deg: 12.0, peak_mu: 0.6564, reference_load_n };
-    let scale = (grip_scale_a * 1e6).round() / 1e6;
-    let make = |name: &str, description: String, target: Table2Target, grip_scale: f64| TyrePreset {
-        name: name.into(),
-        description,
-        target,
-        shape,
-        grip_scale,
-        coefficients: fit_table2(&target, &shape).with_grip_scaled(grip_scale),
+    let a = Table2Target {
+        peak_slip_deg: 8.0,
+        peak_mu: 0.9064,
+        reference_load_n,
     };
+    let b = Table2Target {
+        peak_slip_deg: 12.0,
+        peak_mu: 0.6564,
+        reference_load_n,
+    };
+    let scale = (grip_scale_a * 1e6).round() / 1e6;
+    let make =
+        |name: &str, description: String, target: Table2Target, grip_scale: f64| TyrePreset {
+            name: name.into(),
+            description,
+            target,
+            shape,
+            grip_scale,
+            coefficients: fit_table2(&target, &shape).with_grip_scaled(grip_scale),
+        };
     vec![
         make(
             "A",
@@ -92,8 +107,18 @@ pub fn build_presets(grip_scale_a: f64) -> Vec<TyrePreset> {
             a,
             scale,
         ),
-        make("A-table2", "Tyre A exactly as Table 2: peak coefficient 0.9064 at 8 deg".into(), a, 1.0),
-        make("B", "Tyre B exactly as Table 2: peak coefficient 0.6564 at 12 deg (low adhesion)".into(), b, 1.0),
+        make(
+            "A-table2",
+            "Tyre A exactly as Table 2: peak coefficient 0.9064 at 8 deg".into(),
+            a,
+            1.0,
+        ),
+        make(
+            "B",
+            "Tyre B exactly as Table 2: peak coefficient 0.6564 at 12 deg (low adhesion)".into(),
+            b,
+            1.0,
+        ),
     ]
 }
 
@@ -113,5 +138,8 @@ pub fn presets_toml(presets: &[TyrePreset]) -> String {
 
 /// The shipped tyre A grip scale.
 pub fn shipped_grip_scale() -> f64 {
-    tyre::presets().iter().find(|p| p.name == "A").map_or(f64::NAN, |p| p.grip_scale)
+    tyre::presets()
+        .iter()
+        .find(|p| p.name == "A")
+        .map_or(f64::NAN, |p| p.grip_scale)
 }

@@ -2,12 +2,12 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::ModelError;
 use crate::dynamics::{Contact, Model, ModelOptions, RollEquation, SlipAngle};
 use crate::manoeuvre::{Manoeuvre, ManoeuvreKind, Steer};
 use crate::simulate::{Integration, Recorder, Run, simulate, sis_road_wheel_deg};
 use crate::tyre::{MagicFormula, preset};
 use crate::vehicle::Vehicle;
-use crate::ModelError;
 
 /// The tyre on all four corners: a preset name or explicit coefficients.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -123,18 +123,30 @@ pub struct ResolvedCase {
 impl Case {
     /// Model options of this case.
     pub fn options(&self) -> ModelOptions {
-        ModelOptions { contact: self.contact, roll_equation: self.roll_equation, slip_angle: self.slip_angle }
+        ModelOptions {
+            contact: self.contact,
+            roll_equation: self.roll_equation,
+            slip_angle: self.slip_angle,
+        }
     }
 
     /// Integration settings of this case.
     pub fn integration(&self) -> Integration {
-        Integration { dt_s: self.dt_s, duration_s: self.duration_s, stop_at_two_wheel_lift: self.stop_at_two_wheel_lift }
+        Integration {
+            dt_s: self.dt_s,
+            duration_s: self.duration_s,
+            stop_at_two_wheel_lift: self.stop_at_two_wheel_lift,
+        }
     }
 
     /// The tyre coefficients in force (preset times grip scale).
     pub fn tyre_coefficients(&self) -> Result<(String, MagicFormula), ModelError> {
         if !(self.tyre_grip_scale.is_finite() && self.tyre_grip_scale > 0.0) {
-            return Err(ModelError::invalid("tyre_grip_scale", self.tyre_grip_scale, "must be > 0"));
+            return Err(ModelError::invalid(
+                "tyre_grip_scale",
+                self.tyre_grip_scale,
+                "must be > 0",
+            ));
         }
         let (name, mf) = self.tyre.resolve()?;
         Ok((name, mf.with_grip_scaled(self.tyre_grip_scale)))
@@ -144,7 +156,11 @@ impl Case {
     /// the amplitude is not given).
     pub fn resolve(&self) -> Result<ResolvedCase, ModelError> {
         if !(self.speed_kmh.is_finite() && self.speed_kmh > 0.0) {
-            return Err(ModelError::invalid("speed_kmh", self.speed_kmh, "must be > 0"));
+            return Err(ModelError::invalid(
+                "speed_kmh",
+                self.speed_kmh,
+                "must be > 0",
+            ));
         }
         let integration = self.integration();
         integration.validate()?;
@@ -157,7 +173,12 @@ impl Case {
             (_, Some(a)) => (a, AmplitudeSource::Given),
             (_, None) => {
                 let sis_model = model.at_speed(m.sis.speed_kmh / 3.6)?;
-                let rw = sis_road_wheel_deg(&sis_model, m.sis.ay_g, m.sis.rate_dps / m.steering_ratio, self.dt_s)?;
+                let rw = sis_road_wheel_deg(
+                    &sis_model,
+                    m.sis.ay_g,
+                    m.sis.rate_dps / m.steering_ratio,
+                    self.dt_s,
+                )?;
                 let hw = rw * m.steering_ratio;
                 let multiplier = m.sis_multiplier();
                 (
@@ -172,7 +193,14 @@ impl Case {
                 )
             }
         };
-        Ok(ResolvedCase { model, tyre_name, steer: m.resolve(amplitude_deg), amplitude_deg, amplitude_source, integration })
+        Ok(ResolvedCase {
+            model,
+            tyre_name,
+            steer: m.resolve(amplitude_deg),
+            amplitude_deg,
+            amplitude_source,
+            integration,
+        })
     }
 }
 

@@ -3,9 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::ModelError;
 use crate::tyre::MagicFormula;
 use crate::vehicle::{LF, LR, RF, RR, Vehicle, is_front};
-use crate::ModelError;
 
 /// Tyre/road vertical contact (MODEL.md section 4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -95,8 +95,25 @@ impl State {
         let [u0, u1, u2, u3] = self.zu;
         let [w0, w1, w2, w3] = self.zu_dot;
         [
-            self.vy, self.r, self.psi, self.x, self.y, self.z, self.z_dot, self.theta, self.theta_dot, self.phi,
-            self.phi_dot, u0, u1, u2, u3, w0, w1, w2, w3,
+            self.vy,
+            self.r,
+            self.psi,
+            self.x,
+            self.y,
+            self.z,
+            self.z_dot,
+            self.theta,
+            self.theta_dot,
+            self.phi,
+            self.phi_dot,
+            u0,
+            u1,
+            u2,
+            u3,
+            w0,
+            w1,
+            w2,
+            w3,
         ]
     }
 
@@ -169,11 +186,20 @@ pub struct Model {
 
 impl Model {
     /// Builds the model; validates the vehicle, the tyre and the speed.
-    pub fn new(vehicle: Vehicle, tyre: MagicFormula, options: ModelOptions, speed_mps: f64) -> Result<Self, ModelError> {
+    pub fn new(
+        vehicle: Vehicle,
+        tyre: MagicFormula,
+        options: ModelOptions,
+        speed_mps: f64,
+    ) -> Result<Self, ModelError> {
         vehicle.validate()?;
         tyre.validate("tyre")?;
         if !(speed_mps.is_finite() && speed_mps > 0.0) {
-            return Err(ModelError::invalid("speed_kmh", speed_mps * 3.6, "must be > 0"));
+            return Err(ModelError::invalid(
+                "speed_kmh",
+                speed_mps * 3.6,
+                "must be > 0",
+            ));
         }
         Ok(Self {
             vehicle,
@@ -236,7 +262,8 @@ impl Model {
             fs[i] = cs[i] * (x.zu_dot[i] - zs_dot) + ks[i] * (x.zu[i] - zs);
         }
         let z_ddot = (fs[LF] + fs[LR] + fs[RF] + fs[RR]) / v.sprung_mass_kg;
-        let theta_ddot = ((fs[LR] + fs[RR]) * v.b_m - (fs[LF] + fs[RF]) * v.a_m) / v.pitch_inertia_kgm2;
+        let theta_ddot =
+            ((fs[LR] + fs[RR]) * v.b_m - (fs[LF] + fs[RF]) * v.a_m) / v.pitch_inertia_kgm2;
         let g = v.gravity_mps2;
         let roll_moment = match self.options.roll_equation {
             RollEquation::SmallAngle => self.ms_d * (ay + g * x.phi),
@@ -274,14 +301,32 @@ impl Model {
             zu: x.zu_dot,
             zu_dot: zu_ddot,
         };
-        (rate, Outputs { ay, alpha_front, alpha_rear, fz, fy, phi_ddot })
+        (
+            rate,
+            Outputs {
+                ay,
+                alpha_front,
+                alpha_rear,
+                fz,
+                fy,
+                phi_ddot,
+            },
+        )
     }
 
     /// One classical RK4 step of size `h` from `(t, x)`, given the derivative `k1`
     /// already evaluated there. `steer(t)` is the road-wheel angle [rad], `road(t)` the
     /// four road heights [m].
     #[inline]
-    pub fn rk4_step<S, R>(&self, t: f64, x: &State, k1: &State, h: f64, steer: &S, road: &R) -> State
+    pub fn rk4_step<S, R>(
+        &self,
+        t: f64,
+        x: &State,
+        k1: &State,
+        h: f64,
+        steer: &S,
+        road: &R,
+    ) -> State
     where
         S: Fn(f64) -> f64,
         R: Fn(f64) -> [f64; 4],
@@ -292,8 +337,16 @@ impl Model {
         let (k3, _) = self.derivative(&x.add_scaled(&k2, 0.5 * h), dm, &zm);
         let te = t + h;
         let (k4, _) = self.derivative(&x.add_scaled(&k3, h), steer(te), &road(te));
-        let (a, b1, b2, b3, b4) = (x.to_array(), k1.to_array(), k2.to_array(), k3.to_array(), k4.to_array());
-        State::from_array(&std::array::from_fn(|i| a[i] + h / 6.0 * (b1[i] + 2.0 * (b2[i] + b3[i]) + b4[i])))
+        let (a, b1, b2, b3, b4) = (
+            x.to_array(),
+            k1.to_array(),
+            k2.to_array(),
+            k3.to_array(),
+            k4.to_array(),
+        );
+        State::from_array(&std::array::from_fn(|i| {
+            a[i] + h / 6.0 * (b1[i] + 2.0 * (b2[i] + b3[i]) + b4[i])
+        }))
     }
 }
 
@@ -324,6 +377,11 @@ impl Rcf {
         let rcf2 = (4.0 * v.cg_height_m * out.ay / ((v.track_front_m + v.track_rear_m) * g)).abs();
         let f = &out.fz;
         let rcf3 = ((f[LF] + f[LR] - f[RF] - f[RR]) / (f[LF] + f[LR] + f[RF] + f[RR])).abs();
-        Self { rcf1, rcf1n, rcf2, rcf3 }
+        Self {
+            rcf1,
+            rcf1n,
+            rcf2,
+            rcf3,
+        }
     }
 }

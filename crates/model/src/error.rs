@@ -24,7 +24,9 @@ pub enum ModelError {
         known: String,
     },
     /// The SIS test never reached the lateral acceleration of the NHTSA rule.
-    #[error("the slowly increasing steer test at {speed_kmh} km/h never reached {ay_g} g; give manoeuvre.amplitude_deg")]
+    #[error(
+        "the slowly increasing steer test at {speed_kmh} km/h never reached {ay_g} g; give manoeuvre.amplitude_deg"
+    )]
     SisUnreached {
         /// Target [g].
         ay_g: f64,
@@ -36,6 +38,10 @@ pub enum ModelError {
 impl ModelError {
     /// An `Invalid` error for a numeric value.
     pub fn invalid(key: &str, value: f64, reason: &str) -> Self {
-        Self::Invalid { key: key.into(), value: format!("{value}"), reason: reason.into() }
+        Self::Invalid {
+            key: key.into(),
+            value: format!("{value}"),
+            reason: reason.into(),
+        }
     }
 }

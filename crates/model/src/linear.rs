@@ -64,7 +64,10 @@ impl Matrices {
             }
             k
         };
-        let mut k = assemble(&v.suspension_stiffness_n_per_m.0, &v.tyre_vertical_stiffness_n_per_m.0);
+        let mut k = assemble(
+            &v.suspension_stiffness_n_per_m.0,
+            &v.tyre_vertical_stiffness_n_per_m.0,
+        );
         if gravity == GravityStiffness::Included {
             k[(2, 2)] -= v.sprung_mass_kg * v.gravity_mps2 * v.roll_arm_m;
         }
@@ -140,14 +143,20 @@ pub fn response(mats: &Matrices, v: &Vehicle, input: Input, f_hz: f64) -> [Compl
         Input::Road { phase_deg } => {
             let left = Complex::from_polar(1.0, -phase_deg.to_radians());
             let kt = &v.tyre_vertical_stiffness_n_per_m.0;
-            for (i, zg) in [left, left, Complex::new(1.0, 0.0), Complex::new(1.0, 0.0)].into_iter().enumerate() {
+            for (i, zg) in [left, left, Complex::new(1.0, 0.0), Complex::new(1.0, 0.0)]
+                .into_iter()
+                .enumerate()
+            {
                 f[3 + i] = zg * kt[i];
             }
         }
     }
     // K - w^2 M + jwC is non-singular for w > 0 with any damping; at an undamped
     // resonance the caller gets infinities, which is the truth.
-    let q = a.lu().solve(&f).unwrap_or_else(|| SVector::from_element(Complex::new(f64::INFINITY, 0.0)));
+    let q = a
+        .lu()
+        .solve(&f)
+        .unwrap_or_else(|| SVector::from_element(Complex::new(f64::INFINITY, 0.0)));
     std::array::from_fn(|i| q[i])
 }
 
@@ -174,19 +183,31 @@ pub struct FrequencyResponse {
 
 /// Frequency responses of roll and wheel bounce to `input`, `points` log-spaced
 /// frequencies over [f_min, f_max] Hz.
-pub fn frequency_responses(v: &Vehicle, input: Input, f_min: f64, f_max: f64, points: usize) -> Vec<FrequencyResponse> {
+pub fn frequency_responses(
+    v: &Vehicle,
+    input: Input,
+    f_min: f64,
+    f_max: f64,
+    points: usize,
+) -> Vec<FrequencyResponse> {
     let mats = Matrices::new(v, GravityStiffness::Included);
     let freqs: Vec<f64> = (0..points)
         .map(|i| f_min * (f_max / f_min).powf(i as f64 / (points.max(2) - 1) as f64))
         .collect();
-    let q: Vec<[Complex<f64>; 7]> = freqs.iter().map(|&f| response(&mats, v, input, f)).collect();
+    let q: Vec<[Complex<f64>; 7]> = freqs
+        .iter()
+        .map(|&f| response(&mats, v, input, f))
+        .collect();
     [(Output::Roll, 2), (Output::WheelBounce, 3)]
         .into_iter()
         .map(|(output, dof)| {
             let magnitude: Vec<f64> = q.iter().map(|x| x[dof].norm()).collect();
             let phase_deg = q.iter().map(|x| x[dof].arg().to_degrees()).collect();
-            let (ipk, &peak_magnitude) =
-                magnitude.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).unwrap_or((0, &0.0));
+            let (ipk, &peak_magnitude) = magnitude
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(b.1))
+                .unwrap_or((0, &0.0));
             let resonances_hz = (1..magnitude.len().saturating_sub(1))
                 .filter(|&i| magnitude[i] > magnitude[i - 1] && magnitude[i] >= magnitude[i + 1])
                 .map(|i| freqs[i])
@@ -212,12 +233,20 @@ mod tests {
     #[test]
     fn wheel_hop_frequency_is_sqrt_ks_plus_kt_over_mu() {
         let v = Vehicle::default();
-        let want = ((20_000.0_f64 + 200_000.0) / v.unsprung_mass_kg.0[0]).sqrt() / std::f64::consts::TAU;
+        let want =
+            ((20_000.0_f64 + 200_000.0) / v.unsprung_mass_kg.0[0]).sqrt() / std::f64::consts::TAU;
         let modes = modes(&v, GravityStiffness::Excluded);
-        let hop: Vec<&Mode> = modes.iter().filter(|m| m.energy_pct[3..].iter().sum::<f64>() > 90.0).collect();
+        let hop: Vec<&Mode> = modes
+            .iter()
+            .filter(|m| m.energy_pct[3..].iter().sum::<f64>() > 90.0)
+            .collect();
         assert_eq!(hop.len(), 4, "four wheel-hop modes");
         for m in hop {
-            assert!((m.frequency_hz / want - 1.0).abs() < 0.01, "{} vs {want}", m.frequency_hz);
+            assert!(
+                (m.frequency_hz / want - 1.0).abs() < 0.01,
+                "{} vs {want}",
+                m.frequency_hz
+            );
         }
     }
 
@@ -225,20 +254,33 @@ mod tests {
     fn roll_mode_is_almost_pure_roll() {
         let v = Vehicle::default();
         let modes = modes(&v, GravityStiffness::Excluded);
-        let roll = modes.iter().max_by(|a, b| a.energy_pct[2].total_cmp(&b.energy_pct[2])).unwrap();
+        let roll = modes
+            .iter()
+            .max_by(|a, b| a.energy_pct[2].total_cmp(&b.energy_pct[2]))
+            .unwrap();
         assert!(roll.energy_pct[2] > 95.0, "{:?}", roll);
         // Quasi-static roll frequency with the tyre springs in series: about 1.4 Hz.
         let k_roll = v.roll_stiffness_nm_per_rad();
         let series = 1.0 / (1.0 / 20_000.0 + 1.0 / 200_000.0) / 20_000.0;
         let want = (k_roll * series / v.roll_inertia_kgm2).sqrt() / std::f64::consts::TAU;
-        assert!((roll.frequency_hz / want - 1.0).abs() < 0.02, "{} vs {want}", roll.frequency_hz);
+        assert!(
+            (roll.frequency_hz / want - 1.0).abs() < 0.02,
+            "{} vs {want}",
+            roll.frequency_hz
+        );
     }
 
     #[test]
     fn frequencies_do_not_depend_on_damping() {
         let v = Vehicle::default();
-        let stiff = Vehicle { suspension_damping_ns_per_m: crate::PerCorner::all(9_000.0), ..v };
-        let (a, b) = (modes(&v, GravityStiffness::Excluded), modes(&stiff, GravityStiffness::Excluded));
+        let stiff = Vehicle {
+            suspension_damping_ns_per_m: crate::PerCorner::all(9_000.0),
+            ..v
+        };
+        let (a, b) = (
+            modes(&v, GravityStiffness::Excluded),
+            modes(&stiff, GravityStiffness::Excluded),
+        );
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(x.frequency_hz, y.frequency_hz);
         }
@@ -263,10 +305,21 @@ mod tests {
         assert!((roll.magnitude[0] / q[2].norm() - 1.0).abs() < 1e-3);
         let rigid = ms_d / (v.roll_stiffness_nm_per_rad() - ms_d * v.gravity_mps2);
         assert!(roll.magnitude[0] > rigid, "tyre compliance adds roll");
-        assert!((1.0..2.0).contains(&roll.peak_hz), "roll resonance {}", roll.peak_hz);
+        assert!(
+            (1.0..2.0).contains(&roll.peak_hz),
+            "roll resonance {}",
+            roll.peak_hz
+        );
         let road = frequency_responses(&v, Input::Road { phase_deg: 0.0 }, 0.2, 20.0, 200);
-        assert!(road[0].peak_magnitude < 1e-9, "in-phase road excites no roll");
+        assert!(
+            road[0].peak_magnitude < 1e-9,
+            "in-phase road excites no roll"
+        );
         let hop = frequency_responses(&v, Input::Road { phase_deg: 180.0 }, 0.2, 20.0, 400);
-        assert!((10.0..14.0).contains(&hop[1].peak_hz), "wheel hop {}", hop[1].peak_hz);
+        assert!(
+            (10.0..14.0).contains(&hop[1].peak_hz),
+            "wheel hop {}",
+            hop[1].peak_hz
+        );
     }
 }

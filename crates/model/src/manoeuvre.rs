@@ -105,7 +105,12 @@ pub struct SisRule {
 
 impl Default for SisRule {
     fn default() -> Self {
-        Self { multiplier: None, ay_g: 0.3, speed_kmh: 54.0, rate_dps: 13.5 }
+        Self {
+            multiplier: None,
+            ay_g: 0.3,
+            speed_kmh: 54.0,
+            rate_dps: 13.5,
+        }
     }
 }
 
@@ -207,40 +212,117 @@ impl Manoeuvre {
                 Ok(())
             }
         };
-        unused("rate_dps", self.rate_dps.is_some(), matches!(k, K::Fishhook | K::Sis | K::JTurn | K::StepSteer))?;
+        unused(
+            "rate_dps",
+            self.rate_dps.is_some(),
+            matches!(k, K::Fishhook | K::Sis | K::JTurn | K::StepSteer),
+        )?;
         unused("dwell_s", self.dwell_s.is_some(), k == K::Fishhook)?;
-        unused("hold_s", self.hold_s.is_some(), matches!(k, K::Fishhook | K::JTurn | K::StepSteer | K::SineWithDwell))?;
-        unused("frequency_hz", self.frequency_hz.is_some(), matches!(k, K::SineWithDwell | K::Slalom))?;
+        unused(
+            "hold_s",
+            self.hold_s.is_some(),
+            matches!(k, K::Fishhook | K::JTurn | K::StepSteer | K::SineWithDwell),
+        )?;
+        unused(
+            "frequency_hz",
+            self.frequency_hz.is_some(),
+            matches!(k, K::SineWithDwell | K::Slalom),
+        )?;
         unused("cycles", self.cycles.is_some(), k == K::Slalom)?;
         unused("amplitude_deg", self.amplitude_deg.is_some(), k != K::Sis)?;
         let check = |name: &str, v: Option<f64>, ok: fn(f64) -> bool, what: &str| match v {
             Some(x) if !ok(x) => Err(ModelError::invalid(&format!("manoeuvre.{name}"), x, what)),
             _ => Ok(()),
         };
-        check("amplitude_deg", self.amplitude_deg, |x| x.is_finite() && x > 0.0, "must be > 0 (use direction for the sign)")?;
-        check("rate_dps", self.rate_dps, |x| x.is_finite() && x > 0.0, "must be > 0")?;
-        check("dwell_s", self.dwell_s, |x| x.is_finite() && x >= 0.0, "must be >= 0")?;
-        check("hold_s", self.hold_s, |x| x.is_finite() && x >= 0.0, "must be >= 0")?;
-        check("frequency_hz", self.frequency_hz, |x| x.is_finite() && x > 0.0, "must be > 0")?;
-        check("cycles", self.cycles, |x| x.is_finite() && x > 0.0, "must be > 0")?;
-        check("steering_ratio", Some(self.steering_ratio), |x| x.is_finite() && x > 0.0, "must be > 0")?;
-        check("start_s", Some(self.start_s), |x| x.is_finite() && x >= 0.0, "must be >= 0")?;
-        check("sis.ay_g", Some(self.sis.ay_g), |x| x.is_finite() && x > 0.0, "must be > 0")?;
-        check("sis.speed_kmh", Some(self.sis.speed_kmh), |x| x.is_finite() && x > 0.0, "must be > 0")?;
-        check("sis.rate_dps", Some(self.sis.rate_dps), |x| x.is_finite() && x > 0.0, "must be > 0")?;
-        check("sis.multiplier", self.sis.multiplier, |x| x.is_finite() && x > 0.0, "must be > 0")?;
+        check(
+            "amplitude_deg",
+            self.amplitude_deg,
+            |x| x.is_finite() && x > 0.0,
+            "must be > 0 (use direction for the sign)",
+        )?;
+        check(
+            "rate_dps",
+            self.rate_dps,
+            |x| x.is_finite() && x > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "dwell_s",
+            self.dwell_s,
+            |x| x.is_finite() && x >= 0.0,
+            "must be >= 0",
+        )?;
+        check(
+            "hold_s",
+            self.hold_s,
+            |x| x.is_finite() && x >= 0.0,
+            "must be >= 0",
+        )?;
+        check(
+            "frequency_hz",
+            self.frequency_hz,
+            |x| x.is_finite() && x > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "cycles",
+            self.cycles,
+            |x| x.is_finite() && x > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "steering_ratio",
+            Some(self.steering_ratio),
+            |x| x.is_finite() && x > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "start_s",
+            Some(self.start_s),
+            |x| x.is_finite() && x >= 0.0,
+            "must be >= 0",
+        )?;
+        check(
+            "sis.ay_g",
+            Some(self.sis.ay_g),
+            |x| x.is_finite() && x > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "sis.speed_kmh",
+            Some(self.sis.speed_kmh),
+            |x| x.is_finite() && x > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "sis.rate_dps",
+            Some(self.sis.rate_dps),
+            |x| x.is_finite() && x > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "sis.multiplier",
+            self.sis.multiplier,
+            |x| x.is_finite() && x > 0.0,
+            "must be > 0",
+        )?;
         Ok(())
     }
 
     /// The SIS multiplier in force.
     pub fn sis_multiplier(&self) -> f64 {
-        self.sis.multiplier.unwrap_or_else(|| self.kind.default_sis_multiplier())
+        self.sis
+            .multiplier
+            .unwrap_or_else(|| self.kind.default_sis_multiplier())
     }
 
     /// Resolves the manoeuvre with a known handwheel amplitude [deg].
     pub fn resolve(&self, amplitude_deg: f64) -> Steer {
         use ManoeuvreKind as K;
-        let rate = self.rate_dps.unwrap_or_else(|| self.kind.default_rate_dps()).to_radians();
+        let rate = self
+            .rate_dps
+            .unwrap_or_else(|| self.kind.default_rate_dps())
+            .to_radians();
         let amplitude = amplitude_deg.to_radians();
         let shape = match self.kind {
             K::Fishhook => SteerShape::Fishhook {
@@ -250,9 +332,11 @@ impl Manoeuvre {
                 hold: self.hold_s.unwrap_or(3.0),
             },
             K::Sis => SteerShape::Ramp { rate },
-            K::JTurn | K::StepSteer => {
-                SteerShape::RampHold { amplitude, rate, hold: self.hold_s.unwrap_or(f64::INFINITY) }
-            }
+            K::JTurn | K::StepSteer => SteerShape::RampHold {
+                amplitude,
+                rate,
+                hold: self.hold_s.unwrap_or(f64::INFINITY),
+            },
             K::SineWithDwell => SteerShape::SineWithDwell {
                 amplitude,
                 omega: std::f64::consts::TAU * self.frequency_hz.unwrap_or(0.7),
@@ -267,7 +351,12 @@ impl Manoeuvre {
                 }
             }
         };
-        Steer { shape, start_s: self.start_s, sign: self.direction.sign(), ratio: self.steering_ratio }
+        Steer {
+            shape,
+            start_s: self.start_s,
+            sign: self.direction.sign(),
+            ratio: self.steering_ratio,
+        }
     }
 }
 
@@ -288,15 +377,32 @@ pub struct Steer {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SteerShape {
     /// Fishhook 1a: amplitude [rad], rate [rad/s], dwell T1 [s], hold T2 [s].
-    Fishhook { amplitude: f64, rate: f64, dwell: f64, hold: f64 },
+    Fishhook {
+        amplitude: f64,
+        rate: f64,
+        dwell: f64,
+        hold: f64,
+    },
     /// Unbounded ramp at `rate` [rad/s].
     Ramp { rate: f64 },
     /// Ramp to `amplitude`, hold for `hold` [s], ramp back to zero.
-    RampHold { amplitude: f64, rate: f64, hold: f64 },
+    RampHold {
+        amplitude: f64,
+        rate: f64,
+        hold: f64,
+    },
     /// A sin(omega t) up to the second peak (t = 3/4 period), dwell, then the last quarter.
-    SineWithDwell { amplitude: f64, omega: f64, dwell: f64 },
+    SineWithDwell {
+        amplitude: f64,
+        omega: f64,
+        dwell: f64,
+    },
     /// A sin(omega t) until `end` [s].
-    Sine { amplitude: f64, omega: f64, end: f64 },
+    Sine {
+        amplitude: f64,
+        omega: f64,
+        end: f64,
+    },
 }
 
 impl Steer {
@@ -327,7 +433,12 @@ impl SteerShape {
     #[inline]
     fn at(&self, tau: f64) -> f64 {
         match *self {
-            Self::Fishhook { amplitude: a, rate: w, dwell, hold } => {
+            Self::Fishhook {
+                amplitude: a,
+                rate: w,
+                dwell,
+                hold,
+            } => {
                 let t_up = a / w;
                 let t_dwell = t_up + dwell;
                 let t_counter = t_dwell + 2.0 * a / w;
@@ -345,7 +456,11 @@ impl SteerShape {
                 }
             }
             Self::Ramp { rate } => rate * tau,
-            Self::RampHold { amplitude: a, rate: w, hold } => {
+            Self::RampHold {
+                amplitude: a,
+                rate: w,
+                hold,
+            } => {
                 let t_up = a / w;
                 if tau < t_up {
                     w * tau
@@ -355,7 +470,11 @@ impl SteerShape {
                     (a - w * (tau - t_up - hold)).max(0.0)
                 }
             }
-            Self::SineWithDwell { amplitude: a, omega, dwell } => {
+            Self::SineWithDwell {
+                amplitude: a,
+                omega,
+                dwell,
+            } => {
                 let t_peak = 1.5 * std::f64::consts::PI / omega;
                 let t_end = 2.0 * std::f64::consts::PI / omega + dwell;
                 if tau < t_peak {
@@ -368,7 +487,11 @@ impl SteerShape {
                     0.0
                 }
             }
-            Self::Sine { amplitude: a, omega, end } => {
+            Self::Sine {
+                amplitude: a,
+                omega,
+                end,
+            } => {
                 if tau < end {
                     a * (omega * tau).sin()
                 } else {
@@ -380,9 +503,18 @@ impl SteerShape {
 
     fn duration(&self) -> f64 {
         match *self {
-            Self::Fishhook { amplitude: a, rate: w, dwell, hold } => 4.0 * a / w + dwell + hold,
+            Self::Fishhook {
+                amplitude: a,
+                rate: w,
+                dwell,
+                hold,
+            } => 4.0 * a / w + dwell + hold,
             Self::Ramp { .. } => f64::INFINITY,
-            Self::RampHold { amplitude: a, rate: w, hold } => 2.0 * a / w + hold,
+            Self::RampHold {
+                amplitude: a,
+                rate: w,
+                hold,
+            } => 2.0 * a / w + hold,
             Self::SineWithDwell { omega, dwell, .. } => std::f64::consts::TAU / omega + dwell,
             Self::Sine { end, .. } => end,
         }
@@ -394,7 +526,11 @@ mod tests {
     use super::*;
 
     fn fishhook(amplitude_deg: f64) -> Steer {
-        Manoeuvre { amplitude_deg: Some(amplitude_deg), ..Manoeuvre::fishhook() }.resolve(amplitude_deg)
+        Manoeuvre {
+            amplitude_deg: Some(amplitude_deg),
+            ..Manoeuvre::fishhook()
+        }
+        .resolve(amplitude_deg)
     }
 
     #[test]
@@ -441,7 +577,10 @@ mod tests {
 
     #[test]
     fn sine_with_dwell_dwells_at_the_second_peak() {
-        let m = Manoeuvre { amplitude_deg: Some(100.0), ..Manoeuvre::new(ManoeuvreKind::SineWithDwell) };
+        let m = Manoeuvre {
+            amplitude_deg: Some(100.0),
+            ..Manoeuvre::new(ManoeuvreKind::SineWithDwell)
+        };
         let s = m.resolve(100.0);
         let hw = |t: f64| s.handwheel(t).to_degrees();
         let quarter = 0.25 / 0.7;
@@ -454,21 +593,38 @@ mod tests {
 
     #[test]
     fn j_turn_and_slalom() {
-        let j = Manoeuvre { amplitude_deg: Some(100.0), ..Manoeuvre::new(ManoeuvreKind::JTurn) }.resolve(100.0);
+        let j = Manoeuvre {
+            amplitude_deg: Some(100.0),
+            ..Manoeuvre::new(ManoeuvreKind::JTurn)
+        }
+        .resolve(100.0);
         assert!((j.handwheel(1.05).to_degrees() - 50.0).abs() < 1e-9);
         assert!((j.handwheel(9.0).to_degrees() - 100.0).abs() < 1e-9);
-        let s = Manoeuvre { amplitude_deg: Some(30.0), cycles: Some(2.0), ..Manoeuvre::new(ManoeuvreKind::Slalom) }
-            .resolve(30.0);
+        let s = Manoeuvre {
+            amplitude_deg: Some(30.0),
+            cycles: Some(2.0),
+            ..Manoeuvre::new(ManoeuvreKind::Slalom)
+        }
+        .resolve(30.0);
         assert!((s.handwheel(1.5).to_degrees() - 30.0).abs() < 1e-9);
         assert_eq!(s.handwheel(5.5), 0.0);
     }
 
     #[test]
     fn unused_field_is_named() {
-        let m = Manoeuvre { cycles: Some(2.0), ..Manoeuvre::fishhook() };
+        let m = Manoeuvre {
+            cycles: Some(2.0),
+            ..Manoeuvre::fishhook()
+        };
         let e = m.validate().unwrap_err().to_string();
-        assert!(e.contains("manoeuvre.cycles") && e.contains("fishhook"), "{e}");
-        let m = Manoeuvre { amplitude_deg: Some(-5.0), ..Manoeuvre::fishhook() };
+        assert!(
+            e.contains("manoeuvre.cycles") && e.contains("fishhook"),
+            "{e}"
+        );
+        let m = Manoeuvre {
+            amplitude_deg: Some(-5.0),
+            ..Manoeuvre::fishhook()
+        };
         assert!(m.validate().unwrap_err().to_string().contains("-5"));
     }
 }

@@ -3,9 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{Model, Outputs, Rcf, State};
-use crate::manoeuvre::{ManoeuvreKind, Steer, SteerShape};
 use crate::ModelError;
+use crate::dynamics::{Model, Outputs, Rcf, State};
+use crate::manoeuvre::{ManoeuvreKind, Steer};
 
 /// Integration settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -22,7 +22,11 @@ pub struct Integration {
 
 impl Default for Integration {
     fn default() -> Self {
-        Self { dt_s: 1e-3, duration_s: 10.0, stop_at_two_wheel_lift: false }
+        Self {
+            dt_s: 1e-3,
+            duration_s: 10.0,
+            stop_at_two_wheel_lift: false,
+        }
     }
 }
 
@@ -30,10 +34,18 @@ impl Integration {
     /// Checks the step and duration.
     pub fn validate(&self) -> Result<(), ModelError> {
         if !(self.dt_s.is_finite() && self.dt_s > 0.0 && self.dt_s <= 0.02) {
-            return Err(ModelError::invalid("dt_s", self.dt_s, "must be in (0, 0.02] s (RK4 stability at wheel hop)"));
+            return Err(ModelError::invalid(
+                "dt_s",
+                self.dt_s,
+                "must be in (0, 0.02] s (RK4 stability at wheel hop)",
+            ));
         }
         if !(self.duration_s.is_finite() && self.duration_s > 0.0 && self.duration_s <= 3600.0) {
-            return Err(ModelError::invalid("duration_s", self.duration_s, "must be in (0, 3600] s"));
+            return Err(ModelError::invalid(
+                "duration_s",
+                self.duration_s,
+                "must be in (0, 3600] s",
+            ));
         }
         Ok(())
     }
@@ -234,7 +246,13 @@ pub const MAX_ROLL_RAD: f64 = 1.0;
 
 /// Simulates one run from rest (static equilibrium) with steer `steer` and road heights
 /// `road(t)` [m], sampling every step into `recorder`.
-pub fn simulate<R, O>(model: &Model, steer: &Steer, road: R, integration: &Integration, recorder: &mut O) -> Run
+pub fn simulate<R, O>(
+    model: &Model,
+    steer: &Steer,
+    road: R,
+    integration: &Integration,
+    recorder: &mut O,
+) -> Run
 where
     R: Fn(f64) -> [f64; 4],
     O: Recorder + ?Sized,
@@ -249,7 +267,15 @@ where
         let t = k as f64 * h;
         let (delta, zg) = (steer_at(t), road(t));
         let (k1, out) = model.derivative(&x, delta, &zg);
-        let sample = Sample { t, handwheel: steer.handwheel(t), delta, zg, state: x, out, rcf: Rcf::new(&model.vehicle, &x, &out) };
+        let sample = Sample {
+            t,
+            handwheel: steer.handwheel(t),
+            delta,
+            zg,
+            state: x,
+            out,
+            rcf: Rcf::new(&model.vehicle, &x, &out),
+        };
         summary.update(&sample);
         recorder.record(&sample);
         if integration.stop_at_two_wheel_lift && summary.two_wheel_lift {
@@ -261,13 +287,19 @@ where
         }
         let next = model.rk4_step(t, &x, &k1, h, &steer_at, &road);
         if !next.is_finite() {
-            status = Status::Diverged { t_s: t + h, reason: "non-finite state".into() };
+            status = Status::Diverged {
+                t_s: t + h,
+                reason: "non-finite state".into(),
+            };
             break;
         }
         if next.phi.abs() > MAX_ROLL_RAD {
             status = Status::Diverged {
                 t_s: t + h,
-                reason: format!("roll angle {:.1} deg beyond the model's range (rollover)", next.phi.to_degrees()),
+                reason: format!(
+                    "roll angle {:.1} deg beyond the model's range (rollover)",
+                    next.phi.to_degrees()
+                ),
             };
             break;
         }
@@ -280,39 +312,35 @@ where
 /// The slowly increasing steer test: the road-wheel angle [deg] at which |ay| first
 /// reaches `ay_g` g, for a steer ramp at `rate_dps` (road-wheel deg/s), on a flat road, at the model's
 /// speed. Linear interpolation between steps.
-pub fn sis_road_wheel_deg(model: &Model, ay_g: f64, rate_dps: f64, dt_s: f64) -> Result<f64, ModelError> {
-    let start_s = 0.5;
-    let steer = Steer { shape: SteerShape::Ramp { rate: rate_dps.to_radians() }, start_s, sign: 1.0, ratio: 1.0 };
+pub fn sis_road_wheel_deg(
+    model: &Model,
+    ay_g: f64,
+    rate_dps: f64,
+    dt_s: f64,
+) -> Result<f64, ModelError> {
+    let rate = rate_dps.to_radians();
+    let steer = |t: f64| rate * t;
     let target = ay_g * model.vehicle.gravity_mps2;
-    // Give up at 720 deg of road-wheel-equivalent handwheel (no car needs that).
-    let duration_s = start_s + 720.0 / rate_dps;
-    let integration = Integration { dt_s, duration_s, stop_at_two_wheel_lift: false };
-
-    struct Crossing {
-        target: f64,
-        prev: Option<(f64, f64)>,
-        found: Option<f64>,
-    }
-    impl Recorder for Crossing {
-        fn record(&mut self, s: &Sample) {
-            if self.found.is_some() {
-                return;
-            }
-            let ay = s.out.ay.abs();
-            if let Some((hw0, ay0)) = self.prev {
-                if ay >= self.target {
-                    let f = (self.target - ay0) / (ay - ay0);
-                    self.found = Some(hw0 + f * (s.handwheel - hw0));
-                }
-            }
-            self.prev = Some((s.handwheel, ay));
+    // Give up past 45 deg of road-wheel angle (no car needs that for 0.3 g).
+    let steps = (45f64.to_radians() / rate / dt_s).ceil() as usize;
+    let mut x = State::default();
+    let mut prev_ay = 0.0;
+    for k in 0..=steps {
+        let t = k as f64 * dt_s;
+        let (k1, out) = model.derivative(&x, steer(t), &[0.0; 4]);
+        let ay = out.ay.abs();
+        if ay >= target && k > 0 {
+            // Linear interpolation of the crossing between the last two steps.
+            let f = (target - prev_ay) / (ay - prev_ay);
+            return Ok(((t - dt_s + f * dt_s) * rate).to_degrees());
+        }
+        prev_ay = ay;
+        x = model.rk4_step(t, &x, &k1, dt_s, &steer, &|_| [0.0; 4]);
+        if !x.is_finite() {
+            break;
         }
     }
-    let mut crossing = Crossing { target, prev: None, found: None };
-    // The ratio-1 steer means the handwheel equals the road-wheel angle here; callers
-    // multiply by the steering ratio.
-    simulate(model, &steer, |_| [0.0; 4], &integration, &mut crossing);
-    crossing.found.map(f64::to_degrees).ok_or_else(|| ModelError::SisUnreached {
+    Err(ModelError::SisUnreached {
         ay_g,
         speed_kmh: model.speed_mps * 3.6,
     })

@@ -81,23 +81,40 @@ impl MagicFormula {
     /// The same tyre with its grip (peak force D and, to keep the peak slip angle,
     /// cornering stiffness) scaled by `factor`.
     pub fn with_grip_scaled(&self, factor: f64) -> Self {
-        Self { b1: self.b1 * factor, b2: self.b2 * factor, b3: self.b3 * factor, ..*self }
+        Self {
+            b1: self.b1 * factor,
+            b2: self.b2 * factor,
+            b3: self.b3 * factor,
+            ..*self
+        }
     }
 
     /// Checks the set gives a single-peaked, physical curve over 0..3 times `fz_ref`.
     pub fn validate(&self, key: &str) -> Result<(), ModelError> {
         if !(self.b0 > 1.0 && self.b0 < 2.0) {
-            return Err(ModelError::invalid(&format!("{key}.b0"), self.b0, "shape factor C must be in (1, 2)"));
+            return Err(ModelError::invalid(
+                &format!("{key}.b0"),
+                self.b0,
+                "shape factor C must be in (1, 2)",
+            ));
         }
         if !(self.b3 > 0.0 && self.b3.is_finite()) {
-            return Err(ModelError::invalid(&format!("{key}.b3"), self.b3, "must be > 0"));
+            return Err(ModelError::invalid(
+                &format!("{key}.b3"),
+                self.b3,
+                "must be > 0",
+            ));
         }
         if !(self.b4 > 0.0 && self.b4.is_finite()) {
-            return Err(ModelError::invalid(&format!("{key}.b4"), self.b4, "must be > 0"));
+            return Err(ModelError::invalid(
+                &format!("{key}.b4"),
+                self.b4,
+                "must be > 0",
+            ));
         }
         for fz_kn in [0.5, 2.0, 4.0, 8.0, 12.0] {
             let d = self.peak_force_n(fz_kn * 1e3);
-            if !(d > 0.0) {
+            if d.is_nan() || d <= 0.0 {
                 return Err(ModelError::invalid(
                     &format!("{key}.b1"),
                     self.b1,
@@ -105,7 +122,7 @@ impl MagicFormula {
                 ));
             }
             let e = self.b5 * fz_kn + self.b6;
-            if !(e < 1.0) {
+            if e.is_nan() || e >= 1.0 {
                 return Err(ModelError::invalid(
                     &format!("{key}.b6"),
                     self.b6,
@@ -165,8 +182,12 @@ impl ShapeChoice {
     /// The shape used for both of the paper's tyres: C = 1.3, E = -0.35, peak
     /// coefficient falling 2.5 %/kN, stiffness peaking at 8 kN (about twice the
     /// static load). Values typical of published passenger-car lateral '89 fits.
-    pub const PASSENGER_CAR: Self =
-        Self { c: 1.3, e: -0.35, mu_load_sensitivity_per_kn: 0.025, stiffness_peak_load_kn: 8.0 };
+    pub const PASSENGER_CAR: Self = Self {
+        c: 1.3,
+        e: -0.35,
+        mu_load_sensitivity_per_kn: 0.025,
+        stiffness_peak_load_kn: 8.0,
+    };
 }
 
 /// Fits b0..b6 so that at the reference load the curve peaks at exactly the Table 2
@@ -183,7 +204,15 @@ pub fn fit_table2(target: &Table2Target, shape: &ShapeChoice) -> MagicFormula {
     let bcd = x_p * shape.c * d / alpha_p;
     let x = fz / shape.stiffness_peak_load_kn;
     let b3 = bcd / (2.0 * x / (1.0 + x * x));
-    MagicFormula { b0: shape.c, b1, b2, b3, b4: shape.stiffness_peak_load_kn, b5: 0.0, b6: shape.e }
+    MagicFormula {
+        b0: shape.c,
+        b1,
+        b2,
+        b3,
+        b4: shape.stiffness_peak_load_kn,
+        b5: 0.0,
+        b6: shape.e,
+    }
 }
 
 /// A named tyre: its coefficients and where they came from.
@@ -218,7 +247,9 @@ pub fn presets() -> Vec<TyrePreset> {
     // The file is compiled in and checked by a unit test, so a parse failure is a
     // build defect, not an input error.
     #[allow(clippy::expect_used)]
-    toml::from_str::<PresetFile>(PRESETS_TOML).expect("data/tyres.toml is valid").tyre
+    toml::from_str::<PresetFile>(PRESETS_TOML)
+        .expect("data/tyres.toml is valid")
+        .tyre
 }
 
 /// Looks a preset up by name (case-insensitive).
@@ -227,7 +258,11 @@ pub fn preset(name: &str) -> Result<TyrePreset, ModelError> {
     let names: Vec<String> = all.iter().map(|p| p.name.clone()).collect();
     all.into_iter()
         .find(|p| p.name.eq_ignore_ascii_case(name))
-        .ok_or_else(|| ModelError::UnknownName { key: "tyre".into(), value: name.into(), known: names.join(", ") })
+        .ok_or_else(|| ModelError::UnknownName {
+            key: "tyre".into(),
+            value: name.into(),
+            known: names.join(", "),
+        })
 }
 
 #[cfg(test)]
@@ -247,7 +282,10 @@ mod tests {
                 let a = (i as f64) * 1e-5;
                 (a, t.lateral_force(a, fz))
             })
-            .fold((0.0, f64::MIN), |best, p| if p.1 > best.1 { p } else { best })
+            .fold(
+                (0.0, f64::MIN),
+                |best, p| if p.1 > best.1 { p } else { best },
+            )
     }
 
     #[test]
@@ -272,7 +310,11 @@ mod tests {
                 (p.coefficients.b5, fit.b5),
                 (p.coefficients.b6, fit.b6),
             ] {
-                assert!((got - want).abs() <= 1e-6 * want.abs().max(1.0), "{}: {got} vs {want}", p.name);
+                assert!(
+                    (got - want).abs() <= 1e-6 * want.abs().max(1.0),
+                    "{}: {got} vs {want}",
+                    p.name
+                );
             }
         }
     }
@@ -283,7 +325,11 @@ mod tests {
         for (name, slip_deg, mu) in [("A-table2", 8.0, 0.9064), ("B", 12.0, 0.6564)] {
             let t = preset(name).unwrap().coefficients;
             let (a, f) = numeric_peak(&t, fz);
-            assert!((a.to_degrees() / slip_deg - 1.0).abs() < 0.01, "{name}: peak at {} deg", a.to_degrees());
+            assert!(
+                (a.to_degrees() / slip_deg - 1.0).abs() < 0.01,
+                "{name}: peak at {} deg",
+                a.to_degrees()
+            );
             assert!((f / fz / mu - 1.0).abs() < 0.01, "{name}: mu {}", f / fz);
             // The fit itself is exact; the 1 % above is Table 2's tolerance.
             let exact = table2(name);

@@ -20,7 +20,7 @@ pub const RR: usize = 3;
 /// True for the front corners (tyres 1 and 3).
 #[inline]
 pub const fn is_front(corner: usize) -> bool {
-    corner % 2 == 0
+    corner.is_multiple_of(2)
 }
 
 /// A per-corner quantity. In TOML it is either one number (all four corners) or an
@@ -188,12 +188,22 @@ impl Vehicle {
             positive(key, value)?;
         }
         if !self.roll_arm_m.is_finite() {
-            return Err(ModelError::invalid("vehicle.roll_arm_m", self.roll_arm_m, "must be finite"));
+            return Err(ModelError::invalid(
+                "vehicle.roll_arm_m",
+                self.roll_arm_m,
+                "must be finite",
+            ));
         }
         let corners = [
             ("unsprung_mass_kg", self.unsprung_mass_kg),
-            ("suspension_stiffness_n_per_m", self.suspension_stiffness_n_per_m),
-            ("tyre_vertical_stiffness_n_per_m", self.tyre_vertical_stiffness_n_per_m),
+            (
+                "suspension_stiffness_n_per_m",
+                self.suspension_stiffness_n_per_m,
+            ),
+            (
+                "tyre_vertical_stiffness_n_per_m",
+                self.tyre_vertical_stiffness_n_per_m,
+            ),
         ];
         for (key, values) in corners {
             for v in values.0 {
@@ -224,7 +234,11 @@ fn positive(key: &str, value: f64) -> Result<(), ModelError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(ModelError::invalid(&format!("vehicle.{key}"), value, "must be finite and > 0"))
+        Err(ModelError::invalid(
+            &format!("vehicle.{key}"),
+            value,
+            "must be finite and > 0",
+        ))
     }
 }
 
@@ -262,8 +276,14 @@ mod tests {
 
     #[test]
     fn validation_names_the_key() {
-        let v = Vehicle { cg_height_m: -0.5, ..Vehicle::default() };
+        let v = Vehicle {
+            cg_height_m: -0.5,
+            ..Vehicle::default()
+        };
         let e = v.validate().unwrap_err().to_string();
-        assert!(e.contains("vehicle.cg_height_m") && e.contains("-0.5"), "{e}");
+        assert!(
+            e.contains("vehicle.cg_height_m") && e.contains("-0.5"),
+            "{e}"
+        );
     }
 }

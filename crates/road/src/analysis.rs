@@ -200,12 +200,16 @@ impl CrossSpectrum {
 
     /// One-sided PSD of x per bin [unit^2 x spacing unit].
     pub fn psd_x(&self) -> Vec<f64> {
-        (0..self.bins()).map(|k| self.density(&self.sxx, k)).collect()
+        (0..self.bins())
+            .map(|k| self.density(&self.sxx, k))
+            .collect()
     }
 
     /// One-sided PSD of y per bin.
     pub fn psd_y(&self) -> Vec<f64> {
-        (0..self.bins()).map(|k| self.density(&self.syy, k)).collect()
+        (0..self.bins())
+            .map(|k| self.density(&self.syy, k))
+            .collect()
     }
 
     /// One-sided cross-spectrum `E[conj(X) Y]` per bin, as (re, im).
@@ -291,12 +295,14 @@ pub struct PsdBand {
     pub hi_cpm: f64,
     /// Geometric centre [cycles/m].
     pub centre_cpm: f64,
-    /// Centre as a temporal frequency at the check's speed [Hz].
+    /// Centre as a temporal frequency at the check's speed \[Hz\].
     pub centre_hz: f64,
     /// The ISO line `Gd(n0) (n/n0)^-2` at the centre [m^3].
     pub iso_at_centre_m3: f64,
     /// Per track, the band mean of estimate / reference, where the reference is the ISO
-    /// line, times `|G31|^2` for the right tracks in paper mode.
+    /// line, times `|G31|^2` for the right tracks in paper mode (there, where `|G31|^2`
+    /// is tiny and steep, e.g. coh3 above ~50 Hz, the bilinear warping shows: -9 % at
+    /// 150 Hz for coh3 at 15 m/s).
     pub ratio: [f64; 4],
     /// Per track, `(ratio - 1) * 100` [%].
     pub deviation_pct: [f64; 4],
@@ -305,11 +311,11 @@ pub struct PsdBand {
 /// One octave band of the coherence check (temporal frequency).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CoherenceBand {
-    /// Lower edge [Hz].
+    /// Lower edge \[Hz\].
     pub lo_hz: f64,
-    /// Upper edge [Hz].
+    /// Upper edge \[Hz\].
     pub hi_hz: f64,
-    /// Centre [Hz].
+    /// Centre \[Hz\].
     pub centre_hz: f64,
     /// `|G31(j 2 pi f)|` at the centre.
     pub g31_at_centre: f64,
@@ -326,25 +332,25 @@ pub struct CoherenceBand {
 pub struct CheckReport {
     /// Speed [m/s].
     pub speed_mps: f64,
-    /// Wheelbase [m].
+    /// Wheelbase \[m\].
     pub wheelbase_m: f64,
-    /// Duration of each road [s].
+    /// Duration of each road \[s\].
     pub duration_s: f64,
     /// Seeds `base_seed .. base_seed + n_seeds`.
     pub base_seed: u64,
     /// Number of roads averaged.
     pub n_seeds: u32,
-    /// Welch segment length [samples] and the total number of segments per track.
+    /// Welch segment length \[samples\].
     pub segment_samples: usize,
     /// Total Welch segments averaged per track.
     pub segments: usize,
-    /// Grid step [m].
+    /// Grid step \[m\].
     pub grid_dx_m: f64,
     /// Gd(n0) [m^3].
     pub gd_n0_m3: f64,
     /// Spatial cut-off n00 at this speed [cycles/m].
     pub cutoff_cpm: f64,
-    /// Stationary standard deviation of a track [m].
+    /// Stationary standard deviation of a track \[m\].
     pub sigma_m: f64,
     /// Coherence mode of the road.
     pub mode: CoherenceMode,
@@ -365,7 +371,7 @@ pub fn check_top_cpm(dx_m: f64) -> f64 {
     (0.1 / dx_m).min(10.0)
 }
 
-/// Highest temporal frequency of the coherence bands [Hz].
+/// Highest temporal frequency of the coherence bands \[Hz\].
 const COHERENCE_TOP_HZ: f64 = 50.0;
 
 /// Bands start at this multiple of the cut-off (the shaped PSD is then within 4 % of the
@@ -403,7 +409,9 @@ pub fn check(
     for i in 0..options.n_seeds {
         let seed = options.base_seed.wrapping_add(u64::from(i));
         let road = Road::generate(spec, vx, wheelbase_m, duration_s, seed)?;
-        let grid = road.grid().ok_or(RoadError::NotStochastic { kind: spec.kind() })?;
+        let grid = road
+            .grid()
+            .ok_or(RoadError::NotStochastic { kind: spec.kind() })?;
         let [z1, z2, z3, z4] = &grid.tracks_m;
         let seg = match options.segment_samples {
             Some(s) => s,
@@ -506,7 +514,8 @@ pub fn check(
         if bins.is_empty() {
             continue;
         }
-        let mean = |g: &dyn Fn(usize) -> f64| bins.iter().map(|&b| g(b)).sum::<f64>() / bins.len() as f64;
+        let mean =
+            |g: &dyn Fn(usize) -> f64| bins.iter().map(|&b| g(b)).sum::<f64>() / bins.len() as f64;
         let (expected, estimated) = if paper {
             (mean(&|b| g2(front.frequency(b))), mean(&|b| psd_ratio[b]))
         } else {
@@ -613,9 +622,16 @@ mod tests {
         assert!((mean / 0.02 - 1.0).abs() < 0.02, "level {mean}");
         let py = cs.psd_y();
         assert!((py[10] / p[10] - 0.25).abs() < 1e-9);
-        assert!(cs.coherence()[1..128].iter().all(|c| (c - 1.0).abs() < 1e-9));
+        assert!(
+            cs.coherence()[1..128]
+                .iter()
+                .all(|c| (c - 1.0).abs() < 1e-9)
+        );
         let (re, im) = cs.cross()[10];
-        assert!(re < 0.0 && (im / re).abs() < 1e-9, "y = -x/2 has real negative Sxy");
+        assert!(
+            re < 0.0 && (im / re).abs() < 1e-9,
+            "y = -x/2 has real negative Sxy"
+        );
         assert_eq!(
             CrossSpectrum::new(100, 1.0).err(),
             Some(RoadError::SegmentLength {

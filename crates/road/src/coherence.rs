@@ -10,8 +10,11 @@
 //! |---|---|---|
 //! | coh1 | `0.15` | low (0.15) at every frequency |
 //! | coh2 | `(1 + s^2/wn^2) / (1 + 2 zeta s/wn + s^2/wn^2)`, `fn = sqrt(2) Hz`, `zeta = 1.9` | notch: < 0.2 on 1-2 Hz, > 0.8 below 0.25 Hz and above 8 Hz |
-//! | coh3 | `1 / (1 + sqrt(2) s/wc + s^2/wc^2)`, `fc = 3.2 Hz` | Butterworth low-pass: > 0.8 up to 2.4 Hz, < 0.2 above 7.2 Hz |
+//! | coh3 | `1 / (1 + sqrt(2) s/wc + s^2/wc^2)`, `fc = 3.2 Hz` | Butterworth low-pass: > 0.8 up to 2.77 Hz, < 0.2 above 7.08 Hz |
 //! | coh4 | `0.95` | high (0.95) at every frequency |
+//!
+//! `|G31|` at 0.5, 1.4, 5, 12, 20 Hz: coh1 0.15 throughout; coh2 0.546, 0.005, 0.650,
+//! 0.911, 0.965; coh3 1.000, 0.982, 0.379, 0.071, 0.026; coh4 0.95 throughout.
 //!
 //! coh2 is a wide notch rather than a plain high-pass so that it is "high elsewhere" on
 //! both sides of the roll band, MODEL.md's wording: with the paper's 0.01 Hz cut-off most
@@ -43,11 +46,11 @@ use crate::spec::{CoherenceSpec, TfCoefficients};
 
 /// coh1's constant gain.
 pub const COH1_GAIN: f64 = 0.15;
-/// coh2's notch centre [Hz] (geometric centre of 1-2 Hz, at the roll mode).
+/// coh2's notch centre \[Hz\] (geometric centre of 1-2 Hz, at the roll mode).
 pub const COH2_NOTCH_HZ: f64 = SQRT_2;
 /// coh2's notch damping ratio (sets the width: < 0.2 from 1 to 2 Hz).
 pub const COH2_DAMPING: f64 = 1.9;
-/// coh3's Butterworth corner [Hz].
+/// coh3's Butterworth corner \[Hz\].
 pub const COH3_CORNER_HZ: f64 = 3.2;
 /// coh4's constant gain.
 pub const COH4_GAIN: f64 = 0.95;
@@ -72,7 +75,7 @@ impl TfCoefficients {
         }
     }
 
-    /// `|G(j 2 pi f)|` at `f_hz` [Hz].
+    /// `|G(j 2 pi f)|` at `f_hz` \[Hz\].
     pub fn magnitude(&self, f_hz: f64) -> f64 {
         self.tf().magnitude(2.0 * PI * f_hz)
     }
@@ -215,7 +218,7 @@ impl CoherenceSpec {
         }
     }
 
-    /// `|G31(j 2 pi f)|` at `f_hz` [Hz]: the prescribed left/right coherence.
+    /// `|G31(j 2 pi f)|` at `f_hz` \[Hz\]: the prescribed left/right coherence.
     pub fn coherence_magnitude(&self, f_hz: f64) -> f64 {
         self.coefficients().magnitude(f_hz)
     }
@@ -378,7 +381,9 @@ mod tests {
             ..Default::default()
         };
         match improper.validate("f") {
-            Err(RoadError::CoherenceAboveOne { at_hz, max_gain, .. }) => {
+            Err(RoadError::CoherenceAboveOne {
+                at_hz, max_gain, ..
+            }) => {
                 assert!(at_hz.is_infinite() && max_gain.is_infinite());
             }
             other => panic!("{other:?}"),
@@ -386,7 +391,9 @@ mod tests {
         // DC gain above one.
         let dc = TfCoefficients::gain(1.2);
         match dc.validate("f") {
-            Err(RoadError::CoherenceAboveOne { at_hz, max_gain, .. }) => {
+            Err(RoadError::CoherenceAboveOne {
+                at_hz, max_gain, ..
+            }) => {
                 assert_eq!(at_hz, 0.0);
                 assert!((max_gain - 1.2).abs() < 1e-12);
             }

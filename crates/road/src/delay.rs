@@ -16,7 +16,7 @@
 
 use crate::filter::Tf2;
 
-/// The Pade (2,2) approximation (29) of a delay of `td` [s].
+/// The Pade (2,2) approximation (29) of a delay of `td` \[s\].
 pub(crate) fn pade_tf(td: f64) -> Tf2 {
     let c1 = td / 2.0;
     let c2 = td * td / 12.0;

@@ -47,7 +47,7 @@ pub enum RoadError {
         field: &'static str,
         /// Constant coefficient.
         b0: f64,
-        /// Coefficient of s [s].
+        /// Coefficient of s \[s\].
         b1: f64,
         /// Coefficient of s^2 [s^2].
         b2: f64,
@@ -62,7 +62,7 @@ pub enum RoadError {
         field: &'static str,
         /// The largest gain found (infinite for an improper transfer function).
         max_gain: f64,
-        /// Where it is reached [Hz] (infinite: as the frequency goes to infinity).
+        /// Where it is reached \[Hz\] (infinite: as the frequency goes to infinity).
         at_hz: f64,
     },
     /// A road that would need an unreasonable number of grid samples.
@@ -112,7 +112,7 @@ pub enum RoadError {
          or lower the cut-off)"
     )]
     NoBands {
-        /// `psd` [cycles/m] or `coherence` [Hz].
+        /// `psd` [cycles/m] or `coherence` \[Hz\].
         what: &'static str,
         /// Lowest usable frequency.
         lo: f64,

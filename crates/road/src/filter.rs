@@ -77,7 +77,7 @@ impl Tf2 {
         }
     }
 
-    /// Bilinear transform on the step `dt` [s] (module docs). The denominator must be
+    /// Bilinear transform on the step `dt` \[s\] (module docs). The denominator must be
     /// stable (checked by the callers), so the leading discrete coefficient is non-zero.
     pub fn bilinear(&self, dt: f64) -> Biquad {
         let k = 2.0 / dt;
@@ -130,12 +130,12 @@ impl Biquad {
             return input.iter().map(|&u| b0 * u).collect();
         }
         let (mut s1, mut s2) = (state[0], if self.order == 2 { state[1] } else { 0.0 });
-        let mut out = Vec::with_capacity(input.len());
-        for &u in input {
-            let y = b0 * u + s1;
-            s1 = b1 * u - a1 * y + s2;
-            s2 = b2 * u - a2 * y;
-            out.push(y);
+        let mut out = vec![0.0; input.len()];
+        for (y, &u) in out.iter_mut().zip(input) {
+            let v = b0 * u + s1;
+            s1 = b1 * u - a1 * v + s2;
+            s2 = b2 * u - a2 * v;
+            *y = v;
         }
         out
     }
@@ -201,7 +201,11 @@ mod tests {
         let tf = |num, den| Tf2 { num, den };
         assert_eq!(tf([1.0, 0.0, 2.0], [1.0, 1.0, 4.0]).gain_at_infinity(), 0.5);
         assert_eq!(tf([1.0, 0.0, 0.0], [1.0, 1.0, 0.0]).gain_at_infinity(), 0.0);
-        assert!(tf([1.0, 1.0, 0.0], [1.0, 0.0, 0.0]).gain_at_infinity().is_infinite());
+        assert!(
+            tf([1.0, 1.0, 0.0], [1.0, 0.0, 0.0])
+                .gain_at_infinity()
+                .is_infinite()
+        );
         assert_eq!(tf([0.3, 0.0, 0.0], [1.0, 0.0, 0.0]).gain_at_infinity(), 0.3);
     }
 }

@@ -105,7 +105,7 @@ pub fn shaped_psd(gd_n0_m3: f64, n00_cpm: f64, n_cpm: f64) -> f64 {
     gd_n0_m3 * N0_CPM * N0_CPM / (n_cpm * n_cpm + n00_cpm * n00_cpm)
 }
 
-/// Stationary standard deviation of a track, `sqrt(pi Gd(n0) n0^2 / (2 n00))` [m].
+/// Stationary standard deviation of a track, `sqrt(pi Gd(n0) n0^2 / (2 n00))` \[m\].
 pub fn track_sigma(gd_n0_m3: f64, n00_cpm: f64) -> f64 {
     (std::f64::consts::PI * gd_n0_m3 * N0_CPM * N0_CPM / (2.0 * n00_cpm)).sqrt()
 }
@@ -118,8 +118,8 @@ pub(crate) struct IsoTracks {
     pub rear: Option<Vec<[f64; 2]>>,
 }
 
-/// Generates `n` grid samples spaced `dx` [m] of the spec's tracks at speed `vx` [m/s],
-/// with the Pade delay `td` [s] if that mode is chosen. The spec must be valid.
+/// Generates `n` grid samples spaced `dx` \[m\] of the spec's tracks at speed `vx` [m/s],
+/// with the Pade delay `td` \[s\] if that mode is chosen. The spec must be valid.
 pub(crate) fn generate_tracks(
     spec: &IsoSpec,
     vx: f64,
@@ -160,7 +160,10 @@ pub(crate) fn generate_tracks(
     let out_b = match spec.mode {
         CoherenceMode::Paper => None,
         CoherenceMode::PsdPreserving => {
-            let h = spec.coherence.complementary_tf("iso.coherence")?.bilinear(dt);
+            let h = spec
+                .coherence
+                .complementary_tf("iso.coherence")?
+                .bilinear(dt);
             let mut nodes_b = vec![node(Input::Source, h)];
             if let Some(p) = pade {
                 nodes_b.push(node(Input::Node(0), p));

@@ -53,6 +53,6 @@ pub use error::RoadError;
 pub use iso8608::{IsoClass, N0_CPM, iso_line, shaped_psd, track_sigma};
 pub use road::{Road, RoadGrid, RoadSample};
 pub use spec::{
-    CoherenceMode, CoherenceSpec, Cutoff, IsoSpec, PeriodicRear, PeriodicSpec, RearDelay,
-    RoadSpec, TfCoefficients,
+    CoherenceMode, CoherenceSpec, Cutoff, IsoSpec, PeriodicRear, PeriodicSpec, RearDelay, RoadSpec,
+    TfCoefficients,
 };

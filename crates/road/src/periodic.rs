@@ -14,7 +14,7 @@ use crate::spec::{PeriodicRear, PeriodicSpec};
 /// A periodic road, precomputed for evaluation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct PeriodicRoad {
-    /// G0 [m].
+    /// G0 \[m\].
     amplitude: f64,
     /// 2 pi f [rad/s].
     omega: f64,
@@ -27,7 +27,7 @@ pub(crate) struct PeriodicRoad {
 }
 
 impl PeriodicRoad {
-    /// From a validated spec at speed `vx` [m/s] and wheelbase `l` [m].
+    /// From a validated spec at speed `vx` [m/s] and wheelbase `l` \[m\].
     pub fn new(spec: &PeriodicSpec, vx: f64, l: f64) -> Self {
         let omega = 2.0 * PI * spec.frequency_at(vx);
         let psi0 = spec.road_phase_deg.to_radians();
@@ -43,7 +43,7 @@ impl PeriodicRoad {
         }
     }
 
-    /// `[zg1, zg2, zg3, zg4]` [m] at `t` [s].
+    /// `[zg1, zg2, zg3, zg4]` \[m\] at `t` \[s\].
     #[inline]
     pub fn heights(&self, t: f64) -> [f64; 4] {
         let wt = self.omega * t;

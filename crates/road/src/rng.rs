@@ -22,10 +22,24 @@
 //!    coherence profile, mode or delay mode (common random numbers across a study).
 //! 3. **Uniform.** One `next_u64()` (two consecutive ChaCha `u32` words, the first as the
 //!    low half) gives `u = (x >> 11) * 2^-53`, in `[0, 1)`, exactly representable.
-//! 4. **Normal.** Marsaglia's polar method: take `u1, u2` as above, `v1 = 2 u1 - 1`,
-//!    `v2 = 2 u2 - 1`, `r2 = v1^2 + v2^2`; reject unless `0 < r2 < 1`; then
-//!    `m = sqrt(-2 ln(r2) / r2)` and the pair `(v1 m, v2 m)` is returned in that order (the
-//!    second is kept for the next call).
+//! 4. **Normal.** The ziggurat of Marsaglia & Tsang (2000) in Doornik's ZIGNOR form
+//!    (2005), 128 blocks, `R = 3.442619855899`, `V = 9.91256303526217e-3`; the block edges
+//!    `x_i` are computed once from `R` and `V` with `exp`/`ln` (see `ZigTable::build`).
+//!    Each attempt takes one `next_u64()` `w`: block `i = w & 0x7F` (low 7 bits) and
+//!    `u = 2 (w >> 11) 2^-53 - 1` in `[-1, 1)` (top 53 bits). If `|u| < x_{i+1}/x_i` the
+//!    result is `u x_i`. Otherwise, block 0 draws from the tail beyond `R`: repeat
+//!    `a = ln(u1)/R`, `b = ln(u2)` with `u1, u2 = ((w >> 11) + 1) 2^-53` in `(0, 1]` (one
+//!    `next_u64()` each) until `-2 b >= a^2`, and return `R - a` (`a - R` if `u < 0`). Other
+//!    blocks test the wedge with one more uniform `v` from step 3: accept `x = u x_i` if
+//!    `f1 + v (f0 - f1) < 1`, `f0 = exp(-(x_i^2 - x^2)/2)`, `f1 = exp(-(x_{i+1}^2 - x^2)/2)`,
+//!    else start a new attempt. About 98.8 % of the deviates take one `u64` and one
+//!    multiplication.
+//!
+//! The mapping depends on `exp`/`ln` only in rare branches (wedges, tail, and the block
+//! table's last bits), so it is the same on every IEEE-754 platform except, with
+//! negligible probability, where a libm differs in the last bit exactly at a decision.
+
+use std::sync::OnceLock;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -48,11 +62,48 @@ pub fn u64_to_unit(x: u64) -> f64 {
     (x >> 11) as f64 * UNIT_53
 }
 
+/// Number of ziggurat blocks.
+const ZIG_C: usize = 128;
+/// Start of the tail (right edge of the bottom block).
+const ZIG_R: f64 = 3.442619855899;
+/// Area of each block.
+const ZIG_V: f64 = 9.91256303526217e-3;
+
+/// Ziggurat block edges `x` (`x[0] = V / f(R)`, `x[1] = R`, ..., `x[128] = 0`) and the
+/// ratios `r[i] = x[i+1] / x[i]`.
+#[derive(Debug)]
+struct ZigTable {
+    x: [f64; ZIG_C + 1],
+    r: [f64; ZIG_C],
+}
+
+impl ZigTable {
+    fn build() -> Self {
+        let mut x = [0.0; ZIG_C + 1];
+        let mut f = (-0.5 * ZIG_R * ZIG_R).exp();
+        x[0] = ZIG_V / f;
+        x[1] = ZIG_R;
+        for i in 2..ZIG_C {
+            x[i] = (-2.0 * (ZIG_V / x[i - 1] + f).ln()).sqrt();
+            f = (-0.5 * x[i] * x[i]).exp();
+        }
+        x[ZIG_C] = 0.0;
+        let r = std::array::from_fn(|i| x[i + 1] / x[i]);
+        Self { x, r }
+    }
+
+    /// The table, computed once (constant data, not random state).
+    fn get() -> &'static ZigTable {
+        static TABLE: OnceLock<ZigTable> = OnceLock::new();
+        TABLE.get_or_init(ZigTable::build)
+    }
+}
+
 /// A seeded stream of standard normal deviates (the module docs give the mapping).
 #[derive(Debug, Clone)]
 pub struct NormalStream {
     rng: ChaCha8Rng,
-    spare: Option<f64>,
+    table: &'static ZigTable,
 }
 
 impl NormalStream {
@@ -60,7 +111,10 @@ impl NormalStream {
     pub fn new(seed: u64, stream: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(stream);
-        Self { rng, spare: None }
+        Self {
+            rng,
+            table: ZigTable::get(),
+        }
     }
 
     /// Next uniform deviate in `[0, 1)`.
@@ -69,20 +123,43 @@ impl NormalStream {
         u64_to_unit(self.rng.next_u64())
     }
 
-    /// Next standard normal deviate (Marsaglia polar method).
+    /// Next uniform deviate in `(0, 1]`.
+    #[inline]
+    fn uniform_open0(&mut self) -> f64 {
+        ((self.rng.next_u64() >> 11) + 1) as f64 * UNIT_53
+    }
+
+    /// Next standard normal deviate (ziggurat, module docs).
     #[inline]
     pub fn normal(&mut self) -> f64 {
-        if let Some(z) = self.spare.take() {
-            return z;
-        }
+        let t = self.table;
         loop {
-            let v1 = 2.0 * self.uniform() - 1.0;
-            let v2 = 2.0 * self.uniform() - 1.0;
-            let r2 = v1 * v1 + v2 * v2;
-            if r2 < 1.0 && r2 > 0.0 {
-                let m = (-2.0 * r2.ln() / r2).sqrt();
-                self.spare = Some(v2 * m);
-                return v1 * m;
+            let w = self.rng.next_u64();
+            let i = (w & 0x7F) as usize;
+            let u = 2.0 * u64_to_unit(w) - 1.0;
+            if u.abs() < t.r[i] {
+                return u * t.x[i];
+            }
+            if i == 0 {
+                return self.tail(u < 0.0);
+            }
+            let x = u * t.x[i];
+            let f0 = (-0.5 * (t.x[i] * t.x[i] - x * x)).exp();
+            let f1 = (-0.5 * (t.x[i + 1] * t.x[i + 1] - x * x)).exp();
+            if f1 + self.uniform() * (f0 - f1) < 1.0 {
+                return x;
+            }
+        }
+    }
+
+    /// A deviate from the normal tail beyond `R` (Marsaglia 1964).
+    #[cold]
+    fn tail(&mut self, negative: bool) -> f64 {
+        loop {
+            let a = self.uniform_open0().ln() / ZIG_R;
+            let b = self.uniform_open0().ln();
+            if -2.0 * b >= a * a {
+                return if negative { a - ZIG_R } else { ZIG_R - a };
             }
         }
     }
@@ -106,12 +183,12 @@ mod tests {
     }
 
     const PINNED_STREAM0: [f64; 4] = [
-        0.12793483831474636,
-        0.31669663200296094,
-        -1.095928063849364,
-        1.925649042090921,
+        0.7298162244076054,
+        2.436992784690939,
+        -0.3667684037250807,
+        0.32873013731747047,
     ];
-    const PINNED_STREAM1: [f64; 2] = [0.5227595332212347, -0.803194188035024];
+    const PINNED_STREAM1: [f64; 2] = [1.0386203111932653, -1.3872892815426885];
 
     #[test]
     fn uniform_is_in_unit_interval_and_extremes_map_exactly() {
@@ -136,6 +213,53 @@ mod tests {
         };
         assert_eq!(a, b);
         assert_ne!(a, c);
+    }
+
+    /// Empirical CDF at a few points (including beyond the tail start R = 3.44) within
+    /// 5 binomial standard errors of Phi.
+    #[test]
+    fn normal_cdf() {
+        // Phi(x) for x = -3.5, -2, -1, 0, 0.5, 1.5, 3.44262 (R), 4.
+        let pts: [(f64, f64); 8] = [
+            (-3.5, 2.326_290_790_355_25e-4),
+            (-2.0, 0.022_750_131_948_179_2),
+            (-1.0, 0.158_655_253_931_457),
+            (0.0, 0.5),
+            (0.5, 0.691_462_461_274_013),
+            (1.5, 0.933_192_798_731_142),
+            (ZIG_R, 1.0 - 2.880_960_0e-4),
+            (4.0, 0.999_968_328_758_167),
+        ];
+        let n = 2_000_000;
+        let mut below = [0usize; 8];
+        let mut s = NormalStream::new(99, 0);
+        for _ in 0..n {
+            let z = s.normal();
+            for (b, (x, _)) in below.iter_mut().zip(pts) {
+                if z < x {
+                    *b += 1;
+                }
+            }
+        }
+        for (b, (x, p)) in below.iter().zip(pts) {
+            let est = *b as f64 / n as f64;
+            let se = (p * (1.0 - p) / n as f64).sqrt();
+            assert!((est - p).abs() < 5.0 * se, "P(z < {x}) = {est}, want {p}");
+        }
+    }
+
+    #[test]
+    fn ziggurat_table_closes() {
+        // Every block has area V: x[i] (f(x[i+1]) - f(x[i])) = V, and the top edge is 0.
+        let t = ZigTable::get();
+        let f = |x: f64| (-0.5 * x * x).exp();
+        for i in 1..ZIG_C - 1 {
+            let area = t.x[i] * (f(t.x[i + 1]) - f(t.x[i]));
+            assert!((area / ZIG_V - 1.0).abs() < 1e-9, "block {i}: {area}");
+        }
+        // The top block [0, x[127]] x [f(x[127]), 1] closes the ziggurat.
+        let top = t.x[ZIG_C - 1] * (1.0 - f(t.x[ZIG_C - 1]));
+        assert!((top / ZIG_V - 1.0).abs() < 1e-6, "top block {top}");
     }
 
     #[test]

@@ -13,23 +13,23 @@ pub const MAX_SAMPLES: u64 = 1 << 26;
 /// One sample of the four tracks.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RoadSample {
-    /// Time [s].
+    /// Time \[s\].
     pub t_s: f64,
-    /// `[zg1, zg2, zg3, zg4]` [m] (left front, left rear, right front, right rear).
+    /// `[zg1, zg2, zg3, zg4]` \[m\] (left front, left rear, right front, right rear).
     pub heights_m: [f64; 4],
 }
 
 /// The four tracks of an ISO road on its own grid, as seen by the vehicle: sample `k` is
-/// at front-axle position `k dx` [m], time `k dx / vx` [s], `k = 0..=floor(vx T / dx)`.
+/// at front-axle position `k dx` \[m\], time `k dx / vx` \[s\], `k = 0..=floor(vx T / dx)`.
 /// Front tracks are the grid values; rear tracks are read exactly as
 /// [`Road::heights`] reads them (interpolated for the exact delay line).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RoadGrid {
-    /// Grid step [m].
+    /// Grid step \[m\].
     pub dx_m: f64,
     /// Vehicle speed [m/s]; the time step is `dx_m / speed_mps`.
     pub speed_mps: f64,
-    /// `[zg1, zg2, zg3, zg4]` [m], one vector per track.
+    /// `[zg1, zg2, zg3, zg4]` \[m\], one vector per track.
     pub tracks_m: [Vec<f64>; 4],
 }
 
@@ -112,7 +112,7 @@ impl Road {
     }
 
     /// Generates the road of `spec` for a vehicle at constant `speed_mps` [m/s] (> 0) with
-    /// wheelbase `wheelbase_m` [m] (`a + b`, >= 0), covering `duration_s` [s] (>= 0), from
+    /// wheelbase `wheelbase_m` \[m\] (`a + b`, >= 0), covering `duration_s` \[s\] (>= 0), from
     /// `seed` (used by ISO roads only; see [`crate::rng`] for the mapping).
     pub fn generate(
         spec: &RoadSpec,
@@ -162,11 +162,12 @@ impl Road {
         })
     }
 
-    /// `[zg1, zg2, zg3, zg4]` [m] at time `t_s` [s]: O(1), no allocation, a pure function
-    /// of `t_s`. ISO roads interpolate their grid linearly and hold the end values outside
-    /// it (before `t = 0` the front tracks hold their value at distance 0 only once the
-    /// grid start `-L` is passed; after `duration + dx/vx` all tracks hold their last
-    /// value). Periodic roads are evaluated analytically at any `t`; flat roads are zero.
+    /// `[zg1, zg2, zg3, zg4]` \[m\] at time `t_s` \[s\]: O(1), no allocation, a pure
+    /// function of `t_s`. Periodic roads are evaluated analytically at any `t`; flat roads
+    /// are zero. ISO roads interpolate their grid linearly; the grid spans the front-axle
+    /// positions `-L ..= vx duration + dx`, and beyond its ends every track holds its end
+    /// value (so the front tracks are constant for `t < -L/vx`, and all tracks for
+    /// `t > duration + dx/vx`). A NaN time gives NaN heights.
     #[inline]
     pub fn heights(&self, t_s: f64) -> [f64; 4] {
         match &self.profile {
@@ -225,17 +226,17 @@ impl Road {
         self.speed_mps
     }
 
-    /// Wheelbase [m] the road was generated for.
+    /// Wheelbase \[m\] the road was generated for.
     pub fn wheelbase_m(&self) -> f64 {
         self.wheelbase_m
     }
 
-    /// Duration [s] the road covers.
+    /// Duration \[s\] the road covers.
     pub fn duration_s(&self) -> f64 {
         self.duration_s
     }
 
-    /// Front-to-rear delay `td = L / vx` [s] (0 for a flat road).
+    /// Front-to-rear delay `td = L / vx` \[s\] (0 for a flat road).
     pub fn delay_s(&self) -> f64 {
         if self.speed_mps > 0.0 {
             self.wheelbase_m / self.speed_mps
@@ -244,7 +245,7 @@ impl Road {
         }
     }
 
-    /// The ISO road's grid step [m]; `None` for flat and periodic roads.
+    /// The ISO road's grid step \[m\]; `None` for flat and periodic roads.
     pub fn grid_dx_m(&self) -> Option<f64> {
         match &self.profile {
             Profile::Grid(g) => Some(g.dx),

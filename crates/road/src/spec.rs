@@ -35,7 +35,12 @@ use crate::iso8608::{GD_MAX_M3, IsoClass};
 
 /// A road: flat, periodic (22)-(25) or ISO 8608 random (26)-(30).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(
+    tag = "kind",
+    rename_all = "snake_case",
+    deny_unknown_fields,
+    from = "RoadSpecRepr"
+)]
 pub enum RoadSpec {
     /// A flat road: all heights zero.
     #[default]
@@ -44,6 +49,26 @@ pub enum RoadSpec {
     Periodic(PeriodicSpec),
     /// ISO 8608 random tracks with left/right coherence, eqs (26)-(30).
     Iso(IsoSpec),
+}
+
+/// Deserialisation form of [`RoadSpec`]: serde ignores extra fields beside the tag of a
+/// unit variant, so `none` is read as an empty struct variant, which rejects them.
+#[derive(Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+enum RoadSpecRepr {
+    None {},
+    Periodic(PeriodicSpec),
+    Iso(IsoSpec),
+}
+
+impl From<RoadSpecRepr> for RoadSpec {
+    fn from(r: RoadSpecRepr) -> Self {
+        match r {
+            RoadSpecRepr::None {} => RoadSpec::None,
+            RoadSpecRepr::Periodic(p) => RoadSpec::Periodic(p),
+            RoadSpecRepr::Iso(s) => RoadSpec::Iso(s),
+        }
+    }
 }
 
 impl RoadSpec {
@@ -82,19 +107,19 @@ pub enum PeriodicRear {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PeriodicSpec {
-    /// Amplitude G0 [m], >= 0. Required.
+    /// Amplitude G0 \[m\], >= 0. Required.
     pub amplitude_m: f64,
-    /// Wavelength lambda [m], > 0; the frequency is `vx / lambda`. Give this or
+    /// Wavelength lambda \[m\], > 0; the frequency is `vx / lambda`. Give this or
     /// `frequency_hz`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wavelength_m: Option<f64>,
-    /// Frequency f [Hz], > 0, whatever the speed. Give this or `wavelength_m`.
+    /// Frequency f \[Hz\], > 0, whatever the speed. Give this or `wavelength_m`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frequency_hz: Option<f64>,
-    /// Left/right phase difference sigma [deg] (left lags right by sigma). Default 0.
+    /// Left/right phase difference sigma \[deg\] (left lags right by sigma). Default 0.
     #[serde(default)]
     pub phase_deg: f64,
-    /// Road phase psi0 [deg]: the phase of the right track at t = 0 (the paper does not
+    /// Road phase psi0 \[deg\]: the phase of the right track at t = 0 (the paper does not
     /// give it; studies sweep it). Default 0.
     #[serde(default)]
     pub road_phase_deg: f64,
@@ -126,7 +151,7 @@ impl PeriodicSpec {
         Ok(())
     }
 
-    /// The temporal frequency at speed `speed_mps` [Hz] (validated spec assumed).
+    /// The temporal frequency at speed `speed_mps` \[Hz\] (validated spec assumed).
     pub fn frequency_at(&self, speed_mps: f64) -> f64 {
         match (self.frequency_hz, self.wavelength_m) {
             (Some(f), _) => f,
@@ -140,7 +165,7 @@ impl PeriodicSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum Cutoff {
-    /// Temporal cut-off f0 [Hz]; the spatial one is `n00 = f0 / vx`. The paper: 0.01 Hz.
+    /// Temporal cut-off f0 \[Hz\]; the spatial one is `n00 = f0 / vx`. The paper: 0.01 Hz.
     TemporalHz(f64),
     /// Spatial cut-off n00 [cycles/m], whatever the speed (0.011 is common in the
     /// literature).
@@ -179,13 +204,13 @@ impl Cutoff {
 pub struct TfCoefficients {
     /// Numerator constant [-].
     pub a0: f64,
-    /// Numerator s coefficient [s].
+    /// Numerator s coefficient \[s\].
     pub a1: f64,
     /// Numerator s^2 coefficient [s^2].
     pub a2: f64,
     /// Denominator constant [-].
     pub b0: f64,
-    /// Denominator s coefficient [s].
+    /// Denominator s coefficient \[s\].
     pub b1: f64,
     /// Denominator s^2 coefficient [s^2].
     pub b2: f64,
@@ -256,9 +281,10 @@ pub struct IsoSpec {
     pub mode: CoherenceMode,
     /// Exact (default) or Pade rear delay.
     pub rear_delay: RearDelay,
-    /// Spacing of the road's own distance grid [m], in (0, 1]. Default 0.01 m: the
-    /// linearly interpolated road follows the ISO line within about 5 % up to
-    /// 10 cycles/m (PSD of the interpolant = ISO x sinc^2(n dx)).
+    /// Spacing of the road's own distance grid \[m\], in (0, 1]. Default 0.01 m: the
+    /// linearly interpolated road's PSD is the ISO line times `sinc^2(n dx)` (aliasing of
+    /// the sampled track and the interpolation's low-pass nearly cancel), 3 % low at
+    /// 10 cycles/m; [`crate::analysis::check`] goes up to `min(10, 0.1/dx)` cycles/m.
     pub grid_dx_m: f64,
 }
 
@@ -277,10 +303,10 @@ impl Default for IsoSpec {
     }
 }
 
-/// Default road grid step [m].
+/// Default road grid step \[m\].
 pub const DEFAULT_GRID_DX_M: f64 = 0.01;
 
-/// Largest road grid step accepted [m].
+/// Largest road grid step accepted \[m\].
 pub const MAX_GRID_DX_M: f64 = 1.0;
 
 impl IsoSpec {

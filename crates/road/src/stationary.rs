@@ -95,9 +95,9 @@ impl Mat {
 pub(crate) struct Chain {
     /// AR(1) coefficient `rho = exp(-alpha dx)`.
     pub rho: f64,
-    /// Innovation scale `q = sigma sqrt(1 - rho^2)` [m].
+    /// Innovation scale `q = sigma sqrt(1 - rho^2)` \[m\].
     pub q: f64,
-    /// Stationary standard deviation of the source [m].
+    /// Stationary standard deviation of the source \[m\].
     pub sigma: f64,
     pub nodes: Vec<Node>,
 }
@@ -188,16 +188,18 @@ impl Chain {
         let mut c = Mat::zeros(m);
         for i in 0..m {
             for j in 0..m {
-                c.set(i, j, p.at(i + 1, j + 1) - p.at(i + 1, 0) * p.at(0, j + 1) / p00);
+                c.set(
+                    i,
+                    j,
+                    p.at(i + 1, j + 1) - p.at(i + 1, 0) * p.at(0, j + 1) / p00,
+                );
             }
         }
         let l = cholesky_semidefinite(&c);
         let xi: Vec<f64> = (0..m).map(|_| rng.normal()).collect();
         let mut x = mean;
-        for i in 0..m {
-            for (k, xk) in xi.iter().enumerate().take(i + 1) {
-                x[i] += l.at(i, k) * xk;
-            }
+        for (i, xi_sum) in x.iter_mut().enumerate() {
+            *xi_sum += (0..=i).map(|k| l.at(i, k) * xi[k]).sum::<f64>();
         }
         for (j, node) in self.nodes.iter().enumerate() {
             for s in 0..node.filter.order {
@@ -281,7 +283,11 @@ mod tests {
         for (a, b) in p.v.iter().zip(&next.v) {
             assert!((a - b).abs() < 1e-9 * p.max_abs(), "{a} vs {b}");
         }
-        assert!((p.at(0, 0) - 1.0).abs() < 1e-9, "source variance {}", p.at(0, 0));
+        assert!(
+            (p.at(0, 0) - 1.0).abs() < 1e-9,
+            "source variance {}",
+            p.at(0, 0)
+        );
     }
 
     #[test]

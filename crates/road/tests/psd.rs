@@ -40,7 +40,10 @@ fn psd_of_every_track_matches_the_iso_line() {
         let tag = format!("{class:?} {vx} m/s {coherence:?} {rear_delay:?}");
         let first = &r.psd_bands[0];
         let last = &r.psd_bands[r.psd_bands.len() - 1];
-        assert!(first.lo_cpm < 0.08 && last.hi_cpm >= 10.0 - 1e-9, "{tag}: bands");
+        assert!(
+            first.lo_cpm < 0.08 && last.hi_cpm >= 10.0 - 1e-9,
+            "{tag}: bands"
+        );
         assert_eq!(r.psd_bands.len(), 7, "{tag}: 7 octaves");
         for b in &r.psd_bands {
             for (track, d) in b.deviation_pct.iter().enumerate() {
@@ -81,7 +84,12 @@ fn temporal_cutoff_maps_to_spatial() {
             .expect("valid")
             .grid()
             .expect("iso");
-        assert_eq!(a, b, "temporal {f0} Hz at {vx} m/s = spatial {} cpm", f0 / vx);
+        assert_eq!(
+            a,
+            b,
+            "temporal {f0} Hz at {vx} m/s = spatial {} cpm",
+            f0 / vx
+        );
         let c = Road::generate(&mk(Cutoff::SpatialCpm(0.011)), vx, WHEELBASE_M, 5.0, 9)
             .expect("valid")
             .grid()
@@ -116,10 +124,5 @@ fn psd_with_the_papers_temporal_cutoff() {
     let r = check(&spec, 15.0, WHEELBASE_M, 120.0, &opts).expect("check runs");
     assert!(r.psd_bands[0].lo_cpm < 0.04 + 1e-12, "{:?}", r.psd_bands[0]);
     eprintln!("temporal cut-off: worst {:.2} %", r.worst_psd_deviation_pct);
-    for b in &r.psd_bands { eprintln!("{:.4}-{:.4} {:?}", b.lo_cpm, b.hi_cpm, b.deviation_pct); }
-    assert!(
-        r.worst_psd_deviation_pct < 10.0,
-        "{:#?}",
-        r.psd_bands
-    );
+    assert!(r.worst_psd_deviation_pct < 10.0, "{:#?}", r.psd_bands);
 }

@@ -1,0 +1,199 @@
+//! Command-line grammar (raw flags; validation happens when they become a scenario).
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+/// Parallel batch-study engine for untripped vehicle rollover (Li et al., VSD 51(8), 2013).
+#[derive(Debug, Parser)]
+#[command(name = "rollsweep", version, about, propagate_version = true)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Simulate one case and print its rollover figures.
+    Simulate(SimulateArgs),
+    /// Undamped natural frequencies and modal energy shares of the ride/roll model.
+    Modal(ModalArgs),
+    /// Frequency responses of roll and wheel bounce to lateral acceleration and road.
+    FreqResponse(FreqArgs),
+    /// Re-derive tyre A's grip calibration (Table 6 reference case) and the tyre file.
+    Calibrate(CalibrateArgs),
+    /// Write a road profile (4 tracks), or check its PSD and coherence over many seeds.
+    Road(RoadArgs),
+}
+
+/// Flags that describe one scenario (case + road); each maps to a key of the scenario
+/// TOML, so `--set KEY=VALUE` reaches every other parameter.
+#[derive(Debug, Args, Clone, Default)]
+pub struct ScenarioArgs {
+    /// A scenario TOML file (case keys at the top level, an optional [road] table); flags
+    /// override it.
+    #[arg(long, value_name = "FILE")]
+    pub case: Option<PathBuf>,
+    /// Tyre preset: A (default, grip-calibrated), A-table2, B.
+    #[arg(long)]
+    pub tyre: Option<String>,
+    /// Forward speed [km/h] (default 54).
+    #[arg(long, allow_hyphen_values = true)]
+    pub speed_kmh: Option<f64>,
+    /// Manoeuvre: fishhook (default), sis, j_turn, sine_with_dwell, step_steer, slalom.
+    #[arg(long)]
+    pub manoeuvre: Option<String>,
+    /// Handwheel amplitude [deg]; default: NHTSA rule from a simulated SIS test.
+    #[arg(long, allow_hyphen_values = true)]
+    pub amplitude_deg: Option<f64>,
+    /// Handwheel / road-wheel ratio (default 16).
+    #[arg(long, allow_hyphen_values = true)]
+    pub steering_ratio: Option<f64>,
+    /// Time of the first steer [s] (default 1).
+    #[arg(long, allow_hyphen_values = true)]
+    pub start_s: Option<f64>,
+    /// First steer direction: left (default) or right.
+    #[arg(long)]
+    pub direction: Option<String>,
+    /// RK4 step [s] (default 0.001).
+    #[arg(long, allow_hyphen_values = true)]
+    pub dt: Option<f64>,
+    /// Simulated time [s] (default 10).
+    #[arg(long, allow_hyphen_values = true)]
+    pub duration: Option<f64>,
+    /// Tyre contact: linear (default, the paper) or unilateral.
+    #[arg(long)]
+    pub contact: Option<String>,
+    /// Roll equation: small_angle (default, the paper's (8)) or full ((7)).
+    #[arg(long)]
+    pub roll_equation: Option<String>,
+    /// Slip angles: small_angle (default) or atan.
+    #[arg(long)]
+    pub slip_angle: Option<String>,
+    /// Stop the run at the first two-wheel lift-off.
+    #[arg(long)]
+    pub stop_at_lift_off: bool,
+    /// Road: none (default), periodic or iso. Resets the road's other keys to defaults.
+    #[arg(long)]
+    pub road: Option<String>,
+    /// ISO 8608 class A..H (default C).
+    #[arg(long)]
+    pub class: Option<String>,
+    /// Left/right coherence profile: coh1, coh2, coh3 (default), coh4.
+    #[arg(long)]
+    pub coherence: Option<String>,
+    /// Coherence mode: paper (default) or psd_preserving.
+    #[arg(long)]
+    pub mode: Option<String>,
+    /// Periodic road: left/right phase difference sigma [deg].
+    #[arg(long, allow_hyphen_values = true)]
+    pub phase_deg: Option<f64>,
+    /// Periodic road: phase of the road at t = 0 [deg].
+    #[arg(long, allow_hyphen_values = true)]
+    pub road_phase_deg: Option<f64>,
+    /// Periodic road: wavelength [m].
+    #[arg(long, allow_hyphen_values = true)]
+    pub wavelength_m: Option<f64>,
+    /// Periodic road: amplitude G0 [m].
+    #[arg(long, allow_hyphen_values = true)]
+    pub amplitude_m: Option<f64>,
+    /// Road seed (ISO roads), 0 .. 2^63-1.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Any other scenario key, e.g. `vehicle.cg_height_m=0.55`, `road.rear_delay="pade"`
+    /// (TOML value syntax; a bare word is taken as a string). Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+/// `simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// The scenario.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Print one JSON object instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the time history to FILE.parquet or FILE.csv.
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
+}
+
+/// `modal`.
+#[derive(Debug, Args)]
+pub struct ModalArgs {
+    /// Vehicle overrides, e.g. `vehicle.roll_inertia_kgm2=600`; or a scenario file.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Count the gravity term ms g d as a (negative) roll stiffness (the paper's (16)
+    /// leaves it out).
+    #[arg(long)]
+    pub with_gravity: bool,
+    /// JSON output.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `freq-response`.
+#[derive(Debug, Args)]
+pub struct FreqArgs {
+    /// Vehicle overrides or a scenario file.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Left/right phase difference of the road input [deg] (0 excites no roll).
+    #[arg(
+        long = "road-phase-difference-deg",
+        default_value_t = 180.0,
+        allow_hyphen_values = true
+    )]
+    pub road_phase_difference_deg: f64,
+    /// Lowest frequency [Hz].
+    #[arg(long, default_value_t = 0.2)]
+    pub f_min: f64,
+    /// Highest frequency [Hz].
+    #[arg(long, default_value_t = 20.0)]
+    pub f_max: f64,
+    /// Number of log-spaced frequencies.
+    #[arg(long, default_value_t = 400)]
+    pub points: usize,
+    /// JSON output.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `calibrate`.
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// Write the regenerated tyre file here (normally crates/model/data/tyres.toml).
+    #[arg(long, value_name = "FILE")]
+    pub write: Option<PathBuf>,
+    /// JSON output.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `road`.
+#[derive(Debug, Args)]
+pub struct RoadArgs {
+    /// The scenario (its road, speed, wheelbase, duration and seed are used).
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Output file (.parquet or .csv) for the profile.
+    #[arg(long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Sampling step of the written profile [s] (default: the scenario's dt).
+    #[arg(long)]
+    pub sample_dt: Option<f64>,
+    /// Estimate PSD and coherence over many seeds and compare with ISO 8608 and |G31|.
+    #[arg(long)]
+    pub check: bool,
+    /// Seeds for --check.
+    #[arg(long, default_value_t = 200)]
+    pub seeds: u64,
+    /// JSON output (with --check).
+    #[arg(long)]
+    pub json: bool,
+}

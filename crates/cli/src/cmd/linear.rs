@@ -1,0 +1,191 @@
+//! `rollsweep modal` and `rollsweep freq-response`.
+
+use std::process::ExitCode;
+
+use serde::Serialize;
+
+use rollsweep_model::linear::{DOF_NAMES, GravityStiffness, Input, frequency_responses, modes};
+
+use super::scenario::build;
+use crate::cli::{FreqArgs, ModalArgs};
+use crate::exit::{CmdResult, Failure};
+
+#[derive(Serialize)]
+struct ModeJson {
+    frequency_hz: f64,
+    energy_pct: serde_json::Map<String, serde_json::Value>,
+}
+
+pub fn modal(args: &ModalArgs) -> CmdResult {
+    let scenario = build(&args.scenario)?;
+    let v = scenario.case.vehicle;
+    v.validate()?;
+    let gravity = if args.with_gravity {
+        GravityStiffness::Included
+    } else {
+        GravityStiffness::Excluded
+    };
+    let modes = modes(&v, gravity);
+    if args.json {
+        let list: Vec<ModeJson> = modes
+            .iter()
+            .map(|m| ModeJson {
+                frequency_hz: m.frequency_hz,
+                energy_pct: DOF_NAMES
+                    .iter()
+                    .zip(m.energy_pct)
+                    .map(|(n, e)| ((*n).to_string(), e.into()))
+                    .collect(),
+            })
+            .collect();
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({ "modes": list }))?
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!(
+        "Undamped modes of the 7-DOF ride/roll model (16){}",
+        if args.with_gravity {
+            ", gravity term included"
+        } else {
+            ""
+        }
+    );
+    println!("share of kinetic energy per DOF [%]");
+    print!("{:>4} {:>9}", "mode", "f [Hz]");
+    for n in DOF_NAMES {
+        print!(" {n:>7}");
+    }
+    println!("  dominant");
+    for (i, m) in modes.iter().enumerate() {
+        print!("{:>4} {:>9.3}", i + 1, m.frequency_hz);
+        for e in m.energy_pct {
+            print!(" {e:>7.2}");
+        }
+        let (k, _) = m
+            .energy_pct
+            .iter()
+            .enumerate()
+            .fold((0, 0.0), |b, (k, &e)| if e > b.1 { (k, e) } else { b });
+        println!("  {}", DOF_NAMES[k]);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn freq_response(args: &FreqArgs) -> CmdResult {
+    let scenario = build(&args.scenario)?;
+    let v = scenario.case.vehicle;
+    v.validate()?;
+    if !(args.f_min > 0.0 && args.f_max > args.f_min && args.points >= 3) {
+        return Err(Failure::Input(format!(
+            "--f-min {} --f-max {} --points {}: need 0 < f_min < f_max and at least 3 points",
+            args.f_min, args.f_max, args.points
+        )));
+    }
+    let mut all = frequency_responses(
+        &v,
+        Input::LateralAcceleration,
+        args.f_min,
+        args.f_max,
+        args.points,
+    );
+    all.extend(frequency_responses(
+        &v,
+        Input::Road {
+            phase_deg: args.road_phase_difference_deg,
+        },
+        args.f_min,
+        args.f_max,
+        args.points,
+    ));
+    if args.json {
+        #[derive(Serialize)]
+        struct Row<'a> {
+            input: &'static str,
+            road_phase_difference_deg: Option<f64>,
+            output: rollsweep_model::linear::Output,
+            peak_hz: f64,
+            peak_magnitude: f64,
+            resonances_hz: &'a [f64],
+            frequency_hz: &'a [f64],
+            magnitude: &'a [f64],
+            phase_deg: &'a [f64],
+        }
+        let rows: Vec<Row> = all
+            .iter()
+            .map(|r| Row {
+                input: match r.input {
+                    Input::LateralAcceleration => "lateral_acceleration",
+                    Input::Road { .. } => "road",
+                },
+                road_phase_difference_deg: match r.input {
+                    Input::Road { phase_deg } => Some(phase_deg),
+                    Input::LateralAcceleration => None,
+                },
+                output: r.output,
+                peak_hz: r.peak_hz,
+                peak_magnitude: r.peak_magnitude,
+                resonances_hz: &r.resonances_hz,
+                frequency_hz: &r.frequency_hz,
+                magnitude: &r.magnitude,
+                phase_deg: &r.phase_deg,
+            })
+            .collect();
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({ "responses": rows }))?
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!(
+        "Frequency responses of the damped ride/roll model, {}-{} Hz",
+        args.f_min, args.f_max
+    );
+    println!(
+        "(road input: unit right track, left lagging by {} deg; wheel bounce is zu1)",
+        args.road_phase_difference_deg
+    );
+    for r in &all {
+        let (input, unit) = match (r.input, r.output) {
+            (Input::LateralAcceleration, rollsweep_model::linear::Output::Roll) => {
+                ("lateral acceleration", "deg per m/s^2")
+            }
+            (Input::LateralAcceleration, _) => ("lateral acceleration", "mm per m/s^2"),
+            (Input::Road { .. }, rollsweep_model::linear::Output::Roll) => ("road", "deg per m"),
+            (Input::Road { .. }, _) => ("road", "m per m"),
+        };
+        let scale = match (r.input, r.output) {
+            (_, rollsweep_model::linear::Output::Roll) => 180.0 / std::f64::consts::PI,
+            (Input::LateralAcceleration, _) => 1000.0,
+            _ => 1.0,
+        };
+        let res: Vec<String> = r.resonances_hz.iter().map(|f| format!("{f:.2}")).collect();
+        println!();
+        println!(
+            "{:?} <- {input}: peak {:.4} {unit} at {:.2} Hz; resonances [Hz]: {}",
+            r.output,
+            r.peak_magnitude * scale,
+            r.peak_hz,
+            if res.is_empty() {
+                "none".into()
+            } else {
+                res.join(", ")
+            }
+        );
+        println!(
+            "  {:>8} {:>14} {:>10}",
+            "f [Hz]", "magnitude", "phase [deg]"
+        );
+        let step = (r.frequency_hz.len() / 12).max(1);
+        for i in (0..r.frequency_hz.len()).step_by(step) {
+            println!(
+                "  {:>8.3} {:>14.6} {:>10.1}",
+                r.frequency_hz[i],
+                r.magnitude[i] * scale,
+                r.phase_deg[i]
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,21 @@
+//! One module per subcommand.
+
+mod calibrate;
+mod linear;
+mod road;
+pub mod scenario;
+mod simulate;
+
+use crate::cli::{Cli, Command};
+use crate::exit::CmdResult;
+
+/// Runs the parsed command.
+pub fn dispatch(cli: Cli) -> CmdResult {
+    match cli.command {
+        Command::Simulate(a) => simulate::run(&a),
+        Command::Modal(a) => linear::modal(&a),
+        Command::FreqResponse(a) => linear::freq_response(&a),
+        Command::Calibrate(a) => calibrate::run(&a),
+        Command::Road(a) => road::run(&a),
+    }
+}

@@ -1,0 +1,301 @@
+//! A scenario: one [`Case`] of the model plus its road and road seed. This is what
+//! `rollsweep simulate` runs and what a study's job runs.
+
+use serde::{Deserialize, Serialize};
+
+use rollsweep_model::{Case, ModelError, Recorder, ResolvedCase, Run, Status, Summary};
+use rollsweep_road::{Road, RoadError, RoadSpec};
+
+use crate::StudyError;
+
+/// A case, its road and the road's 64-bit seed. In TOML the case's keys sit at the top
+/// level beside a `[road]` table and `seed`:
+///
+/// ```toml
+/// tyre = "A"
+/// speed_kmh = 54.0
+/// seed = 7
+/// [manoeuvre]
+/// kind = "fishhook"
+/// [road]
+/// kind = "iso"
+/// class = "C"
+/// coherence = "coh3"
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct Scenario {
+    /// The vehicle, tyre, manoeuvre, speed, options and step.
+    #[serde(flatten)]
+    pub case: Case,
+    /// The road (default: none).
+    #[serde(default)]
+    pub road: RoadSpec,
+    /// Road seed (ISO roads only).
+    #[serde(default)]
+    pub seed: u64,
+}
+
+// Hand-written because serde's `flatten` silently drops `deny_unknown_fields`: the
+// case is read from what is left after `road` and `seed`, so an unknown top-level key
+// is still an error.
+impl<'de> Deserialize<'de> for Scenario {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let mut table = toml::Table::deserialize(d)?;
+        let road = match table.remove("road") {
+            Some(v) => v
+                .try_into()
+                .map_err(|e: toml::de::Error| D::Error::custom(format!("road: {}", e.message())))?,
+            None => RoadSpec::default(),
+        };
+        let seed = match table.remove("seed") {
+            Some(toml::Value::Integer(i)) if i >= 0 => i as u64,
+            Some(other) => {
+                return Err(D::Error::custom(format!(
+                    "seed = {other}: must be an integer >= 0"
+                )));
+            }
+            None => 0,
+        };
+        let case = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| D::Error::custom(e.message()))?;
+        Ok(Self { case, road, seed })
+    }
+}
+
+/// A scenario with its model resolved and its road generated.
+#[derive(Debug, Clone)]
+pub struct ResolvedScenario {
+    /// The resolved model case.
+    pub case: ResolvedCase,
+    /// The generated road.
+    pub road: Road,
+}
+
+impl Scenario {
+    /// Resolves the case (NHTSA amplitude) and generates the road.
+    pub fn resolve(&self) -> Result<ResolvedScenario, StudyError> {
+        let case = self.case.resolve().map_err(StudyError::Model)?;
+        let road = self.generate_road()?;
+        Ok(ResolvedScenario { case, road })
+    }
+
+    /// Generates the road for this scenario's speed, wheelbase, duration and seed.
+    pub fn generate_road(&self) -> Result<Road, StudyError> {
+        let c = &self.case;
+        if !(c.speed_kmh.is_finite() && c.speed_kmh > 0.0) {
+            return Err(StudyError::Model(ModelError::invalid(
+                "speed_kmh",
+                c.speed_kmh,
+                "must be > 0",
+            )));
+        }
+        Road::generate(
+            &self.road,
+            c.speed_kmh / 3.6,
+            c.vehicle.wheelbase_m(),
+            c.duration_s,
+            self.seed,
+        )
+        .map_err(StudyError::Road)
+    }
+
+    /// Parses TOML text; `origin` names the source in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, StudyError> {
+        toml::from_str(text).map_err(|e| StudyError::Parse {
+            origin: origin.into(),
+            message: e.to_string(),
+        })
+    }
+
+    /// Serialises to a TOML value tree (for path overrides).
+    pub fn to_value(&self) -> Result<toml::Value, StudyError> {
+        toml::Value::try_from(self).map_err(|e| StudyError::Output(e.to_string()))
+    }
+
+    /// Rebuilds from a value tree, rejecting unknown keys and wrong types.
+    pub fn from_value(value: toml::Value, origin: &str) -> Result<Self, StudyError> {
+        value
+            .try_into()
+            .map_err(|e: toml::de::Error| StudyError::Parse {
+                origin: origin.into(),
+                message: e.to_string(),
+            })
+    }
+
+    /// Sets `path` (dotted, e.g. `vehicle.cg_height_m` or `road.class`) to `value`.
+    pub fn with_override(
+        &self,
+        path: &str,
+        value: toml::Value,
+        origin: &str,
+    ) -> Result<Self, StudyError> {
+        let mut tree = self.to_value()?;
+        set_path(&mut tree, path, value.clone()).map_err(|reason| StudyError::Invalid {
+            origin: origin.into(),
+            key: path.into(),
+            value: value.to_string(),
+            reason,
+        })?;
+        Self::from_value(tree, origin).map_err(|e| match e {
+            StudyError::Parse { origin, message } => StudyError::Invalid {
+                origin,
+                key: path.into(),
+                value: value.to_string(),
+                reason: message.trim().replace('\n', " "),
+            },
+            other => other,
+        })
+    }
+}
+
+/// Sets a dotted path in a TOML tree. Intermediate tables must exist (every table of a
+/// resolved scenario does); the leaf may be new (optional keys are omitted when unset).
+pub fn set_path(tree: &mut toml::Value, path: &str, value: toml::Value) -> Result<(), String> {
+    let mut node = tree;
+    let parts: Vec<&str> = path.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err("empty path segment".into());
+    }
+    let (leaf, parents) = parts.split_last().ok_or("empty path")?;
+    for (depth, part) in parents.iter().enumerate() {
+        node = match node {
+            toml::Value::Table(t) => t.get_mut(*part).ok_or_else(|| {
+                format!("no table `{}` in the scenario", parts[..=depth].join("."))
+            })?,
+            _ => return Err(format!("`{}` is not a table", parts[..depth].join("."))),
+        };
+    }
+    match node {
+        toml::Value::Table(t) => {
+            t.insert((*leaf).to_string(), value);
+            Ok(())
+        }
+        _ => Err(format!("`{}` is not a table", parents.join("."))),
+    }
+}
+
+impl ResolvedScenario {
+    /// Runs it, sampling into `recorder`.
+    pub fn run<O: Recorder + ?Sized>(&self, recorder: &mut O) -> Run {
+        let road = &self.road;
+        self.case.run_on(|t| road.heights(t), recorder)
+    }
+}
+
+/// The per-run figures reported by `simulate --json` and stored per job.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunReport {
+    /// "ok", "stopped_at_lift_off" or "diverged".
+    pub status: &'static str,
+    /// Why a run diverged.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+    /// When the run ended early [s].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub t_end_s: Option<f64>,
+    /// The peaks.
+    #[serde(flatten)]
+    pub summary: Summary,
+}
+
+impl RunReport {
+    /// From a run.
+    pub fn new(run: &Run) -> Self {
+        let (status, reason, t_end_s) = match &run.status {
+            Status::Ok => ("ok", None, None),
+            Status::StoppedAtLiftOff { t_s } => ("stopped_at_lift_off", None, Some(*t_s)),
+            Status::Diverged { t_s, reason } => ("diverged", Some(reason.clone()), Some(*t_s)),
+        };
+        Self {
+            status,
+            reason,
+            t_end_s,
+            summary: run.summary.clone(),
+        }
+    }
+}
+
+impl From<RoadError> for StudyError {
+    fn from(e: RoadError) -> Self {
+        StudyError::Road(e)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flat_toml_with_road_table() {
+        let s = Scenario::from_toml(
+            "speed_kmh = 72.0\nseed = 9\n[vehicle]\ncg_height_m = 0.6\n[road]\nkind = \"iso\"\nclass = \"D\"\n",
+            "test",
+        )
+        .unwrap();
+        assert_eq!(s.case.speed_kmh, 72.0);
+        assert_eq!(s.case.vehicle.cg_height_m, 0.6);
+        assert_eq!(s.seed, 9);
+        assert!(matches!(s.road, RoadSpec::Iso(_)));
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected_at_every_level() {
+        for text in [
+            "speed_kmh = 54.0\nspeed = 3.0",
+            "[vehicle]\nmass = 3.0",
+            "[road]\nkind = \"iso\"\nklass = \"C\"",
+        ] {
+            let e = Scenario::from_toml(text, "f.toml").unwrap_err().to_string();
+            assert!(e.contains("f.toml") && e.contains("unknown"), "{text}: {e}");
+        }
+    }
+
+    #[test]
+    fn overrides_by_path() {
+        let base = Scenario::default();
+        let s = base
+            .with_override("vehicle.roll_arm_m", toml::Value::Float(0.3), "cli")
+            .unwrap();
+        assert_eq!(s.case.vehicle.roll_arm_m, 0.3);
+        let s = base
+            .with_override("manoeuvre.amplitude_deg", toml::Value::Float(200.0), "cli")
+            .unwrap();
+        assert_eq!(s.case.manoeuvre.amplitude_deg, Some(200.0));
+        let e = base
+            .with_override("vehicle.wheel_base", toml::Value::Float(3.0), "cli")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("vehicle.wheel_base") && e.contains("unknown"),
+            "{e}"
+        );
+        let e = base
+            .with_override("nothing.here", toml::Value::Float(3.0), "cli")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("nothing"), "{e}");
+        let e = base
+            .with_override("speed_kmh", toml::Value::String("fast".into()), "cli")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("speed_kmh") && e.contains("fast"), "{e}");
+    }
+
+    #[test]
+    fn a_road_run_differs_from_the_flat_run_and_is_reproducible() {
+        let flat = Scenario::default().resolve().unwrap().run(&mut ());
+        let rough = Scenario {
+            road: toml::from_str("kind = \"iso\"\nclass = \"C\"").unwrap(),
+            seed: 3,
+            ..Scenario::default()
+        };
+        let (a, b) = (
+            rough.resolve().unwrap().run(&mut ()),
+            rough.resolve().unwrap().run(&mut ()),
+        );
+        assert_eq!(a, b);
+        assert_ne!(a.summary.peak_rcf1n, flat.summary.peak_rcf1n);
+    }
+}

@@ -1,0 +1,335 @@
+//! The `rollsweep` binary end to end: exit codes, JSON keys, trace files, messages.
+
+#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn rollsweep(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rollsweep"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("rollsweep-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+#[test]
+fn simulate_json_carries_every_key() {
+    let o = rollsweep(&["simulate", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("one JSON object");
+    for key in [
+        "peak_rcf1n",
+        "t_peak_rcf1n_s",
+        "peak_rcf2",
+        "peak_rcf3",
+        "t_peak_rcf3_s",
+        "max_abs_alpha_front_deg",
+        "max_abs_alpha_rear_deg",
+        "max_abs_roll_deg",
+        "max_abs_roll_rate_dps",
+        "max_abs_ay_mps2",
+        "two_wheel_lift",
+        "tyre",
+        "speed_kmh",
+        "manoeuvre",
+        "amplitude_deg",
+        "steering_ratio",
+        "contact",
+        "dt_s",
+        "duration_s",
+        "road",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert!(v["t_two_wheel_lift_s"].is_null());
+    for key in ["min_fz_n", "max_fz_n", "min_fy_n", "max_fy_n"] {
+        assert_eq!(v[key].as_array().map(Vec::len), Some(4), "{key}");
+    }
+    let peak = v["peak_rcf1n"].as_f64().unwrap();
+    assert!((peak / 0.7227 - 1.0).abs() < 0.01, "reference case {peak}");
+    assert_eq!(v["tyre"], "A");
+    assert_eq!(v["manoeuvre"]["kind"], "fishhook");
+    assert_eq!(v["road"]["kind"], "none");
+}
+
+#[test]
+fn flags_reach_the_case() {
+    let o = rollsweep(&[
+        "simulate",
+        "--json",
+        "--tyre",
+        "B",
+        "--speed-kmh",
+        "72",
+        "--amplitude-deg",
+        "180",
+        "--direction",
+        "right",
+        "--contact",
+        "unilateral",
+        "--dt",
+        "0.002",
+        "--duration",
+        "6",
+        "--set",
+        "vehicle.cg_height_m=0.55",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["tyre"], "B");
+    assert_eq!(v["speed_kmh"], 72.0);
+    assert_eq!(v["amplitude_deg"], 180.0);
+    assert_eq!(v["manoeuvre"]["direction"], "right");
+    assert_eq!(v["contact"], "unilateral");
+    assert_eq!(v["dt_s"], 0.002);
+    assert_eq!(v["duration_s"], 6.0);
+    assert_eq!(v["vehicle"]["cg_height_m"], 0.55);
+}
+
+#[test]
+fn bad_flags_exit_2_naming_flag_and_value() {
+    for (args, needles) in [
+        (
+            vec!["simulate", "--speed-kmh", "-5"],
+            vec!["--speed-kmh", "-5"],
+        ),
+        (vec!["simulate", "--tyre", "Q"], vec!["tyre", "Q"]),
+        (vec!["simulate", "--dt", "0"], vec!["--dt", "0"]),
+        (
+            vec!["simulate", "--manoeuvre", "barrel_roll"],
+            vec!["--manoeuvre", "barrel_roll"],
+        ),
+        (
+            vec!["simulate", "--set", "vehicle.wheel_base=3"],
+            vec!["vehicle.wheel_base", "wheel_base"],
+        ),
+        (
+            vec!["simulate", "--speed-kmh", "fast"],
+            vec!["--speed-kmh", "fast"],
+        ),
+        (
+            vec!["simulate", "--road", "iso", "--class", "Z"],
+            vec!["--class", "Z"],
+        ),
+        (vec!["simulate", "--bogus"], vec!["--bogus"]),
+    ] {
+        let o = rollsweep(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        let err = stderr(&o);
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: {err:?} lacks {n}");
+        }
+    }
+}
+
+#[test]
+fn trace_files_have_every_column_in_si_units() {
+    let csv = tmp("trace.csv");
+    let o = rollsweep(&[
+        "simulate",
+        "--duration",
+        "3",
+        "--trace",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    for col in [
+        "t_s",
+        "handwheel_rad",
+        "delta_rad",
+        "vy_mps",
+        "r_radps",
+        "ay_mps2",
+        "z_m",
+        "theta_rad",
+        "phi_rad",
+        "phi_rate_radps",
+        "phi_accel_radps2",
+        "zu1_m",
+        "zu4_m",
+        "zg1_m",
+        "zg4_m",
+        "fz1_n",
+        "fz4_n",
+        "fy1_n",
+        "fy4_n",
+        "alpha_front_rad",
+        "alpha_rear_rad",
+        "rcf1_mps2",
+        "rcf1n",
+        "rcf2",
+        "rcf3",
+        "heading_rad",
+        "x_m",
+        "y_m",
+    ] {
+        assert!(header.contains(&col), "missing {col}");
+    }
+    assert_eq!(
+        text.lines().count(),
+        1 + 3001,
+        "header + one row per 1 ms step"
+    );
+    let parquet = tmp("trace.parquet");
+    let o = rollsweep(&[
+        "simulate",
+        "--duration",
+        "3",
+        "--trace",
+        parquet.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let bytes = std::fs::read(&parquet).unwrap();
+    assert_eq!(&bytes[..4], b"PAR1");
+    assert_eq!(&bytes[bytes.len() - 4..], b"PAR1");
+    let o = rollsweep(&["simulate", "--trace", tmp("trace.txt").to_str().unwrap()]);
+    assert_ne!(o.status.code(), Some(0));
+}
+
+#[test]
+fn simulate_is_deterministic() {
+    let a = rollsweep(&[
+        "simulate", "--json", "--road", "iso", "--class", "C", "--seed", "11",
+    ]);
+    let b = rollsweep(&[
+        "simulate", "--json", "--road", "iso", "--class", "C", "--seed", "11",
+    ]);
+    assert!(a.status.success());
+    assert_eq!(a.stdout, b.stdout);
+    let c = rollsweep(&[
+        "simulate", "--json", "--road", "iso", "--class", "C", "--seed", "12",
+    ]);
+    assert_ne!(a.stdout, c.stdout);
+}
+
+#[test]
+fn case_file_and_flags_compose() {
+    let path = tmp("case.toml");
+    std::fs::write(&path, "tyre = \"B\"\nspeed_kmh = 40.0\n[road]\nkind = \"periodic\"\namplitude_m = 0.02\nwavelength_m = 13.0\nphase_deg = 90.0\n").unwrap();
+    let o = rollsweep(&[
+        "simulate",
+        "--json",
+        "--case",
+        path.to_str().unwrap(),
+        "--speed-kmh",
+        "45",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["tyre"], "B");
+    assert_eq!(v["speed_kmh"], 45.0);
+    assert_eq!(v["road"]["kind"], "periodic");
+    std::fs::write(&path, "tyre = \"B\"\nsped_kmh = 40.0\n").unwrap();
+    let o = rollsweep(&["simulate", "--case", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("case.toml") && stderr(&o).contains("sped_kmh"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn modal_json_sorted_with_energy_shares() {
+    let o = rollsweep(&["modal", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let modes = v["modes"].as_array().unwrap();
+    assert_eq!(modes.len(), 7);
+    let f: Vec<f64> = modes
+        .iter()
+        .map(|m| m["frequency_hz"].as_f64().unwrap())
+        .collect();
+    assert!(f.windows(2).all(|w| w[0] <= w[1]));
+    for m in modes {
+        let e = m["energy_pct"].as_object().unwrap();
+        assert_eq!(e.len(), 7);
+        let sum: f64 = ["z", "theta", "phi", "zu1", "zu2", "zu3", "zu4"]
+            .iter()
+            .map(|k| e[*k].as_f64().unwrap())
+            .sum();
+        assert!((sum - 100.0).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn freq_response_json_names_peaks() {
+    let o = rollsweep(&["freq-response", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let rs = v["responses"].as_array().unwrap();
+    assert_eq!(rs.len(), 4);
+    for r in rs {
+        let n = r["frequency_hz"].as_array().unwrap().len();
+        assert_eq!(r["magnitude"].as_array().unwrap().len(), n);
+        assert_eq!(r["phase_deg"].as_array().unwrap().len(), n);
+        assert!(r["peak_hz"].as_f64().unwrap() > 0.2);
+    }
+    let roll_ay = rs
+        .iter()
+        .find(|r| r["input"] == "lateral_acceleration" && r["output"] == "roll")
+        .unwrap();
+    assert!((1.0..2.0).contains(&roll_ay["peak_hz"].as_f64().unwrap()));
+    let hop = rs
+        .iter()
+        .find(|r| r["input"] == "road" && r["output"] == "wheel_bounce")
+        .unwrap();
+    assert!((10.0..14.0).contains(&hop["peak_hz"].as_f64().unwrap()));
+}
+
+#[test]
+fn road_profile_and_check() {
+    let csv = tmp("road.csv");
+    let o = rollsweep(&[
+        "road",
+        "--road",
+        "iso",
+        "--class",
+        "C",
+        "--seed",
+        "5",
+        "--duration",
+        "2",
+        "--out",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with("t_s,distance_m,zg1_m,zg2_m,zg3_m,zg4_m"));
+    let o = rollsweep(&[
+        "road",
+        "--road",
+        "iso",
+        "--class",
+        "C",
+        "--mode",
+        "psd_preserving",
+        "--check",
+        "--seeds",
+        "40",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(v["worst_psd_deviation_pct"].as_f64().unwrap().is_finite());
+    assert!(v["worst_coherence_deviation"].as_f64().unwrap() < 0.2);
+    assert!(!v["psd_bands"].as_array().unwrap().is_empty());
+    let o = rollsweep(&["road", "--check"]);
+    assert_eq!(o.status.code(), Some(2), "a flat road has nothing to check");
+}
