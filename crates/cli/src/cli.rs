@@ -26,6 +26,64 @@ pub enum Command {
     Calibrate(CalibrateArgs),
     /// Write a road profile (4 tracks), or check its PSD and coherence over many seeds.
     Road(RoadArgs),
+    /// Validate a study file and print its cells, jobs and estimated run time.
+    Plan(PlanArgs),
+    /// Run a study into an output folder (jobs.parquet, cells.parquet, study.json).
+    Run(RunArgs),
+    /// Join shard folders of one study into the outputs a single run gives.
+    Merge(MergeArgs),
+}
+
+/// `plan`.
+#[derive(Debug, Args)]
+pub struct PlanArgs {
+    /// The study file.
+    pub study: PathBuf,
+    /// Override the file's replicate count.
+    #[arg(long)]
+    pub replicates: Option<u64>,
+    /// Threads assumed for the estimate (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// JSON output.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The study file.
+    pub study: PathBuf,
+    /// Output folder (new, or the same folder with --resume).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Override the file's replicate count (a quick look).
+    #[arg(long)]
+    pub replicates: Option<u64>,
+    /// Continue an interrupted run in DIR from its last complete chunk.
+    #[arg(long)]
+    pub resume: bool,
+    /// Run only shard K of N (0-based; chunk k belongs to shard k mod N); join with `merge`.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
+    /// No progress output.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// `merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// Output folder (new).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Shard folders, each from `run --shard K/N`.
+    #[arg(required = true)]
+    pub shards: Vec<PathBuf>,
 }
 
 /// Flags that describe one scenario (case + road); each maps to a key of the scenario

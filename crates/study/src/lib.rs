@@ -1,14 +1,33 @@
 //! # rollsweep-study
 //!
-//! The edge where the pure model and road meet files: scenarios (a case plus its road),
-//! column tables written atomically to Parquet or CSV, and run traces.
+//! The study engine, at the edge where the pure model and road meet files:
+//!
+//! - [`scenario`]: one case plus its road and seed (what `simulate` and every job run).
+//! - [`study`]: the study file (TOML) — base scenario, axes, explicit cells, replicates.
+//! - [`plan`]: expansion into cells and jobs, validation, job seeds ([`seed`]).
+//! - [`run`]: chunks of jobs on a rayon pool, written atomically; resume and shards.
+//! - [`reduce`]: chunk files to `jobs.parquet`, `cells.parquet`, `study.json`.
+//! - [`stats`]: means, quantiles, t and Wilson intervals.
+//! - [`table`], [`trace`]: Parquet/CSV tables and run traces.
 
 mod error;
+pub mod jobs;
+pub mod plan;
+pub mod progress;
+pub mod reduce;
+pub mod run;
 pub mod scenario;
+pub mod seed;
+pub mod stats;
+pub mod study;
 pub mod table;
 pub mod trace;
 
 pub use error::StudyError;
+pub use plan::{Cell, Job, Plan};
+pub use progress::{Progress, Silent};
+pub use run::{RunOptions, RunStats, Shard};
 pub use scenario::{ResolvedScenario, RunReport, Scenario};
+pub use study::StudyFile;
 pub use table::{Table, Values};
 pub use trace::{TraceRecorder, road_table};

@@ -207,3 +207,45 @@ where
 pub fn atomic_write_bytes(path: &Path, bytes: &[u8]) -> Result<(), StudyError> {
     atomic_write(path, |mut f| f.write_all(bytes).map_err(out))
 }
+
+/// Reads every record batch of a Parquet file.
+pub fn read_parquet(path: &Path) -> Result<Vec<RecordBatch>, StudyError> {
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    let ctx = |e: &dyn std::fmt::Display| StudyError::Output(format!("{}: {e}", path.display()));
+    let file = File::open(path).map_err(|e| ctx(&e))?;
+    let reader = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| ctx(&e))?.build().map_err(|e| ctx(&e))?;
+    reader.collect::<Result<Vec<_>, _>>().map_err(|e| ctx(&e))
+}
+
+/// Typed column access on a record batch.
+pub trait BatchExt {
+    /// A float column.
+    fn f64_col(&self, name: &str) -> Result<Vec<Option<f64>>, StudyError>;
+    /// An unsigned column.
+    fn u64_col(&self, name: &str) -> Result<Vec<u64>, StudyError>;
+    /// A string column.
+    fn str_col(&self, name: &str) -> Result<Vec<Option<String>>, StudyError>;
+    /// A boolean column.
+    fn bool_col(&self, name: &str) -> Result<Vec<Option<bool>>, StudyError>;
+}
+
+fn column<'a, T: 'static>(b: &'a RecordBatch, name: &str) -> Result<&'a T, StudyError> {
+    b.column_by_name(name)
+        .and_then(|c| c.as_any().downcast_ref::<T>())
+        .ok_or_else(|| StudyError::Output(format!("column `{name}` missing or of the wrong type")))
+}
+
+impl BatchExt for RecordBatch {
+    fn f64_col(&self, name: &str) -> Result<Vec<Option<f64>>, StudyError> {
+        Ok(column::<Float64Array>(self, name)?.iter().collect())
+    }
+    fn u64_col(&self, name: &str) -> Result<Vec<u64>, StudyError> {
+        Ok(column::<UInt64Array>(self, name)?.iter().map(|v| v.unwrap_or(0)).collect())
+    }
+    fn str_col(&self, name: &str) -> Result<Vec<Option<String>>, StudyError> {
+        Ok(column::<StringArray>(self, name)?.iter().map(|v| v.map(str::to_string)).collect())
+    }
+    fn bool_col(&self, name: &str) -> Result<Vec<Option<bool>>, StudyError> {
+        Ok(column::<BooleanArray>(self, name)?.iter().collect())
+    }
+}

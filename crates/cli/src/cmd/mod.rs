@@ -5,6 +5,7 @@ mod linear;
 mod road;
 pub mod scenario;
 mod simulate;
+mod study;
 
 use crate::cli::{Cli, Command};
 use crate::exit::CmdResult;
@@ -17,5 +18,8 @@ pub fn dispatch(cli: Cli) -> CmdResult {
         Command::FreqResponse(a) => linear::freq_response(&a),
         Command::Calibrate(a) => calibrate::run(&a),
         Command::Road(a) => road::run(&a),
+        Command::Plan(a) => study::plan(&a),
+        Command::Run(a) => study::run(&a),
+        Command::Merge(a) => study::merge(&a),
     }
 }

@@ -1,0 +1,174 @@
+//! `rollsweep plan`, `run` and `merge`.
+
+use std::io::IsTerminal;
+use std::process::ExitCode;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use rollsweep_study::jobs::run_job;
+use rollsweep_study::run::{execute, merge as merge_shards};
+use rollsweep_study::{Plan, Progress, RunOptions, Shard, Silent, StudyFile};
+
+use crate::cli::{MergeArgs, PlanArgs, RunArgs};
+use crate::exit::{CmdResult, Failure};
+
+fn load(path: &std::path::Path, replicates: Option<u64>) -> Result<Plan, Failure> {
+    let study = StudyFile::read(path)?;
+    Ok(Plan::new(study, &path.display().to_string(), replicates)?)
+}
+
+fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
+    if threads == Some(0) {
+        return Err(Failure::Input("--threads 0: must be >= 1".into()));
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Failure::Other(e.to_string()))
+}
+
+/// Seconds per job on one thread, from a few jobs spread over the plan.
+fn time_per_job(plan: &Plan) -> Result<f64, Failure> {
+    let cases = plan.resolve_cells()?;
+    let samples = plan.total_jobs.min(6).max(1);
+    let start = Instant::now();
+    for i in 0..samples {
+        let j = i * plan.total_jobs / samples;
+        run_job(plan, &cases, plan.job(j), None);
+    }
+    Ok(start.elapsed().as_secs_f64() / samples as f64)
+}
+
+fn human(secs: f64) -> String {
+    match secs {
+        s if s < 120.0 => format!("{s:.1} s"),
+        s if s < 7200.0 => format!("{:.1} min", s / 60.0),
+        s if s < 172_800.0 => format!("{:.1} h", s / 3600.0),
+        s => format!("{:.1} days", s / 86400.0),
+    }
+}
+
+pub fn plan(args: &PlanArgs) -> CmdResult {
+    let plan = load(&args.study, args.replicates)?;
+    let threads = pool(args.threads)?.current_num_threads();
+    let per_job = time_per_job(&plan)?;
+    let estimate = per_job * plan.total_jobs as f64 / threads as f64;
+    let s = plan.summary();
+    if args.json {
+        let v = serde_json::json!({ "plan": s, "seconds_per_job": per_job, "threads": threads, "estimated_seconds": estimate });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    println!("study {} (id {})", s.name, s.study_id);
+    println!("  cells {} ({} on stochastic roads), jobs {}, chunks {} of {}", s.cells, s.stochastic_cells, s.jobs, s.chunks, plan.study.chunk_size);
+    if !s.labels.is_empty() {
+        println!("  explicit cells: {}", s.labels.join(" | "));
+    }
+    for (path, values) in &s.axes {
+        println!("  axis {path}: {}", values.join(", "));
+    }
+    println!("  replicates per stochastic cell {}, study seed {}", plan.study.replicates, plan.study.seed);
+    if let Some(b) = &s.baseline {
+        println!("  baseline cell: {b}");
+    }
+    println!("  estimated run time on {threads} thread(s): {} ({:.2} ms per job)", human(estimate), per_job * 1e3);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// A progress bar on a terminal, a line every 10 s otherwise.
+struct Reporter {
+    bar: Option<indicatif::ProgressBar>,
+    plain: Mutex<(Instant, u64, u64)>,
+}
+
+impl Reporter {
+    fn new() -> Self {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let b = indicatif::ProgressBar::new(0);
+            b.set_style(
+                indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} jobs  {per_sec}  ETA {eta}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            b
+        });
+        Self { bar, plain: Mutex::new((Instant::now(), 0, 0)) }
+    }
+}
+
+impl Progress for Reporter {
+    fn start(&self, total: u64, done: u64) {
+        if let Some(b) = &self.bar {
+            b.set_length(total);
+            b.set_position(done);
+            b.reset_eta();
+        } else if let Ok(mut p) = self.plain.lock() {
+            *p = (Instant::now(), done, total);
+            eprintln!("{done}/{total} jobs done at start");
+        }
+    }
+    fn advance(&self, n: u64) {
+        if let Some(b) = &self.bar {
+            b.inc(n);
+        } else if let Ok(mut p) = self.plain.lock() {
+            p.1 += n;
+            if p.0.elapsed() >= Duration::from_secs(10) || p.1 == p.2 {
+                eprintln!("{}/{} jobs", p.1, p.2);
+                p.0 = Instant::now();
+            }
+        }
+    }
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
+
+pub fn run(args: &RunArgs) -> CmdResult {
+    let plan = load(&args.study, args.replicates)?;
+    let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
+    let options = RunOptions { resume: args.resume, shard };
+    let pool = pool(args.threads)?;
+    let start = Instant::now();
+    let reporter = Reporter::new();
+    let progress: &dyn Progress = if args.quiet { &Silent } else { &reporter };
+    let (stats, manifest) = pool.install(|| execute(&plan, &args.out, &options, progress))?;
+    let secs = start.elapsed().as_secs_f64();
+    if !args.quiet {
+        eprintln!(
+            "{}: {} jobs run ({} chunks, {} reused) in {} on {} thread(s), {:.0} jobs/s",
+            plan.study.name,
+            stats.jobs_run,
+            stats.chunks_run,
+            stats.chunks_reused,
+            human(secs),
+            pool.current_num_threads(),
+            stats.jobs_run as f64 / secs.max(1e-9)
+        );
+    }
+    let not_ok = match &manifest {
+        Some(m) => {
+            println!("wrote {}/jobs.parquet, cells.parquet, study.json (content hash {})", args.out.display(), &m.content_hash[..16]);
+            m.jobs_not_ok
+        }
+        None => {
+            if let Some(s) = shard {
+                println!("shard {}/{} complete in {}; join the shards with `rollsweep merge`", s.index, s.count, args.out.display());
+            } else {
+                println!("{} was already complete", args.out.display());
+            }
+            stats.jobs_not_ok
+        }
+    };
+    if not_ok > 0 {
+        eprintln!("warning: {not_ok} job(s) failed or diverged; see the status and reason columns of jobs.parquet");
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn merge(args: &MergeArgs) -> CmdResult {
+    let m = merge_shards(&args.shards, &args.out)?;
+    println!("merged {} shard folders into {} ({} jobs, {} cells, content hash {})", args.shards.len(), args.out.display(), m.jobs, m.cells, &m.content_hash[..16]);
+    Ok(if m.jobs_not_ok > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}

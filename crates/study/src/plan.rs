@@ -1,0 +1,309 @@
+//! The planner: a study file expanded into cells and jobs, validated before anything runs.
+//!
+//! Cells are the explicit `[[cell]]`s (or the base alone) times the Cartesian product of
+//! the axes, in file order with the last axis varying fastest. A cell on an ISO road
+//! runs `replicates` jobs (one per road realisation); a cell on a deterministic road
+//! (none, periodic) runs one. Jobs are numbered cell by cell; chunk k holds jobs
+//! k*chunk_size .. (k+1)*chunk_size.
+
+use rayon::prelude::*;
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+
+use rollsweep_model::ResolvedCase;
+use rollsweep_road::RoadSpec;
+
+use crate::StudyError;
+use crate::scenario::Scenario;
+use crate::seed::{ROAD_STREAM, job_seed};
+use crate::study::{Baseline, StudyFile};
+
+/// One cell of the plan.
+#[derive(Debug, Clone)]
+pub struct Cell {
+    /// Position in the plan.
+    pub index: usize,
+    /// Stable identity: `label=...; path=value; ...`.
+    pub key: String,
+    /// Explicit cell label.
+    pub label: Option<String>,
+    /// Value of every parameter column (see [`Plan::param_paths`]) in this cell.
+    pub params: Vec<toml::Value>,
+    /// The cell's scenario (seed set per job).
+    pub scenario: Scenario,
+    /// True on an ISO road: `replicates` jobs; else one.
+    pub stochastic: bool,
+    /// First job index.
+    pub first_job: u64,
+    /// Number of jobs.
+    pub jobs: u64,
+}
+
+/// One job: a cell and a replicate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Job {
+    /// Job index.
+    pub index: u64,
+    /// Cell index.
+    pub cell: usize,
+    /// Replicate.
+    pub replicate: u64,
+    /// Road seed.
+    pub seed: u64,
+}
+
+/// An expanded, validated study.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The study as run (with any `--replicates` override applied).
+    pub study: StudyFile,
+    /// Where it came from (for messages).
+    pub origin: String,
+    /// Cells in order.
+    pub cells: Vec<Cell>,
+    /// Parameter columns: explicit-cell paths (sorted), then axis paths.
+    pub param_paths: Vec<String>,
+    /// Total jobs.
+    pub total_jobs: u64,
+    /// Baseline cell.
+    pub baseline: Option<usize>,
+    /// Content hash of the resolved study (hex): what resume, shards and merge check.
+    pub study_id: String,
+}
+
+impl Plan {
+    /// Expands and validates `study`; `replicates` overrides the file's count.
+    pub fn new(mut study: StudyFile, origin: &str, replicates: Option<u64>) -> Result<Self, StudyError> {
+        let bad = |key: String, value: String, reason: String| StudyError::Invalid {
+            origin: origin.into(),
+            key,
+            value,
+            reason,
+        };
+        if let Some(r) = replicates {
+            if r == 0 {
+                return Err(bad("--replicates".into(), "0".into(), "must be >= 1".into()));
+            }
+            study.replicates = r;
+        }
+        let explicit = study.cells.len().max(1) as u64;
+        let grid: u64 = study.axes.iter().map(|a| a.values.len() as u64).product();
+        let n_cells = explicit.saturating_mul(grid);
+        if n_cells > study.max_jobs {
+            return Err(bad(
+                "max_jobs".into(),
+                study.max_jobs.to_string(),
+                format!("the grid has {n_cells} cells, more than the job limit; raise max_jobs if you mean it"),
+            ));
+        }
+        let mut param_paths: Vec<String> = Vec::new();
+        for c in &study.cells {
+            for p in c.set.keys() {
+                if !param_paths.contains(p) {
+                    param_paths.push(p.clone());
+                }
+            }
+        }
+        param_paths.sort();
+        for a in &study.axes {
+            if !param_paths.contains(&a.path) {
+                param_paths.push(a.path.clone());
+            }
+        }
+
+        let mut cells = Vec::with_capacity(n_cells as usize);
+        let base = &study.base;
+        let explicit_cells: Vec<Option<&crate::study::CellSpec>> =
+            if study.cells.is_empty() { vec![None] } else { study.cells.iter().map(Some).collect() };
+        let mut first_job = 0u64;
+        for spec in explicit_cells {
+            let mut s0 = base.clone();
+            let mut key_parts = Vec::new();
+            if let Some(c) = spec {
+                for (path, value) in &c.set {
+                    s0 = s0.with_override(path, value.clone(), &format!("{origin}: cell {:?}", c.label))?;
+                }
+                key_parts.push(format!("label={}", c.label));
+            }
+            for combo in 0..grid {
+                let mut s = s0.clone();
+                let mut parts = key_parts.clone();
+                let mut rest = combo;
+                let mut picks = vec![0usize; study.axes.len()];
+                for (i, a) in study.axes.iter().enumerate().rev() {
+                    picks[i] = (rest % a.values.len() as u64) as usize;
+                    rest /= a.values.len() as u64;
+                }
+                for (a, &k) in study.axes.iter().zip(&picks) {
+                    let v = &a.values[k];
+                    s = s.with_override(&a.path, v.clone(), &format!("{origin}: axis {}", a.path))?;
+                    parts.push(format!("{}={}", a.path, display_value(v)));
+                }
+                s.road.validate().map_err(|e| StudyError::Invalid {
+                    origin: origin.into(),
+                    key: format!("cell {}", parts.join("; ")),
+                    value: "road".into(),
+                    reason: e.to_string(),
+                })?;
+                let tree = s.to_value()?;
+                let params = param_paths.iter().map(|p| get_path(&tree, p).cloned().unwrap_or(toml::Value::String(String::new()))).collect();
+                let stochastic = matches!(s.road, RoadSpec::Iso(_));
+                let jobs = if stochastic { study.replicates } else { 1 };
+                cells.push(Cell {
+                    index: cells.len(),
+                    key: if parts.is_empty() { "base".into() } else { parts.join("; ") },
+                    label: spec.map(|c| c.label.clone()),
+                    params,
+                    scenario: s,
+                    stochastic,
+                    first_job,
+                    jobs,
+                });
+                first_job += jobs;
+            }
+        }
+        let total_jobs = first_job;
+        if total_jobs > study.max_jobs {
+            return Err(bad(
+                "max_jobs".into(),
+                study.max_jobs.to_string(),
+                format!("the study has {total_jobs} jobs, more than the job limit; raise max_jobs or lower replicates"),
+            ));
+        }
+        let baseline = match &study.baseline {
+            None => None,
+            Some(b) => Some(find_baseline(&cells, &param_paths, b).map_err(|reason| {
+                bad("baseline".into(), toml::Value::try_from(b).map(|v| v.to_string()).unwrap_or_default(), reason)
+            })?),
+        };
+        let canonical = serde_json::to_string(&study).map_err(|e| StudyError::Output(e.to_string()))?;
+        let study_id = hex(&Sha256::digest(canonical.as_bytes()))[..16].to_string();
+        Ok(Self { study, origin: origin.into(), cells, param_paths, total_jobs, baseline, study_id })
+    }
+
+    /// Resolves every cell's case (NHTSA amplitude by SIS), in parallel, in cell order.
+    /// Any error names the cell.
+    pub fn resolve_cells(&self) -> Result<Vec<ResolvedCase>, StudyError> {
+        self.cells
+            .par_iter()
+            .map(|c| {
+                c.scenario.case.resolve().map_err(|e| StudyError::Invalid {
+                    origin: self.origin.clone(),
+                    key: format!("cell {}", c.key),
+                    value: "case".into(),
+                    reason: e.to_string(),
+                })
+            })
+            .collect()
+    }
+
+    /// The job with index `j` (< total_jobs).
+    pub fn job(&self, j: u64) -> Job {
+        let cell = self.cells.partition_point(|c| c.first_job <= j) - 1;
+        let replicate = j - self.cells[cell].first_job;
+        Job { index: j, cell, replicate, seed: job_seed(self.study.seed, replicate, ROAD_STREAM) }
+    }
+
+    /// Number of chunks.
+    pub fn chunks(&self) -> u64 {
+        self.total_jobs.div_ceil(self.study.chunk_size)
+    }
+
+    /// Job range of chunk `k`.
+    pub fn chunk_jobs(&self, k: u64) -> std::ops::Range<u64> {
+        let cs = self.study.chunk_size;
+        (k * cs)..((k + 1) * cs).min(self.total_jobs)
+    }
+
+    /// Column name of a parameter path (dots become underscores).
+    pub fn param_column(path: &str) -> String {
+        path.replace('.', "_")
+    }
+}
+
+/// Reads a dotted path in a TOML tree.
+pub fn get_path<'a>(tree: &'a toml::Value, path: &str) -> Option<&'a toml::Value> {
+    path.split('.').try_fold(tree, |node, part| node.get(part))
+}
+
+/// A value as written in cell keys and string columns (strings without quotes).
+pub fn display_value(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+fn find_baseline(cells: &[Cell], paths: &[String], b: &Baseline) -> Result<usize, String> {
+    let matches: Vec<usize> = match b {
+        Baseline::Label(l) => cells.iter().filter(|c| c.label.as_deref() == Some(l)).map(|c| c.index).collect(),
+        Baseline::Select(sel) => cells
+            .iter()
+            .filter(|c| {
+                sel.iter().all(|(p, v)| match p.as_str() {
+                    "label" => c.label.as_deref() == v.as_str(),
+                    _ => paths.iter().position(|q| q == p).is_some_and(|i| same_value(&c.params[i], v)),
+                })
+            })
+            .map(|c| c.index)
+            .collect(),
+    };
+    match matches.len() {
+        1 => Ok(matches[0]),
+        0 => Err("matches no cell".into()),
+        n => Err(format!("matches {n} cells; it must select exactly one")),
+    }
+}
+
+fn same_value(a: &toml::Value, b: &toml::Value) -> bool {
+    match (a, b) {
+        (toml::Value::Integer(x), toml::Value::Float(y)) | (toml::Value::Float(y), toml::Value::Integer(x)) => {
+            *x as f64 == *y
+        }
+        _ => a == b,
+    }
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// What `rollsweep plan` prints.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlanSummary {
+    /// Study name.
+    pub name: String,
+    /// Study id.
+    pub study_id: String,
+    /// Cells.
+    pub cells: usize,
+    /// Stochastic cells.
+    pub stochastic_cells: usize,
+    /// Jobs.
+    pub jobs: u64,
+    /// Chunks.
+    pub chunks: u64,
+    /// Axes: path and values.
+    pub axes: Vec<(String, Vec<String>)>,
+    /// Explicit cell labels.
+    pub labels: Vec<String>,
+    /// Baseline cell key.
+    pub baseline: Option<String>,
+}
+
+impl Plan {
+    /// The plan in brief.
+    pub fn summary(&self) -> PlanSummary {
+        PlanSummary {
+            name: self.study.name.clone(),
+            study_id: self.study_id.clone(),
+            cells: self.cells.len(),
+            stochastic_cells: self.cells.iter().filter(|c| c.stochastic).count(),
+            jobs: self.total_jobs,
+            chunks: self.chunks(),
+            axes: self.study.axes.iter().map(|a| (a.path.clone(), a.values.iter().map(display_value).collect())).collect(),
+            labels: self.study.cells.iter().map(|c| c.label.clone()).collect(),
+            baseline: self.baseline.map(|b| self.cells[b].key.clone()),
+        }
+    }
+}

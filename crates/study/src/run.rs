@@ -1,0 +1,277 @@
+//! Running a plan: chunks of jobs in parallel, each chunk written atomically to its own
+//! file, so an interrupted run resumes from the last complete chunk and shards are just
+//! subsets of chunks. [`crate::reduce`] turns the chunk files into the final outputs.
+//!
+//! Output folder layout while running:
+//! ```text
+//! DIR/study.lock.json          study id, the study as TOML, shard
+//! DIR/chunks/chunk-00000042.parquet
+//! DIR/traces/cell-00003-rep-00000.parquet   (kept traces)
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::StudyError;
+use crate::jobs::{JobRow, jobs_table, metrics, run_job};
+use crate::plan::Plan;
+use rollsweep_model::ResolvedCase;
+use crate::progress::Progress;
+use crate::table::atomic_write_bytes;
+
+/// A deterministic 1/N of the chunks: chunk k belongs to shard k mod N (0-based K).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// This shard, 0..count.
+    pub index: u64,
+    /// Number of shards.
+    pub count: u64,
+}
+
+impl Shard {
+    /// Parses `K/N` (0 <= K < N).
+    pub fn parse(text: &str) -> Result<Self, StudyError> {
+        let bad = |reason: &str| StudyError::Invalid {
+            origin: "--shard".into(),
+            key: "shard".into(),
+            value: text.into(),
+            reason: reason.into(),
+        };
+        let (k, n) = text.split_once('/').ok_or_else(|| bad("expected K/N, e.g. 0/4"))?;
+        let index: u64 = k.trim().parse().map_err(|_| bad("K is not a number"))?;
+        let count: u64 = n.trim().parse().map_err(|_| bad("N is not a number"))?;
+        if count == 0 || index >= count {
+            return Err(bad("need 0 <= K < N (shards are numbered from 0)"));
+        }
+        Ok(Self { index, count })
+    }
+
+    /// True when chunk `k` is this shard's.
+    pub fn owns(&self, k: u64) -> bool {
+        k % self.count == self.index
+    }
+}
+
+/// The lock file that ties an output folder to one study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Lock {
+    /// Study id (hash of the resolved study).
+    pub study_id: String,
+    /// The resolved study as TOML (replicates override applied).
+    pub study_toml: String,
+    /// Where the study came from.
+    pub origin: String,
+    /// The shard this folder holds, if any.
+    pub shard: Option<Shard>,
+}
+
+/// Lock file name.
+pub const LOCK: &str = "study.lock.json";
+
+/// Path of chunk `k` under `dir`.
+pub fn chunk_path(dir: &Path, k: u64) -> PathBuf {
+    dir.join("chunks").join(format!("chunk-{k:08}.parquet"))
+}
+
+/// Options of a run.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Continue an interrupted run in the same folder.
+    pub resume: bool,
+    /// Run only this shard's chunks (no final outputs).
+    pub shard: Option<Shard>,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct RunStats {
+    /// Chunks computed now.
+    pub chunks_run: u64,
+    /// Chunks found complete (resume).
+    pub chunks_reused: u64,
+    /// Jobs computed now.
+    pub jobs_run: u64,
+    /// Jobs that failed or diverged among those computed now.
+    pub jobs_not_ok: u64,
+}
+
+/// Reads the lock of `dir`, if any.
+pub fn read_lock(dir: &Path) -> Result<Option<Lock>, StudyError> {
+    let path = dir.join(LOCK);
+    match std::fs::read_to_string(&path) {
+        Ok(text) => serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|e| StudyError::Output(format!("{}: {e}", path.display()))),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(StudyError::Output(format!("{}: {e}", path.display()))),
+    }
+}
+
+/// Prepares `dir` for `plan`: creates it and its lock, or checks an existing one.
+/// Refuses a folder that holds another study, or results without `resume`.
+pub fn prepare(plan: &Plan, dir: &Path, options: &RunOptions) -> Result<(), StudyError> {
+    let input = |reason: String| StudyError::Invalid {
+        origin: dir.display().to_string(),
+        key: "--out".into(),
+        value: dir.display().to_string(),
+        reason,
+    };
+    let io = |e: std::io::Error| StudyError::Output(format!("{}: {e}", dir.display()));
+    if let Some(lock) = read_lock(dir)? {
+        if lock.study_id != plan.study_id {
+            return Err(input(format!(
+                "holds results of another study (id {}, this one is {}); use another --out",
+                lock.study_id, plan.study_id
+            )));
+        }
+        if lock.shard != options.shard {
+            return Err(input(format!("holds shard {:?}, not {:?}", lock.shard, options.shard)));
+        }
+        if !options.resume {
+            return Err(input("already holds results of this study; add --resume to continue it".into()));
+        }
+        return Ok(());
+    }
+    if dir.exists() && std::fs::read_dir(dir).map_err(io)?.next().is_some() {
+        return Err(input("exists and is not empty; use a new folder".into()));
+    }
+    std::fs::create_dir_all(dir.join("chunks")).map_err(io)?;
+    let study_toml = toml::to_string(&plan.study).map_err(|e| StudyError::Output(e.to_string()))?;
+    let lock = Lock { study_id: plan.study_id.clone(), study_toml, origin: plan.origin.clone(), shard: options.shard };
+    let text = serde_json::to_string_pretty(&lock).map_err(|e| StudyError::Output(e.to_string()))?;
+    atomic_write_bytes(&dir.join(LOCK), text.as_bytes())
+}
+
+/// Computes every missing chunk of `plan` (of the shard, if any) into `dir`.
+pub fn run_chunks(
+    plan: &Plan,
+    cases: &[ResolvedCase],
+    dir: &Path,
+    options: &RunOptions,
+    progress: &dyn Progress,
+) -> Result<RunStats, StudyError> {
+    let trace_dir = (plan.study.keep.traces > 0).then(|| dir.join("traces"));
+    if let Some(t) = &trace_dir {
+        std::fs::create_dir_all(t).map_err(|e| StudyError::Output(format!("{}: {e}", t.display())))?;
+    }
+    let mine: Vec<u64> = (0..plan.chunks()).filter(|k| options.shard.is_none_or(|s| s.owns(*k))).collect();
+    let (done, todo): (Vec<u64>, Vec<u64>) = mine.into_iter().partition(|&k| chunk_path(dir, k).exists());
+    let jobs_in = |ks: &[u64]| ks.iter().map(|&k| plan.chunk_jobs(k).count() as u64).sum::<u64>();
+    progress.start(jobs_in(&done) + jobs_in(&todo), jobs_in(&done));
+    let metrics = metrics();
+    let not_ok = AtomicU64::new(0);
+    let result = todo.par_iter().try_for_each(|&k| {
+        let rows: Vec<JobRow> = plan
+            .chunk_jobs(k)
+            .into_par_iter()
+            .map(|j| {
+                let job = plan.job(j);
+                let keep = trace_dir.as_deref().filter(|_| job.replicate < plan.study.keep.traces);
+                run_job(plan, cases, job, keep)
+            })
+            .collect();
+        not_ok.fetch_add(rows.iter().filter(|r| r.status == "failed" || r.status == "diverged").count() as u64, Ordering::Relaxed);
+        jobs_table(plan, &rows, &metrics).write_parquet(&chunk_path(dir, k))?;
+        progress.advance(rows.len() as u64);
+        Ok::<(), StudyError>(())
+    });
+    progress.finish();
+    result?;
+    Ok(RunStats {
+        chunks_run: todo.len() as u64,
+        chunks_reused: done.len() as u64,
+        jobs_run: jobs_in(&todo),
+        jobs_not_ok: not_ok.into_inner(),
+    })
+}
+
+/// Runs a whole study (or one shard of it) into `dir`. Without a shard the final
+/// outputs are written and the chunk files removed; with one, the chunks stay for
+/// `merge`. Returns the manifest when final outputs were written.
+pub fn execute(
+    plan: &Plan,
+    dir: &Path,
+    options: &RunOptions,
+    progress: &dyn Progress,
+) -> Result<(RunStats, Option<crate::reduce::Manifest>), StudyError> {
+    // Every cell is validated (and its amplitude resolved) before anything is written.
+    let cases = plan.resolve_cells()?;
+    prepare(plan, dir, options)?;
+    if options.shard.is_none() && dir.join("study.json").exists() {
+        // A resumed run that had already finished: nothing to do.
+        return Ok((RunStats::default(), None));
+    }
+    let stats = run_chunks(plan, &cases, dir, options, progress)?;
+    if options.shard.is_some() {
+        return Ok((stats, None));
+    }
+    let chunks: Vec<PathBuf> = (0..plan.chunks()).map(|k| chunk_path(dir, k)).collect();
+    let manifest = crate::reduce::finalize(plan, &chunks, dir)?;
+    std::fs::remove_dir_all(dir.join("chunks")).map_err(|e| StudyError::Output(format!("{}: {e}", dir.display())))?;
+    Ok((stats, Some(manifest)))
+}
+
+/// Joins shard folders into the outputs a single run gives. Refuses folders of another
+/// study, duplicate chunks (a shard given twice) and missing chunks (a shard not given,
+/// or not finished), naming them.
+pub fn merge(shard_dirs: &[PathBuf], out: &Path) -> Result<crate::reduce::Manifest, StudyError> {
+    let refuse = |what: &Path, reason: String| StudyError::Invalid {
+        origin: "merge".into(),
+        key: "shard".into(),
+        value: what.display().to_string(),
+        reason,
+    };
+    let first = shard_dirs.first().ok_or_else(|| refuse(Path::new("-"), "no shard folders given".into()))?;
+    let mut lock0: Option<Lock> = None;
+    for d in shard_dirs {
+        let lock = read_lock(d)?.ok_or_else(|| refuse(d, format!("has no {LOCK}: not a rollsweep output folder")))?;
+        if lock.shard.is_none() {
+            return Err(refuse(d, "is a full run, not a shard".into()));
+        }
+        match &lock0 {
+            None => lock0 = Some(lock),
+            Some(l) if l.study_id != lock.study_id => {
+                return Err(refuse(d, format!("belongs to study {} but {} belongs to {}", lock.study_id, first.display(), l.study_id)));
+            }
+            Some(_) => {}
+        }
+    }
+    let lock = lock0.ok_or_else(|| refuse(first, "no shard".into()))?;
+    let study = crate::StudyFile::from_toml(&lock.study_toml, &lock.origin)?;
+    let plan = Plan::new(study, &lock.origin, None)?;
+    if plan.study_id != lock.study_id {
+        return Err(refuse(first, "its study does not hash to its id (edited by hand?)".into()));
+    }
+    let mut found: Vec<Option<PathBuf>> = vec![None; plan.chunks() as usize];
+    for d in shard_dirs {
+        let entries = std::fs::read_dir(d.join("chunks")).map_err(|e| refuse(d, format!("chunks/: {e}")))?;
+        for e in entries {
+            let path = e.map_err(|e| StudyError::Output(e.to_string()))?.path();
+            let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let Some(k) = name.strip_prefix("chunk-").and_then(|n| n.strip_suffix(".parquet")).and_then(|n| n.parse::<usize>().ok()) else {
+                continue;
+            };
+            let slot = found.get_mut(k).ok_or_else(|| refuse(&path, "chunk index beyond the study".into()))?;
+            if let Some(other) = slot {
+                return Err(refuse(&path, format!("duplicate of {} (a shard given twice?)", other.display())));
+            }
+            *slot = Some(path);
+        }
+    }
+    let missing: Vec<usize> = found.iter().enumerate().filter(|(_, p)| p.is_none()).map(|(k, _)| k).collect();
+    if !missing.is_empty() {
+        let shards: std::collections::BTreeSet<u64> =
+            missing.iter().map(|&k| k as u64 % lock.shard.map_or(1, |s| s.count)).collect();
+        return Err(refuse(
+            first,
+            format!("{} of {} chunks missing (first: {:?}); shards incomplete or not given: {shards:?}", missing.len(), found.len(), &missing[..missing.len().min(5)]),
+        ));
+    }
+    let chunks: Vec<PathBuf> = found.into_iter().flatten().collect();
+    let options = RunOptions::default();
+    prepare(&plan, out, &options)?;
+    crate::reduce::finalize(&plan, &chunks, out)
+}

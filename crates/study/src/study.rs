@@ -1,0 +1,199 @@
+//! The study file (TOML): a base scenario, axes, explicit cells, replicates, baseline.
+//!
+//! ```toml
+//! name = "table6"                # required; names the output
+//! seed = 20130501                # study seed: job seeds derive from it (crate::seed)
+//! replicates = 2000              # road realisations per stochastic cell (ISO road)
+//! baseline = "without road"      # a cell label, or { label = "..", "road.class" = "B" }
+//! chunk_size = 1000              # jobs per chunk (= Parquet row group, resume unit)
+//! max_jobs = 5000000             # refuse bigger grids
+//! [keep]
+//! traces = 1                     # full traces of the first k replicates of every cell
+//! [base]                         # a scenario: case keys, [base.road], [base.vehicle] ...
+//! tyre = "A"
+//! [[cell]]                       # optional explicit cells (rows of a table)
+//! label = "without road"
+//! set = { road = { kind = "none" } }
+//! [[axis]]                       # optional grid axes; cells x axes, last axis fastest
+//! path = "speed_kmh"
+//! values = [36.0, 54.0, 72.0]
+//! ```
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::StudyError;
+use crate::scenario::Scenario;
+
+/// Default job limit.
+pub const DEFAULT_MAX_JOBS: u64 = 5_000_000;
+/// Default chunk size.
+pub const DEFAULT_CHUNK_SIZE: u64 = 1000;
+
+/// What to keep besides the summaries.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Keep {
+    /// Write full traces for replicates 0..traces of every cell (traces/ folder).
+    pub traces: u64,
+}
+
+/// One explicit cell: a label and path overrides of the base scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CellSpec {
+    /// Row label (unique).
+    pub label: String,
+    /// Overrides: dotted path -> value (applied in key order, so `road` before `road.class`).
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+}
+
+/// A grid axis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Axis {
+    /// Dotted path into the scenario: `tyre`, `road.class`, `road.coherence`,
+    /// `road.phase_deg`, `speed_kmh`, `vehicle.cg_height_m`, ...
+    pub path: String,
+    /// Values, in order (non-empty, no duplicates).
+    pub values: Vec<toml::Value>,
+}
+
+/// The baseline cell for relative changes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Baseline {
+    /// Label of an explicit cell.
+    Label(String),
+    /// Path -> value selector (plus `label`) that must match exactly one cell.
+    Select(BTreeMap<String, toml::Value>),
+}
+
+/// A parsed study file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyFile {
+    /// Study name.
+    pub name: String,
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// Study seed (0 .. 2^63-1).
+    #[serde(default)]
+    pub seed: u64,
+    /// Realisations per stochastic cell (cells on a deterministic road run once).
+    #[serde(default = "one")]
+    pub replicates: u64,
+    /// Baseline cell.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub baseline: Option<Baseline>,
+    /// Jobs per chunk.
+    #[serde(default = "default_chunk")]
+    pub chunk_size: u64,
+    /// Job limit.
+    #[serde(default = "default_max_jobs")]
+    pub max_jobs: u64,
+    /// Traces to keep.
+    #[serde(default)]
+    pub keep: Keep,
+    /// Base scenario.
+    #[serde(default)]
+    pub base: Scenario,
+    /// Explicit cells.
+    #[serde(default, rename = "cell", skip_serializing_if = "Vec::is_empty")]
+    pub cells: Vec<CellSpec>,
+    /// Grid axes.
+    #[serde(default, rename = "axis", skip_serializing_if = "Vec::is_empty")]
+    pub axes: Vec<Axis>,
+    /// Report annotations (published values etc.), kept verbatim for `rollsweep report`.
+    #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
+    pub report: toml::Table,
+}
+
+fn one() -> u64 {
+    1
+}
+fn default_chunk() -> u64 {
+    DEFAULT_CHUNK_SIZE
+}
+fn default_max_jobs() -> u64 {
+    DEFAULT_MAX_JOBS
+}
+
+impl StudyFile {
+    /// Parses and checks the file's own constraints (cells are checked by the planner).
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, StudyError> {
+        let study: Self =
+            toml::from_str(text).map_err(|e| StudyError::Parse { origin: origin.into(), message: e.to_string() })?;
+        study.validate(origin)?;
+        Ok(study)
+    }
+
+    /// Reads a file.
+    pub fn read(path: &std::path::Path) -> Result<Self, StudyError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| StudyError::Parse { origin: origin.clone(), message: e.to_string() })?;
+        Self::from_toml(&text, &origin)
+    }
+
+    fn validate(&self, origin: &str) -> Result<(), StudyError> {
+        let bad = |key: &str, value: String, reason: &str| StudyError::Invalid {
+            origin: origin.into(),
+            key: key.into(),
+            value,
+            reason: reason.into(),
+        };
+        if self.name.trim().is_empty() {
+            return Err(bad("name", format!("{:?}", self.name), "must not be empty"));
+        }
+        if self.seed > i64::MAX as u64 {
+            return Err(bad("seed", self.seed.to_string(), "must be at most 2^63-1"));
+        }
+        if self.replicates == 0 {
+            return Err(bad("replicates", "0".into(), "must be >= 1"));
+        }
+        if self.chunk_size == 0 || self.chunk_size > 1_000_000 {
+            return Err(bad("chunk_size", self.chunk_size.to_string(), "must be in 1..=1000000"));
+        }
+        if self.max_jobs == 0 {
+            return Err(bad("max_jobs", "0".into(), "must be >= 1"));
+        }
+        let mut labels = std::collections::BTreeSet::new();
+        for (i, c) in self.cells.iter().enumerate() {
+            if !labels.insert(c.label.as_str()) {
+                return Err(bad(&format!("cell[{i}].label"), format!("{:?}", c.label), "duplicate label"));
+            }
+            for path in c.set.keys() {
+                check_path(path).map_err(|r| bad(&format!("cell[{i}].set.{path}"), path.clone(), &r))?;
+            }
+        }
+        for (i, a) in self.axes.iter().enumerate() {
+            check_path(&a.path).map_err(|r| bad(&format!("axis[{i}].path"), a.path.clone(), &r))?;
+            if a.values.is_empty() {
+                return Err(bad(&format!("axis[{i}].values"), "[]".into(), &format!("axis `{}` is empty", a.path)));
+            }
+            for (j, v) in a.values.iter().enumerate() {
+                if a.values[..j].contains(v) {
+                    return Err(bad(&format!("axis[{i}].values[{j}]"), v.to_string(), "duplicate value"));
+                }
+            }
+            if self.axes[..i].iter().any(|b| b.path == a.path) {
+                return Err(bad(&format!("axis[{i}].path"), a.path.clone(), "two axes over the same path"));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn check_path(path: &str) -> Result<(), String> {
+    if path.is_empty() || path.split('.').any(str::is_empty) {
+        return Err("not a dotted path".into());
+    }
+    if path == "seed" {
+        return Err("the road seed comes from the study seed and the replicate; it cannot be an axis".into());
+    }
+    Ok(())
+}

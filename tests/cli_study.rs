@@ -1,0 +1,147 @@
+//! `rollsweep plan / run / merge` end to end, including a real kill -9 and resume.
+
+#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::Duration;
+
+const STUDY: &str = r#"
+name = "cli-small"
+seed = 5
+replicates = 24
+chunk_size = 3
+[base]
+duration_s = 3.0
+dt_s = 0.002
+[base.road]
+kind = "iso"
+class = "C"
+[[axis]]
+path = "speed_kmh"
+values = [45.0, 60.0]
+"#;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rollsweep"))
+}
+
+fn rollsweep(args: &[&str]) -> Output {
+    bin().args(args).output().unwrap()
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rollsweep-cli-study-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn study_file(name: &str, text: &str) -> PathBuf {
+    let d = dir(name);
+    std::fs::create_dir_all(&d).unwrap();
+    let p = d.join("study.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn outputs(d: &Path) -> Vec<Vec<u8>> {
+    ["jobs.parquet", "cells.parquet", "study.json"].iter().map(|f| std::fs::read(d.join(f)).unwrap()).collect()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn plan_prints_counts_and_an_estimate() {
+    let f = study_file("plan", STUDY);
+    let o = rollsweep(&["plan", s(&f), "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["plan"]["cells"], 2);
+    assert_eq!(v["plan"]["jobs"], 48);
+    assert_eq!(v["plan"]["chunks"], 16);
+    assert!(v["estimated_seconds"].as_f64().unwrap() > 0.0);
+    let o = rollsweep(&["plan", s(&f)]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("axis speed_kmh: 45.0, 60.0") && text.contains("estimated run time"), "{text}");
+}
+
+#[test]
+fn threads_do_not_change_the_bytes() {
+    let f = study_file("threads", STUDY);
+    let (a, b) = (dir("threads-1"), dir("threads-2"));
+    assert!(rollsweep(&["run", s(&f), "--out", s(&a), "--threads", "1", "--quiet"]).status.success());
+    assert!(rollsweep(&["run", s(&f), "--out", s(&b), "--threads", "2", "--quiet"]).status.success());
+    assert_eq!(outputs(&a), outputs(&b));
+    // Running again into the same folder is refused; --resume of a finished run is a no-op.
+    let o = rollsweep(&["run", s(&f), "--out", s(&a), "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    assert!(rollsweep(&["run", s(&f), "--out", s(&a), "--resume", "--quiet"]).status.success());
+    assert_eq!(outputs(&a), outputs(&b));
+}
+
+#[test]
+fn kill_9_then_resume_loses_nothing() {
+    let f = study_file("kill", &STUDY.replace("replicates = 24", "replicates = 150"));
+    let clean = dir("kill-clean");
+    assert!(rollsweep(&["run", s(&f), "--out", s(&clean), "--quiet"]).status.success());
+    let out = dir("kill-out");
+    let mut child = bin().args(["run", s(&f), "--out", s(&out), "--threads", "1", "--quiet"]).spawn().unwrap();
+    // Kill once some chunks exist (or after 20 s, whichever first).
+    for _ in 0..400 {
+        let n = std::fs::read_dir(out.join("chunks")).map(|d| d.count()).unwrap_or(0);
+        if n >= 3 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    assert!(!out.join("jobs.parquet").exists() || out.join("study.json").exists(), "no output that looks complete");
+    let o = rollsweep(&["run", s(&f), "--out", s(&out), "--resume", "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(outputs(&clean), outputs(&out));
+}
+
+#[test]
+fn bad_studies_exit_2_and_write_nothing() {
+    for (name, text, needle) in [
+        ("neg-speed", STUDY.replace("values = [45.0, 60.0]", "values = [45.0, -60.0]"), "-60"),
+        ("unknown-key", STUDY.replace("seed = 5", "seed = 5\nreplicate = 3"), "replicate"),
+        ("bad-class", STUDY.replace("class = \"C\"", "class = \"K\""), "K"),
+        ("neg-reps", STUDY.replace("replicates = 24", "replicates = -24"), "replicates"),
+        ("too-big", STUDY.replace("replicates = 24", "replicates = 24\nmax_jobs = 20"), "max_jobs"),
+    ] {
+        let f = study_file(name, &text);
+        let out = dir(&format!("{name}-out"));
+        let o = rollsweep(&["run", s(&f), "--out", s(&out), "--quiet"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains("study.toml") && err.contains(needle), "{name}: {err}");
+        assert!(!out.exists(), "{name}: nothing written");
+    }
+    let f = study_file("shard-flag", STUDY);
+    let o = rollsweep(&["run", s(&f), "--out", s(&dir("shard-flag-out")), "--shard", "4/4"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn shards_merge_like_a_single_run_and_merge_refuses_gaps() {
+    let f = study_file("merge", STUDY);
+    let whole = dir("merge-whole");
+    assert!(rollsweep(&["run", s(&f), "--out", s(&whole), "--quiet"]).status.success());
+    let parts: Vec<PathBuf> = (0..3).map(|k| dir(&format!("merge-part{k}"))).collect();
+    for (k, p) in parts.iter().enumerate() {
+        let o = rollsweep(&["run", s(&f), "--out", s(p), "--shard", &format!("{k}/3"), "--quiet"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let merged = dir("merge-merged");
+    let o = rollsweep(&["merge", "--out", s(&merged), s(&parts[0]), s(&parts[1]), s(&parts[2])]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(outputs(&whole), outputs(&merged));
+    let o = rollsweep(&["merge", "--out", s(&dir("merge-gap")), s(&parts[0]), s(&parts[2])]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("missing"));
+}

@@ -1,0 +1,280 @@
+//! The study engine: plan expansion and validation, determinism across threads, resume
+//! and shards, common random numbers, and the aggregates.
+
+#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
+
+use std::path::{Path, PathBuf};
+
+use rollsweep_study::jobs::run_job;
+use rollsweep_study::reduce::CELL_METRICS;
+use rollsweep_study::run::{chunk_path, execute, merge, run_chunks};
+use rollsweep_study::stats::describe;
+use rollsweep_study::table::{BatchExt, read_parquet};
+use rollsweep_study::{Plan, RunOptions, Shard, Silent, StudyError, StudyFile};
+
+const SMALL: &str = r#"
+name = "small"
+seed = 42
+replicates = 6
+chunk_size = 4
+baseline = { label = "flat", tyre = "A" }
+[base]
+duration_s = 4.0
+dt_s = 0.002
+[base.road]
+kind = "iso"
+class = "C"
+[[cell]]
+label = "flat"
+set = { road = { kind = "none" } }
+[[cell]]
+label = "rough"
+set = { "road.class" = "D" }
+[[axis]]
+path = "tyre"
+values = ["A", "B"]
+"#;
+
+fn plan(text: &str) -> Plan {
+    Plan::new(StudyFile::from_toml(text, "small.toml").unwrap(), "small.toml", None).unwrap()
+}
+
+fn err(text: &str) -> String {
+    let planned = StudyFile::from_toml(text, "bad.toml").and_then(|s| Plan::new(s, "bad.toml", None));
+    match planned.and_then(|p| p.resolve_cells().map(|_| p)) {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rollsweep-study-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn pool(n: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap()
+}
+
+fn run_in(p: &Plan, dir: &Path, threads: usize) {
+    pool(threads).install(|| execute(p, dir, &RunOptions::default(), &Silent)).unwrap();
+}
+
+fn bytes(dir: &Path) -> [Vec<u8>; 3] {
+    ["jobs.parquet", "cells.parquet", "study.json"].map(|f| std::fs::read(dir.join(f)).unwrap())
+}
+
+#[test]
+fn expansion_counts_order_and_keys() {
+    let p = plan(SMALL);
+    // 2 explicit cells x 2 tyres; the flat cells run once, the rough ones 6 times.
+    let keys: Vec<&str> = p.cells.iter().map(|c| c.key.as_str()).collect();
+    assert_eq!(keys, ["label=flat; tyre=A", "label=flat; tyre=B", "label=rough; tyre=A", "label=rough; tyre=B"]);
+    assert_eq!(p.cells.iter().map(|c| c.jobs).collect::<Vec<_>>(), [1, 1, 6, 6]);
+    assert_eq!(p.total_jobs, 14);
+    assert_eq!(p.chunks(), 4);
+    assert_eq!(p.param_paths, ["road", "road.class", "tyre"]);
+    assert_eq!(p.baseline, None.or(Some(0)));
+    // Job numbering is cell-major.
+    let j = p.job(9);
+    assert_eq!((j.cell, j.replicate), (3, 1));
+    // Axis values reach the scenario; the last axis varies fastest.
+    let grid = plan("name = \"g\"\n[[axis]]\npath = \"speed_kmh\"\nvalues = [36.0, 54.0]\n[[axis]]\npath = \"vehicle.cg_height_m\"\nvalues = [0.5, 0.6, 0.7]\n");
+    assert_eq!(grid.cells.len(), 6);
+    assert_eq!(grid.cells[1].scenario.case.vehicle.cg_height_m, 0.6);
+    assert_eq!(grid.cells[3].scenario.case.speed_kmh, 54.0);
+    assert_eq!(grid.cells[3].key, "speed_kmh=54.0; vehicle.cg_height_m=0.5");
+}
+
+#[test]
+fn every_validation_error_names_file_key_and_value() {
+    let cases: &[(&str, &[&str])] = &[
+        ("name = \"x\"\nbogus = 1", &["bad.toml", "bogus"]),
+        ("name = \"x\"\nreplicates = \"many\"", &["bad.toml", "replicates"]),
+        ("name = \"x\"\nreplicates = -3", &["bad.toml", "replicates"]),
+        ("name = \"x\"\nreplicates = 0", &["bad.toml", "replicates", "0"]),
+        ("name = \"x\"\n[[axis]]\npath = \"speed_kmh\"\nvalues = []", &["bad.toml", "axis[0].values", "empty"]),
+        ("name = \"x\"\n[[axis]]\npath = \"speed_kmh\"\nvalues = [-54.0]", &["bad.toml", "speed_kmh", "-54"]),
+        ("name = \"x\"\n[[axis]]\npath = \"tyre\"\nvalues = [\"Z\"]", &["bad.toml", "tyre", "Z"]),
+        ("name = \"x\"\n[base.road]\nkind = \"iso\"\n[[axis]]\npath = \"road.class\"\nvalues = [\"Q\"]", &["bad.toml", "road.class", "Q"]),
+        ("name = \"x\"\n[base.road]\nkind = \"iso\"\n[[axis]]\npath = \"road.coherence\"\nvalues = [\"coh9\"]", &["bad.toml", "road.coherence", "coh9"]),
+        ("name = \"x\"\n[[axis]]\npath = \"vehicle.wheelbase\"\nvalues = [3.0]", &["bad.toml", "vehicle.wheelbase"]),
+        ("name = \"x\"\n[[axis]]\npath = \"seed\"\nvalues = [1]", &["bad.toml", "seed"]),
+        ("name = \"x\"\nmax_jobs = 10\nreplicates = 5\n[base.road]\nkind = \"iso\"\n[[axis]]\npath = \"speed_kmh\"\nvalues = [40.0, 50.0, 60.0]", &["bad.toml", "max_jobs", "10", "15 jobs"]),
+        ("name = \"x\"\nbaseline = \"nope\"", &["bad.toml", "baseline", "nope"]),
+        ("name = \"x\"\n[[cell]]\nlabel = \"a\"\n[[cell]]\nlabel = \"a\"", &["bad.toml", "label", "duplicate"]),
+        ("name = \"\"", &["bad.toml", "name"]),
+    ];
+    for (text, needles) in cases {
+        let e = err(text);
+        for n in *needles {
+            assert!(e.contains(n), "{text}\n=> {e}\n(lacks {n})");
+        }
+    }
+    // A year-long grid (10^8 cells) is refused before anything is expanded.
+    let paths = ["speed_kmh", "vehicle.a_m", "vehicle.b_m", "vehicle.cg_height_m", "vehicle.roll_arm_m", "vehicle.gravity_mps2", "manoeuvre.steering_ratio", "tyre_grip_scale"];
+    let values = (1..=10).map(|k| format!("{k}.0")).collect::<Vec<_>>().join(", ");
+    let huge = paths.iter().fold("name = \"x\"\n".to_string(), |t, p| t + &format!("[[axis]]\npath = \"{p}\"\nvalues = [{values}]\n"));
+    let e = err(&huge);
+    assert!(e.contains("max_jobs") && e.contains("100000000 cells"), "{e}");
+}
+
+#[test]
+fn same_bytes_on_one_and_two_threads() {
+    let p = plan(SMALL);
+    let (a, b) = (tmp("t1"), tmp("t2"));
+    run_in(&p, &a, 1);
+    run_in(&p, &b, 2);
+    assert_eq!(bytes(&a), bytes(&b));
+}
+
+#[test]
+fn resume_after_a_crash_gives_the_same_bytes() {
+    let p = plan(SMALL);
+    let clean = tmp("clean");
+    run_in(&p, &clean, 2);
+    // A crash: some chunks written, one half-written temporary file, no outputs.
+    let crashed = tmp("crashed");
+    rollsweep_study::run::prepare(&p, &crashed, &RunOptions::default()).unwrap();
+    run_chunks(&p, &p.resolve_cells().unwrap(), &crashed, &RunOptions::default(), &Silent).unwrap();
+    std::fs::remove_file(chunk_path(&crashed, 1)).unwrap();
+    std::fs::remove_file(chunk_path(&crashed, 3)).unwrap();
+    std::fs::write(crashed.join("chunks/chunk-00000001.parquet.tmp"), b"PAR1 truncated").unwrap();
+    // Without --resume the folder is refused (nothing overwritten)...
+    let e = execute(&p, &crashed, &RunOptions::default(), &Silent).unwrap_err();
+    assert!(matches!(e, StudyError::Invalid { .. }) && e.to_string().contains("--resume"), "{e}");
+    // ...with it, only the missing chunks run.
+    let (stats, _) = execute(&p, &crashed, &RunOptions { resume: true, shard: None }, &Silent).unwrap();
+    assert_eq!((stats.chunks_run, stats.chunks_reused), (2, 2));
+    assert_eq!(bytes(&clean), bytes(&crashed));
+    // A folder of another study is refused.
+    let other = plan(&SMALL.replace("seed = 42", "seed = 43"));
+    let e = execute(&other, &crashed, &RunOptions { resume: true, shard: None }, &Silent).unwrap_err();
+    assert!(e.to_string().contains("another study"), "{e}");
+}
+
+#[test]
+fn three_shards_merge_to_the_same_bytes_and_bad_merges_are_refused() {
+    let p = plan(SMALL);
+    let whole = tmp("whole");
+    run_in(&p, &whole, 2);
+    let shards: Vec<PathBuf> = (0..3)
+        .map(|k| {
+            let d = tmp(&format!("shard{k}"));
+            let opt = RunOptions { resume: false, shard: Some(Shard { index: k, count: 3 }) };
+            execute(&p, &d, &opt, &Silent).unwrap();
+            d
+        })
+        .collect();
+    let merged = tmp("merged");
+    merge(&shards, &merged).unwrap();
+    assert_eq!(bytes(&whole), bytes(&merged));
+    // Missing, duplicate and foreign shards.
+    let e = merge(&shards[..2], &tmp("m1")).unwrap_err();
+    assert!(matches!(e, StudyError::Invalid { .. }) && e.to_string().contains("missing"), "{e}");
+    let e = merge(&[shards[0].clone(), shards[1].clone(), shards[2].clone(), shards[1].clone()], &tmp("m2")).unwrap_err();
+    assert!(e.to_string().contains("duplicate"), "{e}");
+    let other = plan(&SMALL.replace("seed = 42", "seed = 7"));
+    let foreign = tmp("foreign");
+    execute(&other, &foreign, &RunOptions { resume: false, shard: Some(Shard { index: 2, count: 3 }) }, &Silent).unwrap();
+    let e = merge(&[shards[0].clone(), shards[1].clone(), foreign], &tmp("m3")).unwrap_err();
+    assert!(e.to_string().contains("belongs to study"), "{e}");
+    assert!(Shard::parse("3/3").is_err() && Shard::parse("x").is_err() && Shard::parse("1/0").is_err());
+}
+
+#[test]
+fn replicate_r_sees_the_same_road_in_every_cell() {
+    // Two cells that differ in tyre share replicate r's road; replicates differ.
+    let p = plan(SMALL);
+    let cases = p.resolve_cells().unwrap();
+    let dir = tmp("crn");
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace = |cell: usize, r: u64| {
+        let job = p.job(p.cells[cell].first_job + r);
+        run_job(&p, &cases, job, Some(&dir));
+        let b = &read_parquet(&dir.join(rollsweep_study::jobs::trace_name(cell, r))).unwrap()[0];
+        (b.f64_col("zg1_m").unwrap(), b.f64_col("zg4_m").unwrap(), b.f64_col("phi_rad").unwrap())
+    };
+    let (a0, b0) = (trace(2, 0), trace(3, 0));
+    assert_eq!((&a0.0, &a0.1), (&b0.0, &b0.1), "same road in both tyre cells");
+    assert_ne!(a0.2, b0.2, "different tyres respond differently");
+    let a1 = trace(2, 1);
+    assert_ne!(a0.0, a1.0, "replicates see different roads");
+    // Adding a value to an axis changes no existing job.
+    let wider = plan(&SMALL.replace("values = [\"A\", \"B\"]", "values = [\"A\", \"A-table2\", \"B\"]"));
+    let (old, new) = (p.job(p.cells[3].first_job + 4), wider.job(wider.cells[5].first_job + 4));
+    assert_eq!(old.seed, new.seed);
+}
+
+#[test]
+fn cell_aggregates_equal_statistics_recomputed_from_jobs() {
+    let p = plan(SMALL);
+    let dir = tmp("agg");
+    run_in(&p, &dir, 2);
+    let jobs = &read_parquet(&dir.join("jobs.parquet")).unwrap();
+    let cells = &read_parquet(&dir.join("cells.parquet")).unwrap()[0];
+    assert_eq!(jobs.iter().map(|b| b.num_rows()).sum::<usize>(), 14);
+    assert_eq!(cells.num_rows(), 4);
+    let mut by_cell: Vec<Vec<(u64, Vec<f64>)>> = vec![Vec::new(); 4];
+    for b in jobs {
+        let (c, r) = (b.u64_col("cell").unwrap(), b.u64_col("replicate").unwrap());
+        let cols: Vec<_> = CELL_METRICS.iter().map(|m| b.f64_col(m).unwrap()).collect();
+        for i in 0..b.num_rows() {
+            by_cell[c[i] as usize].push((r[i], cols.iter().map(|col| col[i].unwrap()).collect()));
+        }
+    }
+    for (m, name) in CELL_METRICS.iter().enumerate() {
+        let mean = cells.f64_col(&format!("{name}_mean")).unwrap();
+        let p95 = cells.f64_col(&format!("{name}_p95")).unwrap();
+        let lo = cells.f64_col(&format!("{name}_ci95_lo")).unwrap();
+        let rel = cells.f64_col(&format!("{name}_rel_change_pct")).unwrap();
+        for c in 0..4 {
+            let v: Vec<f64> = by_cell[c].iter().map(|x| x.1[m]).collect();
+            let n = v.len() as f64;
+            let want = v.iter().sum::<f64>() / n;
+            assert!((mean[c].unwrap() - want).abs() <= 1e-12 * want.abs().max(1.0), "{name} cell {c}");
+            let mut s = v.clone();
+            s.sort_by(f64::total_cmp);
+            let h = (n - 1.0) * 0.95;
+            let q = s[h.floor() as usize] + (h - h.floor()) * (s[(h.floor() as usize + 1).min(s.len() - 1)] - s[h.floor() as usize]);
+            assert!((p95[c].unwrap() - q).abs() <= 1e-12 * q.abs().max(1.0));
+            if v.len() > 1 {
+                let sd = (v.iter().map(|x| (x - want).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+                // t(0.975, 5) = 2.570582
+                assert!((lo[c].unwrap() - (want - 2.570582 * sd / n.sqrt())).abs() < 1e-9 * want.abs().max(1.0));
+            } else {
+                assert!(lo[c].is_none(), "no interval from one value");
+            }
+            // Paired against the flat baseline of tyre A (cell 0): mean of x_r / x_b - 1.
+            let base = by_cell[0][0].1[m];
+            if base != 0.0 {
+                let d: Vec<f64> = v.iter().map(|x| 100.0 * (x / base - 1.0)).collect();
+                let want_rel = describe(&d).mean.unwrap();
+                assert!((rel[c].unwrap() - want_rel).abs() < 1e-9 * want_rel.abs().max(1.0), "{name} cell {c}");
+            }
+        }
+    }
+    let n_ok = cells.u64_col("n_ok").unwrap();
+    assert_eq!(n_ok, [1, 1, 6, 6]);
+}
+
+#[test]
+fn a_diverging_cell_does_not_stop_the_study() {
+    let text = SMALL.replace("baseline = { label = \"flat\", tyre = \"A\" }\n", "").replace(
+        "[[axis]]\npath = \"tyre\"\nvalues = [\"A\", \"B\"]",
+        "[[axis]]\npath = \"vehicle.suspension_stiffness_n_per_m\"\nvalues = [20000.0, 300.0]",
+    );
+    let p = plan(&text);
+    let dir = tmp("diverge");
+    let (_, manifest) = pool(2).install(|| execute(&p, &dir, &RunOptions::default(), &Silent)).unwrap();
+    let m = manifest.unwrap();
+    // The soft-suspension cells (1 and 3) roll past the model's range in every job.
+    assert_eq!(m.jobs_not_ok, 7);
+    let jobs = read_parquet(&dir.join("jobs.parquet")).unwrap();
+    let status: Vec<String> = jobs.iter().flat_map(|b| b.str_col("status").unwrap()).flatten().collect();
+    assert_eq!(status.iter().filter(|s| *s == "diverged").count(), 7);
+    assert_eq!(status.iter().filter(|s| *s == "ok").count(), 7);
+    let reasons: Vec<Option<String>> = jobs.iter().flat_map(|b| b.str_col("reason").unwrap()).collect();
+    assert!(reasons.iter().flatten().all(|r| r.contains("roll angle")));
+}
