@@ -32,6 +32,12 @@ pub enum Command {
     Run(RunArgs),
     /// Join shard folders of one study into the outputs a single run gives.
     Merge(MergeArgs),
+    /// Compare a finished study with a baseline; exit 1 on drift (nightly regression).
+    Regress(crate::cmd::regress::RegressArgs),
+    /// Write an sbatch array script (one task per shard) and a dependent merge job.
+    Slurm(crate::cmd::slurm::SlurmArgs),
+    /// Show which shards of a study folder are done, running, failed or missing.
+    Status(crate::cmd::slurm::StatusArgs),
 }
 
 /// `plan`.

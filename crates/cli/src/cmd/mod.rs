@@ -2,9 +2,11 @@
 
 mod calibrate;
 mod linear;
+pub mod regress;
 mod road;
 pub mod scenario;
 mod simulate;
+pub mod slurm;
 mod study;
 
 use crate::cli::{Cli, Command};
@@ -21,5 +23,8 @@ pub fn dispatch(cli: Cli) -> CmdResult {
         Command::Plan(a) => study::plan(&a),
         Command::Run(a) => study::run(&a),
         Command::Merge(a) => study::merge(&a),
+        Command::Regress(a) => regress::run(&a),
+        Command::Slurm(a) => slurm::slurm(&a),
+        Command::Status(a) => slurm::status(&a),
     }
 }
