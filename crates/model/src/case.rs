@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::ModelError;
 use crate::dynamics::{Contact, Model, ModelOptions, RollEquation, SlipAngle};
-use crate::manoeuvre::{Manoeuvre, ManoeuvreKind, Steer};
+use crate::manoeuvre::{Manoeuvre, Steer};
 use crate::simulate::{Integration, Recorder, Run, simulate, sis_road_wheel_deg};
 use crate::tyre::{MagicFormula, preset};
 use crate::vehicle::Vehicle;
@@ -99,7 +99,7 @@ pub enum AmplitudeSource {
         /// Lateral acceleration of the reading [g].
         ay_g: f64,
     },
-    /// The manoeuvre has no amplitude (SIS ramp).
+    /// The manoeuvre has no amplitude (SIS ramp, straight).
     None,
 }
 
@@ -169,7 +169,7 @@ impl Case {
         let model = Model::new(self.vehicle, tyre, self.options(), self.speed_kmh / 3.6)?;
         let m = &self.manoeuvre;
         let (amplitude_deg, amplitude_source) = match (m.kind, m.amplitude_deg) {
-            (ManoeuvreKind::Sis, _) => (0.0, AmplitudeSource::None),
+            (kind, _) if !kind.has_amplitude() => (0.0, AmplitudeSource::None),
             (_, Some(a)) => (a, AmplitudeSource::Given),
             (_, None) => {
                 let sis_model = model.at_speed(m.sis.speed_kmh / 3.6)?;

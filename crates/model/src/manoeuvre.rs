@@ -26,6 +26,8 @@ pub enum ManoeuvreKind {
     StepSteer,
     /// Constant sine steer (slalom).
     Slalom,
+    /// No steering: straight ahead (for road-only responses, Table 8).
+    Straight,
 }
 
 impl ManoeuvreKind {
@@ -36,7 +38,7 @@ impl ManoeuvreKind {
             Self::Sis => 13.5,
             Self::JTurn => 1000.0,
             Self::StepSteer => 500.0,
-            Self::SineWithDwell | Self::Slalom => f64::NAN, // set by the frequency
+            Self::SineWithDwell | Self::Slalom | Self::Straight => f64::NAN, // no ramp
         }
     }
 
@@ -47,8 +49,13 @@ impl ManoeuvreKind {
         match self {
             Self::Fishhook | Self::SineWithDwell => 6.5,
             Self::JTurn => 8.0,
-            Self::StepSteer | Self::Slalom | Self::Sis => 1.0,
+            Self::StepSteer | Self::Slalom | Self::Sis | Self::Straight => 1.0,
         }
+    }
+
+    /// True for kinds that steer with an amplitude (all but SIS and straight).
+    pub fn has_amplitude(self) -> bool {
+        !matches!(self, Self::Sis | Self::Straight)
     }
 
     /// Name as written in study files.
@@ -60,6 +67,7 @@ impl ManoeuvreKind {
             Self::SineWithDwell => "sine_with_dwell",
             Self::StepSteer => "step_steer",
             Self::Slalom => "slalom",
+            Self::Straight => "straight",
         }
     }
 }
@@ -229,7 +237,11 @@ impl Manoeuvre {
             matches!(k, K::SineWithDwell | K::Slalom),
         )?;
         unused("cycles", self.cycles.is_some(), k == K::Slalom)?;
-        unused("amplitude_deg", self.amplitude_deg.is_some(), k != K::Sis)?;
+        unused(
+            "amplitude_deg",
+            self.amplitude_deg.is_some(),
+            k.has_amplitude(),
+        )?;
         let check = |name: &str, v: Option<f64>, ok: fn(f64) -> bool, what: &str| match v {
             Some(x) if !ok(x) => Err(ModelError::invalid(&format!("manoeuvre.{name}"), x, what)),
             _ => Ok(()),
@@ -342,6 +354,7 @@ impl Manoeuvre {
                 omega: std::f64::consts::TAU * self.frequency_hz.unwrap_or(0.7),
                 dwell: self.hold_s.unwrap_or(0.5),
             },
+            K::Straight => SteerShape::Ramp { rate: 0.0 },
             K::Slalom => {
                 let f = self.frequency_hz.unwrap_or(0.5);
                 SteerShape::Sine {
@@ -608,6 +621,22 @@ mod tests {
         .resolve(30.0);
         assert!((s.handwheel(1.5).to_degrees() - 30.0).abs() < 1e-9);
         assert_eq!(s.handwheel(5.5), 0.0);
+    }
+
+    #[test]
+    fn straight_never_steers_and_takes_no_amplitude() {
+        let m = Manoeuvre::new(ManoeuvreKind::Straight);
+        m.validate().unwrap();
+        let s = m.resolve(0.0);
+        assert!((0..200).all(|i| s.handwheel(i as f64 * 0.05) == 0.0));
+        let e = Manoeuvre {
+            amplitude_deg: Some(10.0),
+            ..m
+        }
+        .validate()
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("amplitude_deg") && e.contains("straight"), "{e}");
     }
 
     #[test]
