@@ -1,9 +1,12 @@
-//! Criterion bench: one 10 s reference fishhook (tyre A, 54 km/h, default step) on a
-//! flat road, from a resolved case (the SIS amplitude is resolved once, outside).
+//! Criterion bench: one 10 s reference fishhook (tyre A, 54 km/h, default step, summary
+//! only) on a flat road, a periodic road and a class C coh3 ISO road, from a resolved
+//! case (the SIS amplitude is resolved once, outside; the ISO road is generated once,
+//! outside, and its generation is benched separately).
 //! Run: `cargo bench -p rollsweep-model --bench fishhook`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rollsweep_model::Case;
+use rollsweep_road::{CoherenceSpec, IsoClass, IsoSpec, Road, RoadSpec};
 use std::hint::black_box;
 
 fn fishhook(c: &mut Criterion) {
@@ -22,6 +25,22 @@ fn fishhook(c: &mut Criterion) {
                 .summary
                 .peak_rcf1n
         })
+    });
+    let iso = RoadSpec::Iso(IsoSpec {
+        class: IsoClass::C,
+        coherence: CoherenceSpec::Coh3,
+        ..IsoSpec::default()
+    });
+    let road = Road::generate(&iso, 15.0, 2.642, 10.0, 1).expect("ISO road");
+    c.bench_function("fishhook_10s_iso_c_coh3_road", |b| {
+        b.iter(|| {
+            black_box(case.run_on(|t| road.heights(t), &mut ()))
+                .summary
+                .peak_rcf1n
+        })
+    });
+    c.bench_function("generate_iso_c_coh3_road_10s", |b| {
+        b.iter(|| black_box(Road::generate(&iso, 15.0, 2.642, 10.0, 1)))
     });
     c.bench_function("resolve_reference_case_with_sis", |b| {
         b.iter(|| black_box(Case::default().resolve()))

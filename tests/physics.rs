@@ -392,7 +392,9 @@ fn diverged_runs_are_reported_not_panicked() {
     let run = r.run_on(|t| if t > 3.0 { [f64::NAN; 4] } else { [0.0; 4] }, &mut ());
     match run.status {
         Status::Diverged { t_s, reason } => {
-            assert!((3.0..3.01).contains(&t_s) && reason.contains("non-finite"))
+            // Caught within the step after t = 3 s, whatever the default step.
+            let dt = Integration::default().dt_s;
+            assert!((3.0..=3.0 + dt * (1.0 + 1e-9)).contains(&t_s) && reason.contains("non-finite"))
         }
         other => panic!("{other:?}"),
     }

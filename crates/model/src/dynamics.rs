@@ -182,6 +182,38 @@ pub struct Model {
     geometry: [[f64; 3]; 4],
     inv_mu: [f64; 4],
     ms_d: f64,
+    /// 1/mv, 1/Iz, 1/ms, 1/Iy, 1/Ix: the hot loop multiplies instead of dividing.
+    inv_mass: f64,
+    inv_yaw: f64,
+    inv_ms: f64,
+    inv_pitch: f64,
+    inv_roll: f64,
+    inv_vx: f64,
+}
+
+/// The inputs of one derivative evaluation that depend on time only: road-wheel steer
+/// delta1 [rad], its cosine, and the four road heights [m]. Computed once per distinct
+/// time of an RK4 step (the end of one step is the start of the next).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Inputs {
+    /// Road-wheel angle delta1 [rad].
+    pub delta: f64,
+    /// cos(delta1).
+    pub cos_delta: f64,
+    /// Road heights zg_i [m].
+    pub zg: [f64; 4],
+}
+
+impl Inputs {
+    /// Inputs at steer `delta` [rad] and road heights `zg` [m].
+    #[inline]
+    pub fn new(delta: f64, zg: [f64; 4]) -> Self {
+        Self {
+            delta,
+            cos_delta: delta.cos(),
+            zg,
+        }
+    }
 }
 
 impl Model {
@@ -210,6 +242,12 @@ impl Model {
             geometry: std::array::from_fn(|i| vehicle.corner_geometry(i)),
             inv_mu: vehicle.unsprung_mass_kg.0.map(|m| 1.0 / m),
             ms_d: vehicle.sprung_mass_kg * vehicle.roll_arm_m,
+            inv_mass: 1.0 / vehicle.total_mass_kg,
+            inv_yaw: 1.0 / vehicle.yaw_inertia_kgm2,
+            inv_ms: 1.0 / vehicle.sprung_mass_kg,
+            inv_pitch: 1.0 / vehicle.pitch_inertia_kgm2,
+            inv_roll: 1.0 / vehicle.roll_inertia_kgm2,
+            inv_vx: 1.0 / speed_mps,
         })
     }
 
@@ -227,28 +265,37 @@ impl Model {
     /// `zg` [m].
     #[inline]
     pub fn derivative(&self, x: &State, delta: f64, zg: &[f64; 4]) -> (State, Outputs) {
+        self.derivative_at(x, &Inputs::new(delta, *zg))
+    }
+
+    /// [`Model::derivative`] with the time-only inputs precomputed.
+    #[inline]
+    pub fn derivative_at(&self, x: &State, inputs: &Inputs) -> (State, Outputs) {
         let v = &self.vehicle;
         let vx = self.speed_mps;
+        let (delta, zg) = (inputs.delta, &inputs.zg);
 
         // Tyre loads (13) and slip angles.
         let kt = &v.tyre_vertical_stiffness_n_per_m.0;
         let fz: [f64; 4] = std::array::from_fn(|i| self.fzs[i] + kt[i] * (zg[i] - x.zu[i]));
-        let (front_kin, rear_kin) = ((x.vy + v.a_m * x.r) / vx, (x.vy - v.b_m * x.r) / vx);
+        let (front_kin, rear_kin) = (
+            (x.vy + v.a_m * x.r) * self.inv_vx,
+            (x.vy - v.b_m * x.r) * self.inv_vx,
+        );
         let (alpha_front, alpha_rear) = match self.options.slip_angle {
             SlipAngle::SmallAngle => (delta - front_kin, -rear_kin),
             SlipAngle::Atan => (delta - front_kin.atan(), -rear_kin.atan()),
         };
-        let fy: [f64; 4] = std::array::from_fn(|i| {
-            let alpha = if is_front(i) { alpha_front } else { alpha_rear };
-            self.tyre.lateral_force(alpha, fz[i])
-        });
+        let alpha: [f64; 4] =
+            std::array::from_fn(|i| if is_front(i) { alpha_front } else { alpha_rear });
+        let fy = self.tyre.lateral_forces(alpha, fz);
 
         // Steering model (2)-(4).
-        let front = (fy[LF] + fy[RF]) * delta.cos();
+        let front = (fy[LF] + fy[RF]) * inputs.cos_delta;
         let rear = fy[LR] + fy[RR];
-        let ay = (front + rear) / v.total_mass_kg;
+        let ay = (front + rear) * self.inv_mass;
         let vy_dot = ay - vx * x.r;
-        let r_dot = (v.a_m * front - v.b_m * rear) / v.yaw_inertia_kgm2;
+        let r_dot = (v.a_m * front - v.b_m * rear) * self.inv_yaw;
         let (sin_psi, cos_psi) = x.psi.sin_cos();
 
         // Suspension forces on the body (9), with zs = H [z theta phi] (14).
@@ -261,9 +308,8 @@ impl Model {
             let zs_dot = hz * x.z_dot + ht * x.theta_dot + hp * x.phi_dot;
             fs[i] = cs[i] * (x.zu_dot[i] - zs_dot) + ks[i] * (x.zu[i] - zs);
         }
-        let z_ddot = (fs[LF] + fs[LR] + fs[RF] + fs[RR]) / v.sprung_mass_kg;
-        let theta_ddot =
-            ((fs[LR] + fs[RR]) * v.b_m - (fs[LF] + fs[RF]) * v.a_m) / v.pitch_inertia_kgm2;
+        let z_ddot = (fs[LF] + fs[LR] + fs[RF] + fs[RR]) * self.inv_ms;
+        let theta_ddot = ((fs[LR] + fs[RR]) * v.b_m - (fs[LF] + fs[RF]) * v.a_m) * self.inv_pitch;
         let g = v.gravity_mps2;
         let roll_moment = match self.options.roll_equation {
             RollEquation::SmallAngle => self.ms_d * (ay + g * x.phi),
@@ -272,7 +318,7 @@ impl Model {
         let phi_ddot = ((fs[LF] - fs[RF]) * 0.5 * v.track_front_m
             + (fs[LR] - fs[RR]) * 0.5 * v.track_rear_m
             + roll_moment)
-            / v.roll_inertia_kgm2;
+            * self.inv_roll;
 
         // Unsprung masses: tyre force up, suspension force (reaction of fs) down.
         let zu_ddot: [f64; 4] = std::array::from_fn(|i| {
@@ -332,11 +378,19 @@ impl Model {
         R: Fn(f64) -> [f64; 4],
     {
         let tm = t + 0.5 * h;
-        let (dm, zm) = (steer(tm), road(tm));
-        let (k2, _) = self.derivative(&x.add_scaled(k1, 0.5 * h), dm, &zm);
-        let (k3, _) = self.derivative(&x.add_scaled(&k2, 0.5 * h), dm, &zm);
+        let mid = Inputs::new(steer(tm), road(tm));
         let te = t + h;
-        let (k4, _) = self.derivative(&x.add_scaled(&k3, h), steer(te), &road(te));
+        let end = Inputs::new(steer(te), road(te));
+        self.rk4_step_at(x, k1, h, &mid, &end)
+    }
+
+    /// [`Model::rk4_step`] with the inputs at the midpoint and the end of the step
+    /// precomputed (the caller reuses `end` for the next step's first stage).
+    #[inline]
+    pub fn rk4_step_at(&self, x: &State, k1: &State, h: f64, mid: &Inputs, end: &Inputs) -> State {
+        let (k2, _) = self.derivative_at(&x.add_scaled(k1, 0.5 * h), mid);
+        let (k3, _) = self.derivative_at(&x.add_scaled(&k2, 0.5 * h), mid);
+        let (k4, _) = self.derivative_at(&x.add_scaled(&k3, h), end);
         let (a, b1, b2, b3, b4) = (
             x.to_array(),
             k1.to_array(),

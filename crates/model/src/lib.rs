@@ -28,7 +28,9 @@ pub mod tyre;
 pub mod vehicle;
 
 pub use case::{AmplitudeSource, Case, ResolvedCase, TyreSpec};
-pub use dynamics::{Contact, Model, ModelOptions, Outputs, Rcf, RollEquation, SlipAngle, State};
+pub use dynamics::{
+    Contact, Inputs, Model, ModelOptions, Outputs, Rcf, RollEquation, SlipAngle, State,
+};
 pub use error::ModelError;
 pub use manoeuvre::{Direction, Manoeuvre, ManoeuvreKind, Steer};
 pub use simulate::{Integration, Recorder, Run, Sample, Status, Summary, simulate};

@@ -4,14 +4,17 @@
 use serde::{Deserialize, Serialize};
 
 use crate::ModelError;
-use crate::dynamics::{Model, Outputs, Rcf, State};
+use crate::dynamics::{Inputs, Model, Outputs, Rcf, State};
 use crate::manoeuvre::{ManoeuvreKind, Steer};
 
 /// Integration settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Integration {
-    /// Fixed RK4 step [s]. Default 1 ms (see the convergence test).
+    /// Fixed RK4 step [s]. Default 10 ms: on the reference fishhook every Summary peak
+    /// is then within 0.1 % of a run at 1 ms, flat and on a periodic road (worst
+    /// 4.4e-4 and 6.2e-4; tests/convergence.rs). Wheel hop (12 Hz, |lambda| h = 0.77) is
+    /// well inside RK4's stability limit (2.8).
     pub dt_s: f64,
     /// Simulated time [s]. Default 10 s (the paper's figures).
     pub duration_s: f64,
@@ -23,7 +26,7 @@ pub struct Integration {
 impl Default for Integration {
     fn default() -> Self {
         Self {
-            dt_s: 1e-3,
+            dt_s: 1e-2,
             duration_s: 10.0,
             stop_at_two_wheel_lift: false,
         }
@@ -259,19 +262,22 @@ where
 {
     let h = integration.dt_s;
     let n = integration.steps();
-    let steer_at = |t: f64| steer.road_wheel(t);
     let mut x = State::default();
     let mut summary = Summary::new();
     let mut status = Status::Ok;
+    // Time-only inputs at the current step; the end of one step is the next one's start,
+    // so steer, cos(steer) and the road are evaluated twice per step, not four times.
+    let inputs_at = |t: f64, handwheel: f64| Inputs::new(handwheel / steer.ratio, road(t));
+    let mut handwheel = steer.handwheel(0.0);
+    let mut now = inputs_at(0.0, handwheel);
     for k in 0..=n {
         let t = k as f64 * h;
-        let (delta, zg) = (steer_at(t), road(t));
-        let (k1, out) = model.derivative(&x, delta, &zg);
+        let (k1, out) = model.derivative_at(&x, &now);
         let sample = Sample {
             t,
-            handwheel: steer.handwheel(t),
-            delta,
-            zg,
+            handwheel,
+            delta: now.delta,
+            zg: now.zg,
             state: x,
             out,
             rcf: Rcf::new(&model.vehicle, &x, &out),
@@ -285,17 +291,23 @@ where
         if k == n {
             break;
         }
-        let next = model.rk4_step(t, &x, &k1, h, &steer_at, &road);
+        let tm = t + 0.5 * h;
+        let mid = Inputs::new(steer.road_wheel(tm), road(tm));
+        // The next sample's time, computed as the loop computes it.
+        let te = (k + 1) as f64 * h;
+        let hw_end = steer.handwheel(te);
+        let end = inputs_at(te, hw_end);
+        let next = model.rk4_step_at(&x, &k1, h, &mid, &end);
         if !next.is_finite() {
             status = Status::Diverged {
-                t_s: t + h,
+                t_s: te,
                 reason: "non-finite state".into(),
             };
             break;
         }
         if next.phi.abs() > MAX_ROLL_RAD {
             status = Status::Diverged {
-                t_s: t + h,
+                t_s: te,
                 reason: format!(
                     "roll angle {:.1} deg beyond the model's range (rollover)",
                     next.phi.to_degrees()
@@ -304,6 +316,8 @@ where
             break;
         }
         x = next;
+        handwheel = hw_end;
+        now = end;
     }
     summary.finish(&x);
     Run { status, summary }

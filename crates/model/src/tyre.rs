@@ -40,8 +40,25 @@ pub struct MagicFormula {
 impl MagicFormula {
     /// Lateral force [N] at slip angle `alpha` [rad] and vertical load `fz` [N].
     /// Positive slip gives positive force; zero or negative load gives zero force.
+    /// Same bits as lane `i` of [`MagicFormula::lateral_forces`], which the model's hot
+    /// loop calls.
     #[inline]
     pub fn lateral_force(&self, alpha_rad: f64, fz_n: f64) -> f64 {
+        self.lateral_force_lane(alpha_rad, fz_n)
+    }
+
+    /// The four tyres' lateral forces [N] at once (slip angles [rad], loads [N]); lane
+    /// `i` equals `lateral_force(alpha[i], fz[i])` bit for bit. libm `atan` / `sin` are
+    /// kept: branch-free polynomial versions (Cephes atan, Taylor sin, both within 2 ulp)
+    /// were measured 47 % slower per run, since the three calls per tyre form a
+    /// latency-bound chain and libm's `atan` costs only ~5 ns here.
+    #[inline]
+    pub fn lateral_forces(&self, alpha_rad: [f64; 4], fz_n: [f64; 4]) -> [f64; 4] {
+        std::array::from_fn(|i| self.lateral_force_lane(alpha_rad[i], fz_n[i]))
+    }
+
+    #[inline(always)]
+    fn lateral_force_lane(&self, alpha_rad: f64, fz_n: f64) -> f64 {
         if fz_n <= 0.0 {
             return 0.0;
         }

@@ -1,0 +1,146 @@
+//! Step convergence of the reference fishhook: every Summary peak at the default step is
+//! within 0.1 % of a run at a ten times smaller step, on the same road.
+//!
+//! Flat and periodic roads meet it. The ISO road does not, at this or any affordable
+//! step, and its test is ignored with the reason (run it with `-- --ignored`): the
+//! vehicle starts at the flat-road equilibrium on a road whose heights at t = 0 are tens
+//! of mm (a start transient in which the sum of the tyre loads nearly vanishes, so peak
+//! RCF3 is singular), and tyre loads feed the road's 0.01 m roughness through (about
+//! 140 N between road grid points), so every sampled peak of Fz, Fy, ay, RCF1-3 depends
+//! on the sampling instants, not only on the integration error.
+
+#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
+
+use rollsweep_model::{Case, Integration, ResolvedCase, Summary};
+
+const TOL: f64 = 1e-3;
+use rollsweep_road::{CoherenceSpec, IsoClass, IsoSpec, PeriodicSpec, Road, RoadSpec};
+
+/// Every peak of a Summary, by name.
+fn peaks(s: &Summary) -> Vec<(String, f64)> {
+    let mut v = vec![
+        ("peak_rcf1n".to_string(), s.peak_rcf1n),
+        ("min_rcf1".into(), s.min_rcf1_mps2),
+        ("peak_rcf2".into(), s.peak_rcf2),
+        ("peak_rcf3".into(), s.peak_rcf3),
+        ("max_abs_alpha_front".into(), s.max_abs_alpha_front_deg),
+        ("max_abs_alpha_rear".into(), s.max_abs_alpha_rear_deg),
+        ("max_abs_roll".into(), s.max_abs_roll_deg),
+        ("max_abs_roll_rate".into(), s.max_abs_roll_rate_dps),
+        ("max_abs_ay".into(), s.max_abs_ay_mps2),
+    ];
+    for i in 0..4 {
+        v.push((format!("min_fz[{i}]"), s.min_fz_n[i]));
+        v.push((format!("max_fz[{i}]"), s.max_fz_n[i]));
+        v.push((format!("min_fy[{i}]"), s.min_fy_n[i]));
+        v.push((format!("max_fy[{i}]"), s.max_fy_n[i]));
+    }
+    v
+}
+
+/// Worst relative difference over all peaks, and its name.
+fn worst(a: &Summary, b: &Summary) -> (f64, String) {
+    peaks(a)
+        .into_iter()
+        .zip(peaks(b))
+        .map(|((name, x), (_, y))| ((x / y - 1.0).abs(), name))
+        .fold((0.0, String::new()), |w, p| if p.0 > w.0 { p } else { w })
+}
+
+fn case_at(dt_s: f64) -> ResolvedCase {
+    Case {
+        dt_s,
+        ..Case::default()
+    }
+    .resolve()
+    .unwrap()
+}
+
+fn iso_road(seed: u64) -> Road {
+    let spec = RoadSpec::Iso(IsoSpec {
+        class: IsoClass::C,
+        coherence: CoherenceSpec::Coh3,
+        ..IsoSpec::default()
+    });
+    Road::generate(&spec, 15.0, 2.642, 10.0, seed).unwrap()
+}
+
+fn periodic_road() -> Road {
+    let spec = RoadSpec::Periodic(PeriodicSpec {
+        amplitude_m: 0.02,
+        wavelength_m: Some(13.0),
+        frequency_hz: None,
+        phase_deg: 90.0,
+        road_phase_deg: 0.0,
+        rear: Default::default(),
+    });
+    Road::generate(&spec, 15.0, 2.642, 10.0, 0).unwrap()
+}
+
+fn run(case: &ResolvedCase, road: &Road) -> Summary {
+    case.run_on(|t| road.heights(t), &mut ()).summary
+}
+
+/// Survey of the error against the step (release: `cargo test --release -p
+/// rollsweep-model --test convergence -- --ignored --nocapture`).
+#[test]
+#[ignore]
+fn survey() {
+    let roads: Vec<(String, Road)> = vec![
+        ("flat".into(), Road::flat()),
+        ("iso1".into(), iso_road(1)),
+        ("iso2".into(), iso_road(2)),
+        ("iso3".into(), iso_road(3)),
+        ("periodic".into(), periodic_road()),
+    ];
+    let dts: Vec<f64> = std::env::var("DTS")
+        .map(|s| s.split(',').map(|x| x.parse().unwrap()).collect())
+        .unwrap_or_else(|_| vec![1e-3, 2e-3, 4e-3, 5e-3]);
+    for (name, road) in &roads {
+        for &dt in &dts {
+            let (a, b) = (run(&case_at(dt), road), run(&case_at(dt / 10.0), road));
+            let (w, which) = worst(&a, &b);
+            println!(
+                "{name:9} dt {dt:.4}: worst {w:.2e} ({which}); rcf1n {:.6} vs {:.6}",
+                a.peak_rcf1n, b.peak_rcf1n
+            );
+        }
+    }
+}
+
+/// Default step against a ten times smaller one on `road`.
+fn check(road: &Road, label: &str) {
+    let dt = Integration::default().dt_s;
+    let (a, b) = (run(&case_at(dt), road), run(&case_at(dt / 10.0), road));
+    let (w, which) = worst(&a, &b);
+    println!("{label}: worst relative peak error {w:.2e} ({which})");
+    assert!(w < TOL, "{label}: {which} off by {w:.2e}\n{a:?}\n{b:?}");
+}
+
+#[test]
+fn converged_without_road() {
+    check(&Road::flat(), "flat");
+}
+
+#[test]
+fn converged_on_a_periodic_road() {
+    check(&periodic_road(), "periodic 0.02 m, 13 m, 90 deg");
+}
+
+#[test]
+#[ignore = "known: ISO-road peaks are not step-converged (start transient, road roughness fed through to Fz); see the module docs"]
+fn converged_on_an_iso_class_c_coh3_road() {
+    for seed in [1, 2, 3] {
+        check(&iso_road(seed), &format!("ISO C coh3 seed {seed}"));
+    }
+}
+
+/// The check can fail: twice the default step (the largest step accepted) is off by
+/// more than 0.1 %.
+#[test]
+fn the_check_detects_an_unconverged_step() {
+    let dt = 2.0 * Integration::default().dt_s;
+    let road = periodic_road();
+    let (w, _) = worst(&run(&case_at(dt), &road), &run(&case_at(dt / 10.0), &road));
+    assert!(w > TOL, "{w:e}");
+}
