@@ -32,6 +32,12 @@ pub enum Command {
     Run(RunArgs),
     /// Join shard folders of one study into the outputs a single run gives.
     Merge(MergeArgs),
+    /// Write report.md and SVG plots for a finished study (paper values vs the engine's).
+    Report(crate::cmd::report::ReportArgs),
+    /// Draw one of the paper's figures from trace files (SVG).
+    Plot(crate::cmd::report::PlotArgs),
+    /// The main job: run every paper study (embedded) and write one combined report.
+    Reproduce(crate::cmd::report::ReproduceArgs),
     /// Compare a finished study with a baseline; exit 1 on drift (nightly regression).
     Regress(crate::cmd::regress::RegressArgs),
     /// Write an sbatch array script (one task per shard) and a dependent merge job.

@@ -8,6 +8,7 @@
 //! - [`run`]: chunks of jobs on a rayon pool, written atomically; resume and shards.
 //! - [`reduce`]: chunk files to `jobs.parquet`, `cells.parquet`, `study.json`.
 //! - [`stats`]: means, quantiles, t and Wilson intervals.
+//! - [`report`], [`svg`]: the study against the paper's values, Markdown + SVG plots.
 //! - [`table`], [`trace`]: Parquet/CSV tables and run traces.
 
 mod error;
@@ -15,11 +16,13 @@ pub mod jobs;
 pub mod plan;
 pub mod progress;
 pub mod reduce;
+pub mod report;
 pub mod run;
 pub mod scenario;
 pub mod seed;
 pub mod stats;
 pub mod study;
+pub mod svg;
 pub mod table;
 pub mod trace;
 

@@ -3,6 +3,7 @@
 mod calibrate;
 mod linear;
 pub mod regress;
+pub mod report;
 mod road;
 pub mod scenario;
 mod simulate;
@@ -23,6 +24,9 @@ pub fn dispatch(cli: Cli) -> CmdResult {
         Command::Plan(a) => study::plan(&a),
         Command::Run(a) => study::run(&a),
         Command::Merge(a) => study::merge(&a),
+        Command::Report(a) => report::report(&a),
+        Command::Plot(a) => report::plot(&a),
+        Command::Reproduce(a) => report::reproduce(&a),
         Command::Regress(a) => regress::run(&a),
         Command::Slurm(a) => slurm::slurm(&a),
         Command::Status(a) => slurm::status(&a),
