@@ -10,6 +10,7 @@
 use nalgebra::{Complex, SMatrix, SVector, SymmetricEigen};
 use serde::Serialize;
 
+use crate::dynamics::State;
 use crate::vehicle::Vehicle;
 
 type Mat7 = SMatrix<f64, 7, 7>;
@@ -73,6 +74,27 @@ impl Matrices {
         }
         let c = assemble(&v.suspension_damping_ns_per_m.0, &[0.0; 4]);
         Self { m, k, c }
+    }
+}
+
+/// The state at rest on constant road heights `zg` [m]: the static solution of
+/// K q = [0, 0, 0, Kt zg] with the gravity term in K (consistent with the small-angle
+/// roll equation (8)); lateral states zero. Exactly the zero state on a flat road.
+pub fn static_equilibrium(v: &Vehicle, zg: &[f64; 4]) -> State {
+    if zg.iter().all(|z| *z == 0.0) {
+        return State::default();
+    }
+    let mats = Matrices::new(v, GravityStiffness::Included);
+    let kt = &v.tyre_vertical_stiffness_n_per_m.0;
+    let f = SVector::<f64, 7>::from_fn(|i, _| if i >= 3 { kt[i - 3] * zg[i - 3] } else { 0.0 });
+    // K is symmetric positive definite whenever the roll stiffness exceeds ms g d; for a
+    // statically unstable vehicle there is no rest state: start from zero.
+    match mats.k.cholesky() {
+        Some(c) => {
+            let q = c.solve(&f);
+            State { z: q[0], theta: q[1], phi: q[2], zu: [q[3], q[4], q[5], q[6]], ..State::default() }
+        }
+        None => State::default(),
     }
 }
 
@@ -284,6 +306,26 @@ mod tests {
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(x.frequency_hz, y.frequency_hz);
         }
+    }
+
+    #[test]
+    fn static_equilibrium_balances_every_force() {
+        use crate::dynamics::{Model, ModelOptions};
+        let v = Vehicle::default();
+        let tyre = crate::tyre::preset("A").unwrap().coefficients;
+        let m = Model::new(v, tyre, ModelOptions::default(), 15.0).unwrap();
+        let zg = [0.031, -0.012, 0.004, 0.02];
+        let x = static_equilibrium(&v, &zg);
+        let (rate, out) = m.derivative(&x, 0.0, &zg);
+        for a in [rate.z_dot, rate.theta_dot, rate.phi_dot] {
+            assert!(a.abs() < 1e-9, "{rate:?}");
+        }
+        assert!(rate.zu_dot.iter().all(|a| a.abs() < 1e-6), "{rate:?}");
+        // The loads still carry the weight; a uniform lift moves everything up rigidly.
+        assert!((out.fz.iter().sum::<f64>() - v.total_mass_kg * v.gravity_mps2).abs() < 1e-6);
+        let up = static_equilibrium(&v, &[0.05; 4]);
+        assert!((up.z - 0.05).abs() < 1e-12 && up.zu.iter().all(|z| (z - 0.05).abs() < 1e-12) && up.phi.abs() < 1e-12);
+        assert_eq!(static_equilibrium(&v, &[0.0; 4]), State::default());
     }
 
     #[test]

@@ -247,7 +247,7 @@ pub struct Run {
 /// Largest roll angle [rad] the model is trusted at; beyond it a run counts as diverged.
 pub const MAX_ROLL_RAD: f64 = 1.0;
 
-/// Simulates one run from rest (static equilibrium) with steer `steer` and road heights
+/// Simulates one run from rest (static equilibrium on the road at t = 0) with steer `steer` and road heights
 /// `road(t)` [m], sampling every step into `recorder`.
 pub fn simulate<R, O>(
     model: &Model,
@@ -262,7 +262,9 @@ where
 {
     let h = integration.dt_s;
     let n = integration.steps();
-    let mut x = State::default();
+    // Start in static equilibrium on the road under the wheels at t = 0 (on a flat road:
+    // the zero state), so a road that does not start at zero height causes no transient.
+    let mut x = crate::linear::static_equilibrium(&model.vehicle, &road(0.0));
     let mut summary = Summary::new();
     let mut status = Status::Ok;
     // Time-only inputs at the current step; the end of one step is the next one's start,
