@@ -183,8 +183,8 @@ fn trace_files_have_every_column_in_si_units() {
     }
     assert_eq!(
         text.lines().count(),
-        1 + 3001,
-        "header + one row per 1 ms step"
+        1 + 301,
+        "header + one row per 10 ms (default) step"
     );
     let parquet = tmp("trace.parquet");
     let o = rollsweep(&[
