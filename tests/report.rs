@@ -1,0 +1,110 @@
+//! The paper studies in small: each runs, reports and plots; the report's numbers are
+//! the statistics of jobs.parquet; the no-road rows equal a single simulation.
+
+#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
+
+use std::path::{Path, PathBuf};
+
+use rollsweep_study::report::{Finished, TableKind, table_rows, write_report};
+use rollsweep_study::run::execute;
+use rollsweep_study::table::{BatchExt, read_parquet};
+use rollsweep_study::{Plan, RunOptions, Scenario, Silent, StudyFile};
+
+const STUDIES: [&str; 5] = ["table6", "table7", "table8", "tyres", "periodic"];
+
+fn study_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../studies/paper/{name}.toml"))
+}
+
+/// Runs a paper study with `replicates` realisations (and, to keep CI quick, a coarser
+/// periodic sweep) into a fresh folder.
+fn run_small(name: &str, replicates: u64) -> PathBuf {
+    let mut study = StudyFile::read(&study_path(name)).unwrap();
+    if name == "periodic" {
+        for a in &mut study.axes {
+            a.values.truncate(3);
+        }
+    }
+    let plan = Plan::new(study, name, Some(replicates)).unwrap();
+    static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("rollsweep-report-{}-{name}-{k}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    execute(&plan, &dir, &RunOptions::default(), &Silent).unwrap();
+    dir
+}
+
+#[test]
+fn every_paper_study_reports_with_well_formed_plots() {
+    for name in STUDIES {
+        let dir = run_small(name, 6);
+        let md = write_report(&dir).unwrap();
+        assert!(md.len() > 500 && md.contains("## "), "{name}: {md}");
+        let svgs: Vec<PathBuf> = std::fs::read_dir(dir.join("plots")).unwrap().map(|e| e.unwrap().path()).collect();
+        assert!(!svgs.is_empty(), "{name}: no plots");
+        for svg in &svgs {
+            let text = std::fs::read_to_string(svg).unwrap();
+            let doc = roxmltree::Document::parse(&text).unwrap_or_else(|e| panic!("{}: {e}", svg.display()));
+            assert_eq!(doc.root_element().tag_name().name(), "svg");
+            let drawn = doc.descendants().filter(|n| matches!(n.tag_name().name(), "polyline" | "rect" | "polygon")).count();
+            assert!(drawn > 2, "{}: nothing drawn", svg.display());
+            assert!(md.contains(&svg.file_name().unwrap().to_string_lossy().to_string()), "{name}: plot not linked");
+        }
+    }
+}
+
+#[test]
+fn report_numbers_are_the_statistics_of_jobs_parquet() {
+    let dir = run_small("table6", 12);
+    let f = Finished::load(&dir).unwrap();
+    let jobs = read_parquet(&dir.join("jobs.parquet")).unwrap();
+    let mut by_label: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
+    for b in &jobs {
+        let (labels, status, peak) = (b.str_col("label").unwrap(), b.str_col("status").unwrap(), b.f64_col("peak_rcf1n").unwrap());
+        for i in 0..b.num_rows() {
+            if status[i].as_deref() == Some("ok") {
+                by_label.entry(labels[i].clone().unwrap()).or_default().push(peak[i].unwrap());
+            }
+        }
+    }
+    let t = &f.spec.table[0];
+    assert_eq!(t.kind, TableKind::Value);
+    let baseline = by_label["without road"][0];
+    for row in table_rows(&f, t) {
+        let mut v = by_label[&row.row].clone();
+        v.sort_by(f64::total_cmp);
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        assert!((row.stats.mean.unwrap() - mean).abs() < 1e-12, "{}", row.row);
+        let q = |p: f64| {
+            let h = (n - 1.0) * p;
+            let k = h.floor() as usize;
+            v[k] + (h - k as f64) * (v[(k + 1).min(v.len() - 1)] - v[k])
+        };
+        assert!((row.stats.p05.unwrap() - q(0.05)).abs() < 1e-12 && (row.stats.p95.unwrap() - q(0.95)).abs() < 1e-12);
+        if let (Some(paper), Some(pct)) = (row.paper, row.paper_percentile) {
+            let below = v.iter().filter(|x| **x < paper).count() as f64;
+            assert!((pct - 100.0 * below / n).abs() < 1e-9, "{}: ties aside, the share below", row.row);
+        }
+        let rel: f64 = v.iter().map(|x| 100.0 * (x / baseline - 1.0)).sum::<f64>() / n;
+        assert!((row.rel_change.unwrap().mean.unwrap() - rel).abs() < 1e-9, "{}", row.row);
+        assert!(!row.verdict.is_empty());
+    }
+}
+
+#[test]
+fn no_road_rows_are_deterministic_and_equal_simulate() {
+    let dir = run_small("table6", 4);
+    let f = Finished::load(&dir).unwrap();
+    let rows = table_rows(&f, &f.spec.table[0]);
+    let flat = rows.iter().find(|r| r.row == "without road").unwrap();
+    let mut scenario = StudyFile::read(&study_path("table6")).unwrap().base;
+    scenario.road = Scenario::default().road;
+    let single = scenario.resolve().unwrap().run(&mut ()).summary.peak_rcf1n;
+    assert_eq!(flat.deterministic, Some(single), "bit-identical to one simulate run");
+    assert_eq!(flat.stats.n, 1);
+    assert!(flat.verdict.starts_with("matches"), "{}", flat.verdict);
+    // The same again from a second folder: deterministic across runs.
+    let again = table_rows(&Finished::load(&run_small("table6", 4)).unwrap(), &f.spec.table[0]);
+    assert_eq!(again[0].deterministic, flat.deterministic);
+}
