@@ -38,6 +38,8 @@ pub enum Command {
     Plot(crate::cmd::report::PlotArgs),
     /// The main job: run every paper study (embedded) and write one combined report.
     Reproduce(crate::cmd::report::ReproduceArgs),
+    /// Runs per second per core of the reference cases, and the step's convergence error.
+    Bench(crate::cmd::bench::BenchArgs),
     /// Compare a finished study with a baseline; exit 1 on drift (nightly regression).
     Regress(crate::cmd::regress::RegressArgs),
     /// Write an sbatch array script (one task per shard) and a dependent merge job.

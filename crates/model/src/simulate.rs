@@ -163,6 +163,38 @@ pub struct Summary {
 }
 
 impl Summary {
+    /// Every reported peak, by name (the figures a convergence check compares).
+    pub fn peaks(&self) -> Vec<(String, f64)> {
+        let mut v = vec![
+            ("peak_rcf1n".to_string(), self.peak_rcf1n),
+            ("min_rcf1_mps2".into(), self.min_rcf1_mps2),
+            ("peak_rcf2".into(), self.peak_rcf2),
+            ("peak_rcf3".into(), self.peak_rcf3),
+            ("max_abs_alpha_front_deg".into(), self.max_abs_alpha_front_deg),
+            ("max_abs_alpha_rear_deg".into(), self.max_abs_alpha_rear_deg),
+            ("max_abs_roll_deg".into(), self.max_abs_roll_deg),
+            ("max_abs_roll_rate_dps".into(), self.max_abs_roll_rate_dps),
+            ("max_abs_ay_mps2".into(), self.max_abs_ay_mps2),
+        ];
+        for i in 0..4 {
+            v.push((format!("min_fz{}_n", i + 1), self.min_fz_n[i]));
+            v.push((format!("max_fz{}_n", i + 1), self.max_fz_n[i]));
+            v.push((format!("min_fy{}_n", i + 1), self.min_fy_n[i]));
+            v.push((format!("max_fy{}_n", i + 1), self.max_fy_n[i]));
+        }
+        v
+    }
+
+    /// The largest relative difference |self / reference - 1| over [`Summary::peaks`],
+    /// and the peak's name.
+    pub fn worst_relative_difference(&self, reference: &Summary) -> (f64, String) {
+        self.peaks()
+            .into_iter()
+            .zip(reference.peaks())
+            .map(|((name, x), (_, y))| ((x / y - 1.0).abs(), name))
+            .fold((0.0, String::new()), |w, p| if p.0 > w.0 { p } else { w })
+    }
+
     fn new() -> Self {
         Self {
             peak_rcf1n: f64::NEG_INFINITY,

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod bench;
 mod calibrate;
 mod linear;
 pub mod regress;
@@ -27,6 +28,7 @@ pub fn dispatch(cli: Cli) -> CmdResult {
         Command::Report(a) => report::report(&a),
         Command::Plot(a) => report::plot(&a),
         Command::Reproduce(a) => report::reproduce(&a),
+        Command::Bench(a) => bench::run(&a),
         Command::Regress(a) => regress::run(&a),
         Command::Slurm(a) => slurm::slurm(&a),
         Command::Status(a) => slurm::status(&a),
