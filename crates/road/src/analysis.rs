@@ -14,6 +14,7 @@ use std::f64::consts::PI;
 
 use serde::Serialize;
 
+use crate::envelope::envelope_psd_gain;
 use crate::error::RoadError;
 use crate::iso8608::{iso_line, track_sigma};
 use crate::road::Road;
@@ -299,10 +300,18 @@ pub struct PsdBand {
     pub centre_hz: f64,
     /// The ISO line `Gd(n0) (n/n0)^-2` at the centre [m^3].
     pub iso_at_centre_m3: f64,
-    /// Per track, the band mean of estimate / reference, where the reference is the ISO
-    /// line, times `|G31|^2` for the right tracks in paper mode (there, where `|G31|^2`
-    /// is tiny and steep, e.g. coh3 above ~50 Hz, the bilinear warping shows: -9 % at
-    /// 150 Hz for coh3 at 15 m/s).
+    /// The tyre envelope's PSD gain `sinc^4(pi n a)` at the centre (1 for the raw road).
+    pub envelope_gain_at_centre: f64,
+    /// The expected PSD of the left tracks at the centre: the ISO line times the
+    /// envelope's PSD gain [m^3].
+    pub expected_at_centre_m3: f64,
+    /// Per track, the band's estimated power over its expected power (sums over the
+    /// band's bins), where the expected PSD is the ISO line times the envelope's PSD gain
+    /// `sinc^4(pi n a)`, times `|G31|^2` for the right tracks in paper mode (there, where
+    /// `|G31|^2` is tiny and steep, e.g. coh3 above ~50 Hz, the bilinear warping shows:
+    /// -9 % at 150 Hz for coh3 at 15 m/s). A power ratio rather than a mean of per-bin
+    /// ratios, so that a band reaching the envelope's zero at `1/a` is not dominated by
+    /// its near-empty bins.
     pub ratio: [f64; 4],
     /// Per track, `(ratio - 1) * 100` [%].
     pub deviation_pct: [f64; 4],
@@ -348,6 +357,8 @@ pub struct CheckReport {
     pub grid_dx_m: f64,
     /// Gd(n0) [m^3].
     pub gd_n0_m3: f64,
+    /// Tyre enveloping length in use, `a = m dx` \[m\] (0: the raw road).
+    pub envelope_m: f64,
     /// Spatial cut-off n00 at this speed [cycles/m].
     pub cutoff_cpm: f64,
     /// Stationary standard deviation of a track \[m\].
@@ -371,6 +382,15 @@ pub fn check_top_cpm(dx_m: f64) -> f64 {
     (0.1 / dx_m).min(10.0)
 }
 
+/// Highest spatial frequency checked on an ISO road [cycles/m]: [`check_top_cpm`], and
+/// not beyond the envelope's first zero `1 / a` (above it the enveloped PSD is below
+/// 2.3e-3 of the ISO line, sidelobes of no physical meaning).
+pub fn check_top_cpm_iso(iso: &crate::spec::IsoSpec) -> f64 {
+    let top = check_top_cpm(iso.grid_dx_m);
+    let a = iso.effective_envelope_m();
+    if a > 0.0 { top.min(1.0 / a) } else { top }
+}
+
 /// Highest temporal frequency of the coherence bands \[Hz\].
 const COHERENCE_TOP_HZ: f64 = 50.0;
 
@@ -380,8 +400,9 @@ const CUTOFF_FACTOR: f64 = 5.0;
 const RESOLUTION_FACTOR: f64 = 4.0;
 
 /// Averages `n_seeds` realisations of the ISO road `spec` and compares, per octave band,
-/// each track's Welch PSD with the ISO line (spatial bands whose lower edge is at least
-/// 5 x the cut-off and 4 x the resolution, upper edge [`check_top_cpm`]) and the front
+/// each track's Welch PSD with the ISO line times the tyre envelope's PSD gain
+/// `sinc^4(pi n a)` (spatial bands whose lower edge is at least 5 x the cut-off and 4 x
+/// the resolution, upper edge [`check_top_cpm_iso`]) and the front
 /// left/right coherence with `|G31|` (octave bands centred on powers of two Hz, up to
 /// 50 Hz); see [`CoherenceQuantity`] for the paper mode.
 pub fn check(
@@ -445,7 +466,9 @@ pub fn check(
     let dn = front.resolution();
 
     // PSD bands: octaves down from the top.
-    let top = check_top_cpm(dx);
+    let envelope = iso.effective_envelope_m();
+    let gain = |n: f64| envelope_psd_gain(envelope, n);
+    let top = check_top_cpm_iso(iso);
     let lowest = (CUTOFF_FACTOR * n00).max(RESOLUTION_FACTOR * dn);
     let mut psd_bands = Vec::new();
     let mut hi = top;
@@ -461,15 +484,14 @@ pub fn check(
             let mut ratio = [0.0; 4];
             for (track, r) in ratio.iter_mut().enumerate() {
                 let right = track >= 2;
-                *r = bins
-                    .iter()
-                    .map(|&k| {
-                        let n = front.frequency(k);
-                        let reference = iso_line(gd, n) * if paper && right { g2(n) } else { 1.0 };
-                        psd[track][k] / reference
-                    })
-                    .sum::<f64>()
-                    / bins.len() as f64;
+                let (mut estimated, mut expected) = (0.0, 0.0);
+                for &k in &bins {
+                    let n = front.frequency(k);
+                    let coh = if paper && right { g2(n) } else { 1.0 };
+                    estimated += psd[track][k];
+                    expected += iso_line(gd, n) * gain(n) * coh;
+                }
+                *r = estimated / expected;
             }
             let centre = (lo * hi).sqrt();
             psd_bands.push(PsdBand {
@@ -478,6 +500,8 @@ pub fn check(
                 centre_cpm: centre,
                 centre_hz: centre * vx,
                 iso_at_centre_m3: iso_line(gd, centre),
+                envelope_gain_at_centre: gain(centre),
+                expected_at_centre_m3: iso_line(gd, centre) * gain(centre),
                 ratio,
                 deviation_pct: ratio.map(|r| (r - 1.0) * 100.0),
             });
@@ -564,6 +588,7 @@ pub fn check(
         segments: front.segments(),
         grid_dx_m: dx,
         gd_n0_m3: gd,
+        envelope_m: envelope,
         cutoff_cpm: n00,
         sigma_m: track_sigma(gd, n00),
         mode: iso.mode,

@@ -30,9 +30,16 @@
 //! Left front: the AR(1) track above (stream 0). Right front: `G31 zg1` (paper mode) or
 //! `G31 zg1 + H zg1'` (PSD-preserving, `zg1'` from stream 1), see [`crate::coherence`].
 //! Rear: the exact delay line or the Pade filter, see [`crate::delay`].
+//!
+//! # Tyre enveloping
+//!
+//! With `envelope_m > 0` every track is then smoothed along distance by the triangular
+//! window of [`crate::envelope`] (after the coherence filter, before the rear delay);
+//! the raw grid is generated longer by the window's half-length at each end.
 
 use serde::{Deserialize, Serialize};
 
+use crate::envelope::smooth_pair;
 use crate::error::RoadError;
 use crate::filter::Biquad;
 use crate::rng::{
@@ -110,16 +117,44 @@ pub fn track_sigma(gd_n0_m3: f64, n00_cpm: f64) -> f64 {
     (std::f64::consts::PI * gd_n0_m3 * N0_CPM * N0_CPM / (2.0 * n00_cpm)).sqrt()
 }
 
+/// A `[left, right]` pair of tracks on the road grid.
+#[derive(Debug, Clone)]
+pub(crate) enum PairTrack {
+    /// Raw samples `[zl, zr]`, read by linear interpolation.
+    Linear(Vec<[f64; 2]>),
+    /// Enveloped knots `[yl, yr, dx yl', dx yr']`, read by cubic Hermite interpolation
+    /// (exact, see [`crate::envelope`]).
+    Hermite(Vec<[f64; 4]>),
+}
+
+impl PairTrack {
+    /// The raw pair `(left, right)` of `m` steps' envelope: unchanged for `m = 0`, else
+    /// smoothed, `m` samples shorter at each end.
+    fn new(left: &[f64], right: &[f64], m: usize) -> Self {
+        if m == 0 {
+            return PairTrack::Linear(left.iter().zip(right).map(|(&l, &r)| [l, r]).collect());
+        }
+        PairTrack::Hermite(smooth_pair(left, right, m))
+    }
+}
+
 /// The four grid tracks of a generated ISO road: front `[left, right]` per grid point,
 /// and the rear tracks when they are filtered (Pade); `None` for the exact delay line.
 #[derive(Debug, Clone)]
 pub(crate) struct IsoTracks {
-    pub front: Vec<[f64; 2]>,
-    pub rear: Option<Vec<[f64; 2]>>,
+    pub front: PairTrack,
+    pub rear: Option<PairTrack>,
 }
 
 /// Generates `n` grid samples spaced `dx` \[m\] of the spec's tracks at speed `vx` [m/s],
 /// with the Pade delay `td` \[s\] if that mode is chosen. The spec must be valid.
+///
+/// With an envelope of `m` grid steps, `n + 2 m` raw samples are generated (the first
+/// `m` before the enveloped grid's first point, the last `m` after its last) and all
+/// tracks (front, and the Pade rear) are smoothed by the same window, so the result has
+/// `n` complete enveloped samples. The Pade filter and the window are both linear and
+/// shift-invariant, so they commute: the smoothed Pade rear is (for the stationary
+/// processes, exactly) the Pade filter of the enveloped front.
 pub(crate) fn generate_tracks(
     spec: &IsoSpec,
     vx: f64,
@@ -127,6 +162,8 @@ pub(crate) fn generate_tracks(
     n: usize,
     seed: u64,
 ) -> Result<IsoTracks, RoadError> {
+    let m = spec.envelope_steps();
+    let n = n + 2 * m;
     let dx = spec.grid_dx_m;
     let dt = dx / vx;
     let n00 = spec.cutoff.spatial_cpm(vx);
@@ -190,9 +227,8 @@ pub(crate) fn generate_tracks(
             add_assign(&mut out_a[3], &b[2]);
         }
     }
-    let zip = |l: &[f64], r: &[f64]| l.iter().zip(r).map(|(&l, &r)| [l, r]).collect();
-    let front = zip(&out_a[0], &out_a[1]);
-    let rear = pade.map(|_| zip(&out_a[2], &out_a[3]));
+    let front = PairTrack::new(&out_a[0], &out_a[1], m);
+    let rear = pade.map(|_| PairTrack::new(&out_a[2], &out_a[3], m));
     Ok(IsoTracks { front, rear })
 }
 

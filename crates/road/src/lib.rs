@@ -16,6 +16,8 @@
 //! - [`iso8608`]: ISO 8608 tracks (26), the noise-intensity convention, exact AR(1).
 //! - [`coherence`]: `G31` (27), the four profiles, validation, spectral factorisation.
 //! - [`delay`]: rear from front (28)-(30), exact and Pade.
+//! - [`envelope`]: tyre enveloping, the triangular smoothing of every track and its
+//!   exact C^2 evaluation.
 //! - [`filter`]: bilinear discretisation of the continuous filters.
 //! - [`rng`]: seed, streams and the documented `u64 -> N(0,1)` mapping.
 //! - [`analysis`]: Welch PSD / cross-spectrum / coherence and [`check`].
@@ -36,6 +38,7 @@
 pub mod analysis;
 pub mod coherence;
 pub mod delay;
+pub mod envelope;
 mod error;
 pub mod filter;
 pub mod iso8608;
@@ -49,6 +52,7 @@ pub use analysis::{
     CheckOptions, CheckReport, CoherenceBand, CoherenceQuantity, CrossSpectrum, Psd, PsdBand,
     check, welch_psd,
 };
+pub use envelope::{envelope_gain, envelope_psd_gain};
 pub use error::RoadError;
 pub use iso8608::{IsoClass, N0_CPM, iso_line, shaped_psd, track_sigma};
 pub use road::{Road, RoadGrid, RoadSample};

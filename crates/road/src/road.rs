@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{RoadError, non_negative, positive};
-use crate::iso8608::generate_tracks;
+use crate::iso8608::{PairTrack, generate_tracks};
 use crate::periodic::PeriodicRoad;
 use crate::spec::{RearDelay, RoadSpec};
 
@@ -36,9 +36,11 @@ pub struct RoadGrid {
 /// A generated road: a pure function of (spec, speed, wheelbase, duration, seed).
 ///
 /// Random roads are generated on their own distance grid from `-L` to
-/// `vx * duration + dx` and read by linear interpolation, so the road does not depend
-/// on the vehicle integrator's step. The grid sequence has the prefix property: a longer
-/// duration extends the same road.
+/// `vx * duration + dx` and read by linear interpolation (raw road, `envelope_m = 0`) or
+/// by the exact cubic Hermite interpolation of the enveloped road (the raw grid then
+/// starts `m dx` earlier and ends `m dx` later, `m dx` the envelope length), so the road
+/// does not depend on the vehicle integrator's step. The grid sequence has the prefix
+/// property: a longer duration extends the same road.
 #[derive(Debug, Clone)]
 pub struct Road {
     profile: Profile,
@@ -64,7 +66,7 @@ struct GridRoad {
     /// Index of distance 0 (`ceil(L / dx)`).
     k0: f64,
     /// Front `[zg1, zg3]` per grid point.
-    front: Vec<[f64; 2]>,
+    front: PairTrack,
     rear: Rear,
 }
 
@@ -73,7 +75,38 @@ enum Rear {
     /// Exact delay line: the front arrays at `u - shift`, `shift = L / dx`.
     Shift(f64),
     /// Pade-filtered rear `[zg2, zg4]` per grid point.
-    Filtered(Vec<[f64; 2]>),
+    Filtered(PairTrack),
+}
+
+/// Cubic Hermite interpolation of enveloped knots `[yl, yr, dl, dr]` (slopes per index)
+/// at fractional index `u`, held constant beyond the ends (a NaN index gives NaN).
+/// `v` has at least two points. Exact for the enveloped road (a C^2 cubic spline with
+/// these knots, see [`crate::envelope`]).
+#[inline]
+fn hermite(v: &[[f64; 4]], u: f64) -> [f64; 2] {
+    let last = v.len() - 1;
+    let u = u.clamp(0.0, last as f64);
+    let i = (u as usize).min(last - 1);
+    let f = u - i as f64;
+    let (a, b) = (v[i], v[i + 1]);
+    // p(f) = y0 + f (d0 + f (c2 + f c3)), the Hermite cubic in power form.
+    let cubic = |y0: f64, y1: f64, d0: f64, d1: f64| {
+        let dy = y1 - y0;
+        let c2 = 3.0 * dy - 2.0 * d0 - d1;
+        let c3 = d0 + d1 - 2.0 * dy;
+        y0 + f * (d0 + f * (c2 + f * c3))
+    };
+    [cubic(a[0], b[0], a[2], b[2]), cubic(a[1], b[1], a[3], b[3])]
+}
+
+impl PairTrack {
+    #[inline]
+    fn at(&self, u: f64) -> [f64; 2] {
+        match self {
+            PairTrack::Linear(v) => lerp(v, u),
+            PairTrack::Hermite(v) => hermite(v, u),
+        }
+    }
 }
 
 /// Linear interpolation of a pair track at fractional index `u`, held constant beyond the
@@ -91,10 +124,10 @@ fn lerp(v: &[[f64; 2]], u: f64) -> [f64; 2] {
 impl GridRoad {
     #[inline]
     fn at_index(&self, u: f64) -> [f64; 4] {
-        let f = lerp(&self.front, u);
+        let f = self.front.at(u);
         let r = match &self.rear {
-            Rear::Shift(shift) => lerp(&self.front, u - shift),
-            Rear::Filtered(rear) => lerp(rear, u),
+            Rear::Shift(shift) => self.front.at(u - shift),
+            Rear::Filtered(rear) => rear.at(u),
         };
         [f[0], r[0], f[1], r[1]]
     }
@@ -164,7 +197,8 @@ impl Road {
 
     /// `[zg1, zg2, zg3, zg4]` \[m\] at time `t_s` \[s\]: O(1), no allocation, a pure
     /// function of `t_s`. Periodic roads are evaluated analytically at any `t`; flat roads
-    /// are zero. ISO roads interpolate their grid linearly; the grid spans the front-axle
+    /// are zero. ISO roads interpolate their grid (linearly for the raw road, cubic
+    /// Hermite, C^2 and exact, for an enveloped one); the grid spans the front-axle
     /// positions `-L ..= vx duration + dx`, and beyond its ends every track holds its end
     /// value (so the front tracks are constant for `t < -L/vx`, and all tracks for
     /// `t > duration + dx/vx`). A NaN time gives NaN heights.

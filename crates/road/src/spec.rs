@@ -14,6 +14,7 @@
 //! mode = "paper"                   # or "psd_preserving"
 //! rear_delay = "exact"             # or "pade"
 //! grid_dx_m = 0.01
+//! envelope_m = 0.2                 # tyre enveloping length; 0 = the paper's raw road
 //! ```
 //!
 //! ```toml
@@ -286,6 +287,33 @@ pub struct IsoSpec {
     /// the sampled track and the interpolation's low-pass nearly cancel), 3 % low at
     /// 10 cycles/m; [`crate::analysis::check`] goes up to `min(10, 0.1/dx)` cycles/m.
     pub grid_dx_m: f64,
+    /// Tyre enveloping length `a` \[m\], >= 0 (at most [`MAX_ENVELOPE_M`]). Every track
+    /// is smoothed along distance by a moving average over `a` applied twice: the
+    /// zero-phase triangle of base `2a`, transfer function `sinc^2(pi n a)`, PSD gain
+    /// `sinc^4(pi n a)` (half power at `0.319 / a`, zero at `1 / a` cycles/m), after
+    /// the left/right coherence filter and before the rear delay, so the same filter acts
+    /// on all four tracks (coherence unchanged; rear = delayed front still exact). The
+    /// smoothed road is a C^2 piecewise cubic, evaluated exactly by cubic Hermite
+    /// interpolation of its grid values and slopes (see [`crate::envelope`]), so tyre
+    /// loads are smooth and sampled peaks converge with the integration step. `a` is
+    /// rounded to a whole number of grid steps (at least one).
+    ///
+    /// `0` is the paper's raw point-contact road: the ISO line up to the grid's
+    /// resolution, linearly interpolated, bit-identical to the road of earlier versions
+    /// for the same seed. That profile is nowhere differentiable, and a point-contact
+    /// tyre spring passes its roughness to the tyre load (about 140 N between 0.01 m grid
+    /// points on class C), so no affordable step converges its peaks.
+    ///
+    /// Default [`DEFAULT_ENVELOPE_M`] = 0.2 m, a passenger-car contact patch: the
+    /// model's tyre (200 kN/m, radius ~0.3 m) at its static loads of 3.5-4.3 kN deflects
+    /// 17-22 mm, a geometric contact chord `2 sqrt(2 R delta)` of 0.20-0.23 m (the real
+    /// patch is somewhat shorter, and longer on the loaded outer tyres in a manoeuvre).
+    /// The triangle of 0.2 m has the noise bandwidth `1 / (3a)` of a single moving average
+    /// of 0.3 m, close to the 0.25 m moving average that the IRI (ASTM E1926, Sayers)
+    /// applies to a measured profile to represent the tyre's enveloping. Effect: the PSD
+    /// is 16 % lower at the 12 Hz wheel hop at 54 km/h (0.8 cycles/m), 2 % at 0.3
+    /// cycles/m; the ISO 8608 band ends at 2.83 cycles/m, where the gain is 0.09.
+    pub envelope_m: f64,
 }
 
 impl Default for IsoSpec {
@@ -299,6 +327,7 @@ impl Default for IsoSpec {
             mode: CoherenceMode::default(),
             rear_delay: RearDelay::default(),
             grid_dx_m: DEFAULT_GRID_DX_M,
+            envelope_m: DEFAULT_ENVELOPE_M,
         }
     }
 }
@@ -309,7 +338,24 @@ pub const DEFAULT_GRID_DX_M: f64 = 0.01;
 /// Largest road grid step accepted \[m\].
 pub const MAX_GRID_DX_M: f64 = 1.0;
 
+/// Default tyre enveloping length \[m\] (see [`IsoSpec::envelope_m`]).
+pub const DEFAULT_ENVELOPE_M: f64 = 0.2;
+
+/// Largest tyre enveloping length accepted \[m\]: several contact patches of the
+/// largest tyres; beyond it the filter would remove the road, not envelope it.
+pub const MAX_ENVELOPE_M: f64 = 5.0;
+
 impl IsoSpec {
+    /// Grid steps `m` of the envelope actually used (0: raw road).
+    pub fn envelope_steps(&self) -> usize {
+        crate::envelope::envelope_steps(self.envelope_m, self.grid_dx_m)
+    }
+
+    /// Envelope length actually used, `m dx` \[m\] (0: raw road).
+    pub fn effective_envelope_m(&self) -> f64 {
+        self.envelope_steps() as f64 * self.grid_dx_m
+    }
+
     /// Gd(n0) in use [m^3]: the explicit value, else the class's geometric mean.
     pub fn gd_n0(&self) -> f64 {
         self.gd_n0_m3.unwrap_or_else(|| self.class.gd_n0_m3())
@@ -334,6 +380,14 @@ impl IsoSpec {
                 field: "iso.grid_dx_m",
                 value: dx,
                 requirement: "<= 1 m",
+            });
+        }
+        let a = non_negative("iso.envelope_m", self.envelope_m)?;
+        if a > MAX_ENVELOPE_M {
+            return Err(RoadError::InvalidValue {
+                field: "iso.envelope_m",
+                value: a,
+                requirement: "<= 5 m",
             });
         }
         Ok(())

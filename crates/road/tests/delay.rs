@@ -12,15 +12,32 @@ fn iso(rear_delay: RearDelay) -> RoadSpec {
     })
 }
 
+fn raw_iso(rear_delay: RearDelay) -> RoadSpec {
+    RoadSpec::Iso(IsoSpec {
+        mode: CoherenceMode::PsdPreserving,
+        rear_delay,
+        envelope_m: 0.0,
+        ..IsoSpec::default()
+    })
+}
+
 /// Exact mode: zg2(t) = zg1(t - td) and zg4(t) = zg3(t - td), td = (a+b)/vx, for a
-/// wheelbase that is a whole number of grid steps and two that are not; and the rear
-/// track at a grid time is the linear interpolation of the two front grid samples around
-/// distance s - L (checked by hand from the grid).
+/// wheelbase that is a whole number of grid steps and two that are not, on the enveloped
+/// (default) and the raw road; and on the raw road the rear track at a grid time is the
+/// linear interpolation of the two front grid samples around distance s - L (checked by
+/// hand from the grid).
 #[test]
 fn exact_rear_is_the_front_shifted_by_the_wheelbase() {
     let vx = 15.0;
-    for l in [2.642, 2.6457, 2.0] {
-        let road = Road::generate(&iso(RearDelay::Exact), vx, l, 10.0, 11).expect("valid");
+    for (l, spec) in [
+        (2.642, iso(RearDelay::Exact)),
+        (2.6457, iso(RearDelay::Exact)),
+        (2.0, iso(RearDelay::Exact)),
+        (2.642, raw_iso(RearDelay::Exact)),
+        (2.6457, raw_iso(RearDelay::Exact)),
+        (2.0, raw_iso(RearDelay::Exact)),
+    ] {
+        let road = Road::generate(&spec, vx, l, 10.0, 11).expect("valid");
         let td = l / vx;
         assert_eq!(road.delay_s(), td);
         let scale = road.grid().expect("iso").tracks_m[0]
@@ -38,6 +55,10 @@ fn exact_rear_is_the_front_shifted_by_the_wheelbase() {
                 (now[3] - before[2]).abs() <= 1e-12 * scale,
                 "L {l} t {t}: right"
             );
+        }
+        let RoadSpec::Iso(p) = &spec else { panic!() };
+        if p.envelope_m > 0.0 {
+            continue;
         }
         // By hand from the grid: vehicle position s_k = k dx, rear at s_k - L.
         let g = road.grid().expect("iso");

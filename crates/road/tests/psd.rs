@@ -1,16 +1,20 @@
-//! Each track's PSD follows the ISO 8608 line (psd_preserving mode, all four tracks).
+//! Each track's PSD follows the ISO 8608 line, times the tyre envelope's PSD gain
+//! (psd_preserving mode, all four tracks).
 
 use rollsweep_road::{
     CheckOptions, CoherenceMode, CoherenceSpec, Cutoff, IsoClass, IsoSpec, RearDelay, Road,
-    RoadSpec, check,
+    RoadSpec, check, envelope_psd_gain,
 };
 
 const WHEELBASE_M: f64 = 1.178 + 1.464;
 
 /// Averaged over 16 roads of 900 m (320 Hann segments of 81.92 m per track), every
-/// octave band from 0.078 to 10 cycles/m is within 10 % of Gd(n0) (n/n0)^-2 for every
-/// track. A spatial cut-off of 0.011 cycles/m keeps the lowest band (7 x n00) short; the
-/// temporal cut-off is tested below. Statistical error of a band: about 2-3 % (1 sigma).
+/// octave band from 0.078 cycles/m up is within 10 % of the expected PSD for every
+/// track: the ISO line Gd(n0) (n/n0)^-2 for the raw road (envelope_m = 0, 7 octaves to
+/// 10 cycles/m), the ISO line times the envelope's PSD gain sinc^4(pi n a) for the
+/// default 0.2 m envelope (6 octaves, to its first zero at 5 cycles/m). A spatial cut-off
+/// of 0.011 cycles/m keeps the lowest band (7 x n00) short; the temporal cut-off is
+/// tested below. Statistical error of a band: about 2-3 % (1 sigma).
 #[test]
 fn psd_of_every_track_matches_the_iso_line() {
     let cases = [
@@ -21,43 +25,59 @@ fn psd_of_every_track_matches_the_iso_line() {
         (IsoClass::E, 15.0, CoherenceSpec::Coh2, RearDelay::Pade),
         (IsoClass::E, 25.0, CoherenceSpec::Coh3, RearDelay::Exact),
     ];
-    for (class, vx, coherence, rear_delay) in cases {
-        let spec = RoadSpec::Iso(IsoSpec {
-            class,
-            cutoff: Cutoff::SpatialCpm(0.011),
-            coherence,
-            mode: CoherenceMode::PsdPreserving,
-            rear_delay,
-            ..IsoSpec::default()
-        });
-        let duration = 900.0 / vx;
-        let opts = CheckOptions {
-            base_seed: 1000,
-            n_seeds: 16,
-            segment_samples: Some(8192),
-        };
-        let r = check(&spec, vx, WHEELBASE_M, duration, &opts).expect("check runs");
-        let tag = format!("{class:?} {vx} m/s {coherence:?} {rear_delay:?}");
-        let first = &r.psd_bands[0];
-        let last = &r.psd_bands[r.psd_bands.len() - 1];
-        assert!(
-            first.lo_cpm < 0.08 && last.hi_cpm >= 10.0 - 1e-9,
-            "{tag}: bands"
-        );
-        assert_eq!(r.psd_bands.len(), 7, "{tag}: 7 octaves");
-        for b in &r.psd_bands {
-            for (track, d) in b.deviation_pct.iter().enumerate() {
-                assert!(
-                    d.abs() < 10.0,
-                    "{tag}: track {} band {:.3}-{:.3} cpm deviates {d:.1} %",
-                    track + 1,
-                    b.lo_cpm,
-                    b.hi_cpm
-                );
+    for (envelope, top, n_bands) in [(0.0, 10.0, 7), (0.2, 5.0, 6)] {
+        for (class, vx, coherence, rear_delay) in cases {
+            let spec = RoadSpec::Iso(IsoSpec {
+                class,
+                cutoff: Cutoff::SpatialCpm(0.011),
+                coherence,
+                mode: CoherenceMode::PsdPreserving,
+                rear_delay,
+                envelope_m: envelope,
+                ..IsoSpec::default()
+            });
+            let duration = 900.0 / vx;
+            let opts = CheckOptions {
+                base_seed: 1000,
+                n_seeds: 16,
+                segment_samples: Some(8192),
+            };
+            let r = check(&spec, vx, WHEELBASE_M, duration, &opts).expect("check runs");
+            let tag =
+                format!("{class:?} {vx} m/s {coherence:?} {rear_delay:?} envelope {envelope}");
+            assert_eq!(r.envelope_m, envelope);
+            let first = &r.psd_bands[0];
+            let last = &r.psd_bands[r.psd_bands.len() - 1];
+            assert!(
+                first.lo_cpm < 0.08 && (last.hi_cpm - top).abs() < 1e-9,
+                "{tag}: bands"
+            );
+            assert_eq!(r.psd_bands.len(), n_bands, "{tag}: octaves");
+            for b in &r.psd_bands {
+                let gain = envelope_psd_gain(envelope, b.centre_cpm);
+                assert_eq!(b.envelope_gain_at_centre, gain);
+                assert_eq!(b.expected_at_centre_m3, b.iso_at_centre_m3 * gain);
+                for (track, d) in b.deviation_pct.iter().enumerate() {
+                    assert!(
+                        d.abs() < 10.0,
+                        "{tag}: track {} band {:.3}-{:.3} cpm deviates {d:.1} %",
+                        track + 1,
+                        b.lo_cpm,
+                        b.hi_cpm
+                    );
+                }
             }
+            eprintln!(
+                "{tag}: worst {:.2} %; top band {:.2}-{:.2} cpm: expected {:.3e} m^3 at the centre (ISO x {:.3}), deviations {:?} %",
+                r.worst_psd_deviation_pct,
+                last.lo_cpm,
+                last.hi_cpm,
+                last.expected_at_centre_m3,
+                last.envelope_gain_at_centre,
+                last.deviation_pct.map(|d| (d * 100.0).round() / 100.0)
+            );
+            assert!(r.worst_psd_deviation_pct < 10.0);
         }
-        eprintln!("{tag}: worst {:.2} %", r.worst_psd_deviation_pct);
-        assert!(r.worst_psd_deviation_pct < 10.0);
     }
 }
 

@@ -20,6 +20,7 @@ fn toml_examples_parse_with_defaults() {
         mode = "psd_preserving"
         rear_delay = "pade"
         grid_dx_m = 0.02
+        envelope_m = 0.15
         "#,
     )
     .expect("parses");
@@ -39,10 +40,11 @@ fn toml_examples_parse_with_defaults() {
             mode: CoherenceMode::PsdPreserving,
             rear_delay: RearDelay::Pade,
             grid_dx_m: 0.02,
+            envelope_m: 0.15,
         })
     );
     // Every optional field defaults: class C, the paper's 0.01 Hz, coh3, paper mode,
-    // exact delay, 0.01 m grid.
+    // exact delay, 0.01 m grid, 0.2 m tyre envelope.
     let bare = parse(r#"kind = "iso""#).expect("parses");
     assert_eq!(bare, RoadSpec::Iso(IsoSpec::default()));
     let RoadSpec::Iso(d) = &bare else { panic!() };
@@ -52,7 +54,20 @@ fn toml_examples_parse_with_defaults() {
     assert_eq!(d.mode, CoherenceMode::Paper);
     assert_eq!(d.rear_delay, RearDelay::Exact);
     assert_eq!(d.grid_dx_m, 0.01);
+    assert_eq!(d.envelope_m, 0.2);
+    assert_eq!(d.envelope_steps(), 20);
     assert_eq!(d.gd_n0(), 256e-6);
+    let RoadSpec::Iso(e) =
+        parse("kind = \"iso\"\ngrid_dx_m = 0.02\nenvelope_m = 0.155").expect("parses")
+    else {
+        panic!()
+    };
+    assert_eq!(
+        e.envelope_steps(),
+        8,
+        "0.155 m rounded to whole 0.02 m steps"
+    );
+    assert!((e.effective_envelope_m() - 0.16).abs() < 1e-15);
 
     let per = parse(
         r#"
@@ -99,6 +114,7 @@ fn round_trips_through_toml_and_json() {
             gd_n0_m3: Some(1e-3),
             cutoff: Cutoff::SpatialCpm(0.011),
             coherence: CoherenceSpec::Custom(TfCoefficients::gain(0.5)),
+            envelope_m: 0.0,
             ..IsoSpec::default()
         }),
         RoadSpec::Iso(IsoSpec::default()),
@@ -237,6 +253,13 @@ fn validation_errors_name_the_field_and_value() {
     assert!(invalid("iso.grid_dx_m", 0.0)(&e), "{e}");
     let e = iso(&|s| s.grid_dx_m = 2.0).validate().expect_err("dx");
     assert!(invalid("iso.grid_dx_m", 2.0)(&e), "{e}");
+    for bad in [-0.1, 6.0, f64::NAN] {
+        let e = iso(&|s| s.envelope_m = bad)
+            .validate()
+            .expect_err("envelope");
+        assert!(invalid("iso.envelope_m", bad)(&e), "{e}");
+    }
+    iso(&|s| s.envelope_m = 0.0).validate().expect("raw road");
     // Unstable custom TF and |G31| > 1.
     let e = iso(&|s| {
         s.coherence = CoherenceSpec::Custom(TfCoefficients {
