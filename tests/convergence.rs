@@ -22,35 +22,9 @@ use rollsweep_model::{Case, Integration, ResolvedCase, Summary};
 const TOL: f64 = 1e-3;
 use rollsweep_road::{CoherenceSpec, IsoClass, IsoSpec, PeriodicSpec, Road, RoadSpec};
 
-/// Every peak of a Summary, by name.
-fn peaks(s: &Summary) -> Vec<(String, f64)> {
-    let mut v = vec![
-        ("peak_rcf1n".to_string(), s.peak_rcf1n),
-        ("min_rcf1".into(), s.min_rcf1_mps2),
-        ("peak_rcf2".into(), s.peak_rcf2),
-        ("peak_rcf3".into(), s.peak_rcf3),
-        ("max_abs_alpha_front".into(), s.max_abs_alpha_front_deg),
-        ("max_abs_alpha_rear".into(), s.max_abs_alpha_rear_deg),
-        ("max_abs_roll".into(), s.max_abs_roll_deg),
-        ("max_abs_roll_rate".into(), s.max_abs_roll_rate_dps),
-        ("max_abs_ay".into(), s.max_abs_ay_mps2),
-    ];
-    for i in 0..4 {
-        v.push((format!("min_fz[{i}]"), s.min_fz_n[i]));
-        v.push((format!("max_fz[{i}]"), s.max_fz_n[i]));
-        v.push((format!("min_fy[{i}]"), s.min_fy_n[i]));
-        v.push((format!("max_fy[{i}]"), s.max_fy_n[i]));
-    }
-    v
-}
-
 /// Worst relative difference over all peaks, and its name.
 fn worst(a: &Summary, b: &Summary) -> (f64, String) {
-    peaks(a)
-        .into_iter()
-        .zip(peaks(b))
-        .map(|((name, x), (_, y))| ((x / y - 1.0).abs(), name))
-        .fold((0.0, String::new()), |w, p| if p.0 > w.0 { p } else { w })
+    a.worst_relative_difference(b)
 }
 
 fn case_at(dt_s: f64) -> ResolvedCase {
