@@ -55,7 +55,8 @@ fn every_paper_study_reports_with_well_formed_plots() {
 
 #[test]
 fn report_numbers_are_the_statistics_of_jobs_parquet() {
-    let dir = run_small("table6", 12);
+    // 1201 jobs: more than one 1024-row reader batch, so columns must line up across batches.
+    let dir = run_small("table6", 300);
     let f = Finished::load(&dir).unwrap();
     let jobs = read_parquet(&dir.join("jobs.parquet")).unwrap();
     let mut by_label: std::collections::BTreeMap<String, Vec<f64>> = Default::default();

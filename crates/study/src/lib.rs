@@ -7,6 +7,8 @@
 //! - [`plan`]: expansion into cells and jobs, validation, job seeds ([`seed`]).
 //! - [`run`]: chunks of jobs on a rayon pool, written atomically; resume and shards.
 //! - [`reduce`]: chunk files to `jobs.parquet`, `cells.parquet`, `study.json`.
+//! - [`regress`]: comparison of a finished study with a baseline (nightly drift check).
+//! - [`risk`]: exceedance probabilities and adaptive replicates (`[risk]`).
 //! - [`stats`]: means, quantiles, t and Wilson intervals.
 //! - [`report`], [`svg`]: the study against the paper's values, Markdown + SVG plots.
 //! - [`table`], [`trace`]: Parquet/CSV tables and run traces.
@@ -16,7 +18,9 @@ pub mod jobs;
 pub mod plan;
 pub mod progress;
 pub mod reduce;
+pub mod regress;
 pub mod report;
+pub mod risk;
 pub mod run;
 pub mod scenario;
 pub mod seed;

@@ -5,6 +5,13 @@
 //! runs `replicates` jobs (one per road realisation); a cell on a deterministic road
 //! (none, periodic) runs one. Jobs are numbered cell by cell; chunk k holds jobs
 //! k*chunk_size .. (k+1)*chunk_size.
+//!
+//! An adaptive study (`[risk.adaptive]`, see [`crate::risk`]) plans `max_replicates`
+//! jobs per stochastic cell, and its chunks are the cells' batches instead: chunk k is
+//! one batch of one cell (the first holds replicates 0..replicates, then `batch` each),
+//! so a chunk file exists only for batches that ran, and a cell's stopping point is
+//! decided from its own chunks in order. Job indices are those of the full plan, so a
+//! cell that stops early leaves a gap in `job`.
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -69,6 +76,18 @@ pub struct Plan {
     pub baseline: Option<usize>,
     /// Content hash of the resolved study (hex): what resume, shards and merge check.
     pub study_id: String,
+    /// Adaptive studies only: chunk k covers jobs `batch_starts[k]..batch_starts[k + 1]`,
+    /// and the chunks of cell c are `cell_first_batch[c]..cell_first_batch[c + 1]`.
+    pub batches: Option<Batches>,
+}
+
+/// The batch layout of an adaptive study (one chunk per batch of a cell).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Batches {
+    /// First job of every chunk, then the total planned jobs.
+    pub starts: Vec<u64>,
+    /// First chunk of every cell, then the number of chunks.
+    pub cell_first: Vec<u64>,
 }
 
 impl Plan {
@@ -85,6 +104,14 @@ impl Plan {
                 return Err(bad("--replicates".into(), "0".into(), "must be >= 1".into()));
             }
             study.replicates = r;
+        }
+        let adaptive = study.risk.as_ref().and_then(|r| r.adaptive.clone());
+        if let Some(a) = adaptive.as_ref().filter(|a| study.replicates > a.max_replicates) {
+            return Err(bad(
+                "risk.adaptive.max_replicates".into(),
+                a.max_replicates.to_string(),
+                format!("is below replicates = {} (the first batch); raise it or lower replicates", study.replicates),
+            ));
         }
         let explicit = study.cells.len().max(1) as u64;
         let grid: u64 = study.axes.iter().map(|a| a.values.len() as u64).product();
@@ -148,7 +175,11 @@ impl Plan {
                 let tree = s.to_value()?;
                 let params = param_paths.iter().map(|p| get_path(&tree, p).cloned().unwrap_or(toml::Value::String(String::new()))).collect();
                 let stochastic = matches!(s.road, RoadSpec::Iso(_));
-                let jobs = if stochastic { study.replicates } else { 1 };
+                let jobs = match (&adaptive, stochastic) {
+                    (_, false) => 1,
+                    (None, true) => study.replicates,
+                    (Some(a), true) => a.max_replicates,
+                };
                 cells.push(Cell {
                     index: cells.len(),
                     key: if parts.is_empty() { "base".into() } else { parts.join("; ") },
@@ -178,7 +209,22 @@ impl Plan {
         };
         let canonical = serde_json::to_string(&study).map_err(|e| StudyError::Output(e.to_string()))?;
         let study_id = hex(&Sha256::digest(canonical.as_bytes()))[..16].to_string();
-        Ok(Self { study, origin: origin.into(), cells, param_paths, total_jobs, baseline, study_id })
+        let batches = adaptive.as_ref().map(|a| {
+            let mut starts = Vec::new();
+            let mut cell_first = Vec::with_capacity(cells.len() + 1);
+            let bounds = crate::risk::boundaries(study.replicates, a);
+            for c in &cells {
+                cell_first.push(starts.len() as u64);
+                starts.push(c.first_job);
+                if c.stochastic {
+                    starts.extend(bounds[..bounds.len() - 1].iter().map(|b| c.first_job + b));
+                }
+            }
+            cell_first.push(starts.len() as u64);
+            starts.push(total_jobs);
+            Batches { starts, cell_first }
+        });
+        Ok(Self { study, origin: origin.into(), cells, param_paths, total_jobs, baseline, study_id, batches })
     }
 
     /// Resolves every cell's case (NHTSA amplitude by SIS), in parallel, in cell order.
@@ -204,15 +250,26 @@ impl Plan {
         Job { index: j, cell, replicate, seed: job_seed(self.study.seed, replicate, ROAD_STREAM) }
     }
 
-    /// Number of chunks.
+    /// Number of chunks (in an adaptive study: of batches, most of which may not run).
     pub fn chunks(&self) -> u64 {
-        self.total_jobs.div_ceil(self.study.chunk_size)
+        match &self.batches {
+            Some(b) => b.starts.len() as u64 - 1,
+            None => self.total_jobs.div_ceil(self.study.chunk_size),
+        }
     }
 
     /// Job range of chunk `k`.
     pub fn chunk_jobs(&self, k: u64) -> std::ops::Range<u64> {
+        if let Some(b) = &self.batches {
+            return b.starts[k as usize]..b.starts[k as usize + 1];
+        }
         let cs = self.study.chunk_size;
         (k * cs)..((k + 1) * cs).min(self.total_jobs)
+    }
+
+    /// The adaptive settings, when the study has them.
+    pub fn adaptive(&self) -> Option<&crate::risk::Adaptive> {
+        self.study.risk.as_ref().and_then(|r| r.adaptive.as_ref())
     }
 
     /// Column name of a parameter path (dots become underscores).

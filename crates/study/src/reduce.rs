@@ -12,7 +12,8 @@ use sha2::{Digest, Sha256};
 use crate::StudyError;
 use crate::jobs::param_values;
 use crate::plan::Plan;
-use crate::stats::{Describe, describe, wilson};
+use crate::risk::{RiskSpec, event, half_width, probability_column, stopping_point};
+use crate::stats::{Describe, Proportion, describe, quantile_sorted, wilson};
 use crate::table::{BatchExt, Table, Values, atomic_write, atomic_write_bytes, parquet_writer, read_parquet};
 
 /// The per-job figures summarised per cell in `cells.parquet`.
@@ -58,6 +59,29 @@ pub struct CellStats {
     pub describe: Vec<Describe>,
     /// Per metric: paired relative change against the baseline [%].
     pub rel_change_pct: Vec<Describe>,
+    /// Risk figures (studies with `[risk]` only).
+    pub risk: Option<RiskStats>,
+}
+
+/// The risk figures of one cell (see [`crate::risk`]).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RiskStats {
+    /// P(metric > t) per threshold, with its Wilson interval.
+    pub exceed: Vec<Proportion>,
+    /// Tail quantiles (p01, p99) of the risk metric and of peak RCF3, by column stem.
+    pub tails: Vec<(String, Option<f64>, Option<f64>)>,
+    /// Adaptive studies: whether the cell stopped at the budget (deterministic cells
+    /// never do), and the target's Wilson half-width at the stop.
+    pub adaptive: Option<(bool, Option<f64>)>,
+}
+
+/// The metrics whose p01 / p99 a risk study adds: its metric, then peak RCF3.
+pub fn tail_metrics(risk: &RiskSpec) -> Vec<&str> {
+    let mut v = vec![risk.metric.as_str()];
+    if risk.metric != "peak_rcf3" {
+        v.push("peak_rcf3");
+    }
+    v
 }
 
 /// Values of one cell by replicate (None where the job was not ok).
@@ -99,7 +123,37 @@ fn push(acc: &mut CellValues, status: &str, lift: bool, vals: Vec<Option<f64>>) 
     acc.lift.push(ok && lift);
 }
 
-fn finish(acc: &CellValues, baseline: Option<&CellValues>) -> CellStats {
+fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
+    let m = CELL_METRICS.iter().position(|x| *x == risk.metric).unwrap_or(0);
+    let ok: Vec<bool> = acc.status.iter().map(|s| s == "ok" || s == "stopped_at_lift_off").collect();
+    let finite: Vec<f64> = acc.values[m].iter().flatten().copied().filter(|x| x.is_finite()).collect();
+    let exceed = risk
+        .thresholds
+        .iter()
+        .map(|&t| wilson(finite.iter().filter(|&&x| x > t).count(), finite.len()))
+        .collect();
+    let tails = tail_metrics(risk)
+        .into_iter()
+        .map(|name| {
+            let i = CELL_METRICS.iter().position(|x| *x == name).unwrap_or(0);
+            let mut v: Vec<f64> = acc.values[i].iter().flatten().copied().filter(|x| x.is_finite()).collect();
+            v.sort_by(f64::total_cmp);
+            let q = |p: f64| (!v.is_empty()).then(|| quantile_sorted(&v, p));
+            (name.to_string(), q(0.01), q(0.99))
+        })
+        .collect();
+    let adaptive = plan.adaptive().map(|a| {
+        let target = risk.target().unwrap_or(crate::risk::Target::TwoWheelLift);
+        let events: Vec<Option<bool>> =
+            (0..acc.status.len()).map(|r| event(target, &risk.thresholds, ok[r], acc.lift[r], acc.values[m][r])).collect();
+        let (k, n) = (events.iter().flatten().filter(|e| **e).count(), events.iter().flatten().count());
+        let hit = plan.cells[acc.cell].stochastic && stopping_point(&events, plan.study.replicates, a).1;
+        (hit, half_width(k, n))
+    });
+    RiskStats { exceed, tails, adaptive }
+}
+
+fn finish(plan: &Plan, acc: &CellValues, baseline: Option<&CellValues>) -> CellStats {
     let count = |s: &str| acc.status.iter().filter(|x| *x == s).count() as u64;
     let n_ok = count("ok") + count("stopped_at_lift_off");
     let describe_all = acc.values.iter().map(|v| describe(&v.iter().flatten().copied().collect::<Vec<_>>())).collect();
@@ -115,7 +169,10 @@ fn finish(acc: &CellValues, baseline: Option<&CellValues>) -> CellStats {
                     .iter()
                     .enumerate()
                     .filter_map(|(r, x)| {
-                        let y = base[r % base.len().max(1)];
+                        // A deterministic baseline pairs with every replicate; a
+                        // stochastic one replicate by replicate (in an adaptive study
+                        // it may have stopped earlier: later replicates are unpaired).
+                        let y = if base.len() == 1 { base[0] } else { base.get(r).copied().flatten() };
                         match (x, y) {
                             (Some(x), Some(y)) if y != 0.0 => Some(100.0 * (x / y - 1.0)),
                             _ => None,
@@ -134,6 +191,7 @@ fn finish(acc: &CellValues, baseline: Option<&CellValues>) -> CellStats {
         n_two_wheel_lift: acc.lift.iter().filter(|l| **l).count() as u64,
         describe: describe_all,
         rel_change_pct: rel,
+        risk: plan.study.risk.as_ref().map(|r| risk_stats(plan, r, acc)),
     }
 }
 
@@ -178,14 +236,26 @@ pub fn finalize(plan: &Plan, chunks: &[PathBuf], out: &Path) -> Result<Manifest,
     if chunks.len() as u64 != plan.chunks() {
         return Err(StudyError::Output(format!("{} chunk files for {} chunks", chunks.len(), plan.chunks())));
     }
+    let indexed: Vec<(u64, PathBuf)> = chunks.iter().cloned().enumerate().map(|(k, p)| (k as u64, p)).collect();
+    finalize_chunks(plan, &indexed, out)
+}
+
+/// Builds the final outputs from the chunks that ran, as (chunk index, file) in chunk
+/// order: every chunk of an ordinary study, the batches each cell used in an adaptive
+/// one.
+pub fn finalize_chunks(plan: &Plan, chunks: &[(u64, PathBuf)], out: &Path) -> Result<Manifest, StudyError> {
     // The baseline cell's values first, for the paired relative changes.
     let baseline = match plan.baseline {
         None => None,
         Some(b) => {
             let cell = &plan.cells[b];
             let mut acc = CellValues::new(b);
-            let (first, last) = (cell.first_job / plan.study.chunk_size, (cell.first_job + cell.jobs - 1) / plan.study.chunk_size);
-            for path in &chunks[first as usize..=last as usize] {
+            let range = cell.first_job..cell.first_job + cell.jobs;
+            let mine = chunks.iter().filter(|(k, _)| {
+                let r = plan.chunk_jobs(*k);
+                r.start < range.end && range.start < r.end
+            });
+            for (_, path) in mine {
                 read_chunk_into(path, |c, s, l, v| {
                     if c == b {
                         push(&mut acc, s, l, v);
@@ -199,9 +269,10 @@ pub fn finalize(plan: &Plan, chunks: &[PathBuf], out: &Path) -> Result<Manifest,
     let jobs_path = out.join("jobs.parquet");
     let mut stats: Vec<CellStats> = Vec::with_capacity(plan.cells.len());
     let mut current = CellValues::new(0);
+    let mut rows = 0u64;
     atomic_write(&jobs_path, |file| {
         let mut writer = None;
-        for path in chunks {
+        for (_, path) in chunks {
             let mut closed: Vec<CellValues> = Vec::new();
             let batches = read_chunk_into(path, |c, s, l, v| {
                 if c != current.cell {
@@ -213,9 +284,10 @@ pub fn finalize(plan: &Plan, chunks: &[PathBuf], out: &Path) -> Result<Manifest,
                 if acc.cell != stats.len() {
                     return Err(StudyError::Output(format!("chunk {}: cells out of order", path.display())));
                 }
-                stats.push(finish(&acc, baseline.as_ref()));
+                stats.push(finish(plan, &acc, baseline.as_ref()));
             }
             for b in &batches {
+                rows += b.num_rows() as u64;
                 let w = match &mut writer {
                     Some(w) => w,
                     None => writer.insert(parquet_writer(file.try_clone().map_err(io)?, b.schema())?),
@@ -231,7 +303,7 @@ pub fn finalize(plan: &Plan, chunks: &[PathBuf], out: &Path) -> Result<Manifest,
         }
         Ok(())
     })?;
-    stats.push(finish(&current, baseline.as_ref()));
+    stats.push(finish(plan, &current, baseline.as_ref()));
     if stats.len() != plan.cells.len() {
         return Err(StudyError::Output(format!("{} cells in the chunks, {} in the plan", stats.len(), plan.cells.len())));
     }
@@ -240,7 +312,7 @@ pub fn finalize(plan: &Plan, chunks: &[PathBuf], out: &Path) -> Result<Manifest,
     cells_table(plan, &stats).write_parquet(&cells_path)?;
     let jobs_not_ok = stats.iter().map(|s| s.n_diverged + s.n_failed).sum();
     let outputs = vec![
-        output_file(&jobs_path, plan.total_jobs)?,
+        output_file(&jobs_path, rows)?,
         output_file(&cells_path, plan.cells.len() as u64)?,
     ];
     let mut h = Sha256::new();
@@ -253,7 +325,7 @@ pub fn finalize(plan: &Plan, chunks: &[PathBuf], out: &Path) -> Result<Manifest,
         name: plan.study.name.clone(),
         study_id: plan.study_id.clone(),
         cells: plan.cells.len(),
-        jobs: plan.total_jobs,
+        jobs: rows,
         jobs_not_ok,
         content_hash: hex(&h.finalize()),
         outputs,
@@ -273,11 +345,15 @@ fn hex(bytes: &[u8]) -> String {
 }
 
 fn output_file(path: &Path, rows: u64) -> Result<OutputFile, StudyError> {
-    let bytes = std::fs::read(path).map_err(|e| StudyError::Output(format!("{}: {e}", path.display())))?;
+    // Streamed: jobs.parquet of a million-job study is hundreds of MB.
+    let ctx = |e: std::io::Error| StudyError::Output(format!("{}: {e}", path.display()));
+    let mut file = std::fs::File::open(path).map_err(ctx)?;
+    let mut hasher = Sha256::new();
+    std::io::copy(&mut file, &mut hasher).map_err(ctx)?;
     Ok(OutputFile {
         file: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
         rows,
-        sha256: hex(&Sha256::digest(&bytes)),
+        sha256: hex(&hasher.finalize()),
     })
 }
 
@@ -319,5 +395,33 @@ pub fn cells_table(plan: &Plan, stats: &[CellStats]) -> Table {
         t.push(format!("{name}_rel_change_pct_ci95_lo"), rel(|d| d.ci95_lo));
         t.push(format!("{name}_rel_change_pct_ci95_hi"), rel(|d| d.ci95_hi));
     }
+    if let Some(risk) = &plan.study.risk {
+        push_risk_columns(&mut t, plan, risk, stats);
+    }
     t
+}
+
+/// The columns of `[risk]` (appended, so studies without it keep their bytes):
+/// `{metric}_p01, _p99` (also for peak_rcf3), then per threshold t
+/// `n_{metric}_gt_{t}, p_{metric}_gt_{t}, _ci95_lo, _ci95_hi`, then for adaptive studies
+/// `n_replicates, hit_budget, target_half_width`.
+fn push_risk_columns(t: &mut Table, plan: &Plan, risk: &RiskSpec, stats: &[CellStats]) {
+    let rs: Vec<RiskStats> = stats.iter().map(|s| s.risk.clone().unwrap_or_default()).collect();
+    for (i, name) in tail_metrics(risk).iter().enumerate() {
+        t.push(format!("{name}_p01"), Values::F64(rs.iter().map(|r| r.tails.get(i).and_then(|x| x.1)).collect()));
+        t.push(format!("{name}_p99"), Values::F64(rs.iter().map(|r| r.tails.get(i).and_then(|x| x.2)).collect()));
+    }
+    for (i, &th) in risk.thresholds.iter().enumerate() {
+        let stem = probability_column(&risk.metric, th);
+        let get = |f: fn(&Proportion) -> Option<f64>| Values::F64(rs.iter().map(|r| r.exceed.get(i).and_then(f)).collect());
+        t.push(format!("n{}", &stem[1..]), Values::U64(rs.iter().map(|r| r.exceed.get(i).map(|p| p.k as u64)).collect()));
+        t.push(stem.clone(), get(|p| p.p));
+        t.push(format!("{stem}_ci95_lo"), get(|p| p.lo));
+        t.push(format!("{stem}_ci95_hi"), get(|p| p.hi));
+    }
+    if plan.adaptive().is_some() {
+        t.push("n_replicates", Values::U64(stats.iter().map(|s| Some(s.n_jobs)).collect()));
+        t.push("hit_budget", Values::Bool(rs.iter().map(|r| r.adaptive.map(|a| a.0)).collect()));
+        t.push("target_half_width", Values::F64(rs.iter().map(|r| r.adaptive.and_then(|a| a.1)).collect()));
+    }
 }

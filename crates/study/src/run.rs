@@ -2,6 +2,15 @@
 //! file, so an interrupted run resumes from the last complete chunk and shards are just
 //! subsets of chunks. [`crate::reduce`] turns the chunk files into the final outputs.
 //!
+//! Adaptive studies ([`crate::risk`]) run in rounds: each round computes the next batch
+//! (chunk) of every cell that has not stopped, all in parallel; after the round each
+//! cell's stopping rule is applied to its chunk files as written. A cell's decision
+//! reads only its own chunks, in replicate order, so neither the thread count nor an
+//! interruption changes which batches run: on `--resume` the existing chunk files are
+//! read back first and the rounds continue from there. `--shard` is refused for
+//! adaptive studies (which batches exist is not known in advance, so the chunks cannot
+//! be split up front); run them in one process with as many threads as you like.
+//!
 //! Output folder layout while running:
 //! ```text
 //! DIR/study.lock.json          study id, the study as TOML, shard
@@ -153,6 +162,9 @@ pub fn run_chunks(
     options: &RunOptions,
     progress: &dyn Progress,
 ) -> Result<RunStats, StudyError> {
+    if plan.adaptive().is_some() {
+        return Err(StudyError::Output("run_chunks: an adaptive study runs through `execute` (rounds of batches)".into()));
+    }
     let trace_dir = (plan.study.keep.traces > 0).then(|| dir.join("traces"));
     if let Some(t) = &trace_dir {
         std::fs::create_dir_all(t).map_err(|e| StudyError::Output(format!("{}: {e}", t.display())))?;
@@ -161,23 +173,8 @@ pub fn run_chunks(
     let (done, todo): (Vec<u64>, Vec<u64>) = mine.into_iter().partition(|&k| chunk_path(dir, k).exists());
     let jobs_in = |ks: &[u64]| ks.iter().map(|&k| plan.chunk_jobs(k).count() as u64).sum::<u64>();
     progress.start(jobs_in(&done) + jobs_in(&todo), jobs_in(&done));
-    let metrics = metrics();
     let not_ok = AtomicU64::new(0);
-    let result = todo.par_iter().try_for_each(|&k| {
-        let rows: Vec<JobRow> = plan
-            .chunk_jobs(k)
-            .into_par_iter()
-            .map(|j| {
-                let job = plan.job(j);
-                let keep = trace_dir.as_deref().filter(|_| job.replicate < plan.study.keep.traces);
-                run_job(plan, cases, job, keep)
-            })
-            .collect();
-        not_ok.fetch_add(rows.iter().filter(|r| r.status == "failed" || r.status == "diverged").count() as u64, Ordering::Relaxed);
-        jobs_table(plan, &rows, &metrics).write_parquet(&chunk_path(dir, k))?;
-        progress.advance(rows.len() as u64);
-        Ok::<(), StudyError>(())
-    });
+    let result = run_listed(plan, cases, dir, trace_dir.as_deref(), &todo, &not_ok, progress);
     progress.finish();
     result?;
     Ok(RunStats {
@@ -186,6 +183,135 @@ pub fn run_chunks(
         jobs_run: jobs_in(&todo),
         jobs_not_ok: not_ok.into_inner(),
     })
+}
+
+/// Computes and writes the chunks `todo`, in parallel.
+fn run_listed(
+    plan: &Plan,
+    cases: &[ResolvedCase],
+    dir: &Path,
+    trace_dir: Option<&Path>,
+    todo: &[u64],
+    not_ok: &AtomicU64,
+    progress: &dyn Progress,
+) -> Result<(), StudyError> {
+    let metrics = metrics();
+    todo.par_iter().try_for_each(|&k| {
+        let rows: Vec<JobRow> = plan
+            .chunk_jobs(k)
+            .into_par_iter()
+            .map(|j| {
+                let job = plan.job(j);
+                let keep = trace_dir.filter(|_| job.replicate < plan.study.keep.traces);
+                run_job(plan, cases, job, keep)
+            })
+            .collect();
+        not_ok.fetch_add(rows.iter().filter(|r| r.status == "failed" || r.status == "diverged").count() as u64, Ordering::Relaxed);
+        jobs_table(plan, &rows, &metrics).write_parquet(&chunk_path(dir, k))?;
+        progress.advance(rows.len() as u64);
+        Ok::<(), StudyError>(())
+    })
+}
+
+/// Where one cell of an adaptive study stands.
+#[derive(Debug, Clone, Copy)]
+struct CellState {
+    /// Next chunk to run (or read).
+    next: u64,
+    /// Events and counted jobs so far.
+    k: usize,
+    n: usize,
+    /// Stopped (converged, budget, or a deterministic cell done).
+    done: bool,
+}
+
+/// Reads chunk `k` of an adaptive study and adds its events to `st`, then applies the
+/// stopping rule at the chunk's end.
+fn absorb(plan: &Plan, a: &crate::risk::Adaptive, cell_end: u64, st: &mut CellState, path: &Path) -> Result<(), StudyError> {
+    use crate::table::BatchExt;
+    let risk = plan.study.risk.as_ref().ok_or_else(|| StudyError::Output("adaptive study without [risk]".into()))?;
+    let target = risk.target().map_err(StudyError::Output)?;
+    for b in crate::table::read_parquet(path)? {
+        let status = b.str_col("status")?;
+        let lift = b.bool_col("two_wheel_lift")?;
+        let metric = b.f64_col(&risk.metric)?;
+        for r in 0..b.num_rows() {
+            let ok = matches!(status[r].as_deref(), Some("ok" | "stopped_at_lift_off"));
+            if let Some(e) = crate::risk::event(target, &risk.thresholds, ok, lift[r].unwrap_or(false), metric[r]) {
+                st.n += 1;
+                st.k += usize::from(e);
+            }
+        }
+    }
+    st.next += 1;
+    st.done = st.next == cell_end || crate::risk::converged(st.k, st.n, a);
+    Ok(())
+}
+
+/// Runs an adaptive study's rounds into `dir`; returns the stats and, per cell in
+/// order, the chunks that make up its results.
+fn run_adaptive(
+    plan: &Plan,
+    cases: &[ResolvedCase],
+    dir: &Path,
+    progress: &dyn Progress,
+) -> Result<(RunStats, Vec<u64>), StudyError> {
+    let (Some(a), Some(batches)) = (plan.adaptive(), plan.batches.as_ref()) else {
+        return Err(StudyError::Output("not an adaptive study".into()));
+    };
+    let trace_dir = (plan.study.keep.traces > 0).then(|| dir.join("traces"));
+    if let Some(t) = &trace_dir {
+        std::fs::create_dir_all(t).map_err(|e| StudyError::Output(format!("{}: {e}", t.display())))?;
+    }
+    let n_cells = plan.cells.len();
+    let cell_end = |c: usize| batches.cell_first[c + 1];
+    let mut state: Vec<CellState> =
+        (0..n_cells).map(|c| CellState { next: batches.cell_first[c], k: 0, n: 0, done: false }).collect();
+    // Resume: read back every cell's existing chunks, in order.
+    let mut stats = RunStats::default();
+    let mut reused_jobs = 0;
+    for (c, st) in state.iter_mut().enumerate() {
+        while !st.done && chunk_path(dir, st.next).exists() {
+            let k = st.next;
+            let path = chunk_path(dir, k);
+            absorb(plan, a, cell_end(c), st, &path)?;
+            stats.chunks_reused += 1;
+            reused_jobs += plan.chunk_jobs(k).count() as u64;
+        }
+    }
+    // The bar counts towards the budget: most cells stop before it.
+    progress.start(plan.total_jobs, reused_jobs);
+    let not_ok = AtomicU64::new(0);
+    let result = (|| -> Result<(), StudyError> {
+        loop {
+            let todo: Vec<u64> = state.iter().filter(|s| !s.done).map(|s| s.next).collect();
+            if todo.is_empty() {
+                return Ok(());
+            }
+            run_listed(plan, cases, dir, trace_dir.as_deref(), &todo, &not_ok, progress)?;
+            stats.chunks_run += todo.len() as u64;
+            stats.jobs_run += todo.iter().map(|&k| plan.chunk_jobs(k).count() as u64).sum::<u64>();
+            let next: Vec<(usize, CellState)> = state
+                .par_iter()
+                .enumerate()
+                .filter(|(_, s)| !s.done)
+                .map(|(c, s)| {
+                    let mut s = *s;
+                    let path = chunk_path(dir, s.next);
+                    absorb(plan, a, cell_end(c), &mut s, &path)?;
+                    Ok((c, s))
+                })
+                .collect::<Result<_, StudyError>>()?;
+            for (c, s) in next {
+                state[c] = s;
+            }
+        }
+    })();
+    progress.finish();
+    result?;
+    stats.jobs_not_ok = not_ok.into_inner();
+    let used = (0..n_cells).flat_map(|c| batches.cell_first[c]..state[c].next).collect();
+    Ok((stats, used))
 }
 
 /// Runs a whole study (or one shard of it) into `dir`. Without a shard the final
@@ -199,10 +325,25 @@ pub fn execute(
 ) -> Result<(RunStats, Option<crate::reduce::Manifest>), StudyError> {
     // Every cell is validated (and its amplitude resolved) before anything is written.
     let cases = plan.resolve_cells()?;
+    if plan.adaptive().is_some() && options.shard.is_some() {
+        return Err(StudyError::Invalid {
+            origin: plan.origin.clone(),
+            key: "--shard".into(),
+            value: options.shard.map(|s| format!("{}/{}", s.index, s.count)).unwrap_or_default(),
+            reason: "an adaptive study ([risk.adaptive]) decides batch by batch which jobs run, so it cannot be split into shards; run it in one process".into(),
+        });
+    }
     prepare(plan, dir, options)?;
     if options.shard.is_none() && dir.join("study.json").exists() {
         // A resumed run that had already finished: nothing to do.
         return Ok((RunStats::default(), None));
+    }
+    if plan.adaptive().is_some() {
+        let (stats, used) = run_adaptive(plan, &cases, dir, progress)?;
+        let chunks: Vec<(u64, PathBuf)> = used.into_iter().map(|k| (k, chunk_path(dir, k))).collect();
+        let manifest = crate::reduce::finalize_chunks(plan, &chunks, dir)?;
+        std::fs::remove_dir_all(dir.join("chunks")).map_err(|e| StudyError::Output(format!("{}: {e}", dir.display())))?;
+        return Ok((stats, Some(manifest)));
     }
     let stats = run_chunks(plan, &cases, dir, options, progress)?;
     if options.shard.is_some() {
@@ -242,6 +383,9 @@ pub fn merge(shard_dirs: &[PathBuf], out: &Path) -> Result<crate::reduce::Manife
     let lock = lock0.ok_or_else(|| refuse(first, "no shard".into()))?;
     let study = crate::StudyFile::from_toml(&lock.study_toml, &lock.origin)?;
     let plan = Plan::new(study, &lock.origin, None)?;
+    if plan.adaptive().is_some() {
+        return Err(refuse(first, "an adaptive study has no shards to merge".into()));
+    }
     if plan.study_id != lock.study_id {
         return Err(refuse(first, "its study does not hash to its id (edited by hand?)".into()));
     }

@@ -110,6 +110,14 @@ pub struct StudyFile {
     /// Report annotations (published values etc.), kept verbatim for `rollsweep report`.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub report: toml::Table,
+    /// Tolerances and test settings of `rollsweep regress` ([`crate::regress::RegressSpec`]).
+    /// Absent from the serialised study when not given, so existing study ids do not change.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub regress: Option<crate::regress::RegressSpec>,
+    /// Risk figures and adaptive replicates ([`crate::risk::RiskSpec`]). Absent from the
+    /// serialised study when not given, so existing study ids do not change.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub risk: Option<crate::risk::RiskSpec>,
 }
 
 fn one() -> u64 {
@@ -160,6 +168,12 @@ impl StudyFile {
         }
         if self.max_jobs == 0 {
             return Err(bad("max_jobs", "0".into(), "must be >= 1"));
+        }
+        if let Some(r) = &self.regress {
+            r.validate(origin)?;
+        }
+        if let Some(r) = &self.risk {
+            r.validate(origin)?;
         }
         let mut labels = std::collections::BTreeSet::new();
         for (i, c) in self.cells.iter().enumerate() {

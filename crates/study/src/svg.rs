@@ -1,5 +1,6 @@
-//! Minimal SVG charts (line plots, histograms, markers), written as text: no fonts, no
-//! system libraries, so plots render on any machine built with nothing but cargo.
+//! Minimal SVG charts (line plots, bands, histograms, markers; heat maps), written as
+//! text: no fonts, no system libraries, so plots render on any machine built with
+//! nothing but cargo.
 
 use std::fmt::Write;
 
@@ -60,6 +61,11 @@ pub struct Chart {
     pub layers: Vec<Layer>,
     /// Equal scales on both axes (trajectories).
     pub equal_aspect: bool,
+    /// Named x ticks (position, text) instead of numeric ones (categorical axes).
+    pub x_tick_labels: Vec<(f64, String)>,
+    /// Colour index per layer (default: the layer's position), e.g. to draw a band in its
+    /// line's colour.
+    pub colours: Vec<usize>,
 }
 
 const W: f64 = 720.0;
@@ -161,9 +167,14 @@ impl Chart {
             "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{H}\" viewBox=\"0 0 {W} {H}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"{W}\" height=\"{H}\" fill=\"white\"/>\n"
         );
         let _ = writeln!(s, "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>", W / 2.0, esc(&self.title));
-        for t in ticks(x0, x1) {
+        let x_ticks: Vec<(f64, String)> = if self.x_tick_labels.is_empty() {
+            ticks(x0, x1).into_iter().map(|t| (t, fmt_tick(t))).collect()
+        } else {
+            self.x_tick_labels.clone()
+        };
+        for (t, text) in x_ticks {
             let x = px(t);
-            let _ = writeln!(s, "<line x1=\"{x:.1}\" y1=\"{T}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#e0e0e0\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>", T + ph, T + ph + 16.0, fmt_tick(t));
+            let _ = writeln!(s, "<line x1=\"{x:.1}\" y1=\"{T}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#e0e0e0\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>", T + ph, T + ph + 16.0, esc(&text));
         }
         for t in ticks(y0, y1) {
             let y = py(t);
@@ -174,7 +185,7 @@ impl Chart {
         let _ = writeln!(s, "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">{}</text>", T + ph / 2.0, esc(&self.y_label));
         let mut legend = Vec::new();
         for (i, l) in self.layers.iter().enumerate() {
-            let c = COLOURS[i % COLOURS.len()];
+            let c = COLOURS[self.colours.get(i).copied().unwrap_or(i) % COLOURS.len()];
             match l {
                 Layer::Line { name, x, y } => {
                     let pts: Vec<String> = x
@@ -207,6 +218,7 @@ impl Chart {
                 }
             }
         }
+        legend.retain(|(name, _, _)| !name.is_empty());
         for (k, (name, c, filled)) in legend.iter().enumerate() {
             let y = T + 14.0 + 16.0 * k as f64;
             let x = L + pw - 180.0;
@@ -217,6 +229,107 @@ impl Chart {
             }
             let _ = writeln!(s, "<text x=\"{}\" y=\"{y}\">{}</text>", x + 24.0, esc(name));
         }
+        s.push_str("</svg>\n");
+        s
+    }
+}
+
+/// A heat map: one coloured cell per (row, column) category, its value written in it.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct HeatMap {
+    /// Title.
+    pub title: String,
+    /// Label of the columns' categories (x).
+    pub x_label: String,
+    /// Label of the rows' categories (y, first row at the top).
+    pub y_label: String,
+    /// Column categories.
+    pub columns: Vec<String>,
+    /// Row categories.
+    pub rows: Vec<String>,
+    /// values[row][column]; None or non-finite: a grey cell.
+    pub values: Vec<Vec<Option<f64>>>,
+    /// The value at the light end of the colour scale.
+    pub lo: f64,
+    /// The value at the dark end.
+    pub hi: f64,
+    /// Values shown as percentages (x 100, "%" in the cells and the scale).
+    pub percent: bool,
+}
+
+/// A point of the sequential colour scale (viridis stops, reversed: light = low), t in [0, 1].
+pub fn scale_colour(t: f64) -> (u8, u8, u8) {
+    const STOPS: [(f64, f64, f64); 5] = [(253.0, 231.0, 37.0), (94.0, 201.0, 98.0), (33.0, 145.0, 140.0), (59.0, 82.0, 139.0), (68.0, 1.0, 84.0)];
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 } * (STOPS.len() - 1) as f64;
+    let i = (t.floor() as usize).min(STOPS.len() - 2);
+    let f = t - i as f64;
+    let mix = |a: f64, b: f64| (a + f * (b - a)).round() as u8;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    (mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+impl HeatMap {
+    fn text(&self, v: f64) -> String {
+        if self.percent {
+            let p = 100.0 * v;
+            if p == 0.0 || p >= 10.0 { format!("{p:.0}") } else { format!("{p:.1}") }
+        } else {
+            format!("{v:.3}")
+        }
+    }
+
+    /// Renders the heat map as an SVG document.
+    pub fn render(&self) -> String {
+        let (pw, ph) = (W - L - R - 70.0, H - T - B);
+        let (nc, nr) = (self.columns.len().max(1) as f64, self.rows.len().max(1) as f64);
+        let (cw, rh) = (pw / nc, ph / nr);
+        let mut s = String::new();
+        let _ = write!(
+            s,
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{H}\" viewBox=\"0 0 {W} {H}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"{W}\" height=\"{H}\" fill=\"white\"/>\n"
+        );
+        let _ = writeln!(s, "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>", W / 2.0, esc(&self.title));
+        let span = if self.hi > self.lo { self.hi - self.lo } else { 1.0 };
+        for (r, row) in self.rows.iter().enumerate() {
+            let y = T + r as f64 * rh;
+            let _ = writeln!(s, "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>", L - 6.0, y + rh / 2.0 + 4.0, esc(row));
+            for c in 0..self.columns.len() {
+                let x = L + c as f64 * cw;
+                let v = self.values.get(r).and_then(|v| v.get(c)).copied().flatten().filter(|v| v.is_finite());
+                let (fill, label, dark) = match v {
+                    Some(v) => {
+                        let t = (v - self.lo) / span;
+                        let (cr, cg, cb) = scale_colour(t);
+                        (format!("#{cr:02x}{cg:02x}{cb:02x}"), self.text(v), t > 0.55)
+                    }
+                    None => ("#d0d0d0".into(), "-".into(), false),
+                };
+                let _ = writeln!(
+                    s,
+                    "<rect x=\"{x:.1}\" y=\"{y:.1}\" width=\"{cw:.1}\" height=\"{rh:.1}\" fill=\"{fill}\" stroke=\"white\"/><text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" fill=\"{}\">{}</text>",
+                    x + cw / 2.0,
+                    y + rh / 2.0 + 4.0,
+                    if dark { "white" } else { "black" },
+                    esc(&label)
+                );
+            }
+        }
+        for (c, col) in self.columns.iter().enumerate() {
+            let _ = writeln!(s, "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>", L + (c as f64 + 0.5) * cw, T + ph + 16.0, esc(col));
+        }
+        let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>", L + pw / 2.0, H - 12.0, esc(&self.x_label));
+        let _ = writeln!(s, "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">{}</text>", T + ph / 2.0, esc(&self.y_label));
+        // Colour bar.
+        let bx = L + pw + 20.0;
+        let steps = 20;
+        for k in 0..steps {
+            let t = 1.0 - (k as f64 + 0.5) / steps as f64;
+            let (cr, cg, cb) = scale_colour(t);
+            let _ = writeln!(s, "<rect x=\"{bx}\" y=\"{:.1}\" width=\"14\" height=\"{:.1}\" fill=\"#{cr:02x}{cg:02x}{cb:02x}\"/>", T + k as f64 * ph / steps as f64, ph / steps as f64 + 0.5);
+        }
+        let unit = if self.percent { " %" } else { "" };
+        let _ = writeln!(s, "<text x=\"{}\" y=\"{}\">{}{unit}</text>", bx + 18.0, T + 10.0, self.text(self.hi));
+        let _ = writeln!(s, "<text x=\"{}\" y=\"{}\">{}{unit}</text>", bx + 18.0, T + ph, self.text(self.lo));
         s.push_str("</svg>\n");
         s
     }
@@ -264,10 +377,31 @@ mod tests {
                 Layer::VLine { name: "paper".into(), x: 2.2 },
                 Layer::Line { name: "l".into(), x: vec![1.0, 2.0], y: vec![0.0, f64::NAN] },
             ],
-            equal_aspect: false,
+            ..Chart::default()
         };
         let svg = c.render();
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
         assert!(svg.contains("a &lt; b &amp; c") && !svg.contains("NaN"));
+    }
+
+    #[test]
+    fn heat_map_cells_and_scale() {
+        let h = HeatMap {
+            title: "P".into(),
+            columns: vec!["36".into(), "54".into()],
+            rows: vec!["A".into(), "B".into()],
+            values: vec![vec![Some(0.0), Some(0.005)], vec![Some(0.5), None]],
+            lo: 0.0,
+            hi: 1.0,
+            percent: true,
+            ..HeatMap::default()
+        };
+        let svg = h.render();
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+        // One rect per cell (4), 20 colour-bar steps, the background.
+        assert_eq!(svg.matches("<rect").count(), 4 + 20 + 1);
+        assert!(svg.contains(">0.5</text>") && svg.contains(">50</text>") && svg.contains("#d0d0d0"));
+        assert_eq!(scale_colour(0.0), (253, 231, 37));
+        assert_eq!(scale_colour(1.0), (68, 1, 84));
     }
 }

@@ -469,6 +469,12 @@ pub fn slurm(args: &SlurmArgs) -> CmdResult {
         .map_err(|e| Failure::Input(format!("{}: {e}", args.study.display())))?;
     let study = StudyFile::from_toml(&text, &args.study.display().to_string())?;
     let plan = Plan::new(study, &args.study.display().to_string(), args.replicates)?;
+    if plan.adaptive().is_some() {
+        return Err(Failure::Input(format!(
+            "{}: [risk.adaptive] studies decide their jobs round by round and cannot be sharded; run them on one machine",
+            args.study.display()
+        )));
+    }
     // Every cell is validated now rather than in N queued tasks.
     plan.resolve_cells()?;
     let chunks = plan.chunks();

@@ -1,0 +1,1858 @@
+//! Regression check: a finished study compared with a baseline, cell by cell and metric
+//! by metric (what `rollsweep regress` and the nightly sweep run).
+//!
+//! Both sides are [`Results`]: read from a finished output folder (`study.json`,
+//! `study.lock.json`, `jobs.parquet`, `cells.parquet`) or from a committed summary file
+//! (TOML, below). Cells are matched by cell key; jobs by cell key + replicate + road
+//! seed (deterministic cells by cell key alone: their seed drives nothing).
+//!
+//! Three checks, each per cell and metric:
+//!
+//! 1. **Per job.** Jobs present on both sides must agree: same status, same two-wheel
+//!    lift-off flag, and every figure within `abs + rel * |baseline|` (or bit for bit with
+//!    `exact`). Missing values (failed jobs) must be missing on both sides.
+//! 2. **Cell statistics** (stochastic cells whose jobs all pair up): mean, std, min,
+//!    p05, p50, p95, max of `cells.parquet` within `abs + rel * scale`, where scale is the
+//!    metric's magnitude in the cell, `max(|stat|, |min|, |max|)` of the baseline (so a
+//!    std near zero is not held to a relative tolerance of itself); `n_ok` and
+//!    `n_two_wheel_lift` equal.
+//! 3. **Distribution** (stochastic cells whose jobs do *not* all pair up: another study
+//!    seed or another replicate count): a two-sample Kolmogorov-Smirnov test per cell
+//!    and main metric ([`RegressSpec::ks_metrics`]) on the ok jobs' values, with exact
+//!    p-values (the permutation distribution given the pooled sample, ties included,
+//!    for n*m <= [`KS_EXACT_LIMIT`]; else the asymptotic Kolmogorov law), and the
+//!    Holm-Bonferroni step-down procedure over all tests of the comparison: the chance
+//!    of flagging any cell when no distribution changed (family-wise false-alarm rate)
+//!    is at most `alpha` (default 0.01), whatever the dependence between metrics. With
+//!    discrete data the exact test is conservative, so the realised rate is below alpha.
+//!    A stochastic cell where jobs fail or diverge and the baseline had none is flagged.
+//!
+//! The committed summary (`rollsweep regress DIR --write-baseline FILE`) is TOML: one
+//! line per job (figures in the order of `metrics`, shortest round-trip decimals, `nan`
+//! for a missing value), one line per metric of each stochastic cell's statistics, then
+//! the resolved study. TOML because its parser rounds decimals correctly, so `exact`
+//! works against the file as against a folder; a changed figure changes one line.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::StudyError;
+use crate::reduce::CELL_METRICS;
+use crate::study::StudyFile;
+use crate::table::{BatchExt, read_parquet};
+
+/// Format tag of the committed summary file.
+pub const FORMAT: &str = "rollsweep-regress-baseline/1";
+/// Statistics of a stochastic cell kept per metric (columns `{metric}_{stat}` of
+/// `cells.parquet`).
+pub const STATS: [&str; 7] = ["mean", "std", "min", "p05", "p50", "p95", "max"];
+/// Default absolute tolerance [unit of the metric].
+pub const DEFAULT_ABS_TOL: f64 = 0.0;
+/// Default relative tolerance [-].
+pub const DEFAULT_REL_TOL: f64 = 1e-9;
+/// Default family-wise false-alarm rate of the distribution tests.
+pub const DEFAULT_ALPHA: f64 = 0.01;
+/// Default metrics of the distribution test.
+pub const DEFAULT_KS_METRICS: [&str; 4] = [
+    "peak_rcf1n",
+    "peak_rcf3",
+    "max_abs_roll_deg",
+    "max_abs_ay_mps2",
+];
+/// Largest n*m for which the KS p-value is computed exactly (O(n m) time, O(m) memory).
+pub const KS_EXACT_LIMIT: u64 = 25_000_000;
+
+/// The per-job figures compared and kept in a summary: the handwheel amplitude (SIS
+/// rule), the figures of [`CELL_METRICS`], and the final heading and lateral position
+/// (integrals of the whole run, so they move with almost any change).
+pub fn key_metrics() -> Vec<String> {
+    std::iter::once("amplitude_deg")
+        .chain(CELL_METRICS)
+        .chain(["final_heading_deg", "final_y_m"])
+        .map(String::from)
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------
+// Tolerances
+// ---------------------------------------------------------------------------------
+
+/// The study file's `[regress]` table: tolerances and distribution-test settings.
+///
+/// ```toml
+/// [regress]
+/// abs_tol = 0.0          # every metric without its own [unit of the metric]
+/// rel_tol = 1e-9         # every metric without its own [-]
+/// alpha = 0.01           # family-wise false-alarm rate of the distribution tests
+/// ks_metrics = ["peak_rcf1n", "max_abs_roll_deg"]
+/// [regress.tol]
+/// min_fz4_n = { abs = 1e-6 }             # the other half (rel) stays the default
+/// t_peak_rcf1n_s = { abs = 0.0, rel = 0.0 }
+/// ```
+/// Flags of `rollsweep regress` beat the file: `--tol M=..`, then `--abs-tol` /
+/// `--rel-tol`, then `[regress.tol.M]`, then `abs_tol` / `rel_tol`, then the defaults.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct RegressSpec {
+    /// Absolute tolerance of every metric without its own [unit of the metric].
+    /// Default [`DEFAULT_ABS_TOL`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub abs_tol: Option<f64>,
+    /// Relative tolerance of every metric without its own [-]. Default
+    /// [`DEFAULT_REL_TOL`]; raise it for comparisons across platforms or compilers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rel_tol: Option<f64>,
+    /// Family-wise false-alarm rate of the distribution tests, in (0, 1). Default
+    /// [`DEFAULT_ALPHA`]; lower it for fewer false alarms and less power.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha: Option<f64>,
+    /// Metrics of the distribution test. Default [`DEFAULT_KS_METRICS`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ks_metrics: Option<Vec<String>>,
+    /// Per-metric tolerances.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub tol: BTreeMap<String, MetricTol>,
+}
+
+/// One metric's tolerances; a missing half falls back to the global one.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct MetricTol {
+    /// Absolute tolerance [unit of the metric].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub abs: Option<f64>,
+    /// Relative tolerance [-].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rel: Option<f64>,
+}
+
+fn known_metric(name: &str) -> bool {
+    name == "amplitude_deg" || crate::jobs::metrics().iter().any(|m| m.name == name)
+}
+
+fn check_tol(origin: &str, key: &str, v: Option<f64>) -> Result<(), StudyError> {
+    match v {
+        Some(x) if !(x.is_finite() && x >= 0.0) => Err(StudyError::Invalid {
+            origin: origin.into(),
+            key: key.into(),
+            value: x.to_string(),
+            reason: "a tolerance must be finite and >= 0".into(),
+        }),
+        _ => Ok(()),
+    }
+}
+
+fn check_alpha(origin: &str, key: &str, a: Option<f64>) -> Result<(), StudyError> {
+    match a {
+        Some(a) if !(a > 0.0 && a < 1.0) => Err(StudyError::Invalid {
+            origin: origin.into(),
+            key: key.into(),
+            value: a.to_string(),
+            reason: "must lie in (0, 1)".into(),
+        }),
+        _ => Ok(()),
+    }
+}
+
+fn check_metric(origin: &str, key: &str, name: &str) -> Result<(), StudyError> {
+    if known_metric(name) {
+        return Ok(());
+    }
+    Err(StudyError::Invalid {
+        origin: origin.into(),
+        key: key.into(),
+        value: name.into(),
+        reason: format!(
+            "not a per-job metric; the compared ones are {}",
+            key_metrics().join(", ")
+        ),
+    })
+}
+
+impl RegressSpec {
+    /// Checks values and metric names.
+    pub fn validate(&self, origin: &str) -> Result<(), StudyError> {
+        check_tol(origin, "regress.abs_tol", self.abs_tol)?;
+        check_tol(origin, "regress.rel_tol", self.rel_tol)?;
+        check_alpha(origin, "regress.alpha", self.alpha)?;
+        for m in self.ks_metrics.iter().flatten() {
+            check_metric(origin, "regress.ks_metrics", m)?;
+        }
+        for (m, t) in &self.tol {
+            check_metric(origin, &format!("regress.tol.{m}"), m)?;
+            check_tol(origin, &format!("regress.tol.{m}.abs"), t.abs)?;
+            check_tol(origin, &format!("regress.tol.{m}.rel"), t.rel)?;
+        }
+        Ok(())
+    }
+}
+
+/// An absolute and a relative tolerance: `|new - baseline| <= abs + rel * scale`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Tol {
+    /// Absolute part [unit of the metric].
+    pub abs: f64,
+    /// Relative part [-].
+    pub rel: f64,
+}
+
+impl Tol {
+    /// The allowed difference at `scale`.
+    pub fn width(&self, scale: f64) -> f64 {
+        self.abs + self.rel * scale.abs()
+    }
+}
+
+/// Tolerances given on the command line.
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    /// `--abs-tol`.
+    pub abs_tol: Option<f64>,
+    /// `--rel-tol`.
+    pub rel_tol: Option<f64>,
+    /// `--tol METRIC=ABS,REL`, parsed with [`parse_tol`].
+    pub tol: Vec<(String, Tol)>,
+    /// `--alpha`.
+    pub alpha: Option<f64>,
+    /// `--exact`.
+    pub exact: bool,
+}
+
+/// Parses `METRIC=ABS,REL` (the `--tol` flag).
+pub fn parse_tol(text: &str) -> Result<(String, Tol), StudyError> {
+    let bad = |reason: String| StudyError::Invalid {
+        origin: "--tol".into(),
+        key: "tol".into(),
+        value: text.into(),
+        reason,
+    };
+    let (metric, rest) = text
+        .split_once('=')
+        .ok_or_else(|| bad("expected METRIC=ABS,REL, e.g. peak_rcf1n=0,1e-6".into()))?;
+    let (a, r) = rest
+        .split_once(',')
+        .ok_or_else(|| bad("expected METRIC=ABS,REL (both numbers)".into()))?;
+    let num = |s: &str| {
+        s.trim()
+            .parse::<f64>()
+            .map_err(|_| bad(format!("`{}` is not a number", s.trim())))
+    };
+    let tol = Tol {
+        abs: num(a)?,
+        rel: num(r)?,
+    };
+    let metric = metric.trim().to_string();
+    check_metric("--tol", "tol", &metric)?;
+    check_tol("--tol", &format!("tol {metric} abs"), Some(tol.abs))?;
+    check_tol("--tol", &format!("tol {metric} rel"), Some(tol.rel))?;
+    Ok((metric, tol))
+}
+
+/// Resolved settings of one comparison.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Tolerances {
+    /// Tolerance of metrics without their own.
+    pub default: Tol,
+    /// Per-metric tolerances.
+    pub per_metric: BTreeMap<String, Tol>,
+    /// Bit-for-bit comparison (tolerances unused).
+    pub exact: bool,
+    /// Family-wise false-alarm rate of the distribution tests.
+    pub alpha: f64,
+    /// Metrics of the distribution test.
+    pub ks_metrics: Vec<String>,
+}
+
+impl Tolerances {
+    /// Flags over the study's `[regress]` table over the defaults (see [`RegressSpec`]).
+    pub fn resolve(spec: Option<&RegressSpec>, o: &Overrides) -> Result<Self, StudyError> {
+        check_tol("--abs-tol", "abs-tol", o.abs_tol)?;
+        check_tol("--rel-tol", "rel-tol", o.rel_tol)?;
+        check_alpha("--alpha", "alpha", o.alpha)?;
+        let empty = RegressSpec::default();
+        let s = spec.unwrap_or(&empty);
+        let default = Tol {
+            abs: o.abs_tol.or(s.abs_tol).unwrap_or(DEFAULT_ABS_TOL),
+            rel: o.rel_tol.or(s.rel_tol).unwrap_or(DEFAULT_REL_TOL),
+        };
+        let mut per_metric = BTreeMap::new();
+        for (m, t) in &s.tol {
+            let t = Tol {
+                abs: o.abs_tol.or(t.abs).or(s.abs_tol).unwrap_or(DEFAULT_ABS_TOL),
+                rel: o.rel_tol.or(t.rel).or(s.rel_tol).unwrap_or(DEFAULT_REL_TOL),
+            };
+            per_metric.insert(m.clone(), t);
+        }
+        for (m, t) in &o.tol {
+            per_metric.insert(m.clone(), *t);
+        }
+        Ok(Self {
+            default,
+            per_metric,
+            exact: o.exact,
+            alpha: o.alpha.or(s.alpha).unwrap_or(DEFAULT_ALPHA),
+            ks_metrics: s
+                .ks_metrics
+                .clone()
+                .unwrap_or_else(|| DEFAULT_KS_METRICS.iter().map(|m| m.to_string()).collect()),
+        })
+    }
+
+    /// The tolerance of `metric`.
+    pub fn of(&self, metric: &str) -> Tol {
+        self.per_metric.get(metric).copied().unwrap_or(self.default)
+    }
+}
+
+// ---------------------------------------------------------------------------------
+// Results: one side of a comparison
+// ---------------------------------------------------------------------------------
+
+/// One job's key figures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JobResult {
+    /// Replicate.
+    pub replicate: u64,
+    /// Road seed.
+    pub seed: u64,
+    /// "ok", "stopped_at_lift_off", "diverged" or "failed".
+    pub status: String,
+    /// Two-wheel lift-off (false for a failed job).
+    pub two_wheel_lift: bool,
+    /// Figures in the order of [`Results::metrics`]; NaN where missing.
+    pub values: Vec<f64>,
+}
+
+impl JobResult {
+    fn ok(&self) -> bool {
+        self.status == "ok" || self.status == "stopped_at_lift_off"
+    }
+}
+
+/// One cell's jobs and statistics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellResults {
+    /// Cell key (the identity across runs).
+    pub key: String,
+    /// Explicit cell label.
+    pub label: Option<String>,
+    /// On an ISO road (replicated).
+    pub stochastic: bool,
+    /// Jobs.
+    pub n_jobs: u64,
+    /// Ok jobs.
+    pub n_ok: u64,
+    /// Ok jobs with two-wheel lift-off.
+    pub n_two_wheel_lift: u64,
+    /// Stochastic cells: metric -> [`STATS`] (NaN where undefined).
+    pub stats: BTreeMap<String, [f64; 7]>,
+    /// Jobs in replicate order.
+    pub jobs: Vec<JobResult>,
+}
+
+/// What is compared: a study's key figures, from a folder or a summary file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Results {
+    /// Folder or file it was read from.
+    pub origin: String,
+    /// Study name.
+    pub name: String,
+    /// Study id.
+    pub study_id: String,
+    /// Content hash of the outputs.
+    pub content_hash: String,
+    /// Study seed.
+    pub seed: u64,
+    /// Replicates per stochastic cell.
+    pub replicates: u64,
+    /// The resolved study (TOML tree).
+    pub study: toml::Table,
+    /// The study's `[regress]` table.
+    pub regress: Option<RegressSpec>,
+    /// Per-job figures held.
+    pub metrics: Vec<String>,
+    /// Cells in plan order.
+    pub cells: Vec<CellResults>,
+}
+
+fn invalid(
+    origin: &Path,
+    key: &str,
+    value: impl Into<String>,
+    reason: impl Into<String>,
+) -> StudyError {
+    StudyError::Invalid {
+        origin: origin.display().to_string(),
+        key: key.into(),
+        value: value.into(),
+        reason: reason.into(),
+    }
+}
+
+fn need_columns(
+    path: &Path,
+    batch: &arrow_array::RecordBatch,
+    names: &[&str],
+) -> Result<(), StudyError> {
+    for name in names {
+        if batch.schema().column_with_name(name).is_none() {
+            return Err(invalid(
+                path,
+                "column",
+                *name,
+                "missing: schema mismatch (written by another version of rollsweep?)",
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl Results {
+    /// Reads a finished output folder or a summary file.
+    pub fn load(path: &Path) -> Result<Self, StudyError> {
+        if path.is_dir() {
+            Self::from_dir(path)
+        } else {
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                invalid(
+                    path,
+                    "baseline",
+                    path.display().to_string(),
+                    format!("cannot read: {e}"),
+                )
+            })?;
+            Self::from_summary(&text, &path.display().to_string())
+        }
+    }
+
+    /// Reads a finished output folder.
+    pub fn from_dir(dir: &Path) -> Result<Self, StudyError> {
+        let manifest_path = dir.join("study.json");
+        let text = std::fs::read_to_string(&manifest_path).map_err(|e| {
+            invalid(
+                dir,
+                "study.json",
+                manifest_path.display().to_string(),
+                format!("not a finished study folder: {e}"),
+            )
+        })?;
+        let manifest: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| invalid(&manifest_path, "study.json", "", e.to_string()))?;
+        let field = |k: &str| manifest.get(k).and_then(|v| v.as_str()).map(str::to_string);
+        let name = field("name")
+            .ok_or_else(|| invalid(&manifest_path, "name", "", "missing: schema mismatch"))?;
+        let study_id = field("study_id")
+            .ok_or_else(|| invalid(&manifest_path, "study_id", "", "missing: schema mismatch"))?;
+        let content_hash = field("content_hash").unwrap_or_default();
+        let lock = crate::run::read_lock(dir)?.ok_or_else(|| {
+            invalid(
+                dir,
+                crate::run::LOCK,
+                "",
+                "missing: not a rollsweep output folder",
+            )
+        })?;
+        let study_file = StudyFile::from_toml(
+            &lock.study_toml,
+            &format!("{}/{}", dir.display(), crate::run::LOCK),
+        )?;
+        let study: toml::Table =
+            toml::from_str(&lock.study_toml).map_err(|e| StudyError::Parse {
+                origin: dir.join(crate::run::LOCK).display().to_string(),
+                message: e.to_string(),
+            })?;
+
+        // cells.parquet: identity, counts and statistics.
+        let cells_path = dir.join("cells.parquet");
+        let mut cells = Vec::new();
+        let mut index = BTreeMap::new();
+        for b in &read_parquet(&cells_path)
+            .map_err(|e| invalid(dir, "cells.parquet", "", e.to_string()))?
+        {
+            need_columns(
+                &cells_path,
+                b,
+                &[
+                    "cell_key",
+                    "label",
+                    "stochastic",
+                    "n_jobs",
+                    "n_ok",
+                    "n_two_wheel_lift",
+                ],
+            )?;
+            let keys = b.str_col("cell_key")?;
+            let labels = b.str_col("label")?;
+            let stochastic = b.bool_col("stochastic")?;
+            let (n_jobs, n_ok, n_lift) = (
+                b.u64_col("n_jobs")?,
+                b.u64_col("n_ok")?,
+                b.u64_col("n_two_wheel_lift")?,
+            );
+            let mut stat_cols = Vec::new();
+            for m in CELL_METRICS {
+                let mut cols = Vec::new();
+                for s in STATS {
+                    let name = format!("{m}_{s}");
+                    need_columns(&cells_path, b, &[&name])?;
+                    cols.push(b.f64_col(&name)?);
+                }
+                stat_cols.push((m, cols));
+            }
+            for r in 0..b.num_rows() {
+                let key = keys[r].clone().unwrap_or_default();
+                let st = stochastic[r].unwrap_or(false);
+                let stats = if st {
+                    stat_cols
+                        .iter()
+                        .map(|(m, cols)| {
+                            let mut a = [f64::NAN; 7];
+                            for (k, c) in cols.iter().enumerate() {
+                                a[k] = c[r].unwrap_or(f64::NAN);
+                            }
+                            (m.to_string(), a)
+                        })
+                        .collect()
+                } else {
+                    BTreeMap::new()
+                };
+                index.insert(key.clone(), cells.len());
+                cells.push(CellResults {
+                    key,
+                    label: labels[r].clone(),
+                    stochastic: st,
+                    n_jobs: n_jobs[r],
+                    n_ok: n_ok[r],
+                    n_two_wheel_lift: n_lift[r],
+                    stats,
+                    jobs: Vec::new(),
+                });
+            }
+        }
+
+        // jobs.parquet: the key figures present in this schema.
+        let jobs_path = dir.join("jobs.parquet");
+        let batches = read_parquet(&jobs_path)
+            .map_err(|e| invalid(dir, "jobs.parquet", "", e.to_string()))?;
+        let metrics: Vec<String> = match batches.first() {
+            Some(b) => key_metrics()
+                .into_iter()
+                .filter(|m| b.schema().column_with_name(m).is_some())
+                .collect(),
+            None => key_metrics(),
+        };
+        for b in &batches {
+            need_columns(
+                &jobs_path,
+                b,
+                &["cell_key", "replicate", "seed", "status", "two_wheel_lift"],
+            )?;
+            let keys = b.str_col("cell_key")?;
+            let (reps, seeds) = (b.u64_col("replicate")?, b.u64_col("seed")?);
+            let status = b.str_col("status")?;
+            let lift = b.bool_col("two_wheel_lift")?;
+            let cols: Vec<Vec<Option<f64>>> = metrics
+                .iter()
+                .map(|m| b.f64_col(m))
+                .collect::<Result<_, _>>()?;
+            for r in 0..b.num_rows() {
+                let key = keys[r].clone().unwrap_or_default();
+                let c = *index.get(&key).ok_or_else(|| {
+                    invalid(
+                        &jobs_path,
+                        "cell_key",
+                        key.clone(),
+                        "a job of a cell that cells.parquet does not list",
+                    )
+                })?;
+                cells[c].jobs.push(JobResult {
+                    replicate: reps[r],
+                    seed: seeds[r],
+                    status: status[r].clone().unwrap_or_default(),
+                    two_wheel_lift: lift[r].unwrap_or(false),
+                    values: cols.iter().map(|col| col[r].unwrap_or(f64::NAN)).collect(),
+                });
+            }
+        }
+        Ok(Self {
+            origin: dir.display().to_string(),
+            name,
+            study_id,
+            content_hash,
+            seed: study_file.seed,
+            replicates: study_file.replicates,
+            study,
+            regress: study_file.regress,
+            metrics,
+            cells,
+        })
+    }
+
+    /// Total jobs.
+    pub fn jobs(&self) -> usize {
+        self.cells.iter().map(|c| c.jobs.len()).sum()
+    }
+
+    /// The summary file's text (see the module docs).
+    pub fn to_summary(&self) -> Result<String, StudyError> {
+        let q = |s: &str| toml::Value::String(s.to_string()).to_string();
+        let list = |v: &[String]| v.iter().map(|s| q(s)).collect::<Vec<_>>().join(", ");
+        let mut t = String::new();
+        let w = &mut t;
+        // Writing to a String cannot fail.
+        let _ = writeln!(
+            w,
+            "# rollsweep regress baseline: key figures of every job and statistics of every"
+        );
+        let _ = writeln!(
+            w,
+            "# stochastic cell of one run of study `{}`. Written by",
+            self.name
+        );
+        let _ = writeln!(w, "#   rollsweep regress DIR --write-baseline FILE");
+        let _ = writeln!(
+            w,
+            "# and read by `rollsweep regress DIR --baseline FILE`. Job figures follow `metrics`;"
+        );
+        let _ = writeln!(w, "# `nan` marks a missing value (a failed job has none).");
+        let _ = writeln!(w, "format = {}", q(FORMAT));
+        let _ = writeln!(w, "name = {}", q(&self.name));
+        let _ = writeln!(w, "study_id = {}", q(&self.study_id));
+        let _ = writeln!(w, "content_hash = {}", q(&self.content_hash));
+        let _ = writeln!(w, "tool_version = {}", q(env!("CARGO_PKG_VERSION")));
+        let _ = writeln!(w, "seed = {}", self.seed);
+        let _ = writeln!(w, "replicates = {}", self.replicates);
+        let _ = writeln!(w, "metrics = [{}]", list(&self.metrics));
+        let _ = writeln!(w, "stats = [{}]", list(&STATS.map(String::from)));
+        for c in &self.cells {
+            let _ = writeln!(w, "\n[[cell]]");
+            let _ = writeln!(w, "key = {}", q(&c.key));
+            if let Some(l) = &c.label {
+                let _ = writeln!(w, "label = {}", q(l));
+            }
+            let _ = writeln!(w, "stochastic = {}", c.stochastic);
+            let _ = writeln!(
+                w,
+                "n_jobs = {}\nn_ok = {}\nn_two_wheel_lift = {}",
+                c.n_jobs, c.n_ok, c.n_two_wheel_lift
+            );
+            let _ = writeln!(w, "jobs = [");
+            for j in &c.jobs {
+                let values: Vec<String> = if j.values.iter().all(|v| v.is_nan()) {
+                    Vec::new()
+                } else {
+                    j.values.iter().map(|v| toml_f64(*v)).collect()
+                };
+                let _ = writeln!(
+                    w,
+                    "  {{ replicate = {}, seed = {}, status = {}, lift = {}, values = [{}] }},",
+                    j.replicate,
+                    j.seed,
+                    q(&j.status),
+                    j.two_wheel_lift,
+                    values.join(", ")
+                );
+            }
+            let _ = writeln!(w, "]");
+            if !c.stats.is_empty() {
+                let _ = writeln!(w, "[cell.stats]");
+                for (m, s) in &c.stats {
+                    let v: Vec<String> = s.iter().map(|x| toml_f64(*x)).collect();
+                    let _ = writeln!(w, "{m} = [{}]", v.join(", "));
+                }
+            }
+        }
+        let mut root = toml::Table::new();
+        root.insert("study".into(), toml::Value::Table(self.study.clone()));
+        let study = toml::to_string(&root).map_err(|e| StudyError::Output(e.to_string()))?;
+        let _ = writeln!(
+            w,
+            "\n# The resolved study of the run (for naming what differs)."
+        );
+        t.push_str(&study);
+        Ok(t)
+    }
+
+    /// Parses a summary file's text.
+    pub fn from_summary(text: &str, origin: &str) -> Result<Self, StudyError> {
+        let o = Path::new(origin);
+        let parse = |e: toml::de::Error| StudyError::Parse {
+            origin: origin.into(),
+            message: e.to_string(),
+        };
+        let table: toml::Table = toml::from_str(text).map_err(parse)?;
+        match table.get("format").and_then(|v| v.as_str()) {
+            Some(FORMAT) => {}
+            Some(other) => {
+                return Err(invalid(
+                    o,
+                    "format",
+                    other,
+                    format!("schema mismatch: this rollsweep reads {FORMAT}"),
+                ));
+            }
+            None => {
+                return Err(invalid(
+                    o,
+                    "format",
+                    "",
+                    "missing: not a rollsweep regress baseline",
+                ));
+            }
+        }
+        let f: SummaryFile = toml::Value::Table(table).try_into().map_err(parse)?;
+        if f.stats != STATS {
+            return Err(invalid(
+                o,
+                "stats",
+                f.stats.join(","),
+                format!("schema mismatch: expected {}", STATS.join(",")),
+            ));
+        }
+        let regress = match f.study.get("regress") {
+            Some(v) => Some(v.clone().try_into().map_err(parse)?),
+            None => None,
+        };
+        let mut cells = Vec::with_capacity(f.cell.len());
+        for c in f.cell {
+            let mut jobs = Vec::with_capacity(c.jobs.len());
+            for j in c.jobs {
+                let values = match j.values.len() {
+                    0 => vec![f64::NAN; f.metrics.len()],
+                    n if n == f.metrics.len() => j.values,
+                    n => {
+                        return Err(invalid(
+                            o,
+                            "values",
+                            format!("cell {:?} replicate {}", c.key, j.replicate),
+                            format!("{n} values for {} metrics", f.metrics.len()),
+                        ));
+                    }
+                };
+                jobs.push(JobResult {
+                    replicate: j.replicate,
+                    seed: j.seed,
+                    status: j.status,
+                    two_wheel_lift: j.lift,
+                    values,
+                });
+            }
+            let mut stats = BTreeMap::new();
+            for (m, v) in c.stats {
+                let a: [f64; 7] = v.try_into().map_err(|v: Vec<f64>| {
+                    invalid(
+                        o,
+                        "stats",
+                        format!("cell {:?} {m}", c.key),
+                        format!("{} values for 7 statistics", v.len()),
+                    )
+                })?;
+                stats.insert(m, a);
+            }
+            cells.push(CellResults {
+                key: c.key,
+                label: c.label,
+                stochastic: c.stochastic,
+                n_jobs: c.n_jobs,
+                n_ok: c.n_ok,
+                n_two_wheel_lift: c.n_two_wheel_lift,
+                stats,
+                jobs,
+            });
+        }
+        Ok(Self {
+            origin: origin.into(),
+            name: f.name,
+            study_id: f.study_id,
+            content_hash: f.content_hash,
+            seed: f.seed,
+            replicates: f.replicates,
+            study: f.study,
+            regress,
+            metrics: f.metrics,
+            cells,
+        })
+    }
+}
+
+/// A float as a TOML literal that parses back to the same bits (shortest round trip).
+fn toml_f64(x: f64) -> String {
+    if x.is_nan() {
+        "nan".into()
+    } else if x.is_infinite() {
+        if x > 0.0 { "inf".into() } else { "-inf".into() }
+    } else {
+        format!("{x:?}")
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SummaryFile {
+    #[allow(dead_code)] // checked before deserialising
+    format: String,
+    name: String,
+    study_id: String,
+    #[serde(default)]
+    content_hash: String,
+    #[allow(dead_code)] // informative
+    #[serde(default)]
+    tool_version: String,
+    seed: u64,
+    replicates: u64,
+    metrics: Vec<String>,
+    stats: Vec<String>,
+    #[serde(default)]
+    cell: Vec<CellFile>,
+    #[serde(default)]
+    study: toml::Table,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CellFile {
+    key: String,
+    label: Option<String>,
+    stochastic: bool,
+    n_jobs: u64,
+    n_ok: u64,
+    n_two_wheel_lift: u64,
+    jobs: Vec<JobFile>,
+    #[serde(default)]
+    stats: BTreeMap<String, Vec<f64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct JobFile {
+    replicate: u64,
+    seed: u64,
+    status: String,
+    lift: bool,
+    values: Vec<f64>,
+}
+
+// ---------------------------------------------------------------------------------
+// Two-sample Kolmogorov-Smirnov test and Holm's procedure
+// ---------------------------------------------------------------------------------
+
+/// Result of a two-sample Kolmogorov-Smirnov test.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Ks {
+    /// Size of the first sample (finite values).
+    pub n: usize,
+    /// Size of the second sample.
+    pub m: usize,
+    /// D = sup |F_n - G_m|.
+    pub d: f64,
+    /// P(D >= observed) when both samples come from one distribution.
+    pub p: f64,
+    /// True when `p` is exact (else asymptotic).
+    pub exact: bool,
+}
+
+/// Two-sided two-sample KS test of `x` against `y` (non-finite values ignored; `None`
+/// when a sample is empty).
+///
+/// Exact p-value: given the pooled sorted sample, under H0 every assignment of the
+/// n + m positions to the two samples is equally likely (a random lattice path from
+/// (0, 0) to (n, m)). D is read at the end of each block of tied values, so ties are
+/// handled exactly (a permutation test; Schröer & Trenkler 1995). The probability that
+/// the path stays inside |i m - j n| < D n m at every block end is a dynamic programme
+/// over (i, j), in integers for the boundary, so p is exact up to rounding.
+pub fn ks_two_sample(x: &[f64], y: &[f64]) -> Option<Ks> {
+    let mut pooled: Vec<(f64, bool)> = x
+        .iter()
+        .filter(|v| v.is_finite())
+        .map(|&v| (v, true))
+        .chain(y.iter().filter(|v| v.is_finite()).map(|&v| (v, false)))
+        .collect();
+    let n = pooled.iter().filter(|p| p.1).count();
+    let m = pooled.len() - n;
+    if n == 0 || m == 0 {
+        return None;
+    }
+    pooled.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let total = n + m;
+    // checkpoint[k]: the first k pooled values end a block of ties.
+    let mut checkpoint = vec![false; total + 1];
+    let (mut i, mut j, mut dmax) = (0i64, 0i64, 0i64);
+    for k in 0..total {
+        if pooled[k].1 {
+            i += 1;
+        } else {
+            j += 1;
+        }
+        if k + 1 == total || pooled[k + 1].0 != pooled[k].0 {
+            checkpoint[k + 1] = true;
+            dmax = dmax.max((i * m as i64 - j * n as i64).abs());
+        }
+    }
+    let nm = n as u64 * m as u64;
+    let d = dmax as f64 / nm as f64;
+    if nm <= KS_EXACT_LIMIT {
+        Some(Ks {
+            n,
+            m,
+            d,
+            p: ks_exact_p(n, m, &checkpoint, dmax),
+            exact: true,
+        })
+    } else {
+        Some(Ks {
+            n,
+            m,
+            d,
+            p: ks_asymptotic_p(n, m, d),
+            exact: false,
+        })
+    }
+}
+
+#[allow(clippy::needless_range_loop)] // i, j are the lattice coordinates of the maths
+fn ks_exact_p(n: usize, m: usize, checkpoint: &[bool], dmax: i64) -> f64 {
+    if dmax == 0 {
+        return 1.0;
+    }
+    let total = n + m;
+    let outside = |i: usize, j: usize| {
+        checkpoint[i + j] && (i as i64 * m as i64 - j as i64 * n as i64).abs() >= dmax
+    };
+    // row[j] = P(the path reaches (i, j) and stayed inside at every block end so far).
+    let mut row = vec![0.0f64; m + 1];
+    row[0] = 1.0;
+    for j in 1..=m {
+        row[j] = if outside(0, j) {
+            0.0
+        } else {
+            row[j - 1] * (m - j + 1) as f64 / (total - j + 1) as f64
+        };
+    }
+    for i in 1..=n {
+        let mut left = 0.0;
+        for j in 0..=m {
+            let rest = (total - i - j + 1) as f64; // values left at (i-1, j) and at (i, j-1)
+            let up = row[j] * (n - i + 1) as f64 / rest;
+            let from_left = if j > 0 {
+                left * (m - j + 1) as f64 / rest
+            } else {
+                0.0
+            };
+            let v = if outside(i, j) { 0.0 } else { up + from_left };
+            row[j] = v;
+            left = v;
+        }
+    }
+    (1.0 - row[m]).clamp(0.0, 1.0)
+}
+
+/// Kolmogorov's limit law with Stephens' small-sample correction (Numerical Recipes).
+fn ks_asymptotic_p(n: usize, m: usize, d: f64) -> f64 {
+    let en = ((n * m) as f64 / (n + m) as f64).sqrt();
+    let lambda = (en + 0.12 + 0.11 / en) * d;
+    if lambda < 0.2 {
+        return 1.0;
+    }
+    let mut sum = 0.0;
+    for k in 1..=100 {
+        let kf = k as f64;
+        let term = (-2.0 * kf * kf * lambda * lambda).exp();
+        sum += if k % 2 == 1 { term } else { -term };
+        if term < 1e-17 {
+            break;
+        }
+    }
+    (2.0 * sum).clamp(0.0, 1.0)
+}
+
+/// Holm's step-down procedure at family-wise level `alpha`: per p-value, its threshold
+/// `alpha / (K - rank)` (rank 0 = smallest p) and whether it is rejected (all smaller
+/// p-values rejected too). Controls the family-wise error rate under any dependence.
+pub fn holm(p: &[f64], alpha: f64) -> Vec<(f64, bool)> {
+    let k = p.len();
+    let mut order: Vec<usize> = (0..k).collect();
+    order.sort_by(|&a, &b| p[a].total_cmp(&p[b]).then(a.cmp(&b)));
+    let mut out = vec![(0.0, false); k];
+    let mut rejecting = true;
+    for (rank, &i) in order.iter().enumerate() {
+        let threshold = alpha / (k - rank) as f64;
+        rejecting = rejecting && p[i] <= threshold;
+        out[i] = (threshold, rejecting);
+    }
+    out
+}
+
+// ---------------------------------------------------------------------------------
+// The comparison
+// ---------------------------------------------------------------------------------
+
+/// Outcome of a comparison.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// Everything within tolerance: exit 0.
+    NoDrift,
+    /// Something outside tolerance: exit 1.
+    Drift,
+    /// Different study, missing cells, schema mismatch: exit 2.
+    CannotCompare,
+}
+
+impl Verdict {
+    /// Process exit code.
+    pub fn exit_code(self) -> u8 {
+        match self {
+            Self::NoDrift => 0,
+            Self::Drift => 1,
+            Self::CannotCompare => 2,
+        }
+    }
+}
+
+/// One side's identity.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct Side {
+    /// Folder or file.
+    pub origin: String,
+    /// Study name.
+    pub name: String,
+    /// Study id.
+    pub study_id: String,
+    /// Study seed.
+    pub seed: u64,
+    /// Replicates.
+    pub replicates: u64,
+    /// Cells.
+    pub cells: usize,
+    /// Jobs.
+    pub jobs: usize,
+}
+
+impl Side {
+    fn of(r: &Results) -> Self {
+        Self {
+            origin: r.origin.clone(),
+            name: r.name.clone(),
+            study_id: r.study_id.clone(),
+            seed: r.seed,
+            replicates: r.replicates,
+            cells: r.cells.len(),
+            jobs: r.jobs(),
+        }
+    }
+}
+
+/// A cell and metric outside tolerance (the worst case of its check).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Finding {
+    /// Cell key.
+    pub cell: String,
+    /// Metric (or `status`, `two_wheel_lift`, `n_ok`, `n_two_wheel_lift`).
+    pub metric: String,
+    /// `job`, `cell_stats`, `distribution` or `count`.
+    pub check: &'static str,
+    /// Baseline value of the worst case (the sample mean for `distribution`).
+    pub baseline: Option<f64>,
+    /// New value of the worst case.
+    pub new: Option<f64>,
+    /// new - baseline.
+    pub change: Option<f64>,
+    /// (new - baseline) / |baseline|.
+    pub rel_change: Option<f64>,
+    /// Allowed |change| of the worst case (0 in exact mode; none for `distribution`).
+    pub tolerance: Option<f64>,
+    /// Values outside tolerance.
+    pub outside: usize,
+    /// Values compared.
+    pub compared: usize,
+    /// Where and what: the replicate, the statistic, or the test.
+    pub detail: String,
+}
+
+/// One distribution test.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct KsTest {
+    /// Cell key.
+    pub cell: String,
+    /// Metric.
+    pub metric: String,
+    /// The test.
+    pub ks: Ks,
+    /// Holm threshold of its p-value.
+    pub threshold: f64,
+    /// Flagged.
+    pub drift: bool,
+}
+
+/// What was compared.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct Checked {
+    /// Cells compared.
+    pub cells: usize,
+    /// Metrics compared.
+    pub metrics: usize,
+    /// Jobs matched by cell key + replicate + seed.
+    pub jobs_paired: usize,
+    /// Figures compared job by job.
+    pub values_compared: usize,
+    /// Cell statistics compared.
+    pub cell_stats_compared: usize,
+    /// Stochastic cells compared by distribution (not all jobs paired).
+    pub cells_distribution_only: usize,
+    /// Distribution tests.
+    pub distribution_tests: usize,
+}
+
+/// The whole comparison: what `--json` prints.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    /// Verdict.
+    pub verdict: Verdict,
+    /// Exit code of the verdict.
+    pub exit_code: u8,
+    /// The baseline.
+    pub baseline: Side,
+    /// The run under test.
+    pub new: Side,
+    /// Tolerances and test settings used.
+    pub tolerances: Tolerances,
+    /// The distribution test, in words.
+    pub method: String,
+    /// Why the two cannot be compared (verdict `cannot_compare`).
+    pub problems: Vec<String>,
+    /// Facts worth knowing (different seeds, changed study definition, ...).
+    pub notes: Vec<String>,
+    /// Counts.
+    pub checked: Checked,
+    /// Everything outside tolerance.
+    pub drift: Vec<Finding>,
+    /// Every distribution test.
+    pub distribution_tests: Vec<KsTest>,
+}
+
+/// Top-level study keys that do not define results (sampling is reported separately).
+const NOT_DEFINING: [&str; 8] = [
+    "description",
+    "seed",
+    "replicates",
+    "chunk_size",
+    "max_jobs",
+    "keep",
+    "report",
+    "regress",
+];
+
+fn method(alpha: f64) -> String {
+    format!(
+        "two-sample Kolmogorov-Smirnov test (exact p-values, ties included) per stochastic cell and main metric, \
+         run where the jobs do not pair up (other seed or replicate count); Holm-Bonferroni over all tests: \
+         family-wise false-alarm rate <= alpha = {alpha}"
+    )
+}
+
+impl Report {
+    /// A report of inputs that could not be read.
+    pub fn cannot_compare(problems: Vec<String>, tolerances: Tolerances) -> Self {
+        Self {
+            verdict: Verdict::CannotCompare,
+            exit_code: Verdict::CannotCompare.exit_code(),
+            baseline: Side::default(),
+            new: Side::default(),
+            method: method(tolerances.alpha),
+            tolerances,
+            problems,
+            notes: Vec::new(),
+            checked: Checked::default(),
+            drift: Vec::new(),
+            distribution_tests: Vec::new(),
+        }
+    }
+}
+
+fn short_list(items: &[String]) -> String {
+    let shown: Vec<String> = items.iter().take(5).map(|s| format!("`{s}`")).collect();
+    if items.len() > 5 {
+        format!("{} and {} more", shown.join(", "), items.len() - 5)
+    } else {
+        shown.join(", ")
+    }
+}
+
+/// Paths where two TOML trees differ, as `path: baseline -> new`.
+fn diff_tree(path: &str, a: Option<&toml::Value>, b: Option<&toml::Value>, out: &mut Vec<String>) {
+    match (a, b) {
+        (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) => {
+            let keys: BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            for k in keys {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                if path.is_empty() && NOT_DEFINING.contains(&k.as_str()) {
+                    continue;
+                }
+                diff_tree(&p, x.get(k), y.get(k), out);
+            }
+        }
+        (x, y) if x == y => {}
+        (x, y) => {
+            let show =
+                |v: Option<&toml::Value>| v.map_or("(absent)".to_string(), |v| v.to_string());
+            out.push(format!("{path}: {} -> {}", show(x), show(y)));
+        }
+    }
+}
+
+/// Compares two values: (within tolerance, badness = |change| / tolerance).
+fn within(b: f64, n: f64, tol: Tol, scale: f64, exact: bool) -> (bool, f64) {
+    if b.is_nan() && n.is_nan() {
+        return (true, 0.0);
+    }
+    if b.is_nan() || n.is_nan() {
+        return (false, f64::INFINITY);
+    }
+    if exact {
+        return if b.to_bits() == n.to_bits() {
+            (true, 0.0)
+        } else {
+            (false, (n - b).abs().max(f64::MIN_POSITIVE))
+        };
+    }
+    if b == n {
+        return (true, 0.0);
+    }
+    let d = (n - b).abs();
+    let w = tol.width(scale);
+    (d <= w, if w > 0.0 { d / w } else { f64::INFINITY })
+}
+
+#[derive(Default)]
+struct Agg {
+    outside: usize,
+    compared: usize,
+    worst: Option<(f64, f64, f64, f64, String)>, // badness, baseline, new, tolerance, where
+}
+
+impl Agg {
+    fn add(&mut self, ok: bool, bad: f64, b: f64, n: f64, tol: f64, at: impl FnOnce() -> String) {
+        self.compared += 1;
+        if ok {
+            return;
+        }
+        self.outside += 1;
+        if self.worst.as_ref().is_none_or(|w| bad > w.0) {
+            self.worst = Some((bad, b, n, tol, at()));
+        }
+    }
+
+    fn finding(
+        self,
+        cell: &str,
+        metric: &str,
+        check: &'static str,
+        exact: bool,
+        what: &str,
+    ) -> Option<Finding> {
+        let (_, b, n, tol, at) = self.worst?;
+        let num = |x: f64| x.is_finite().then_some(x);
+        let change = n - b;
+        Some(Finding {
+            cell: cell.into(),
+            metric: metric.into(),
+            check,
+            baseline: num(b),
+            new: num(n),
+            change: num(change),
+            rel_change: (b != 0.0).then(|| change / b.abs()).and_then(num),
+            tolerance: Some(if exact { 0.0 } else { tol }),
+            outside: self.outside,
+            compared: self.compared,
+            detail: format!(
+                "{} of {} {what} outside; worst: {at}",
+                self.outside, self.compared
+            ),
+        })
+    }
+}
+
+fn count_finding(cell: &str, metric: &str, b: u64, n: u64, detail: String) -> Finding {
+    Finding {
+        cell: cell.into(),
+        metric: metric.into(),
+        check: "count",
+        baseline: Some(b as f64),
+        new: Some(n as f64),
+        change: Some(n as f64 - b as f64),
+        rel_change: (b != 0).then(|| (n as f64 - b as f64) / b as f64),
+        tolerance: Some(0.0),
+        outside: 1,
+        compared: 1,
+        detail,
+    }
+}
+
+/// Compares `new` with `baseline` (module docs). Never fails: what cannot be compared
+/// is the report's `problems`, with verdict [`Verdict::CannotCompare`].
+pub fn compare(baseline: &Results, new: &Results, tol: &Tolerances) -> Report {
+    let mut problems = Vec::new();
+    let mut notes = Vec::new();
+    if baseline.name != new.name {
+        problems.push(format!(
+            "different study: the baseline is study `{}` (id {}), {} is study `{}` (id {})",
+            baseline.name, baseline.study_id, new.origin, new.name, new.study_id
+        ));
+    }
+    let missing_metrics: Vec<String> = baseline
+        .metrics
+        .iter()
+        .filter(|m| !new.metrics.contains(m))
+        .cloned()
+        .collect();
+    if !missing_metrics.is_empty() {
+        problems.push(format!(
+            "schema mismatch: metric(s) of the baseline missing in {}: {}",
+            new.origin,
+            short_list(&missing_metrics)
+        ));
+    }
+    let extra_metrics: Vec<String> = new
+        .metrics
+        .iter()
+        .filter(|m| !baseline.metrics.contains(m))
+        .cloned()
+        .collect();
+    if !extra_metrics.is_empty() {
+        notes.push(format!(
+            "metric(s) not in the baseline, not compared: {}",
+            short_list(&extra_metrics)
+        ));
+    }
+    let bad_ks: Vec<String> = tol
+        .ks_metrics
+        .iter()
+        .filter(|m| !baseline.metrics.contains(m))
+        .cloned()
+        .collect();
+    if !bad_ks.is_empty() {
+        problems.push(format!(
+            "distribution-test metric(s) not held by the baseline: {}",
+            short_list(&bad_ks)
+        ));
+    }
+    let base_cells: BTreeMap<&str, &CellResults> =
+        baseline.cells.iter().map(|c| (c.key.as_str(), c)).collect();
+    let new_keys: BTreeSet<&str> = new.cells.iter().map(|c| c.key.as_str()).collect();
+    let missing: Vec<String> = baseline
+        .cells
+        .iter()
+        .filter(|c| !new_keys.contains(c.key.as_str()))
+        .map(|c| c.key.clone())
+        .collect();
+    if !missing.is_empty() {
+        problems.push(format!(
+            "missing cells: {} cell(s) of the baseline are not in {}: {}",
+            missing.len(),
+            new.origin,
+            short_list(&missing)
+        ));
+    }
+    let extra: Vec<String> = new
+        .cells
+        .iter()
+        .filter(|c| !base_cells.contains_key(c.key.as_str()))
+        .map(|c| c.key.clone())
+        .collect();
+    if !extra.is_empty() {
+        problems.push(format!(
+            "missing cells: {} cell(s) of {} are not in the baseline (refresh it with --write-baseline if the study grew on purpose): {}",
+            extra.len(),
+            new.origin,
+            short_list(&extra)
+        ));
+    }
+    for c in &new.cells {
+        if let Some(b) = base_cells.get(c.key.as_str())
+            && b.stochastic != c.stochastic
+        {
+            problems.push(format!(
+                "cell `{}` is {} in the baseline but {} here (its road changed)",
+                c.key,
+                if b.stochastic {
+                    "stochastic"
+                } else {
+                    "deterministic"
+                },
+                if c.stochastic {
+                    "stochastic"
+                } else {
+                    "deterministic"
+                }
+            ));
+        }
+    }
+
+    // Pair the jobs.
+    type Pairs<'a> = Vec<(&'a JobResult, &'a JobResult)>;
+    let mut pairing: Vec<(&CellResults, &CellResults, Pairs, bool)> = Vec::new();
+    for c in &new.cells {
+        let Some(b) = base_cells.get(c.key.as_str()) else {
+            continue;
+        };
+        let key = |j: &JobResult| (j.replicate, if c.stochastic { j.seed } else { 0 });
+        let bj: BTreeMap<(u64, u64), &JobResult> = b.jobs.iter().map(|j| (key(j), j)).collect();
+        let pairs: Pairs = c
+            .jobs
+            .iter()
+            .filter_map(|j| bj.get(&key(j)).map(|bj| (*bj, j)))
+            .collect();
+        let full = pairs.len() == b.jobs.len() && pairs.len() == c.jobs.len();
+        pairing.push((b, c, pairs, full));
+    }
+    if tol.exact {
+        let unpaired: Vec<String> = pairing
+            .iter()
+            .filter(|p| !p.3)
+            .map(|p| p.1.key.clone())
+            .collect();
+        if !unpaired.is_empty() {
+            problems.push(format!(
+                "--exact needs the same jobs (study seed and replicates) on both sides: baseline seed {} x {} replicates, \
+                 {} seed {} x {}; {} cell(s) differ: {}",
+                baseline.seed,
+                baseline.replicates,
+                new.origin,
+                new.seed,
+                new.replicates,
+                unpaired.len(),
+                short_list(&unpaired)
+            ));
+        }
+    }
+
+    let mut report = Report {
+        verdict: Verdict::CannotCompare,
+        exit_code: 2,
+        baseline: Side::of(baseline),
+        new: Side::of(new),
+        tolerances: tol.clone(),
+        method: method(tol.alpha),
+        problems: Vec::new(),
+        notes: Vec::new(),
+        checked: Checked::default(),
+        drift: Vec::new(),
+        distribution_tests: Vec::new(),
+    };
+    if !problems.is_empty() {
+        report.problems = problems;
+        report.notes = notes;
+        return report;
+    }
+
+    let mut defs = Vec::new();
+    diff_tree(
+        "",
+        Some(&toml::Value::Table(baseline.study.clone())),
+        Some(&toml::Value::Table(new.study.clone())),
+        &mut defs,
+    );
+    if !defs.is_empty() {
+        notes.push(format!(
+            "the study definitions differ ({} key(s)), which can explain drift: {}{}",
+            defs.len(),
+            defs.iter().take(8).cloned().collect::<Vec<_>>().join("; "),
+            if defs.len() > 8 { "; ..." } else { "" }
+        ));
+    }
+    if !baseline.content_hash.is_empty() && baseline.content_hash == new.content_hash {
+        notes.push("identical outputs (same content hash)".into());
+    }
+    let n_dist = pairing.iter().filter(|p| p.1.stochastic && !p.3).count();
+    if n_dist > 0 {
+        let why = match (
+            baseline.seed != new.seed,
+            baseline.replicates != new.replicates,
+        ) {
+            (true, _) => format!(
+                "the study seed differs (baseline {}, here {})",
+                baseline.seed, new.seed
+            ),
+            (false, true) => format!(
+                "the replicate count differs (baseline {}, here {})",
+                baseline.replicates, new.replicates
+            ),
+            _ => "their jobs differ".to_string(),
+        };
+        let paired: usize = pairing
+            .iter()
+            .filter(|p| p.1.stochastic && !p.3)
+            .map(|p| p.2.len())
+            .sum();
+        notes.push(format!(
+            "{why}: in {n_dist} stochastic cell(s) the jobs do not all pair up, so {} and the distribution test \
+             decides (KS on {}, Holm, family-wise alpha {})",
+            if paired == 0 {
+                "the per-job comparison is skipped there".to_string()
+            } else {
+                format!("per-job comparison covers only the {paired} common jobs, cell statistics are skipped,")
+            },
+            tol.ks_metrics.join(", "),
+            tol.alpha
+        ));
+    }
+
+    let metrics: Vec<(usize, usize, &str)> = baseline
+        .metrics
+        .iter()
+        .enumerate()
+        .filter_map(|(bi, m)| {
+            new.metrics
+                .iter()
+                .position(|x| x == m)
+                .map(|ni| (bi, ni, m.as_str()))
+        })
+        .collect();
+    let mut checked = Checked {
+        cells: pairing.len(),
+        metrics: metrics.len(),
+        ..Checked::default()
+    };
+    let mut drift = Vec::new();
+    let mut tests: Vec<KsTest> = Vec::new();
+    let mut test_means: Vec<(f64, f64)> = Vec::new();
+    let exact = tol.exact;
+    for (b, c, pairs, full) in &pairing {
+        let cell = c.key.as_str();
+        checked.jobs_paired += pairs.len();
+        // Status and lift-off, job by job.
+        let mut status = Agg::default();
+        let mut lift = Agg::default();
+        let mut status_at = String::new();
+        for (bj, nj) in pairs {
+            let same = bj.status == nj.status;
+            if !same && status_at.is_empty() {
+                status_at = format!("replicate {}: {} -> {}", nj.replicate, bj.status, nj.status);
+            }
+            status.add(same, 1.0, 0.0, 0.0, 0.0, String::new);
+            let l = bj.two_wheel_lift == nj.two_wheel_lift;
+            lift.add(
+                l,
+                1.0,
+                bj.two_wheel_lift as u8 as f64,
+                nj.two_wheel_lift as u8 as f64,
+                0.0,
+                || format!("replicate {}", nj.replicate),
+            );
+        }
+        if status.outside > 0 {
+            drift.push(Finding {
+                cell: cell.into(),
+                metric: "status".into(),
+                check: "job",
+                baseline: None,
+                new: None,
+                change: None,
+                rel_change: None,
+                tolerance: None,
+                outside: status.outside,
+                compared: status.compared,
+                detail: format!(
+                    "{} of {} jobs changed status; first: {status_at}",
+                    status.outside, status.compared
+                ),
+            });
+        }
+        drift.extend(lift.finding(cell, "two_wheel_lift", "job", true, "jobs"));
+        // Figures, job by job.
+        for &(bi, ni, m) in &metrics {
+            let t = tol.of(m);
+            let mut agg = Agg::default();
+            for (bj, nj) in pairs {
+                let (x, y) = (bj.values[bi], nj.values[ni]);
+                let (ok, bad) = within(x, y, t, x, exact);
+                agg.add(ok, bad, x, y, t.width(x), || {
+                    if c.stochastic {
+                        format!("replicate {} (seed {})", nj.replicate, nj.seed)
+                    } else {
+                        "the cell's job".into()
+                    }
+                });
+            }
+            checked.values_compared += agg.compared;
+            drift.extend(agg.finding(cell, m, "job", exact, "jobs"));
+        }
+        if !c.stochastic {
+            continue;
+        }
+        if *full {
+            // Cell statistics and counts.
+            if b.n_ok != c.n_ok {
+                drift.push(count_finding(
+                    cell,
+                    "n_ok",
+                    b.n_ok,
+                    c.n_ok,
+                    "ok jobs in the cell".into(),
+                ));
+            }
+            if b.n_two_wheel_lift != c.n_two_wheel_lift {
+                drift.push(count_finding(
+                    cell,
+                    "n_two_wheel_lift",
+                    b.n_two_wheel_lift,
+                    c.n_two_wheel_lift,
+                    "jobs with two-wheel lift-off".into(),
+                ));
+            }
+            for &(_, _, m) in &metrics {
+                let (Some(bs), Some(ns)) = (b.stats.get(m), c.stats.get(m)) else {
+                    continue;
+                };
+                let t = tol.of(m);
+                let scale = [bs[0], bs[2], bs[6]]
+                    .iter()
+                    .filter(|x| x.is_finite())
+                    .fold(0.0f64, |a, x| a.max(x.abs()));
+                let mut agg = Agg::default();
+                for (k, s) in STATS.iter().enumerate() {
+                    let (ok, bad) = within(bs[k], ns[k], t, scale, exact);
+                    agg.add(ok, bad, bs[k], ns[k], t.width(scale), || s.to_string());
+                }
+                checked.cell_stats_compared += agg.compared;
+                drift.extend(agg.finding(cell, m, "cell_stats", exact, "statistics"));
+            }
+        } else {
+            checked.cells_distribution_only += 1;
+            let not_ok = |cr: &CellResults| cr.jobs.iter().filter(|j| !j.ok()).count();
+            let (bn, nn) = (not_ok(b), not_ok(c));
+            if nn > 0 && bn == 0 {
+                drift.push(count_finding(
+                    cell,
+                    "status",
+                    0,
+                    nn as u64,
+                    format!(
+                        "{nn} of {} jobs failed or diverged; none of the baseline's {} did",
+                        c.jobs.len(),
+                        b.jobs.len()
+                    ),
+                ));
+            }
+            for m in &tol.ks_metrics {
+                let (Some(bi), Some(ni)) = (
+                    baseline.metrics.iter().position(|x| x == m),
+                    new.metrics.iter().position(|x| x == m),
+                ) else {
+                    continue;
+                };
+                let sample = |cr: &CellResults, i: usize| -> Vec<f64> {
+                    cr.jobs
+                        .iter()
+                        .filter(|j| j.ok())
+                        .map(|j| j.values[i])
+                        .filter(|v| v.is_finite())
+                        .collect()
+                };
+                let (x, y) = (sample(b, bi), sample(c, ni));
+                match ks_two_sample(&x, &y) {
+                    Some(ks) => {
+                        tests.push(KsTest {
+                            cell: cell.into(),
+                            metric: m.clone(),
+                            ks,
+                            threshold: 0.0,
+                            drift: false,
+                        });
+                        test_means.push((crate::stats::mean(&x), crate::stats::mean(&y)));
+                    }
+                    None => notes.push(format!(
+                        "cell `{cell}`, {m}: no ok values on one side; distribution not tested"
+                    )),
+                }
+            }
+        }
+    }
+    let decisions = holm(&tests.iter().map(|t| t.ks.p).collect::<Vec<_>>(), tol.alpha);
+    for ((t, (threshold, reject)), (mb, mn)) in tests.iter_mut().zip(decisions).zip(&test_means) {
+        t.threshold = threshold;
+        t.drift = reject;
+        if reject {
+            drift.push(Finding {
+                cell: t.cell.clone(),
+                metric: t.metric.clone(),
+                check: "distribution",
+                baseline: Some(*mb),
+                new: Some(*mn),
+                change: Some(mn - mb),
+                rel_change: (*mb != 0.0).then(|| (mn - mb) / mb.abs()),
+                tolerance: None,
+                outside: 1,
+                compared: 1,
+                detail: format!(
+                    "KS D = {:.3}, p = {:.2e} <= Holm threshold {:.2e} (n = {} vs {}; baseline/new are sample means)",
+                    t.ks.d, t.ks.p, threshold, t.ks.n, t.ks.m
+                ),
+            });
+        }
+    }
+    checked.distribution_tests = tests.len();
+    report.verdict = if drift.is_empty() {
+        Verdict::NoDrift
+    } else {
+        Verdict::Drift
+    };
+    report.exit_code = report.verdict.exit_code();
+    report.notes = notes;
+    report.checked = checked;
+    report.drift = drift;
+    report.distribution_tests = tests;
+    report
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)] // tests: a panic is the failure report
+    use super::*;
+
+    /// P(D >= d_obs) by enumerating every assignment of the pooled values.
+    fn brute_p(x: &[f64], y: &[f64]) -> f64 {
+        let pooled: Vec<f64> = x.iter().chain(y).copied().collect();
+        let (n, total) = (x.len(), pooled.len());
+        let d_obs = ks_two_sample(x, y).unwrap().d;
+        let (mut hit, mut all) = (0u64, 0u64);
+        for mask in 0u32..(1 << total) {
+            if mask.count_ones() as usize != n {
+                continue;
+            }
+            let a: Vec<f64> = (0..total)
+                .filter(|i| mask >> i & 1 == 1)
+                .map(|i| pooled[i])
+                .collect();
+            let b: Vec<f64> = (0..total)
+                .filter(|i| mask >> i & 1 == 0)
+                .map(|i| pooled[i])
+                .collect();
+            all += 1;
+            if ks_two_sample(&a, &b).unwrap().d >= d_obs - 1e-12 {
+                hit += 1;
+            }
+        }
+        hit as f64 / all as f64
+    }
+
+    #[test]
+    fn exact_ks_matches_enumeration_with_and_without_ties() {
+        let cases: [(&[f64], &[f64]); 4] = [
+            (&[0.1, 0.5, 0.9, 1.3], &[0.2, 0.3, 1.1, 1.2, 1.4]),
+            (
+                &[1.0, 2.0, 3.0, 4.0, 5.0],
+                &[6.0, 7.0, 8.0, 9.0, 10.0, 11.0],
+            ),
+            (&[0.0, 0.0, 1.0, 2.0], &[0.0, 1.0, 1.0, 3.0, 3.0]),
+            (&[5.0, 5.0, 5.0], &[5.0, 5.0, 6.0, 6.0, 5.0]),
+        ];
+        for (x, y) in cases {
+            let ks = ks_two_sample(x, y).unwrap();
+            let b = brute_p(x, y);
+            assert!(
+                (ks.p - b).abs() < 1e-12,
+                "{x:?} {y:?}: dp {} brute {b}",
+                ks.p
+            );
+        }
+        // Disjoint samples of 5 and 6: p = 2 / C(11, 5).
+        let ks = ks_two_sample(
+            &[1.0, 2.0, 3.0, 4.0, 5.0],
+            &[6.0, 7.0, 8.0, 9.0, 10.0, 11.0],
+        )
+        .unwrap();
+        assert!((ks.p - 2.0 / 462.0).abs() < 1e-15 && ks.d == 1.0);
+        assert_eq!(ks_two_sample(&[1.0, 2.0], &[1.0, 2.0]).unwrap().p, 1.0);
+    }
+
+    #[test]
+    fn asymptotic_ks_is_close_to_exact_for_large_samples() {
+        // n = m = 400, D at the 1 % point: both within 20 % of each other.
+        let x: Vec<f64> = (0..400).map(|i| i as f64).collect();
+        let y: Vec<f64> = (0..400).map(|i| i as f64 + 46.5).collect();
+        let ks = ks_two_sample(&x, &y).unwrap();
+        let a = ks_asymptotic_p(400, 400, ks.d);
+        assert!(ks.p > 1e-3 && ks.p < 0.05, "{}", ks.p);
+        assert!(
+            (a / ks.p - 1.0).abs() < 0.2,
+            "asymptotic {a} exact {}",
+            ks.p
+        );
+    }
+
+    #[test]
+    fn holm_steps_down() {
+        let d = holm(&[0.004, 0.03, 0.012, 0.5], 0.05);
+        // thresholds 0.05/4, 0.05/2, 0.05/3, 0.05/1 by rank.
+        assert_eq!(d[0], (0.0125, true));
+        assert_eq!(d[2], (0.05 / 3.0, true));
+        assert_eq!(d[1], (0.025, false));
+        assert_eq!(d[3], (0.05, false));
+    }
+
+    #[test]
+    fn summary_floats_round_trip_bit_for_bit() {
+        let mut x = 0x1234_5678_9abc_def0u64;
+        for _ in 0..2000 {
+            x = crate::seed::mix(x);
+            let v = f64::from_bits(x);
+            if !v.is_finite() {
+                continue;
+            }
+            let back: f64 = toml::from_str::<toml::Table>(&format!("v = {}", toml_f64(v))).unwrap()
+                ["v"]
+                .as_float()
+                .unwrap();
+            assert_eq!(back.to_bits(), v.to_bits(), "{v:?}");
+        }
+    }
+
+    #[test]
+    fn tolerance_precedence() {
+        let spec: RegressSpec =
+            toml::from_str("rel_tol = 1e-6\nabs_tol = 2.0\n[tol]\nmin_fz4_n = { abs = 5.0 }")
+                .unwrap();
+        let t = Tolerances::resolve(Some(&spec), &Overrides::default()).unwrap();
+        assert_eq!(
+            t.of("min_fz4_n"),
+            Tol {
+                abs: 5.0,
+                rel: 1e-6
+            }
+        );
+        assert_eq!(
+            t.of("peak_rcf1n"),
+            Tol {
+                abs: 2.0,
+                rel: 1e-6
+            }
+        );
+        let o = Overrides {
+            rel_tol: Some(1e-3),
+            tol: vec![parse_tol("peak_rcf1n=0,0.1").unwrap()],
+            ..Overrides::default()
+        };
+        let t = Tolerances::resolve(Some(&spec), &o).unwrap();
+        assert_eq!(
+            t.of("min_fz4_n"),
+            Tol {
+                abs: 5.0,
+                rel: 1e-3
+            }
+        );
+        assert_eq!(t.of("peak_rcf1n"), Tol { abs: 0.0, rel: 0.1 });
+        assert!(
+            parse_tol("nope=0,1").is_err()
+                && parse_tol("peak_rcf1n=1").is_err()
+                && parse_tol("peak_rcf1n=-1,0").is_err()
+        );
+    }
+}

@@ -1,0 +1,278 @@
+//! Monte Carlo risk studies (`[risk]`): the interval code against published values, a
+//! cell whose outcome is known exactly, studies without `[risk]` keep their bytes, and
+//! adaptive replicates stop where the rule says, the same at 1 and 2 threads and across
+//! an interrupted run.
+
+#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use arrow_array::RecordBatch;
+use rollsweep_study::risk::{boundaries, stopping_point};
+use rollsweep_study::run::execute;
+use rollsweep_study::stats::wilson;
+use rollsweep_study::table::{BatchExt, read_parquet};
+use rollsweep_study::{Plan, Progress, RunOptions, Silent, StudyFile};
+
+/// z of the two-sided 95 % interval.
+const Z: f64 = 1.959963984540054;
+
+fn plan(text: &str) -> Plan {
+    Plan::new(StudyFile::from_toml(text, "mc.toml").unwrap(), "mc.toml", None).unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("rollsweep-mc-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn run(p: &Plan, dir: &Path, threads: usize) {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| execute(p, dir, &RunOptions::default(), &Silent)).unwrap();
+}
+
+fn bytes(dir: &Path) -> [Vec<u8>; 3] {
+    ["jobs.parquet", "cells.parquet", "study.json"].map(|f| std::fs::read(dir.join(f)).unwrap())
+}
+
+fn read(path: &Path) -> Vec<RecordBatch> {
+    read_parquet(path).unwrap()
+}
+
+fn f64s(b: &[RecordBatch], c: &str) -> Vec<Option<f64>> {
+    b.iter().flat_map(|x| x.f64_col(c).unwrap()).collect()
+}
+
+fn u64s(b: &[RecordBatch], c: &str) -> Vec<u64> {
+    b.iter().flat_map(|x| x.u64_col(c).unwrap()).collect()
+}
+
+fn bools(b: &[RecordBatch], c: &str) -> Vec<Option<bool>> {
+    b.iter().flat_map(|x| x.bool_col(c).unwrap()).collect()
+}
+
+fn columns(b: &[RecordBatch]) -> Vec<String> {
+    b[0].schema().fields().iter().map(|f| f.name().clone()).collect()
+}
+
+#[test]
+fn wilson_against_published_values_and_the_ends() {
+    // Newcombe (1998), Stat. Med. 17:857, Table I, method 3 (Wilson score, no correction).
+    for (k, n, lo, hi) in [(81, 263, 0.2553, 0.3662), (15, 148, 0.0624, 0.1605), (0, 20, 0.0, 0.1611), (1, 29, 0.0061, 0.1718)] {
+        let w = wilson(k, n);
+        assert!((w.lo.unwrap() - lo).abs() < 6e-5 && (w.hi.unwrap() - hi).abs() < 6e-5, "{k}/{n}: {w:?}");
+    }
+    // The ends are exact: 0 of n gives [0, z^2 / (n + z^2)], n of n [n / (n + z^2), 1].
+    for n in [1usize, 2, 7, 50, 500, 5000] {
+        let nf = n as f64;
+        let zero = wilson(0, n);
+        assert_eq!((zero.p, zero.lo), (Some(0.0), Some(0.0)));
+        assert!((zero.hi.unwrap() - Z * Z / (nf + Z * Z)).abs() < 1e-14, "0 of {n}");
+        let all = wilson(n, n);
+        assert_eq!((all.p, all.hi), (Some(1.0), Some(1.0)));
+        assert!((all.lo.unwrap() - nf / (nf + Z * Z)).abs() < 1e-14, "{n} of {n}");
+    }
+    assert_eq!(wilson(0, 0).lo, None);
+}
+
+const NO_ROAD: &str = r#"
+name = "certain"
+seed = 7
+replicates = 12
+[base]
+duration_s = 3.0
+tyre = "A"
+speed_kmh = 54.0
+[base.manoeuvre]
+kind = "fishhook"
+[base.road]
+kind = "iso"
+class = "A"
+[[cell]]
+label = "flat"
+set = { road = { kind = "none" } }
+[[cell]]
+label = "class A"
+set = { "road.class" = "A" }
+"#;
+
+#[test]
+fn a_certain_outcome_has_probability_0_or_1_and_the_exact_wilson_interval() {
+    // The flat cell is deterministic: find its peak, then put thresholds just below and
+    // just above it. On the ISO cell, thresholds no peak can miss (-1) or reach (100).
+    let dir0 = tmp("certain-probe");
+    run(&plan(NO_ROAD), &dir0, 2);
+    let peak = f64s(&read(&dir0.join("cells.parquet")), "peak_rcf1n_mean")[0].unwrap();
+    let text = format!("{NO_ROAD}\n[risk]\nthresholds = [-1.0, {}, {}, 100.0]\n", peak - 0.01, peak + 0.01);
+    let dir = tmp("certain");
+    let p = plan(&text);
+    run(&p, &dir, 2);
+    let cells = read(&dir.join("cells.parquet"));
+    let col = |t: f64, s: &str| f64s(&cells, &format!("{}{s}", rollsweep_study::risk::probability_column("peak_rcf1n", t)));
+    let n_iso = 12.0;
+    let z2 = Z * Z;
+    // Flat cell, n = 1: above its peak never, below always.
+    assert_eq!(col(peak + 0.01, "")[0], Some(0.0));
+    assert_eq!(col(peak + 0.01, "_ci95_lo")[0], Some(0.0));
+    assert!((col(peak + 0.01, "_ci95_hi")[0].unwrap() - z2 / (1.0 + z2)).abs() < 1e-14);
+    assert_eq!(col(peak - 0.01, "")[0], Some(1.0));
+    assert!((col(peak - 0.01, "_ci95_lo")[0].unwrap() - 1.0 / (1.0 + z2)).abs() < 1e-14);
+    // ISO cell, n = 12.
+    assert_eq!((col(100.0, "")[1], col(100.0, "_ci95_lo")[1]), (Some(0.0), Some(0.0)));
+    assert!((col(100.0, "_ci95_hi")[1].unwrap() - z2 / (n_iso + z2)).abs() < 1e-14);
+    assert_eq!((col(-1.0, "")[1], col(-1.0, "_ci95_hi")[1]), (Some(1.0), Some(1.0)));
+    assert!((col(-1.0, "_ci95_lo")[1].unwrap() - n_iso / (n_iso + z2)).abs() < 1e-14);
+    assert_eq!(u64s(&cells, "n_peak_rcf1n_gt_100"), [0, 0]);
+    assert_eq!(u64s(&cells, "n_peak_rcf1n_gt_m1"), [1, 12]);
+    // The tail quantiles bracket the median.
+    let (p01, p50, p99) = (f64s(&cells, "peak_rcf1n_p01")[1].unwrap(), f64s(&cells, "peak_rcf1n_p50")[1].unwrap(), f64s(&cells, "peak_rcf1n_p99")[1].unwrap());
+    assert!(p01 <= p50 && p50 <= p99);
+
+    // Without [risk] nothing changes: same jobs, and cells.parquet is the risk one
+    // without its appended columns.
+    let before = columns(&read(&dir0.join("cells.parquet")));
+    let after = columns(&cells);
+    assert_eq!(after[..before.len()], before[..]);
+    assert!(after[before.len()..].iter().all(|c| c.contains("_p01") || c.contains("_p99") || c.contains("_gt_")));
+    assert_eq!(std::fs::read(dir0.join("jobs.parquet")).unwrap(), std::fs::read(dir.join("jobs.parquet")).unwrap());
+    assert!(!plan(NO_ROAD).study_id.is_empty() && plan(NO_ROAD).study_id != p.study_id);
+    // The report has its risk section.
+    let md = rollsweep_study::report::write_report(&dir).unwrap();
+    assert!(md.contains("### Rollover risk") && md.contains("Where the risk starts"), "{md}");
+}
+
+/// Two rough cells and a flat one; `{T}` is the threshold of the target.
+const ADAPTIVE: &str = r#"
+name = "adaptive"
+seed = 11
+replicates = REPS
+chunk_size = 7
+[base]
+duration_s = 3.0
+tyre = "A"
+speed_kmh = 60.0
+[base.manoeuvre]
+kind = "fishhook"
+[base.road]
+kind = "iso"
+coherence = "coh1"
+[[cell]]
+label = "flat"
+set = { road = { kind = "none" } }
+[[cell]]
+label = "smooth"
+set = { "road.class" = "A" }
+[[cell]]
+label = "rough"
+set = { "road.class" = "F" }
+[risk]
+thresholds = [T]
+"#;
+
+const MAX: u64 = 60;
+
+/// Independent recomputation of the rule: the first boundary 10, 15, ..., 60 at which
+/// the Wilson half-width of the events seen is below 0.1.
+fn expected_stop(events: &[bool]) -> (u64, bool) {
+    let mut n = 10;
+    loop {
+        let k = events[..n].iter().filter(|e| **e).count();
+        let w = wilson(k, n);
+        if (w.hi.unwrap() - w.lo.unwrap()) / 2.0 < 0.1 {
+            return (n as u64, false);
+        }
+        if n as u64 == MAX {
+            return (MAX, true);
+        }
+        n += 5;
+    }
+}
+
+/// Fails the run once `limit` jobs are done (a crash half way).
+struct Bomb {
+    done: AtomicU64,
+    limit: u64,
+}
+
+impl Progress for Bomb {
+    fn start(&self, _: u64, _: u64) {}
+    fn advance(&self, n: u64) {
+        if self.done.fetch_add(n, Ordering::SeqCst) + n >= self.limit {
+            panic!("simulated crash");
+        }
+    }
+    fn finish(&self) {}
+}
+
+#[test]
+fn adaptive_replicates_stop_at_the_first_narrow_batch_and_are_deterministic() {
+    // Reference: every replicate of every cell (common random numbers: the adaptive
+    // run's jobs are the first n of these).
+    let reference = ADAPTIVE.replace("REPS", &MAX.to_string());
+    let dir_ref = tmp("adaptive-ref");
+    run(&plan(&reference.replace("[T]", "[0.5]")), &dir_ref, 2);
+    let jobs_ref = read(&dir_ref.join("jobs.parquet"));
+    let (cell_ref, peak_ref) = (u64s(&jobs_ref, "cell"), f64s(&jobs_ref, "peak_rcf1n"));
+    // Threshold: the median peak of the rough cell, so its probability is near 1/2 and
+    // needs far more than 60 realisations, while the smooth cell's is near 0 or 1.
+    let mut rough: Vec<f64> = (0..cell_ref.len()).filter(|&i| cell_ref[i] == 2).map(|i| peak_ref[i].unwrap()).collect();
+    rough.sort_by(f64::total_cmp);
+    let t = 0.5 * (rough[29] + rough[30]);
+    let text = format!(
+        "{}adaptive = {{ target = \"peak_rcf1n_gt_{t}\", half_width = 0.1, batch = 5, max_replicates = {MAX} }}\n",
+        ADAPTIVE.replace("REPS", "10").replace("[T]", &format!("[{t}]"))
+    );
+    let p = plan(&text);
+    assert_eq!(p.total_jobs, 1 + 2 * MAX, "planned at the budget");
+    let a = p.adaptive().unwrap().clone();
+    assert_eq!(boundaries(10, &a), [10, 15, 20, 25, 30, 35, 40, 45, 50, 55, 60]);
+
+    let one = tmp("adaptive-1");
+    run(&p, &one, 1);
+    let cells = read(&one.join("cells.parquet"));
+    let (used, hit) = (u64s(&cells, "n_replicates"), bools(&cells, "hit_budget"));
+    let jobs = read(&one.join("jobs.parquet"));
+    let (cell_a, rep_a, peak_a) = (u64s(&jobs, "cell"), u64s(&jobs, "replicate"), f64s(&jobs, "peak_rcf1n"));
+    assert_eq!(used[0], 1, "the flat cell runs once");
+    assert_eq!(hit[0], Some(false));
+    for c in 1..3u64 {
+        let events: Vec<bool> = (0..cell_ref.len()).filter(|&i| cell_ref[i] == c).map(|i| peak_ref[i].unwrap() > t).collect();
+        let want = expected_stop(&events);
+        assert_eq!((used[c as usize], hit[c as usize]), (want.0, Some(want.1)), "cell {c}");
+        let opt: Vec<Option<bool>> = events.iter().map(|e| Some(*e)).collect();
+        assert_eq!(stopping_point(&opt, 10, &a), want, "the library's rule, cell {c}");
+        // The adaptive run's jobs are the reference's first `used` jobs, bit for bit.
+        let mine: Vec<(u64, Option<f64>)> = (0..cell_a.len()).filter(|&i| cell_a[i] == c).map(|i| (rep_a[i], peak_a[i])).collect();
+        let theirs: Vec<(u64, Option<f64>)> = (0..cell_ref.len()).filter(|&i| cell_ref[i] == c).map(|i| (i as u64 - (1 + (c - 1) * MAX), peak_ref[i])).take(want.0 as usize).collect();
+        assert_eq!(mine, theirs, "cell {c}");
+    }
+    assert!(used[1] < MAX, "the smooth cell stops early: {used:?}");
+    assert_eq!(hit[2], Some(true), "the rough cell (p ~ 1/2) hits the budget: {used:?}");
+    let hw = f64s(&cells, "target_half_width");
+    assert!(hw[1].unwrap() < 0.1 && hw[2].unwrap() >= 0.1, "{hw:?}");
+    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(one.join("study.json")).unwrap()).unwrap();
+    assert_eq!(manifest["jobs"].as_u64(), Some(used.iter().sum::<u64>()));
+
+    // Same bytes at 2 threads, and after a crash half way and --resume.
+    let two = tmp("adaptive-2");
+    run(&p, &two, 2);
+    assert_eq!(bytes(&one), bytes(&two));
+    let crashed = tmp("adaptive-crash");
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let bomb = Bomb { done: AtomicU64::new(0), limit: 40 };
+    let crash = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| pool.install(|| execute(&p, &crashed, &RunOptions::default(), &bomb))));
+    assert!(crash.is_err(), "the bomb went off");
+    assert!(!crashed.join("study.json").exists());
+    let resume = RunOptions { resume: true, shard: None };
+    pool.install(|| execute(&p, &crashed, &resume, &Silent)).unwrap();
+    assert_eq!(bytes(&one), bytes(&crashed));
+
+    // Shards are refused; the report lists the cell that hit the budget.
+    let shard = RunOptions { resume: false, shard: Some(rollsweep_study::Shard { index: 0, count: 2 }) };
+    let e = execute(&p, &tmp("adaptive-shard"), &shard, &Silent).unwrap_err().to_string();
+    assert!(e.contains("--shard") && e.contains("adaptive"), "{e}");
+    let md = rollsweep_study::report::write_report(&one).unwrap();
+    assert!(md.contains("1 cell(s) hit the budget") && md.contains("label=rough"), "{md}");
+}
