@@ -45,7 +45,10 @@ fn study_file(name: &str, text: &str) -> PathBuf {
 }
 
 fn outputs(d: &Path) -> Vec<Vec<u8>> {
-    ["jobs.parquet", "cells.parquet", "study.json"].iter().map(|f| std::fs::read(d.join(f)).unwrap()).collect()
+    ["jobs.parquet", "cells.parquet", "study.json"]
+        .iter()
+        .map(|f| std::fs::read(d.join(f)).unwrap())
+        .collect()
 }
 
 fn s(p: &Path) -> &str {
@@ -64,34 +67,61 @@ fn plan_prints_counts_and_an_estimate() {
     assert!(v["estimated_seconds"].as_f64().unwrap() > 0.0);
     let o = rollsweep(&["plan", s(&f)]);
     let text = String::from_utf8_lossy(&o.stdout);
-    assert!(text.contains("axis speed_kmh: 45.0, 60.0") && text.contains("estimated run time"), "{text}");
+    assert!(
+        text.contains("axis speed_kmh: 45.0, 60.0") && text.contains("estimated run time"),
+        "{text}"
+    );
 }
 
 #[test]
 fn threads_do_not_change_the_bytes() {
     let f = study_file("threads", STUDY);
     let (a, b) = (dir("threads-1"), dir("threads-2"));
-    assert!(rollsweep(&["run", s(&f), "--out", s(&a), "--threads", "1", "--quiet"]).status.success());
-    assert!(rollsweep(&["run", s(&f), "--out", s(&b), "--threads", "2", "--quiet"]).status.success());
+    assert!(
+        rollsweep(&["run", s(&f), "--out", s(&a), "--threads", "1", "--quiet"])
+            .status
+            .success()
+    );
+    assert!(
+        rollsweep(&["run", s(&f), "--out", s(&b), "--threads", "2", "--quiet"])
+            .status
+            .success()
+    );
     assert_eq!(outputs(&a), outputs(&b));
     // Running again into the same folder is refused; --resume of a finished run is a no-op.
     let o = rollsweep(&["run", s(&f), "--out", s(&a), "--quiet"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
-    assert!(rollsweep(&["run", s(&f), "--out", s(&a), "--resume", "--quiet"]).status.success());
+    assert!(
+        rollsweep(&["run", s(&f), "--out", s(&a), "--resume", "--quiet"])
+            .status
+            .success()
+    );
     assert_eq!(outputs(&a), outputs(&b));
 }
 
 #[test]
 fn kill_9_then_resume_loses_nothing() {
-    let f = study_file("kill", &STUDY.replace("replicates = 24", "replicates = 150"));
+    let f = study_file(
+        "kill",
+        &STUDY.replace("replicates = 24", "replicates = 150"),
+    );
     let clean = dir("kill-clean");
-    assert!(rollsweep(&["run", s(&f), "--out", s(&clean), "--quiet"]).status.success());
+    assert!(
+        rollsweep(&["run", s(&f), "--out", s(&clean), "--quiet"])
+            .status
+            .success()
+    );
     let out = dir("kill-out");
-    let mut child = bin().args(["run", s(&f), "--out", s(&out), "--threads", "1", "--quiet"]).spawn().unwrap();
+    let mut child = bin()
+        .args(["run", s(&f), "--out", s(&out), "--threads", "1", "--quiet"])
+        .spawn()
+        .unwrap();
     // Kill once some chunks exist (or after 20 s, whichever first).
     for _ in 0..400 {
-        let n = std::fs::read_dir(out.join("chunks")).map(|d| d.count()).unwrap_or(0);
+        let n = std::fs::read_dir(out.join("chunks"))
+            .map(|d| d.count())
+            .unwrap_or(0);
         if n >= 3 {
             break;
         }
@@ -99,7 +129,10 @@ fn kill_9_then_resume_loses_nothing() {
     }
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
-    assert!(!out.join("jobs.parquet").exists() || out.join("study.json").exists(), "no output that looks complete");
+    assert!(
+        !out.join("jobs.parquet").exists() || out.join("study.json").exists(),
+        "no output that looks complete"
+    );
     let o = rollsweep(&["run", s(&f), "--out", s(&out), "--resume", "--quiet"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(outputs(&clean), outputs(&out));
@@ -108,22 +141,52 @@ fn kill_9_then_resume_loses_nothing() {
 #[test]
 fn bad_studies_exit_2_and_write_nothing() {
     for (name, text, needle) in [
-        ("neg-speed", STUDY.replace("values = [45.0, 60.0]", "values = [45.0, -60.0]"), "-60"),
-        ("unknown-key", STUDY.replace("seed = 5", "seed = 5\nreplicate = 3"), "replicate"),
-        ("bad-class", STUDY.replace("class = \"C\"", "class = \"K\""), "K"),
-        ("neg-reps", STUDY.replace("replicates = 24", "replicates = -24"), "replicates"),
-        ("too-big", STUDY.replace("replicates = 24", "replicates = 24\nmax_jobs = 20"), "max_jobs"),
+        (
+            "neg-speed",
+            STUDY.replace("values = [45.0, 60.0]", "values = [45.0, -60.0]"),
+            "-60",
+        ),
+        (
+            "unknown-key",
+            STUDY.replace("seed = 5", "seed = 5\nreplicate = 3"),
+            "replicate",
+        ),
+        (
+            "bad-class",
+            STUDY.replace("class = \"C\"", "class = \"K\""),
+            "K",
+        ),
+        (
+            "neg-reps",
+            STUDY.replace("replicates = 24", "replicates = -24"),
+            "replicates",
+        ),
+        (
+            "too-big",
+            STUDY.replace("replicates = 24", "replicates = 24\nmax_jobs = 20"),
+            "max_jobs",
+        ),
     ] {
         let f = study_file(name, &text);
         let out = dir(&format!("{name}-out"));
         let o = rollsweep(&["run", s(&f), "--out", s(&out), "--quiet"]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{name}: {err}");
-        assert!(err.contains("study.toml") && err.contains(needle), "{name}: {err}");
+        assert!(
+            err.contains("study.toml") && err.contains(needle),
+            "{name}: {err}"
+        );
         assert!(!out.exists(), "{name}: nothing written");
     }
     let f = study_file("shard-flag", STUDY);
-    let o = rollsweep(&["run", s(&f), "--out", s(&dir("shard-flag-out")), "--shard", "4/4"]);
+    let o = rollsweep(&[
+        "run",
+        s(&f),
+        "--out",
+        s(&dir("shard-flag-out")),
+        "--shard",
+        "4/4",
+    ]);
     assert_eq!(o.status.code(), Some(2));
 }
 
@@ -131,17 +194,42 @@ fn bad_studies_exit_2_and_write_nothing() {
 fn shards_merge_like_a_single_run_and_merge_refuses_gaps() {
     let f = study_file("merge", STUDY);
     let whole = dir("merge-whole");
-    assert!(rollsweep(&["run", s(&f), "--out", s(&whole), "--quiet"]).status.success());
+    assert!(
+        rollsweep(&["run", s(&f), "--out", s(&whole), "--quiet"])
+            .status
+            .success()
+    );
     let parts: Vec<PathBuf> = (0..3).map(|k| dir(&format!("merge-part{k}"))).collect();
     for (k, p) in parts.iter().enumerate() {
-        let o = rollsweep(&["run", s(&f), "--out", s(p), "--shard", &format!("{k}/3"), "--quiet"]);
+        let o = rollsweep(&[
+            "run",
+            s(&f),
+            "--out",
+            s(p),
+            "--shard",
+            &format!("{k}/3"),
+            "--quiet",
+        ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     let merged = dir("merge-merged");
-    let o = rollsweep(&["merge", "--out", s(&merged), s(&parts[0]), s(&parts[1]), s(&parts[2])]);
+    let o = rollsweep(&[
+        "merge",
+        "--out",
+        s(&merged),
+        s(&parts[0]),
+        s(&parts[1]),
+        s(&parts[2]),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(outputs(&whole), outputs(&merged));
-    let o = rollsweep(&["merge", "--out", s(&dir("merge-gap")), s(&parts[0]), s(&parts[2])]);
+    let o = rollsweep(&[
+        "merge",
+        "--out",
+        s(&dir("merge-gap")),
+        s(&parts[0]),
+        s(&parts[2]),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("missing"));
 }

@@ -19,7 +19,12 @@ use rollsweep_study::{Plan, Progress, RunOptions, Silent, StudyFile};
 const Z: f64 = 1.959963984540054;
 
 fn plan(text: &str) -> Plan {
-    Plan::new(StudyFile::from_toml(text, "mc.toml").unwrap(), "mc.toml", None).unwrap()
+    Plan::new(
+        StudyFile::from_toml(text, "mc.toml").unwrap(),
+        "mc.toml",
+        None,
+    )
+    .unwrap()
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -29,8 +34,12 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn run(p: &Plan, dir: &Path, threads: usize) {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-    pool.install(|| execute(p, dir, &RunOptions::default(), &Silent)).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| execute(p, dir, &RunOptions::default(), &Silent))
+        .unwrap();
 }
 
 fn bytes(dir: &Path) -> [Vec<u8>; 3] {
@@ -54,25 +63,43 @@ fn bools(b: &[RecordBatch], c: &str) -> Vec<Option<bool>> {
 }
 
 fn columns(b: &[RecordBatch]) -> Vec<String> {
-    b[0].schema().fields().iter().map(|f| f.name().clone()).collect()
+    b[0].schema()
+        .fields()
+        .iter()
+        .map(|f| f.name().clone())
+        .collect()
 }
 
 #[test]
 fn wilson_against_published_values_and_the_ends() {
     // Newcombe (1998), Stat. Med. 17:857, Table I, method 3 (Wilson score, no correction).
-    for (k, n, lo, hi) in [(81, 263, 0.2553, 0.3662), (15, 148, 0.0624, 0.1605), (0, 20, 0.0, 0.1611), (1, 29, 0.0061, 0.1718)] {
+    for (k, n, lo, hi) in [
+        (81, 263, 0.2553, 0.3662),
+        (15, 148, 0.0624, 0.1605),
+        (0, 20, 0.0, 0.1611),
+        (1, 29, 0.0061, 0.1718),
+    ] {
         let w = wilson(k, n);
-        assert!((w.lo.unwrap() - lo).abs() < 6e-5 && (w.hi.unwrap() - hi).abs() < 6e-5, "{k}/{n}: {w:?}");
+        assert!(
+            (w.lo.unwrap() - lo).abs() < 6e-5 && (w.hi.unwrap() - hi).abs() < 6e-5,
+            "{k}/{n}: {w:?}"
+        );
     }
     // The ends are exact: 0 of n gives [0, z^2 / (n + z^2)], n of n [n / (n + z^2), 1].
     for n in [1usize, 2, 7, 50, 500, 5000] {
         let nf = n as f64;
         let zero = wilson(0, n);
         assert_eq!((zero.p, zero.lo), (Some(0.0), Some(0.0)));
-        assert!((zero.hi.unwrap() - Z * Z / (nf + Z * Z)).abs() < 1e-14, "0 of {n}");
+        assert!(
+            (zero.hi.unwrap() - Z * Z / (nf + Z * Z)).abs() < 1e-14,
+            "0 of {n}"
+        );
         let all = wilson(n, n);
         assert_eq!((all.p, all.hi), (Some(1.0), Some(1.0)));
-        assert!((all.lo.unwrap() - nf / (nf + Z * Z)).abs() < 1e-14, "{n} of {n}");
+        assert!(
+            (all.lo.unwrap() - nf / (nf + Z * Z)).abs() < 1e-14,
+            "{n} of {n}"
+        );
     }
     assert_eq!(wilson(0, 0).lo, None);
 }
@@ -105,12 +132,24 @@ fn a_certain_outcome_has_probability_0_or_1_and_the_exact_wilson_interval() {
     let dir0 = tmp("certain-probe");
     run(&plan(NO_ROAD), &dir0, 2);
     let peak = f64s(&read(&dir0.join("cells.parquet")), "peak_rcf1n_mean")[0].unwrap();
-    let text = format!("{NO_ROAD}\n[risk]\nthresholds = [-1.0, {}, {}, 100.0]\n", peak - 0.01, peak + 0.01);
+    let text = format!(
+        "{NO_ROAD}\n[risk]\nthresholds = [-1.0, {}, {}, 100.0]\n",
+        peak - 0.01,
+        peak + 0.01
+    );
     let dir = tmp("certain");
     let p = plan(&text);
     run(&p, &dir, 2);
     let cells = read(&dir.join("cells.parquet"));
-    let col = |t: f64, s: &str| f64s(&cells, &format!("{}{s}", rollsweep_study::risk::probability_column("peak_rcf1n", t)));
+    let col = |t: f64, s: &str| {
+        f64s(
+            &cells,
+            &format!(
+                "{}{s}",
+                rollsweep_study::risk::probability_column("peak_rcf1n", t)
+            ),
+        )
+    };
     let n_iso = 12.0;
     let z2 = Z * Z;
     // Flat cell, n = 1: above its peak never, below always.
@@ -120,14 +159,24 @@ fn a_certain_outcome_has_probability_0_or_1_and_the_exact_wilson_interval() {
     assert_eq!(col(peak - 0.01, "")[0], Some(1.0));
     assert!((col(peak - 0.01, "_ci95_lo")[0].unwrap() - 1.0 / (1.0 + z2)).abs() < 1e-14);
     // ISO cell, n = 12.
-    assert_eq!((col(100.0, "")[1], col(100.0, "_ci95_lo")[1]), (Some(0.0), Some(0.0)));
+    assert_eq!(
+        (col(100.0, "")[1], col(100.0, "_ci95_lo")[1]),
+        (Some(0.0), Some(0.0))
+    );
     assert!((col(100.0, "_ci95_hi")[1].unwrap() - z2 / (n_iso + z2)).abs() < 1e-14);
-    assert_eq!((col(-1.0, "")[1], col(-1.0, "_ci95_hi")[1]), (Some(1.0), Some(1.0)));
+    assert_eq!(
+        (col(-1.0, "")[1], col(-1.0, "_ci95_hi")[1]),
+        (Some(1.0), Some(1.0))
+    );
     assert!((col(-1.0, "_ci95_lo")[1].unwrap() - n_iso / (n_iso + z2)).abs() < 1e-14);
     assert_eq!(u64s(&cells, "n_peak_rcf1n_gt_100"), [0, 0]);
     assert_eq!(u64s(&cells, "n_peak_rcf1n_gt_m1"), [1, 12]);
     // The tail quantiles bracket the median.
-    let (p01, p50, p99) = (f64s(&cells, "peak_rcf1n_p01")[1].unwrap(), f64s(&cells, "peak_rcf1n_p50")[1].unwrap(), f64s(&cells, "peak_rcf1n_p99")[1].unwrap());
+    let (p01, p50, p99) = (
+        f64s(&cells, "peak_rcf1n_p01")[1].unwrap(),
+        f64s(&cells, "peak_rcf1n_p50")[1].unwrap(),
+        f64s(&cells, "peak_rcf1n_p99")[1].unwrap(),
+    );
     assert!(p01 <= p50 && p50 <= p99);
 
     // Without [risk] nothing changes: same jobs, and cells.parquet is the risk one
@@ -135,12 +184,22 @@ fn a_certain_outcome_has_probability_0_or_1_and_the_exact_wilson_interval() {
     let before = columns(&read(&dir0.join("cells.parquet")));
     let after = columns(&cells);
     assert_eq!(after[..before.len()], before[..]);
-    assert!(after[before.len()..].iter().all(|c| c.contains("_p01") || c.contains("_p99") || c.contains("_gt_")));
-    assert_eq!(std::fs::read(dir0.join("jobs.parquet")).unwrap(), std::fs::read(dir.join("jobs.parquet")).unwrap());
+    assert!(
+        after[before.len()..]
+            .iter()
+            .all(|c| c.contains("_p01") || c.contains("_p99") || c.contains("_gt_"))
+    );
+    assert_eq!(
+        std::fs::read(dir0.join("jobs.parquet")).unwrap(),
+        std::fs::read(dir.join("jobs.parquet")).unwrap()
+    );
     assert!(!plan(NO_ROAD).study_id.is_empty() && plan(NO_ROAD).study_id != p.study_id);
     // The report has its risk section.
     let md = rollsweep_study::report::write_report(&dir).unwrap();
-    assert!(md.contains("### Rollover risk") && md.contains("Where the risk starts"), "{md}");
+    assert!(
+        md.contains("### Rollover risk") && md.contains("Where the risk starts"),
+        "{md}"
+    );
 }
 
 /// Two rough cells and a flat one; `{T}` is the threshold of the target.
@@ -217,42 +276,77 @@ fn adaptive_replicates_stop_at_the_first_narrow_batch_and_are_deterministic() {
     let (cell_ref, peak_ref) = (u64s(&jobs_ref, "cell"), f64s(&jobs_ref, "peak_rcf1n"));
     // Threshold: the median peak of the rough cell, so its probability is near 1/2 and
     // needs far more than 60 realisations, while the smooth cell's is near 0 or 1.
-    let mut rough: Vec<f64> = (0..cell_ref.len()).filter(|&i| cell_ref[i] == 2).map(|i| peak_ref[i].unwrap()).collect();
+    let mut rough: Vec<f64> = (0..cell_ref.len())
+        .filter(|&i| cell_ref[i] == 2)
+        .map(|i| peak_ref[i].unwrap())
+        .collect();
     rough.sort_by(f64::total_cmp);
     let t = 0.5 * (rough[29] + rough[30]);
     let text = format!(
         "{}adaptive = {{ target = \"peak_rcf1n_gt_{t}\", half_width = 0.1, batch = 5, max_replicates = {MAX} }}\n",
-        ADAPTIVE.replace("REPS", "10").replace("[T]", &format!("[{t}]"))
+        ADAPTIVE
+            .replace("REPS", "10")
+            .replace("[T]", &format!("[{t}]"))
     );
     let p = plan(&text);
     assert_eq!(p.total_jobs, 1 + 2 * MAX, "planned at the budget");
     let a = p.adaptive().unwrap().clone();
-    assert_eq!(boundaries(10, &a), [10, 15, 20, 25, 30, 35, 40, 45, 50, 55, 60]);
+    assert_eq!(
+        boundaries(10, &a),
+        [10, 15, 20, 25, 30, 35, 40, 45, 50, 55, 60]
+    );
 
     let one = tmp("adaptive-1");
     run(&p, &one, 1);
     let cells = read(&one.join("cells.parquet"));
     let (used, hit) = (u64s(&cells, "n_replicates"), bools(&cells, "hit_budget"));
     let jobs = read(&one.join("jobs.parquet"));
-    let (cell_a, rep_a, peak_a) = (u64s(&jobs, "cell"), u64s(&jobs, "replicate"), f64s(&jobs, "peak_rcf1n"));
+    let (cell_a, rep_a, peak_a) = (
+        u64s(&jobs, "cell"),
+        u64s(&jobs, "replicate"),
+        f64s(&jobs, "peak_rcf1n"),
+    );
     assert_eq!(used[0], 1, "the flat cell runs once");
     assert_eq!(hit[0], Some(false));
     for c in 1..3u64 {
-        let events: Vec<bool> = (0..cell_ref.len()).filter(|&i| cell_ref[i] == c).map(|i| peak_ref[i].unwrap() > t).collect();
+        let events: Vec<bool> = (0..cell_ref.len())
+            .filter(|&i| cell_ref[i] == c)
+            .map(|i| peak_ref[i].unwrap() > t)
+            .collect();
         let want = expected_stop(&events);
-        assert_eq!((used[c as usize], hit[c as usize]), (want.0, Some(want.1)), "cell {c}");
+        assert_eq!(
+            (used[c as usize], hit[c as usize]),
+            (want.0, Some(want.1)),
+            "cell {c}"
+        );
         let opt: Vec<Option<bool>> = events.iter().map(|e| Some(*e)).collect();
-        assert_eq!(stopping_point(&opt, 10, &a), want, "the library's rule, cell {c}");
+        assert_eq!(
+            stopping_point(&opt, 10, &a),
+            want,
+            "the library's rule, cell {c}"
+        );
         // The adaptive run's jobs are the reference's first `used` jobs, bit for bit.
-        let mine: Vec<(u64, Option<f64>)> = (0..cell_a.len()).filter(|&i| cell_a[i] == c).map(|i| (rep_a[i], peak_a[i])).collect();
-        let theirs: Vec<(u64, Option<f64>)> = (0..cell_ref.len()).filter(|&i| cell_ref[i] == c).map(|i| (i as u64 - (1 + (c - 1) * MAX), peak_ref[i])).take(want.0 as usize).collect();
+        let mine: Vec<(u64, Option<f64>)> = (0..cell_a.len())
+            .filter(|&i| cell_a[i] == c)
+            .map(|i| (rep_a[i], peak_a[i]))
+            .collect();
+        let theirs: Vec<(u64, Option<f64>)> = (0..cell_ref.len())
+            .filter(|&i| cell_ref[i] == c)
+            .map(|i| (i as u64 - (1 + (c - 1) * MAX), peak_ref[i]))
+            .take(want.0 as usize)
+            .collect();
         assert_eq!(mine, theirs, "cell {c}");
     }
     assert!(used[1] < MAX, "the smooth cell stops early: {used:?}");
-    assert_eq!(hit[2], Some(true), "the rough cell (p ~ 1/2) hits the budget: {used:?}");
+    assert_eq!(
+        hit[2],
+        Some(true),
+        "the rough cell (p ~ 1/2) hits the budget: {used:?}"
+    );
     let hw = f64s(&cells, "target_half_width");
     assert!(hw[1].unwrap() < 0.1 && hw[2].unwrap() >= 0.1, "{hw:?}");
-    let manifest: serde_json::Value = serde_json::from_slice(&std::fs::read(one.join("study.json")).unwrap()).unwrap();
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(one.join("study.json")).unwrap()).unwrap();
     assert_eq!(manifest["jobs"].as_u64(), Some(used.iter().sum::<u64>()));
 
     // Same bytes at 2 threads, and after a crash half way and --resume.
@@ -260,19 +354,39 @@ fn adaptive_replicates_stop_at_the_first_narrow_batch_and_are_deterministic() {
     run(&p, &two, 2);
     assert_eq!(bytes(&one), bytes(&two));
     let crashed = tmp("adaptive-crash");
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-    let bomb = Bomb { done: AtomicU64::new(0), limit: 40 };
-    let crash = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| pool.install(|| execute(&p, &crashed, &RunOptions::default(), &bomb))));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let bomb = Bomb {
+        done: AtomicU64::new(0),
+        limit: 40,
+    };
+    let crash = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        pool.install(|| execute(&p, &crashed, &RunOptions::default(), &bomb))
+    }));
     assert!(crash.is_err(), "the bomb went off");
     assert!(!crashed.join("study.json").exists());
-    let resume = RunOptions { resume: true, shard: None };
-    pool.install(|| execute(&p, &crashed, &resume, &Silent)).unwrap();
+    let resume = RunOptions {
+        resume: true,
+        shard: None,
+    };
+    pool.install(|| execute(&p, &crashed, &resume, &Silent))
+        .unwrap();
     assert_eq!(bytes(&one), bytes(&crashed));
 
     // Shards are refused; the report lists the cell that hit the budget.
-    let shard = RunOptions { resume: false, shard: Some(rollsweep_study::Shard { index: 0, count: 2 }) };
-    let e = execute(&p, &tmp("adaptive-shard"), &shard, &Silent).unwrap_err().to_string();
+    let shard = RunOptions {
+        resume: false,
+        shard: Some(rollsweep_study::Shard { index: 0, count: 2 }),
+    };
+    let e = execute(&p, &tmp("adaptive-shard"), &shard, &Silent)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("--shard") && e.contains("adaptive"), "{e}");
     let md = rollsweep_study::report::write_report(&one).unwrap();
-    assert!(md.contains("1 cell(s) hit the budget") && md.contains("label=rough"), "{md}");
+    assert!(
+        md.contains("1 cell(s) hit the budget") && md.contains("label=rough"),
+        "{md}"
+    );
 }

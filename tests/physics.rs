@@ -405,14 +405,19 @@ fn a_run_starts_at_rest_on_the_road_under_it() {
     // A road that stands still at uneven heights: the car starts in equilibrium on it
     // and never moves vertically, whatever the offsets.
     let r = reference();
-    let idle = Steer { sign: 0.0, ..r.steer };
+    let idle = Steer {
+        sign: 0.0,
+        ..r.steer
+    };
     let zg = [0.04, 0.01, -0.02, 0.015];
     let mut trace = Vec::new();
     simulate(&r.model, &idle, |_| zg, &Integration::default(), &mut trace);
     let first = trace[0].state;
     let static_loads = r.model.static_loads_n();
     for s in &trace {
-        assert!((s.state.phi - first.phi).abs() < 1e-12 && (s.state.zu[0] - first.zu[0]).abs() < 1e-12);
+        assert!(
+            (s.state.phi - first.phi).abs() < 1e-12 && (s.state.zu[0] - first.zu[0]).abs() < 1e-12
+        );
         let w: f64 = s.out.fz.iter().sum();
         assert!((w - static_loads.iter().sum::<f64>()).abs() < 1e-6);
     }

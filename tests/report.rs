@@ -28,7 +28,10 @@ fn run_small(name: &str, replicates: u64) -> PathBuf {
     let plan = Plan::new(study, name, Some(replicates)).unwrap();
     static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let k = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!("rollsweep-report-{}-{name}-{k}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "rollsweep-report-{}-{name}-{k}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&dir);
     execute(&plan, &dir, &RunOptions::default(), &Silent).unwrap();
     dir
@@ -40,15 +43,25 @@ fn every_paper_study_reports_with_well_formed_plots() {
         let dir = run_small(name, 6);
         let md = write_report(&dir).unwrap();
         assert!(md.len() > 500 && md.contains("## "), "{name}: {md}");
-        let svgs: Vec<PathBuf> = std::fs::read_dir(dir.join("plots")).unwrap().map(|e| e.unwrap().path()).collect();
+        let svgs: Vec<PathBuf> = std::fs::read_dir(dir.join("plots"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
         assert!(!svgs.is_empty(), "{name}: no plots");
         for svg in &svgs {
             let text = std::fs::read_to_string(svg).unwrap();
-            let doc = roxmltree::Document::parse(&text).unwrap_or_else(|e| panic!("{}: {e}", svg.display()));
+            let doc = roxmltree::Document::parse(&text)
+                .unwrap_or_else(|e| panic!("{}: {e}", svg.display()));
             assert_eq!(doc.root_element().tag_name().name(), "svg");
-            let drawn = doc.descendants().filter(|n| matches!(n.tag_name().name(), "polyline" | "rect" | "polygon")).count();
+            let drawn = doc
+                .descendants()
+                .filter(|n| matches!(n.tag_name().name(), "polyline" | "rect" | "polygon"))
+                .count();
             assert!(drawn > 2, "{}: nothing drawn", svg.display());
-            assert!(md.contains(&svg.file_name().unwrap().to_string_lossy().to_string()), "{name}: plot not linked");
+            assert!(
+                md.contains(&svg.file_name().unwrap().to_string_lossy().to_string()),
+                "{name}: plot not linked"
+            );
         }
     }
 }
@@ -61,10 +74,17 @@ fn report_numbers_are_the_statistics_of_jobs_parquet() {
     let jobs = read_parquet(&dir.join("jobs.parquet")).unwrap();
     let mut by_label: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
     for b in &jobs {
-        let (labels, status, peak) = (b.str_col("label").unwrap(), b.str_col("status").unwrap(), b.f64_col("peak_rcf1n").unwrap());
+        let (labels, status, peak) = (
+            b.str_col("label").unwrap(),
+            b.str_col("status").unwrap(),
+            b.f64_col("peak_rcf1n").unwrap(),
+        );
         for i in 0..b.num_rows() {
             if status[i].as_deref() == Some("ok") {
-                by_label.entry(labels[i].clone().unwrap()).or_default().push(peak[i].unwrap());
+                by_label
+                    .entry(labels[i].clone().unwrap())
+                    .or_default()
+                    .push(peak[i].unwrap());
             }
         }
     }
@@ -76,19 +96,34 @@ fn report_numbers_are_the_statistics_of_jobs_parquet() {
         v.sort_by(f64::total_cmp);
         let n = v.len() as f64;
         let mean = v.iter().sum::<f64>() / n;
-        assert!((row.stats.mean.unwrap() - mean).abs() < 1e-12, "{}", row.row);
+        assert!(
+            (row.stats.mean.unwrap() - mean).abs() < 1e-12,
+            "{}",
+            row.row
+        );
         let q = |p: f64| {
             let h = (n - 1.0) * p;
             let k = h.floor() as usize;
             v[k] + (h - k as f64) * (v[(k + 1).min(v.len() - 1)] - v[k])
         };
-        assert!((row.stats.p05.unwrap() - q(0.05)).abs() < 1e-12 && (row.stats.p95.unwrap() - q(0.95)).abs() < 1e-12);
+        assert!(
+            (row.stats.p05.unwrap() - q(0.05)).abs() < 1e-12
+                && (row.stats.p95.unwrap() - q(0.95)).abs() < 1e-12
+        );
         if let (Some(paper), Some(pct)) = (row.paper, row.paper_percentile) {
             let below = v.iter().filter(|x| **x < paper).count() as f64;
-            assert!((pct - 100.0 * below / n).abs() < 1e-9, "{}: ties aside, the share below", row.row);
+            assert!(
+                (pct - 100.0 * below / n).abs() < 1e-9,
+                "{}: ties aside, the share below",
+                row.row
+            );
         }
         let rel: f64 = v.iter().map(|x| 100.0 * (x / baseline - 1.0)).sum::<f64>() / n;
-        assert!((row.rel_change.unwrap().mean.unwrap() - rel).abs() < 1e-9, "{}", row.row);
+        assert!(
+            (row.rel_change.unwrap().mean.unwrap() - rel).abs() < 1e-9,
+            "{}",
+            row.row
+        );
         assert!(!row.verdict.is_empty());
     }
 }
@@ -102,10 +137,17 @@ fn no_road_rows_are_deterministic_and_equal_simulate() {
     let mut scenario = StudyFile::read(&study_path("table6")).unwrap().base;
     scenario.road = Scenario::default().road;
     let single = scenario.resolve().unwrap().run(&mut ()).summary.peak_rcf1n;
-    assert_eq!(flat.deterministic, Some(single), "bit-identical to one simulate run");
+    assert_eq!(
+        flat.deterministic,
+        Some(single),
+        "bit-identical to one simulate run"
+    );
     assert_eq!(flat.stats.n, 1);
     assert!(flat.verdict.starts_with("matches"), "{}", flat.verdict);
     // The same again from a second folder: deterministic across runs.
-    let again = table_rows(&Finished::load(&run_small("table6", 4)).unwrap(), &f.spec.table[0]);
+    let again = table_rows(
+        &Finished::load(&run_small("table6", 4)).unwrap(),
+        &f.spec.table[0],
+    );
     assert_eq!(again[0].deterministic, flat.deterministic);
 }

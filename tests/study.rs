@@ -36,11 +36,17 @@ values = ["A", "B"]
 "#;
 
 fn plan(text: &str) -> Plan {
-    Plan::new(StudyFile::from_toml(text, "small.toml").unwrap(), "small.toml", None).unwrap()
+    Plan::new(
+        StudyFile::from_toml(text, "small.toml").unwrap(),
+        "small.toml",
+        None,
+    )
+    .unwrap()
 }
 
 fn err(text: &str) -> String {
-    let planned = StudyFile::from_toml(text, "bad.toml").and_then(|s| Plan::new(s, "bad.toml", None));
+    let planned =
+        StudyFile::from_toml(text, "bad.toml").and_then(|s| Plan::new(s, "bad.toml", None));
     match planned.and_then(|p| p.resolve_cells().map(|_| p)) {
         Ok(_) => panic!("accepted:\n{text}"),
         Err(e) => e.to_string(),
@@ -54,11 +60,16 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn pool(n: usize) -> rayon::ThreadPool {
-    rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap()
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .unwrap()
 }
 
 fn run_in(p: &Plan, dir: &Path, threads: usize) {
-    pool(threads).install(|| execute(p, dir, &RunOptions::default(), &Silent)).unwrap();
+    pool(threads)
+        .install(|| execute(p, dir, &RunOptions::default(), &Silent))
+        .unwrap();
 }
 
 fn bytes(dir: &Path) -> [Vec<u8>; 3] {
@@ -70,8 +81,19 @@ fn expansion_counts_order_and_keys() {
     let p = plan(SMALL);
     // 2 explicit cells x 2 tyres; the flat cells run once, the rough ones 6 times.
     let keys: Vec<&str> = p.cells.iter().map(|c| c.key.as_str()).collect();
-    assert_eq!(keys, ["label=flat; tyre=A", "label=flat; tyre=B", "label=rough; tyre=A", "label=rough; tyre=B"]);
-    assert_eq!(p.cells.iter().map(|c| c.jobs).collect::<Vec<_>>(), [1, 1, 6, 6]);
+    assert_eq!(
+        keys,
+        [
+            "label=flat; tyre=A",
+            "label=flat; tyre=B",
+            "label=rough; tyre=A",
+            "label=rough; tyre=B"
+        ]
+    );
+    assert_eq!(
+        p.cells.iter().map(|c| c.jobs).collect::<Vec<_>>(),
+        [1, 1, 6, 6]
+    );
     assert_eq!(p.total_jobs, 14);
     assert_eq!(p.chunks(), 4);
     assert_eq!(p.param_paths, ["road", "road.class", "tyre"]);
@@ -80,7 +102,9 @@ fn expansion_counts_order_and_keys() {
     let j = p.job(9);
     assert_eq!((j.cell, j.replicate), (3, 1));
     // Axis values reach the scenario; the last axis varies fastest.
-    let grid = plan("name = \"g\"\n[[axis]]\npath = \"speed_kmh\"\nvalues = [36.0, 54.0]\n[[axis]]\npath = \"vehicle.cg_height_m\"\nvalues = [0.5, 0.6, 0.7]\n");
+    let grid = plan(
+        "name = \"g\"\n[[axis]]\npath = \"speed_kmh\"\nvalues = [36.0, 54.0]\n[[axis]]\npath = \"vehicle.cg_height_m\"\nvalues = [0.5, 0.6, 0.7]\n",
+    );
     assert_eq!(grid.cells.len(), 6);
     assert_eq!(grid.cells[1].scenario.case.vehicle.cg_height_m, 0.6);
     assert_eq!(grid.cells[3].scenario.case.speed_kmh, 54.0);
@@ -91,19 +115,55 @@ fn expansion_counts_order_and_keys() {
 fn every_validation_error_names_file_key_and_value() {
     let cases: &[(&str, &[&str])] = &[
         ("name = \"x\"\nbogus = 1", &["bad.toml", "bogus"]),
-        ("name = \"x\"\nreplicates = \"many\"", &["bad.toml", "replicates"]),
+        (
+            "name = \"x\"\nreplicates = \"many\"",
+            &["bad.toml", "replicates"],
+        ),
         ("name = \"x\"\nreplicates = -3", &["bad.toml", "replicates"]),
-        ("name = \"x\"\nreplicates = 0", &["bad.toml", "replicates", "0"]),
-        ("name = \"x\"\n[[axis]]\npath = \"speed_kmh\"\nvalues = []", &["bad.toml", "axis[0].values", "empty"]),
-        ("name = \"x\"\n[[axis]]\npath = \"speed_kmh\"\nvalues = [-54.0]", &["bad.toml", "speed_kmh", "-54"]),
-        ("name = \"x\"\n[[axis]]\npath = \"tyre\"\nvalues = [\"Z\"]", &["bad.toml", "tyre", "Z"]),
-        ("name = \"x\"\n[base.road]\nkind = \"iso\"\n[[axis]]\npath = \"road.class\"\nvalues = [\"Q\"]", &["bad.toml", "road.class", "Q"]),
-        ("name = \"x\"\n[base.road]\nkind = \"iso\"\n[[axis]]\npath = \"road.coherence\"\nvalues = [\"coh9\"]", &["bad.toml", "road.coherence", "coh9"]),
-        ("name = \"x\"\n[[axis]]\npath = \"vehicle.wheelbase\"\nvalues = [3.0]", &["bad.toml", "vehicle.wheelbase"]),
-        ("name = \"x\"\n[[axis]]\npath = \"seed\"\nvalues = [1]", &["bad.toml", "seed"]),
-        ("name = \"x\"\nmax_jobs = 10\nreplicates = 5\n[base.road]\nkind = \"iso\"\n[[axis]]\npath = \"speed_kmh\"\nvalues = [40.0, 50.0, 60.0]", &["bad.toml", "max_jobs", "10", "15 jobs"]),
-        ("name = \"x\"\nbaseline = \"nope\"", &["bad.toml", "baseline", "nope"]),
-        ("name = \"x\"\n[[cell]]\nlabel = \"a\"\n[[cell]]\nlabel = \"a\"", &["bad.toml", "label", "duplicate"]),
+        (
+            "name = \"x\"\nreplicates = 0",
+            &["bad.toml", "replicates", "0"],
+        ),
+        (
+            "name = \"x\"\n[[axis]]\npath = \"speed_kmh\"\nvalues = []",
+            &["bad.toml", "axis[0].values", "empty"],
+        ),
+        (
+            "name = \"x\"\n[[axis]]\npath = \"speed_kmh\"\nvalues = [-54.0]",
+            &["bad.toml", "speed_kmh", "-54"],
+        ),
+        (
+            "name = \"x\"\n[[axis]]\npath = \"tyre\"\nvalues = [\"Z\"]",
+            &["bad.toml", "tyre", "Z"],
+        ),
+        (
+            "name = \"x\"\n[base.road]\nkind = \"iso\"\n[[axis]]\npath = \"road.class\"\nvalues = [\"Q\"]",
+            &["bad.toml", "road.class", "Q"],
+        ),
+        (
+            "name = \"x\"\n[base.road]\nkind = \"iso\"\n[[axis]]\npath = \"road.coherence\"\nvalues = [\"coh9\"]",
+            &["bad.toml", "road.coherence", "coh9"],
+        ),
+        (
+            "name = \"x\"\n[[axis]]\npath = \"vehicle.wheelbase\"\nvalues = [3.0]",
+            &["bad.toml", "vehicle.wheelbase"],
+        ),
+        (
+            "name = \"x\"\n[[axis]]\npath = \"seed\"\nvalues = [1]",
+            &["bad.toml", "seed"],
+        ),
+        (
+            "name = \"x\"\nmax_jobs = 10\nreplicates = 5\n[base.road]\nkind = \"iso\"\n[[axis]]\npath = \"speed_kmh\"\nvalues = [40.0, 50.0, 60.0]",
+            &["bad.toml", "max_jobs", "10", "15 jobs"],
+        ),
+        (
+            "name = \"x\"\nbaseline = \"nope\"",
+            &["bad.toml", "baseline", "nope"],
+        ),
+        (
+            "name = \"x\"\n[[cell]]\nlabel = \"a\"\n[[cell]]\nlabel = \"a\"",
+            &["bad.toml", "label", "duplicate"],
+        ),
         ("name = \"\"", &["bad.toml", "name"]),
     ];
     for (text, needles) in cases {
@@ -113,11 +173,28 @@ fn every_validation_error_names_file_key_and_value() {
         }
     }
     // A year-long grid (10^8 cells) is refused before anything is expanded.
-    let paths = ["speed_kmh", "vehicle.a_m", "vehicle.b_m", "vehicle.cg_height_m", "vehicle.roll_arm_m", "vehicle.gravity_mps2", "manoeuvre.steering_ratio", "tyre_grip_scale"];
-    let values = (1..=10).map(|k| format!("{k}.0")).collect::<Vec<_>>().join(", ");
-    let huge = paths.iter().fold("name = \"x\"\n".to_string(), |t, p| t + &format!("[[axis]]\npath = \"{p}\"\nvalues = [{values}]\n"));
+    let paths = [
+        "speed_kmh",
+        "vehicle.a_m",
+        "vehicle.b_m",
+        "vehicle.cg_height_m",
+        "vehicle.roll_arm_m",
+        "vehicle.gravity_mps2",
+        "manoeuvre.steering_ratio",
+        "tyre_grip_scale",
+    ];
+    let values = (1..=10)
+        .map(|k| format!("{k}.0"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let huge = paths.iter().fold("name = \"x\"\n".to_string(), |t, p| {
+        t + &format!("[[axis]]\npath = \"{p}\"\nvalues = [{values}]\n")
+    });
     let e = err(&huge);
-    assert!(e.contains("max_jobs") && e.contains("100000000 cells"), "{e}");
+    assert!(
+        e.contains("max_jobs") && e.contains("100000000 cells"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -137,20 +214,52 @@ fn resume_after_a_crash_gives_the_same_bytes() {
     // A crash: some chunks written, one half-written temporary file, no outputs.
     let crashed = tmp("crashed");
     rollsweep_study::run::prepare(&p, &crashed, &RunOptions::default()).unwrap();
-    run_chunks(&p, &p.resolve_cells().unwrap(), &crashed, &RunOptions::default(), &Silent).unwrap();
+    run_chunks(
+        &p,
+        &p.resolve_cells().unwrap(),
+        &crashed,
+        &RunOptions::default(),
+        &Silent,
+    )
+    .unwrap();
     std::fs::remove_file(chunk_path(&crashed, 1)).unwrap();
     std::fs::remove_file(chunk_path(&crashed, 3)).unwrap();
-    std::fs::write(crashed.join("chunks/chunk-00000001.parquet.tmp"), b"PAR1 truncated").unwrap();
+    std::fs::write(
+        crashed.join("chunks/chunk-00000001.parquet.tmp"),
+        b"PAR1 truncated",
+    )
+    .unwrap();
     // Without --resume the folder is refused (nothing overwritten)...
     let e = execute(&p, &crashed, &RunOptions::default(), &Silent).unwrap_err();
-    assert!(matches!(e, StudyError::Invalid { .. }) && e.to_string().contains("--resume"), "{e}");
+    assert!(
+        matches!(e, StudyError::Invalid { .. }) && e.to_string().contains("--resume"),
+        "{e}"
+    );
     // ...with it, only the missing chunks run.
-    let (stats, _) = execute(&p, &crashed, &RunOptions { resume: true, shard: None }, &Silent).unwrap();
+    let (stats, _) = execute(
+        &p,
+        &crashed,
+        &RunOptions {
+            resume: true,
+            shard: None,
+        },
+        &Silent,
+    )
+    .unwrap();
     assert_eq!((stats.chunks_run, stats.chunks_reused), (2, 2));
     assert_eq!(bytes(&clean), bytes(&crashed));
     // A folder of another study is refused.
     let other = plan(&SMALL.replace("seed = 42", "seed = 43"));
-    let e = execute(&other, &crashed, &RunOptions { resume: true, shard: None }, &Silent).unwrap_err();
+    let e = execute(
+        &other,
+        &crashed,
+        &RunOptions {
+            resume: true,
+            shard: None,
+        },
+        &Silent,
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("another study"), "{e}");
 }
 
@@ -162,7 +271,10 @@ fn three_shards_merge_to_the_same_bytes_and_bad_merges_are_refused() {
     let shards: Vec<PathBuf> = (0..3)
         .map(|k| {
             let d = tmp(&format!("shard{k}"));
-            let opt = RunOptions { resume: false, shard: Some(Shard { index: k, count: 3 }) };
+            let opt = RunOptions {
+                resume: false,
+                shard: Some(Shard { index: k, count: 3 }),
+            };
             execute(&p, &d, &opt, &Silent).unwrap();
             d
         })
@@ -172,15 +284,38 @@ fn three_shards_merge_to_the_same_bytes_and_bad_merges_are_refused() {
     assert_eq!(bytes(&whole), bytes(&merged));
     // Missing, duplicate and foreign shards.
     let e = merge(&shards[..2], &tmp("m1")).unwrap_err();
-    assert!(matches!(e, StudyError::Invalid { .. }) && e.to_string().contains("missing"), "{e}");
-    let e = merge(&[shards[0].clone(), shards[1].clone(), shards[2].clone(), shards[1].clone()], &tmp("m2")).unwrap_err();
+    assert!(
+        matches!(e, StudyError::Invalid { .. }) && e.to_string().contains("missing"),
+        "{e}"
+    );
+    let e = merge(
+        &[
+            shards[0].clone(),
+            shards[1].clone(),
+            shards[2].clone(),
+            shards[1].clone(),
+        ],
+        &tmp("m2"),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("duplicate"), "{e}");
     let other = plan(&SMALL.replace("seed = 42", "seed = 7"));
     let foreign = tmp("foreign");
-    execute(&other, &foreign, &RunOptions { resume: false, shard: Some(Shard { index: 2, count: 3 }) }, &Silent).unwrap();
+    execute(
+        &other,
+        &foreign,
+        &RunOptions {
+            resume: false,
+            shard: Some(Shard { index: 2, count: 3 }),
+        },
+        &Silent,
+    )
+    .unwrap();
     let e = merge(&[shards[0].clone(), shards[1].clone(), foreign], &tmp("m3")).unwrap_err();
     assert!(e.to_string().contains("belongs to study"), "{e}");
-    assert!(Shard::parse("3/3").is_err() && Shard::parse("x").is_err() && Shard::parse("1/0").is_err());
+    assert!(
+        Shard::parse("3/3").is_err() && Shard::parse("x").is_err() && Shard::parse("1/0").is_err()
+    );
 }
 
 #[test]
@@ -194,16 +329,30 @@ fn replicate_r_sees_the_same_road_in_every_cell() {
         let job = p.job(p.cells[cell].first_job + r);
         run_job(&p, &cases, job, Some(&dir));
         let b = &read_parquet(&dir.join(rollsweep_study::jobs::trace_name(cell, r))).unwrap()[0];
-        (b.f64_col("zg1_m").unwrap(), b.f64_col("zg4_m").unwrap(), b.f64_col("phi_rad").unwrap())
+        (
+            b.f64_col("zg1_m").unwrap(),
+            b.f64_col("zg4_m").unwrap(),
+            b.f64_col("phi_rad").unwrap(),
+        )
     };
     let (a0, b0) = (trace(2, 0), trace(3, 0));
-    assert_eq!((&a0.0, &a0.1), (&b0.0, &b0.1), "same road in both tyre cells");
+    assert_eq!(
+        (&a0.0, &a0.1),
+        (&b0.0, &b0.1),
+        "same road in both tyre cells"
+    );
     assert_ne!(a0.2, b0.2, "different tyres respond differently");
     let a1 = trace(2, 1);
     assert_ne!(a0.0, a1.0, "replicates see different roads");
     // Adding a value to an axis changes no existing job.
-    let wider = plan(&SMALL.replace("values = [\"A\", \"B\"]", "values = [\"A\", \"A-table2\", \"B\"]"));
-    let (old, new) = (p.job(p.cells[3].first_job + 4), wider.job(wider.cells[5].first_job + 4));
+    let wider = plan(&SMALL.replace(
+        "values = [\"A\", \"B\"]",
+        "values = [\"A\", \"A-table2\", \"B\"]",
+    ));
+    let (old, new) = (
+        p.job(p.cells[3].first_job + 4),
+        wider.job(wider.cells[5].first_job + 4),
+    );
     assert_eq!(old.seed, new.seed);
 }
 
@@ -233,16 +382,24 @@ fn cell_aggregates_equal_statistics_recomputed_from_jobs() {
             let v: Vec<f64> = by_cell[c].iter().map(|x| x.1[m]).collect();
             let n = v.len() as f64;
             let want = v.iter().sum::<f64>() / n;
-            assert!((mean[c].unwrap() - want).abs() <= 1e-12 * want.abs().max(1.0), "{name} cell {c}");
+            assert!(
+                (mean[c].unwrap() - want).abs() <= 1e-12 * want.abs().max(1.0),
+                "{name} cell {c}"
+            );
             let mut s = v.clone();
             s.sort_by(f64::total_cmp);
             let h = (n - 1.0) * 0.95;
-            let q = s[h.floor() as usize] + (h - h.floor()) * (s[(h.floor() as usize + 1).min(s.len() - 1)] - s[h.floor() as usize]);
+            let q = s[h.floor() as usize]
+                + (h - h.floor())
+                    * (s[(h.floor() as usize + 1).min(s.len() - 1)] - s[h.floor() as usize]);
             assert!((p95[c].unwrap() - q).abs() <= 1e-12 * q.abs().max(1.0));
             if v.len() > 1 {
                 let sd = (v.iter().map(|x| (x - want).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
                 // t(0.975, 5) = 2.570582
-                assert!((lo[c].unwrap() - (want - 2.570582 * sd / n.sqrt())).abs() < 1e-9 * want.abs().max(1.0));
+                assert!(
+                    (lo[c].unwrap() - (want - 2.570582 * sd / n.sqrt())).abs()
+                        < 1e-9 * want.abs().max(1.0)
+                );
             } else {
                 assert!(lo[c].is_none(), "no interval from one value");
             }
@@ -251,7 +408,10 @@ fn cell_aggregates_equal_statistics_recomputed_from_jobs() {
             if base != 0.0 {
                 let d: Vec<f64> = v.iter().map(|x| 100.0 * (x / base - 1.0)).collect();
                 let want_rel = describe(&d).mean.unwrap();
-                assert!((rel[c].unwrap() - want_rel).abs() < 1e-9 * want_rel.abs().max(1.0), "{name} cell {c}");
+                assert!(
+                    (rel[c].unwrap() - want_rel).abs() < 1e-9 * want_rel.abs().max(1.0),
+                    "{name} cell {c}"
+                );
             }
         }
     }
@@ -261,20 +421,31 @@ fn cell_aggregates_equal_statistics_recomputed_from_jobs() {
 
 #[test]
 fn a_diverging_cell_does_not_stop_the_study() {
-    let text = SMALL.replace("baseline = { label = \"flat\", tyre = \"A\" }\n", "").replace(
-        "[[axis]]\npath = \"tyre\"\nvalues = [\"A\", \"B\"]",
-        "[[axis]]\npath = \"vehicle.suspension_stiffness_n_per_m\"\nvalues = [20000.0, 300.0]",
-    );
+    let text = SMALL
+        .replace("baseline = { label = \"flat\", tyre = \"A\" }\n", "")
+        .replace(
+            "[[axis]]\npath = \"tyre\"\nvalues = [\"A\", \"B\"]",
+            "[[axis]]\npath = \"vehicle.suspension_stiffness_n_per_m\"\nvalues = [20000.0, 300.0]",
+        );
     let p = plan(&text);
     let dir = tmp("diverge");
-    let (_, manifest) = pool(2).install(|| execute(&p, &dir, &RunOptions::default(), &Silent)).unwrap();
+    let (_, manifest) = pool(2)
+        .install(|| execute(&p, &dir, &RunOptions::default(), &Silent))
+        .unwrap();
     let m = manifest.unwrap();
     // The soft-suspension cells (1 and 3) roll past the model's range in every job.
     assert_eq!(m.jobs_not_ok, 7);
     let jobs = read_parquet(&dir.join("jobs.parquet")).unwrap();
-    let status: Vec<String> = jobs.iter().flat_map(|b| b.str_col("status").unwrap()).flatten().collect();
+    let status: Vec<String> = jobs
+        .iter()
+        .flat_map(|b| b.str_col("status").unwrap())
+        .flatten()
+        .collect();
     assert_eq!(status.iter().filter(|s| *s == "diverged").count(), 7);
     assert_eq!(status.iter().filter(|s| *s == "ok").count(), 7);
-    let reasons: Vec<Option<String>> = jobs.iter().flat_map(|b| b.str_col("reason").unwrap()).collect();
+    let reasons: Vec<Option<String>> = jobs
+        .iter()
+        .flat_map(|b| b.str_col("reason").unwrap())
+        .collect();
     assert!(reasons.iter().flatten().all(|r| r.contains("roll angle")));
 }

@@ -92,7 +92,13 @@ pub fn static_equilibrium(v: &Vehicle, zg: &[f64; 4]) -> State {
     match mats.k.cholesky() {
         Some(c) => {
             let q = c.solve(&f);
-            State { z: q[0], theta: q[1], phi: q[2], zu: [q[3], q[4], q[5], q[6]], ..State::default() }
+            State {
+                z: q[0],
+                theta: q[1],
+                phi: q[2],
+                zu: [q[3], q[4], q[5], q[6]],
+                ..State::default()
+            }
         }
         None => State::default(),
     }
@@ -324,7 +330,11 @@ mod tests {
         // The loads still carry the weight; a uniform lift moves everything up rigidly.
         assert!((out.fz.iter().sum::<f64>() - v.total_mass_kg * v.gravity_mps2).abs() < 1e-6);
         let up = static_equilibrium(&v, &[0.05; 4]);
-        assert!((up.z - 0.05).abs() < 1e-12 && up.zu.iter().all(|z| (z - 0.05).abs() < 1e-12) && up.phi.abs() < 1e-12);
+        assert!(
+            (up.z - 0.05).abs() < 1e-12
+                && up.zu.iter().all(|z| (z - 0.05).abs() < 1e-12)
+                && up.phi.abs() < 1e-12
+        );
         assert_eq!(static_equilibrium(&v, &[0.0; 4]), State::default());
     }
 

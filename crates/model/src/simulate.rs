@@ -170,7 +170,10 @@ impl Summary {
             ("min_rcf1_mps2".into(), self.min_rcf1_mps2),
             ("peak_rcf2".into(), self.peak_rcf2),
             ("peak_rcf3".into(), self.peak_rcf3),
-            ("max_abs_alpha_front_deg".into(), self.max_abs_alpha_front_deg),
+            (
+                "max_abs_alpha_front_deg".into(),
+                self.max_abs_alpha_front_deg,
+            ),
             ("max_abs_alpha_rear_deg".into(), self.max_abs_alpha_rear_deg),
             ("max_abs_roll_deg".into(), self.max_abs_roll_deg),
             ("max_abs_roll_rate_dps".into(), self.max_abs_roll_rate_dps),

@@ -44,14 +44,23 @@ pub fn run_job(plan: &Plan, cases: &[ResolvedCase], job: Job, trace_dir: Option<
     };
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         let c = &cell.scenario.case;
-        let road = Road::generate(&cell.scenario.road, c.speed_kmh / 3.6, c.vehicle.wheelbase_m(), c.duration_s, job.seed)
-            .map_err(|e| format!("road: {e}"))?;
+        let road = Road::generate(
+            &cell.scenario.road,
+            c.speed_kmh / 3.6,
+            c.vehicle.wheelbase_m(),
+            c.duration_s,
+            job.seed,
+        )
+        .map_err(|e| format!("road: {e}"))?;
         let run = match trace_dir {
             Some(dir) => {
                 let mut trace = TraceRecorder::default();
                 let run = case.run_on(|t| road.heights(t), &mut trace);
                 let path = dir.join(trace_name(job.cell, job.replicate));
-                trace.table().write_parquet(&path).map_err(|e| format!("trace: {e}"))?;
+                trace
+                    .table()
+                    .write_parquet(&path)
+                    .map_err(|e| format!("trace: {e}"))?;
                 run
             }
             None => case.run_on(|t| road.heights(t), &mut ()),
@@ -92,8 +101,11 @@ pub struct Metric {
     /// Column name (unit suffix).
     pub name: String,
     /// Accessor.
-    pub get: Box<dyn Fn(&Summary) -> Option<f64> + Send + Sync>,
+    pub get: MetricFn,
 }
+
+/// Reads one figure from a summary (None where the run did not produce it).
+pub type MetricFn = Box<dyn Fn(&Summary) -> Option<f64> + Send + Sync>;
 
 impl std::fmt::Debug for Metric {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -104,7 +116,10 @@ impl std::fmt::Debug for Metric {
 /// Every numeric per-job figure, in column order.
 pub fn metrics() -> Vec<Metric> {
     fn m(name: &str, get: impl Fn(&Summary) -> Option<f64> + Send + Sync + 'static) -> Metric {
-        Metric { name: name.into(), get: Box::new(get) }
+        Metric {
+            name: name.into(),
+            get: Box::new(get),
+        }
     }
     let mut v = vec![
         m("peak_rcf1n", |s| Some(s.peak_rcf1n)),
@@ -113,20 +128,32 @@ pub fn metrics() -> Vec<Metric> {
         m("peak_rcf2", |s| Some(s.peak_rcf2)),
         m("peak_rcf3", |s| Some(s.peak_rcf3)),
         m("t_peak_rcf3_s", |s| Some(s.t_peak_rcf3_s)),
-        m("max_abs_alpha_front_deg", |s| Some(s.max_abs_alpha_front_deg)),
+        m("max_abs_alpha_front_deg", |s| {
+            Some(s.max_abs_alpha_front_deg)
+        }),
         m("max_abs_alpha_rear_deg", |s| Some(s.max_abs_alpha_rear_deg)),
         m("max_abs_roll_deg", |s| Some(s.max_abs_roll_deg)),
         m("max_abs_roll_rate_dps", |s| Some(s.max_abs_roll_rate_dps)),
         m("max_abs_ay_mps2", |s| Some(s.max_abs_ay_mps2)),
     ];
     for i in 0..4 {
-        v.push(m(&format!("min_fz{}_n", i + 1), move |s| Some(s.min_fz_n[i])));
-        v.push(m(&format!("max_fz{}_n", i + 1), move |s| Some(s.max_fz_n[i])));
-        v.push(m(&format!("min_fy{}_n", i + 1), move |s| Some(s.min_fy_n[i])));
-        v.push(m(&format!("max_fy{}_n", i + 1), move |s| Some(s.max_fy_n[i])));
+        v.push(m(&format!("min_fz{}_n", i + 1), move |s| {
+            Some(s.min_fz_n[i])
+        }));
+        v.push(m(&format!("max_fz{}_n", i + 1), move |s| {
+            Some(s.max_fz_n[i])
+        }));
+        v.push(m(&format!("min_fy{}_n", i + 1), move |s| {
+            Some(s.min_fy_n[i])
+        }));
+        v.push(m(&format!("max_fy{}_n", i + 1), move |s| {
+            Some(s.max_fy_n[i])
+        }));
     }
     for i in 0..4 {
-        v.push(m(&format!("t_lift_off{}_s", i + 1), move |s| s.t_lift_off_s[i]));
+        v.push(m(&format!("t_lift_off{}_s", i + 1), move |s| {
+            s.t_lift_off_s[i]
+        }));
     }
     v.push(m("t_two_wheel_lift_s", |s| s.t_two_wheel_lift_s));
     v.push(m("final_heading_deg", |s| Some(s.final_heading_deg)));
@@ -138,10 +165,20 @@ pub fn metrics() -> Vec<Metric> {
 /// Parameter columns of a set of cells: numbers as f64, booleans as bool, else strings.
 pub fn param_values(plan: &Plan, p: usize, cells: impl Iterator<Item = usize>) -> Values {
     let vals: Vec<&toml::Value> = cells.map(|c| &plan.cells[c].params[p]).collect();
-    let numeric = plan.cells.iter().all(|c| matches!(c.params[p], toml::Value::Float(_) | toml::Value::Integer(_)));
-    let boolean = plan.cells.iter().all(|c| matches!(c.params[p], toml::Value::Boolean(_)));
+    let numeric = plan
+        .cells
+        .iter()
+        .all(|c| matches!(c.params[p], toml::Value::Float(_) | toml::Value::Integer(_)));
+    let boolean = plan
+        .cells
+        .iter()
+        .all(|c| matches!(c.params[p], toml::Value::Boolean(_)));
     if numeric {
-        Values::F64(vals.iter().map(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64))).collect())
+        Values::F64(
+            vals.iter()
+                .map(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+                .collect(),
+        )
     } else if boolean {
         Values::Bool(vals.iter().map(|v| v.as_bool()).collect())
     } else {
@@ -152,22 +189,77 @@ pub fn param_values(plan: &Plan, p: usize, cells: impl Iterator<Item = usize>) -
 /// The `jobs.parquet` table of `rows`.
 pub fn jobs_table(plan: &Plan, rows: &[JobRow], metrics: &[Metric]) -> Table {
     let mut t = Table::default();
-    t.push("job", Values::U64(rows.iter().map(|r| Some(r.job.index)).collect()));
-    t.push("cell", Values::U64(rows.iter().map(|r| Some(r.job.cell as u64)).collect()));
-    t.push("cell_key", Values::Str(rows.iter().map(|r| Some(plan.cells[r.job.cell].key.clone())).collect()));
-    t.push("label", Values::Str(rows.iter().map(|r| plan.cells[r.job.cell].label.clone()).collect()));
+    t.push(
+        "job",
+        Values::U64(rows.iter().map(|r| Some(r.job.index)).collect()),
+    );
+    t.push(
+        "cell",
+        Values::U64(rows.iter().map(|r| Some(r.job.cell as u64)).collect()),
+    );
+    t.push(
+        "cell_key",
+        Values::Str(
+            rows.iter()
+                .map(|r| Some(plan.cells[r.job.cell].key.clone()))
+                .collect(),
+        ),
+    );
+    t.push(
+        "label",
+        Values::Str(
+            rows.iter()
+                .map(|r| plan.cells[r.job.cell].label.clone())
+                .collect(),
+        ),
+    );
     for (p, path) in plan.param_paths.iter().enumerate() {
-        t.push(Plan::param_column(path), param_values(plan, p, rows.iter().map(|r| r.job.cell)));
+        t.push(
+            Plan::param_column(path),
+            param_values(plan, p, rows.iter().map(|r| r.job.cell)),
+        );
     }
-    t.push("replicate", Values::U64(rows.iter().map(|r| Some(r.job.replicate)).collect()));
-    t.push("seed", Values::U64(rows.iter().map(|r| Some(r.job.seed)).collect()));
-    t.push("status", Values::Str(rows.iter().map(|r| Some(r.status.clone())).collect()));
-    t.push("reason", Values::Str(rows.iter().map(|r| r.reason.clone()).collect()));
-    t.push("t_end_s", Values::F64(rows.iter().map(|r| r.t_end_s).collect()));
-    t.push("amplitude_deg", Values::F64(rows.iter().map(|r| Some(r.amplitude_deg)).collect()));
-    t.push("two_wheel_lift", Values::Bool(rows.iter().map(|r| r.summary.as_ref().map(|s| s.two_wheel_lift)).collect()));
+    t.push(
+        "replicate",
+        Values::U64(rows.iter().map(|r| Some(r.job.replicate)).collect()),
+    );
+    t.push(
+        "seed",
+        Values::U64(rows.iter().map(|r| Some(r.job.seed)).collect()),
+    );
+    t.push(
+        "status",
+        Values::Str(rows.iter().map(|r| Some(r.status.clone())).collect()),
+    );
+    t.push(
+        "reason",
+        Values::Str(rows.iter().map(|r| r.reason.clone()).collect()),
+    );
+    t.push(
+        "t_end_s",
+        Values::F64(rows.iter().map(|r| r.t_end_s).collect()),
+    );
+    t.push(
+        "amplitude_deg",
+        Values::F64(rows.iter().map(|r| Some(r.amplitude_deg)).collect()),
+    );
+    t.push(
+        "two_wheel_lift",
+        Values::Bool(
+            rows.iter()
+                .map(|r| r.summary.as_ref().map(|s| s.two_wheel_lift))
+                .collect(),
+        ),
+    );
     for m in metrics {
-        t.push(m.name.clone(), Values::F64(rows.iter().map(|r| r.summary.as_ref().and_then(|s| (m.get)(s))).collect()));
+        t.push(
+            m.name.clone(),
+            Values::F64(
+                rows.iter()
+                    .map(|r| r.summary.as_ref().and_then(|s| (m.get)(s)))
+                    .collect(),
+            ),
+        );
     }
     t
 }

@@ -92,7 +92,11 @@ pub struct Batches {
 
 impl Plan {
     /// Expands and validates `study`; `replicates` overrides the file's count.
-    pub fn new(mut study: StudyFile, origin: &str, replicates: Option<u64>) -> Result<Self, StudyError> {
+    pub fn new(
+        mut study: StudyFile,
+        origin: &str,
+        replicates: Option<u64>,
+    ) -> Result<Self, StudyError> {
         let bad = |key: String, value: String, reason: String| StudyError::Invalid {
             origin: origin.into(),
             key,
@@ -101,16 +105,26 @@ impl Plan {
         };
         if let Some(r) = replicates {
             if r == 0 {
-                return Err(bad("--replicates".into(), "0".into(), "must be >= 1".into()));
+                return Err(bad(
+                    "--replicates".into(),
+                    "0".into(),
+                    "must be >= 1".into(),
+                ));
             }
             study.replicates = r;
         }
         let adaptive = study.risk.as_ref().and_then(|r| r.adaptive.clone());
-        if let Some(a) = adaptive.as_ref().filter(|a| study.replicates > a.max_replicates) {
+        if let Some(a) = adaptive
+            .as_ref()
+            .filter(|a| study.replicates > a.max_replicates)
+        {
             return Err(bad(
                 "risk.adaptive.max_replicates".into(),
                 a.max_replicates.to_string(),
-                format!("is below replicates = {} (the first batch); raise it or lower replicates", study.replicates),
+                format!(
+                    "is below replicates = {} (the first batch); raise it or lower replicates",
+                    study.replicates
+                ),
             ));
         }
         let explicit = study.cells.len().max(1) as u64;
@@ -120,7 +134,9 @@ impl Plan {
             return Err(bad(
                 "max_jobs".into(),
                 study.max_jobs.to_string(),
-                format!("the grid has {n_cells} cells, more than the job limit; raise max_jobs if you mean it"),
+                format!(
+                    "the grid has {n_cells} cells, more than the job limit; raise max_jobs if you mean it"
+                ),
             ));
         }
         let mut param_paths: Vec<String> = Vec::new();
@@ -140,15 +156,22 @@ impl Plan {
 
         let mut cells = Vec::with_capacity(n_cells as usize);
         let base = &study.base;
-        let explicit_cells: Vec<Option<&crate::study::CellSpec>> =
-            if study.cells.is_empty() { vec![None] } else { study.cells.iter().map(Some).collect() };
+        let explicit_cells: Vec<Option<&crate::study::CellSpec>> = if study.cells.is_empty() {
+            vec![None]
+        } else {
+            study.cells.iter().map(Some).collect()
+        };
         let mut first_job = 0u64;
         for spec in explicit_cells {
             let mut s0 = base.clone();
             let mut key_parts = Vec::new();
             if let Some(c) = spec {
                 for (path, value) in &c.set {
-                    s0 = s0.with_override(path, value.clone(), &format!("{origin}: cell {:?}", c.label))?;
+                    s0 = s0.with_override(
+                        path,
+                        value.clone(),
+                        &format!("{origin}: cell {:?}", c.label),
+                    )?;
                 }
                 key_parts.push(format!("label={}", c.label));
             }
@@ -163,7 +186,8 @@ impl Plan {
                 }
                 for (a, &k) in study.axes.iter().zip(&picks) {
                     let v = &a.values[k];
-                    s = s.with_override(&a.path, v.clone(), &format!("{origin}: axis {}", a.path))?;
+                    s =
+                        s.with_override(&a.path, v.clone(), &format!("{origin}: axis {}", a.path))?;
                     parts.push(format!("{}={}", a.path, display_value(v)));
                 }
                 s.road.validate().map_err(|e| StudyError::Invalid {
@@ -173,7 +197,14 @@ impl Plan {
                     reason: e.to_string(),
                 })?;
                 let tree = s.to_value()?;
-                let params = param_paths.iter().map(|p| get_path(&tree, p).cloned().unwrap_or(toml::Value::String(String::new()))).collect();
+                let params = param_paths
+                    .iter()
+                    .map(|p| {
+                        get_path(&tree, p)
+                            .cloned()
+                            .unwrap_or(toml::Value::String(String::new()))
+                    })
+                    .collect();
                 let stochastic = matches!(s.road, RoadSpec::Iso(_));
                 let jobs = match (&adaptive, stochastic) {
                     (_, false) => 1,
@@ -182,7 +213,11 @@ impl Plan {
                 };
                 cells.push(Cell {
                     index: cells.len(),
-                    key: if parts.is_empty() { "base".into() } else { parts.join("; ") },
+                    key: if parts.is_empty() {
+                        "base".into()
+                    } else {
+                        parts.join("; ")
+                    },
                     label: spec.map(|c| c.label.clone()),
                     params,
                     scenario: s,
@@ -198,16 +233,25 @@ impl Plan {
             return Err(bad(
                 "max_jobs".into(),
                 study.max_jobs.to_string(),
-                format!("the study has {total_jobs} jobs, more than the job limit; raise max_jobs or lower replicates"),
+                format!(
+                    "the study has {total_jobs} jobs, more than the job limit; raise max_jobs or lower replicates"
+                ),
             ));
         }
         let baseline = match &study.baseline {
             None => None,
             Some(b) => Some(find_baseline(&cells, &param_paths, b).map_err(|reason| {
-                bad("baseline".into(), toml::Value::try_from(b).map(|v| v.to_string()).unwrap_or_default(), reason)
+                bad(
+                    "baseline".into(),
+                    toml::Value::try_from(b)
+                        .map(|v| v.to_string())
+                        .unwrap_or_default(),
+                    reason,
+                )
             })?),
         };
-        let canonical = serde_json::to_string(&study).map_err(|e| StudyError::Output(e.to_string()))?;
+        let canonical =
+            serde_json::to_string(&study).map_err(|e| StudyError::Output(e.to_string()))?;
         let study_id = hex(&Sha256::digest(canonical.as_bytes()))[..16].to_string();
         let batches = adaptive.as_ref().map(|a| {
             let mut starts = Vec::new();
@@ -224,7 +268,16 @@ impl Plan {
             starts.push(total_jobs);
             Batches { starts, cell_first }
         });
-        Ok(Self { study, origin: origin.into(), cells, param_paths, total_jobs, baseline, study_id, batches })
+        Ok(Self {
+            study,
+            origin: origin.into(),
+            cells,
+            param_paths,
+            total_jobs,
+            baseline,
+            study_id,
+            batches,
+        })
     }
 
     /// Resolves every cell's case (NHTSA amplitude by SIS), in parallel, in cell order.
@@ -247,7 +300,12 @@ impl Plan {
     pub fn job(&self, j: u64) -> Job {
         let cell = self.cells.partition_point(|c| c.first_job <= j) - 1;
         let replicate = j - self.cells[cell].first_job;
-        Job { index: j, cell, replicate, seed: job_seed(self.study.seed, replicate, ROAD_STREAM) }
+        Job {
+            index: j,
+            cell,
+            replicate,
+            seed: job_seed(self.study.seed, replicate, ROAD_STREAM),
+        }
     }
 
     /// Number of chunks (in an adaptive study: of batches, most of which may not run).
@@ -293,13 +351,20 @@ pub fn display_value(v: &toml::Value) -> String {
 
 fn find_baseline(cells: &[Cell], paths: &[String], b: &Baseline) -> Result<usize, String> {
     let matches: Vec<usize> = match b {
-        Baseline::Label(l) => cells.iter().filter(|c| c.label.as_deref() == Some(l)).map(|c| c.index).collect(),
+        Baseline::Label(l) => cells
+            .iter()
+            .filter(|c| c.label.as_deref() == Some(l))
+            .map(|c| c.index)
+            .collect(),
         Baseline::Select(sel) => cells
             .iter()
             .filter(|c| {
                 sel.iter().all(|(p, v)| match p.as_str() {
                     "label" => c.label.as_deref() == v.as_str(),
-                    _ => paths.iter().position(|q| q == p).is_some_and(|i| same_value(&c.params[i], v)),
+                    _ => paths
+                        .iter()
+                        .position(|q| q == p)
+                        .is_some_and(|i| same_value(&c.params[i], v)),
                 })
             })
             .map(|c| c.index)
@@ -314,9 +379,8 @@ fn find_baseline(cells: &[Cell], paths: &[String], b: &Baseline) -> Result<usize
 
 fn same_value(a: &toml::Value, b: &toml::Value) -> bool {
     match (a, b) {
-        (toml::Value::Integer(x), toml::Value::Float(y)) | (toml::Value::Float(y), toml::Value::Integer(x)) => {
-            *x as f64 == *y
-        }
+        (toml::Value::Integer(x), toml::Value::Float(y))
+        | (toml::Value::Float(y), toml::Value::Integer(x)) => *x as f64 == *y,
         _ => a == b,
     }
 }
@@ -358,7 +422,12 @@ impl Plan {
             stochastic_cells: self.cells.iter().filter(|c| c.stochastic).count(),
             jobs: self.total_jobs,
             chunks: self.chunks(),
-            axes: self.study.axes.iter().map(|a| (a.path.clone(), a.values.iter().map(display_value).collect())).collect(),
+            axes: self
+                .study
+                .axes
+                .iter()
+                .map(|a| (a.path.clone(), a.values.iter().map(display_value).collect()))
+                .collect(),
             labels: self.study.cells.iter().map(|c| c.label.clone()).collect(),
             baseline: self.baseline.map(|b| self.cells[b].key.clone()),
         }

@@ -14,7 +14,9 @@ use crate::jobs::param_values;
 use crate::plan::Plan;
 use crate::risk::{RiskSpec, event, half_width, probability_column, stopping_point};
 use crate::stats::{Describe, Proportion, describe, quantile_sorted, wilson};
-use crate::table::{BatchExt, Table, Values, atomic_write, atomic_write_bytes, parquet_writer, read_parquet};
+use crate::table::{
+    BatchExt, Table, Values, atomic_write, atomic_write_bytes, parquet_writer, read_parquet,
+};
 
 /// The per-job figures summarised per cell in `cells.parquet`.
 pub const CELL_METRICS: [&str; 22] = [
@@ -95,20 +97,35 @@ struct CellValues {
 
 impl CellValues {
     fn new(cell: usize) -> Self {
-        Self { cell, values: vec![Vec::new(); CELL_METRICS.len()], ..Self::default() }
+        Self {
+            cell,
+            values: vec![Vec::new(); CELL_METRICS.len()],
+            ..Self::default()
+        }
     }
 }
 
-fn read_chunk_into(path: &Path, mut sink: impl FnMut(usize, &str, bool, Vec<Option<f64>>)) -> Result<Vec<arrow_array::RecordBatch>, StudyError> {
+fn read_chunk_into(
+    path: &Path,
+    mut sink: impl FnMut(usize, &str, bool, Vec<Option<f64>>),
+) -> Result<Vec<arrow_array::RecordBatch>, StudyError> {
     let batches = read_parquet(path)?;
     for b in &batches {
         let cells = b.u64_col("cell")?;
         let status = b.str_col("status")?;
         let lift = b.bool_col("two_wheel_lift")?;
-        let cols: Vec<Vec<Option<f64>>> = CELL_METRICS.iter().map(|m| b.f64_col(m)).collect::<Result<_, _>>()?;
+        let cols: Vec<Vec<Option<f64>>> = CELL_METRICS
+            .iter()
+            .map(|m| b.f64_col(m))
+            .collect::<Result<_, _>>()?;
         for row in 0..b.num_rows() {
             let vals = cols.iter().map(|c| c[row]).collect();
-            sink(cells[row] as usize, status[row].as_deref().unwrap_or(""), lift[row].unwrap_or(false), vals);
+            sink(
+                cells[row] as usize,
+                status[row].as_deref().unwrap_or(""),
+                lift[row].unwrap_or(false),
+                vals,
+            );
         }
     }
     Ok(batches)
@@ -124,9 +141,21 @@ fn push(acc: &mut CellValues, status: &str, lift: bool, vals: Vec<Option<f64>>) 
 }
 
 fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
-    let m = CELL_METRICS.iter().position(|x| *x == risk.metric).unwrap_or(0);
-    let ok: Vec<bool> = acc.status.iter().map(|s| s == "ok" || s == "stopped_at_lift_off").collect();
-    let finite: Vec<f64> = acc.values[m].iter().flatten().copied().filter(|x| x.is_finite()).collect();
+    let m = CELL_METRICS
+        .iter()
+        .position(|x| *x == risk.metric)
+        .unwrap_or(0);
+    let ok: Vec<bool> = acc
+        .status
+        .iter()
+        .map(|s| s == "ok" || s == "stopped_at_lift_off")
+        .collect();
+    let finite: Vec<f64> = acc.values[m]
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|x| x.is_finite())
+        .collect();
     let exceed = risk
         .thresholds
         .iter()
@@ -136,7 +165,12 @@ fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
         .into_iter()
         .map(|name| {
             let i = CELL_METRICS.iter().position(|x| *x == name).unwrap_or(0);
-            let mut v: Vec<f64> = acc.values[i].iter().flatten().copied().filter(|x| x.is_finite()).collect();
+            let mut v: Vec<f64> = acc.values[i]
+                .iter()
+                .flatten()
+                .copied()
+                .filter(|x| x.is_finite())
+                .collect();
             v.sort_by(f64::total_cmp);
             let q = |p: f64| (!v.is_empty()).then(|| quantile_sorted(&v, p));
             (name.to_string(), q(0.01), q(0.99))
@@ -144,19 +178,40 @@ fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
         .collect();
     let adaptive = plan.adaptive().map(|a| {
         let target = risk.target().unwrap_or(crate::risk::Target::TwoWheelLift);
-        let events: Vec<Option<bool>> =
-            (0..acc.status.len()).map(|r| event(target, &risk.thresholds, ok[r], acc.lift[r], acc.values[m][r])).collect();
-        let (k, n) = (events.iter().flatten().filter(|e| **e).count(), events.iter().flatten().count());
-        let hit = plan.cells[acc.cell].stochastic && stopping_point(&events, plan.study.replicates, a).1;
+        let events: Vec<Option<bool>> = (0..acc.status.len())
+            .map(|r| {
+                event(
+                    target,
+                    &risk.thresholds,
+                    ok[r],
+                    acc.lift[r],
+                    acc.values[m][r],
+                )
+            })
+            .collect();
+        let (k, n) = (
+            events.iter().flatten().filter(|e| **e).count(),
+            events.iter().flatten().count(),
+        );
+        let hit =
+            plan.cells[acc.cell].stochastic && stopping_point(&events, plan.study.replicates, a).1;
         (hit, half_width(k, n))
     });
-    RiskStats { exceed, tails, adaptive }
+    RiskStats {
+        exceed,
+        tails,
+        adaptive,
+    }
 }
 
 fn finish(plan: &Plan, acc: &CellValues, baseline: Option<&CellValues>) -> CellStats {
     let count = |s: &str| acc.status.iter().filter(|x| *x == s).count() as u64;
     let n_ok = count("ok") + count("stopped_at_lift_off");
-    let describe_all = acc.values.iter().map(|v| describe(&v.iter().flatten().copied().collect::<Vec<_>>())).collect();
+    let describe_all = acc
+        .values
+        .iter()
+        .map(|v| describe(&v.iter().flatten().copied().collect::<Vec<_>>()))
+        .collect();
     let rel = acc
         .values
         .iter()
@@ -172,7 +227,11 @@ fn finish(plan: &Plan, acc: &CellValues, baseline: Option<&CellValues>) -> CellS
                         // A deterministic baseline pairs with every replicate; a
                         // stochastic one replicate by replicate (in an adaptive study
                         // it may have stopped earlier: later replicates are unpaired).
-                        let y = if base.len() == 1 { base[0] } else { base.get(r).copied().flatten() };
+                        let y = if base.len() == 1 {
+                            base[0]
+                        } else {
+                            base.get(r).copied().flatten()
+                        };
                         match (x, y) {
                             (Some(x), Some(y)) if y != 0.0 => Some(100.0 * (x / y - 1.0)),
                             _ => None,
@@ -234,16 +293,29 @@ pub struct Manifest {
 /// Builds the final outputs in `out` from the chunk files (indexed by chunk).
 pub fn finalize(plan: &Plan, chunks: &[PathBuf], out: &Path) -> Result<Manifest, StudyError> {
     if chunks.len() as u64 != plan.chunks() {
-        return Err(StudyError::Output(format!("{} chunk files for {} chunks", chunks.len(), plan.chunks())));
+        return Err(StudyError::Output(format!(
+            "{} chunk files for {} chunks",
+            chunks.len(),
+            plan.chunks()
+        )));
     }
-    let indexed: Vec<(u64, PathBuf)> = chunks.iter().cloned().enumerate().map(|(k, p)| (k as u64, p)).collect();
+    let indexed: Vec<(u64, PathBuf)> = chunks
+        .iter()
+        .cloned()
+        .enumerate()
+        .map(|(k, p)| (k as u64, p))
+        .collect();
     finalize_chunks(plan, &indexed, out)
 }
 
 /// Builds the final outputs from the chunks that ran, as (chunk index, file) in chunk
 /// order: every chunk of an ordinary study, the batches each cell used in an adaptive
 /// one.
-pub fn finalize_chunks(plan: &Plan, chunks: &[(u64, PathBuf)], out: &Path) -> Result<Manifest, StudyError> {
+pub fn finalize_chunks(
+    plan: &Plan,
+    chunks: &[(u64, PathBuf)],
+    out: &Path,
+) -> Result<Manifest, StudyError> {
     // The baseline cell's values first, for the paired relative changes.
     let baseline = match plan.baseline {
         None => None,
@@ -282,7 +354,10 @@ pub fn finalize_chunks(plan: &Plan, chunks: &[(u64, PathBuf)], out: &Path) -> Re
             })?;
             for acc in closed {
                 if acc.cell != stats.len() {
-                    return Err(StudyError::Output(format!("chunk {}: cells out of order", path.display())));
+                    return Err(StudyError::Output(format!(
+                        "chunk {}: cells out of order",
+                        path.display()
+                    )));
                 }
                 stats.push(finish(plan, &acc, baseline.as_ref()));
             }
@@ -290,7 +365,9 @@ pub fn finalize_chunks(plan: &Plan, chunks: &[(u64, PathBuf)], out: &Path) -> Re
                 rows += b.num_rows() as u64;
                 let w = match &mut writer {
                     Some(w) => w,
-                    None => writer.insert(parquet_writer(file.try_clone().map_err(io)?, b.schema())?),
+                    None => {
+                        writer.insert(parquet_writer(file.try_clone().map_err(io)?, b.schema())?)
+                    }
                 };
                 w.write(b).map_err(io)?;
             }
@@ -305,7 +382,11 @@ pub fn finalize_chunks(plan: &Plan, chunks: &[(u64, PathBuf)], out: &Path) -> Re
     })?;
     stats.push(finish(plan, &current, baseline.as_ref()));
     if stats.len() != plan.cells.len() {
-        return Err(StudyError::Output(format!("{} cells in the chunks, {} in the plan", stats.len(), plan.cells.len())));
+        return Err(StudyError::Output(format!(
+            "{} cells in the chunks, {} in the plan",
+            stats.len(),
+            plan.cells.len()
+        )));
     }
 
     let cells_path = out.join("cells.parquet");
@@ -351,7 +432,10 @@ fn output_file(path: &Path, rows: u64) -> Result<OutputFile, StudyError> {
     let mut hasher = Sha256::new();
     std::io::copy(&mut file, &mut hasher).map_err(ctx)?;
     Ok(OutputFile {
-        file: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+        file: path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
         rows,
         sha256: hex(&hasher.finalize()),
     })
@@ -362,25 +446,51 @@ pub fn cells_table(plan: &Plan, stats: &[CellStats]) -> Table {
     let mut t = Table::default();
     let all = || 0..plan.cells.len();
     t.push("cell", Values::U64(all().map(|c| Some(c as u64)).collect()));
-    t.push("cell_key", Values::Str(plan.cells.iter().map(|c| Some(c.key.clone())).collect()));
-    t.push("label", Values::Str(plan.cells.iter().map(|c| c.label.clone()).collect()));
+    t.push(
+        "cell_key",
+        Values::Str(plan.cells.iter().map(|c| Some(c.key.clone())).collect()),
+    );
+    t.push(
+        "label",
+        Values::Str(plan.cells.iter().map(|c| c.label.clone()).collect()),
+    );
     for (p, path) in plan.param_paths.iter().enumerate() {
         t.push(Plan::param_column(path), param_values(plan, p, all()));
     }
-    t.push("stochastic", Values::Bool(plan.cells.iter().map(|c| Some(c.stochastic)).collect()));
-    t.push("is_baseline", Values::Bool(all().map(|c| Some(plan.baseline == Some(c))).collect()));
+    t.push(
+        "stochastic",
+        Values::Bool(plan.cells.iter().map(|c| Some(c.stochastic)).collect()),
+    );
+    t.push(
+        "is_baseline",
+        Values::Bool(all().map(|c| Some(plan.baseline == Some(c))).collect()),
+    );
     let u = |f: fn(&CellStats) -> u64| Values::U64(stats.iter().map(|s| Some(f(s))).collect());
     t.push("n_jobs", u(|s| s.n_jobs));
     t.push("n_ok", u(|s| s.n_ok));
     t.push("n_diverged", u(|s| s.n_diverged));
     t.push("n_failed", u(|s| s.n_failed));
     t.push("n_two_wheel_lift", u(|s| s.n_two_wheel_lift));
-    let lift: Vec<_> = stats.iter().map(|s| wilson(s.n_two_wheel_lift as usize, s.n_ok as usize)).collect();
-    t.push("p_two_wheel_lift", Values::F64(lift.iter().map(|w| w.p).collect()));
-    t.push("p_two_wheel_lift_ci95_lo", Values::F64(lift.iter().map(|w| w.lo).collect()));
-    t.push("p_two_wheel_lift_ci95_hi", Values::F64(lift.iter().map(|w| w.hi).collect()));
+    let lift: Vec<_> = stats
+        .iter()
+        .map(|s| wilson(s.n_two_wheel_lift as usize, s.n_ok as usize))
+        .collect();
+    t.push(
+        "p_two_wheel_lift",
+        Values::F64(lift.iter().map(|w| w.p).collect()),
+    );
+    t.push(
+        "p_two_wheel_lift_ci95_lo",
+        Values::F64(lift.iter().map(|w| w.lo).collect()),
+    );
+    t.push(
+        "p_two_wheel_lift_ci95_hi",
+        Values::F64(lift.iter().map(|w| w.hi).collect()),
+    );
     for (m, name) in CELL_METRICS.iter().enumerate() {
-        let col = |f: fn(&Describe) -> Option<f64>| Values::F64(stats.iter().map(|s| f(&s.describe[m])).collect());
+        let col = |f: fn(&Describe) -> Option<f64>| {
+            Values::F64(stats.iter().map(|s| f(&s.describe[m])).collect())
+        };
         t.push(format!("{name}_mean"), col(|d| d.mean));
         t.push(format!("{name}_std"), col(|d| d.std));
         t.push(format!("{name}_min"), col(|d| d.min));
@@ -390,7 +500,9 @@ pub fn cells_table(plan: &Plan, stats: &[CellStats]) -> Table {
         t.push(format!("{name}_max"), col(|d| d.max));
         t.push(format!("{name}_ci95_lo"), col(|d| d.ci95_lo));
         t.push(format!("{name}_ci95_hi"), col(|d| d.ci95_hi));
-        let rel = |f: fn(&Describe) -> Option<f64>| Values::F64(stats.iter().map(|s| f(&s.rel_change_pct[m])).collect());
+        let rel = |f: fn(&Describe) -> Option<f64>| {
+            Values::F64(stats.iter().map(|s| f(&s.rel_change_pct[m])).collect())
+        };
         t.push(format!("{name}_rel_change_pct"), rel(|d| d.mean));
         t.push(format!("{name}_rel_change_pct_ci95_lo"), rel(|d| d.ci95_lo));
         t.push(format!("{name}_rel_change_pct_ci95_hi"), rel(|d| d.ci95_hi));
@@ -406,22 +518,57 @@ pub fn cells_table(plan: &Plan, stats: &[CellStats]) -> Table {
 /// `n_{metric}_gt_{t}, p_{metric}_gt_{t}, _ci95_lo, _ci95_hi`, then for adaptive studies
 /// `n_replicates, hit_budget, target_half_width`.
 fn push_risk_columns(t: &mut Table, plan: &Plan, risk: &RiskSpec, stats: &[CellStats]) {
-    let rs: Vec<RiskStats> = stats.iter().map(|s| s.risk.clone().unwrap_or_default()).collect();
+    let rs: Vec<RiskStats> = stats
+        .iter()
+        .map(|s| s.risk.clone().unwrap_or_default())
+        .collect();
     for (i, name) in tail_metrics(risk).iter().enumerate() {
-        t.push(format!("{name}_p01"), Values::F64(rs.iter().map(|r| r.tails.get(i).and_then(|x| x.1)).collect()));
-        t.push(format!("{name}_p99"), Values::F64(rs.iter().map(|r| r.tails.get(i).and_then(|x| x.2)).collect()));
+        t.push(
+            format!("{name}_p01"),
+            Values::F64(
+                rs.iter()
+                    .map(|r| r.tails.get(i).and_then(|x| x.1))
+                    .collect(),
+            ),
+        );
+        t.push(
+            format!("{name}_p99"),
+            Values::F64(
+                rs.iter()
+                    .map(|r| r.tails.get(i).and_then(|x| x.2))
+                    .collect(),
+            ),
+        );
     }
     for (i, &th) in risk.thresholds.iter().enumerate() {
         let stem = probability_column(&risk.metric, th);
-        let get = |f: fn(&Proportion) -> Option<f64>| Values::F64(rs.iter().map(|r| r.exceed.get(i).and_then(f)).collect());
-        t.push(format!("n{}", &stem[1..]), Values::U64(rs.iter().map(|r| r.exceed.get(i).map(|p| p.k as u64)).collect()));
+        let get = |f: fn(&Proportion) -> Option<f64>| {
+            Values::F64(rs.iter().map(|r| r.exceed.get(i).and_then(f)).collect())
+        };
+        t.push(
+            format!("n{}", &stem[1..]),
+            Values::U64(
+                rs.iter()
+                    .map(|r| r.exceed.get(i).map(|p| p.k as u64))
+                    .collect(),
+            ),
+        );
         t.push(stem.clone(), get(|p| p.p));
         t.push(format!("{stem}_ci95_lo"), get(|p| p.lo));
         t.push(format!("{stem}_ci95_hi"), get(|p| p.hi));
     }
     if plan.adaptive().is_some() {
-        t.push("n_replicates", Values::U64(stats.iter().map(|s| Some(s.n_jobs)).collect()));
-        t.push("hit_budget", Values::Bool(rs.iter().map(|r| r.adaptive.map(|a| a.0)).collect()));
-        t.push("target_half_width", Values::F64(rs.iter().map(|r| r.adaptive.and_then(|a| a.1)).collect()));
+        t.push(
+            "n_replicates",
+            Values::U64(stats.iter().map(|s| Some(s.n_jobs)).collect()),
+        );
+        t.push(
+            "hit_budget",
+            Values::Bool(rs.iter().map(|r| r.adaptive.map(|a| a.0)).collect()),
+        );
+        t.push(
+            "target_half_width",
+            Values::F64(rs.iter().map(|r| r.adaptive.and_then(|a| a.1)).collect()),
+        );
     }
 }

@@ -98,7 +98,14 @@ pub enum TracePlot {
 
 impl TracePlot {
     /// All plots.
-    pub const ALL: [TracePlot; 6] = [Self::Rcf1n, Self::Slip, Self::RollPhase, Self::Trajectory, Self::Road, Self::Tyre4];
+    pub const ALL: [TracePlot; 6] = [
+        Self::Rcf1n,
+        Self::Slip,
+        Self::RollPhase,
+        Self::Trajectory,
+        Self::Road,
+        Self::Tyre4,
+    ];
 
     /// File-name stem.
     pub fn name(self) -> &'static str {
@@ -162,14 +169,20 @@ impl Finished {
             value: dir.display().to_string(),
             reason: reason.into(),
         };
-        let lock = read_lock(dir)?.ok_or_else(|| not_study("has no study.lock.json: not a rollsweep output folder"))?;
+        let lock = read_lock(dir)?
+            .ok_or_else(|| not_study("has no study.lock.json: not a rollsweep output folder"))?;
         if !dir.join("jobs.parquet").exists() {
-            return Err(not_study("has no jobs.parquet: the study has not finished (or is a shard; merge first)"));
+            return Err(not_study(
+                "has no jobs.parquet: the study has not finished (or is a shard; merge first)",
+            ));
         }
         let study = crate::StudyFile::from_toml(&lock.study_toml, &lock.origin)?;
         let spec: ReportSpec = toml::Value::Table(study.report.clone())
             .try_into()
-            .map_err(|e: toml::de::Error| StudyError::Parse { origin: format!("{} [report]", lock.origin), message: e.to_string() })?;
+            .map_err(|e: toml::de::Error| StudyError::Parse {
+                origin: format!("{} [report]", lock.origin),
+                message: e.to_string(),
+            })?;
         let plan = Plan::new(study, &lock.origin, None)?;
         let mut columns: BTreeMap<String, Vec<Option<f64>>> = BTreeMap::new();
         let (mut cell, mut replicate, mut ok) = (Vec::new(), Vec::new(), Vec::new());
@@ -185,12 +198,24 @@ impl Finished {
         for b in read_parquet(&dir.join("jobs.parquet"))? {
             cell.extend(b.u64_col("cell")?.into_iter().map(|c| c as usize));
             replicate.extend(b.u64_col("replicate")?);
-            ok.extend(b.str_col("status")?.into_iter().map(|s| matches!(s.as_deref(), Some("ok" | "stopped_at_lift_off"))));
+            ok.extend(
+                b.str_col("status")?
+                    .into_iter()
+                    .map(|s| matches!(s.as_deref(), Some("ok" | "stopped_at_lift_off"))),
+            );
             for m in &wanted {
                 columns.entry(m.clone()).or_default().extend(b.f64_col(m)?);
             }
         }
-        Ok(Self { dir: dir.to_path_buf(), plan, spec, columns, cell, replicate, ok })
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            plan,
+            spec,
+            columns,
+            cell,
+            replicate,
+            ok,
+        })
     }
 
     /// Values of `metric` in `cell` by replicate (None where not ok).
@@ -211,7 +236,9 @@ impl Finished {
         match t.kind {
             TableKind::Value => v.into_iter().flatten().collect(),
             TableKind::RatioToBaselinePct => {
-                let Some(b) = self.plan.baseline else { return Vec::new() };
+                let Some(b) = self.plan.baseline else {
+                    return Vec::new();
+                };
                 let base = self.values(&t.metric, b);
                 v.iter()
                     .enumerate()
@@ -246,7 +273,11 @@ impl Finished {
 
     fn published(&self, map: &BTreeMap<String, f64>, cell: usize) -> Option<f64> {
         let c = &self.plan.cells[cell];
-        c.label.as_ref().and_then(|l| map.get(l)).or_else(|| map.get(&c.key)).copied()
+        c.label
+            .as_ref()
+            .and_then(|l| map.get(l))
+            .or_else(|| map.get(&c.key))
+            .copied()
     }
 }
 
@@ -280,7 +311,9 @@ pub fn table_rows(f: &Finished, t: &TableSpec) -> Vec<Row> {
             let stochastic = f.plan.cells[c].stochastic;
             let paper = f.published(&t.published, c);
             let deterministic = if stochastic { None } else { stats.mean };
-            let paper_percentile = paper.filter(|_| stochastic).and_then(|p| percentile_of(&v, p));
+            let paper_percentile = paper
+                .filter(|_| stochastic)
+                .and_then(|p| percentile_of(&v, p));
             let verdict = verdict(paper, deterministic, &stats, paper_percentile);
             Row {
                 row: f.row_label(c),
@@ -288,7 +321,11 @@ pub fn table_rows(f: &Finished, t: &TableSpec) -> Vec<Row> {
                 deterministic,
                 stats,
                 paper_percentile,
-                rel_change: if t.kind == TableKind::Value { f.rel_change(&t.metric, c) } else { None },
+                rel_change: if t.kind == TableKind::Value {
+                    f.rel_change(&t.metric, c)
+                } else {
+                    None
+                },
                 paper_rel_change: f.published(&t.published_rel_change_pct, c),
                 verdict,
             }
@@ -300,12 +337,22 @@ fn verdict(paper: Option<f64>, det: Option<f64>, s: &Describe, pct: Option<f64>)
     let Some(p) = paper else { return "-".into() };
     if let Some(d) = det {
         let rel = 100.0 * (d / p - 1.0);
-        return if rel.abs() <= 1.0 { format!("matches ({rel:+.2} %)") } else { format!("differs by {rel:+.1} %") };
+        return if rel.abs() <= 1.0 {
+            format!("matches ({rel:+.2} %)")
+        } else {
+            format!("differs by {rel:+.1} %")
+        };
     }
     match (s.p05, s.p95, pct) {
-        (Some(lo), Some(hi), Some(q)) if (lo..=hi).contains(&p) => format!("within the distribution (paper at p{q:.0})"),
-        (Some(_), Some(hi), Some(q)) if p > hi => format!("outside: {:.3} above p95 (paper at p{q:.1})", p - hi),
-        (Some(lo), Some(_), Some(q)) => format!("outside: {:.3} below p05 (paper at p{q:.1})", lo - p),
+        (Some(lo), Some(hi), Some(q)) if (lo..=hi).contains(&p) => {
+            format!("within the distribution (paper at p{q:.0})")
+        }
+        (Some(_), Some(hi), Some(q)) if p > hi => {
+            format!("outside: {:.3} above p95 (paper at p{q:.1})", p - hi)
+        }
+        (Some(lo), Some(_), Some(q)) => {
+            format!("outside: {:.3} below p05 (paper at p{q:.1})", lo - p)
+        }
         _ => "no ok jobs".into(),
     }
 }
@@ -315,16 +362,33 @@ fn f4(x: Option<f64>) -> String {
 }
 
 fn slug(s: &str) -> String {
-    s.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' }).collect::<String>().split('-').filter(|p| !p.is_empty()).collect::<Vec<_>>().join("-")
+    s.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '-'
+            }
+        })
+        .collect::<String>()
+        .split('-')
+        .filter(|p| !p.is_empty())
+        .collect::<Vec<_>>()
+        .join("-")
 }
 
 /// Writes the plots of `f` into `plots_dir` and returns the report's Markdown (plot
 /// links relative to `link_prefix`).
 pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<String, StudyError> {
-    std::fs::create_dir_all(plots_dir).map_err(|e| StudyError::Output(format!("{}: {e}", plots_dir.display())))?;
+    std::fs::create_dir_all(plots_dir)
+        .map_err(|e| StudyError::Output(format!("{}: {e}", plots_dir.display())))?;
     let name = &f.plan.study.name;
     let mut md = String::new();
-    let title = if f.spec.title.is_empty() { format!("Study {name}") } else { f.spec.title.clone() };
+    let title = if f.spec.title.is_empty() {
+        format!("Study {name}")
+    } else {
+        f.spec.title.clone()
+    };
     let _ = writeln!(md, "## {title}\n");
     let stoch = f.plan.cells.iter().filter(|c| c.stochastic).count();
     let _ = writeln!(
@@ -334,26 +398,43 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
         f.plan.cells.len(),
         f.cell.len(),
         match f.plan.adaptive() {
-            Some(a) => format!("{} to {} (adaptive)", f.plan.study.replicates, a.max_replicates),
+            Some(a) => format!(
+                "{} to {} (adaptive)",
+                f.plan.study.replicates, a.max_replicates
+            ),
             None => f.plan.study.replicates.to_string(),
         },
         f.plan.study.seed,
-        f.plan.baseline.map(|b| format!(" Relative changes are paired by replicate against `{}`.", f.row_label(b))).unwrap_or_default()
+        f.plan
+            .baseline
+            .map(|b| format!(
+                " Relative changes are paired by replicate against `{}`.",
+                f.row_label(b)
+            ))
+            .unwrap_or_default()
     );
     let write_svg = |file: &str, chart: &Chart| -> Result<String, StudyError> {
         let path = plots_dir.join(file);
-        std::fs::write(&path, chart.render()).map_err(|e| StudyError::Output(format!("{}: {e}", path.display())))?;
+        std::fs::write(&path, chart.render())
+            .map_err(|e| StudyError::Output(format!("{}: {e}", path.display())))?;
         Ok(format!("{link_prefix}{file}"))
     };
     for t in &f.spec.table {
         let rows = table_rows(f, t);
-        let unit = if t.kind == TableKind::RatioToBaselinePct { format!("{} [% of baseline]", t.metric) } else { t.metric.clone() };
+        let unit = if t.kind == TableKind::RatioToBaselinePct {
+            format!("{} [% of baseline]", t.metric)
+        } else {
+            t.metric.clone()
+        };
         if !t.caption.is_empty() {
             let _ = writeln!(md, "**{}** ({unit})\n", t.caption);
         } else {
             let _ = writeln!(md, "**{unit}**\n");
         }
-        let _ = writeln!(md, "| row | paper | engine (deterministic) | mean | p05 | p50 | p95 | 95 % CI of mean | paper percentile | rel. change % (paired, 95 % CI) | paper rel. change % | verdict |");
+        let _ = writeln!(
+            md,
+            "| row | paper | engine (deterministic) | mean | p05 | p50 | p95 | 95 % CI of mean | paper percentile | rel. change % (paired, 95 % CI) | paper rel. change % | verdict |"
+        );
         let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
         for r in &rows {
             let s = &r.stats;
@@ -362,10 +443,16 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
                 (Some(a), Some(b)) => format!("[{a:.4}, {b:.4}]"),
                 _ => "-".into(),
             };
-            let rel = r.rel_change.as_ref().and_then(|d| d.mean.map(|m| match (d.ci95_lo, d.ci95_hi) {
-                (Some(a), Some(b)) => format!("{m:+.2} [{a:+.2}, {b:+.2}]"),
-                _ => format!("{m:+.2}"),
-            })).unwrap_or("-".into());
+            let rel = r
+                .rel_change
+                .as_ref()
+                .and_then(|d| {
+                    d.mean.map(|m| match (d.ci95_lo, d.ci95_hi) {
+                        (Some(a), Some(b)) => format!("{m:+.2} [{a:+.2}, {b:+.2}]"),
+                        _ => format!("{m:+.2}"),
+                    })
+                })
+                .unwrap_or("-".into());
             let dist = |x: Option<f64>| if stoch { f4(x) } else { "-".into() };
             let _ = writeln!(
                 md,
@@ -378,7 +465,8 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
                 dist(s.p50),
                 dist(s.p95),
                 r.paper_percentile.map_or("-".into(), |p| format!("{p:.1}")),
-                r.paper_rel_change.map_or("-".into(), |p| format!("{p:+.2}")),
+                r.paper_rel_change
+                    .map_or("-".into(), |p| format!("{p:+.2}")),
                 r.verdict
             );
         }
@@ -389,18 +477,37 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
             }
             let v = f.figure(t, c);
             let (edges, counts) = histogram(&v, 30);
-            let mut layers = vec![Layer::Histogram { name: format!("{} realisations", v.len()), edges, counts }];
+            let mut layers = vec![Layer::Histogram {
+                name: format!("{} realisations", v.len()),
+                edges,
+                counts,
+            }];
             if let Some(p) = r.paper {
-                layers.push(Layer::VLine { name: format!("paper {p}"), x: p });
+                layers.push(Layer::VLine {
+                    name: format!("paper {p}"),
+                    x: p,
+                });
             }
-            let chart = Chart { title: format!("{name}: {} — {}", r.row, t.metric), x_label: unit.clone(), y_label: "realisations".into(), layers, ..Chart::default() };
-            let link = write_svg(&format!("{name}-{}-{}.svg", slug(&t.metric), slug(&r.row)), &chart)?;
+            let chart = Chart {
+                title: format!("{name}: {} — {}", r.row, t.metric),
+                x_label: unit.clone(),
+                y_label: "realisations".into(),
+                layers,
+                ..Chart::default()
+            };
+            let link = write_svg(
+                &format!("{name}-{}-{}.svg", slug(&t.metric), slug(&r.row)),
+                &chart,
+            )?;
             let _ = writeln!(md, "![{} distribution of {}]({link})", t.metric, r.row);
         }
         md.push('\n');
     }
     for s in &f.spec.sweep {
-        let link = write_svg(&format!("{name}-sweep-{}-{}.svg", slug(&s.metric), slug(&s.x)), &sweep_chart(f, s)?)?;
+        let link = write_svg(
+            &format!("{name}-sweep-{}-{}.svg", slug(&s.metric), slug(&s.x)),
+            &sweep_chart(f, s)?,
+        )?;
         let _ = writeln!(md, "![{} against {}]({link})\n", s.metric, s.x);
     }
     if f.plan.study.risk.is_some() {
@@ -426,29 +533,53 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
 }
 
 fn sweep_chart(f: &Finished, s: &SweepSpec) -> Result<Chart, StudyError> {
-    let px = f.plan.param_paths.iter().position(|p| *p == s.x).ok_or_else(|| StudyError::Invalid {
-        origin: f.plan.origin.clone(),
-        key: "report.sweep.x".into(),
-        value: s.x.clone(),
-        reason: "is not an axis or cell parameter of the study".into(),
-    })?;
+    let px = f
+        .plan
+        .param_paths
+        .iter()
+        .position(|p| *p == s.x)
+        .ok_or_else(|| StudyError::Invalid {
+            origin: f.plan.origin.clone(),
+            key: "report.sweep.x".into(),
+            value: s.x.clone(),
+            reason: "is not an axis or cell parameter of the study".into(),
+        })?;
     let mut by_x: BTreeMap<i64, (f64, Vec<f64>)> = BTreeMap::new();
     for c in 0..f.plan.cells.len() {
         let xv = &f.plan.cells[c].params[px];
-        let x = xv.as_float().or_else(|| xv.as_integer().map(|i| i as f64)).unwrap_or(f64::NAN);
+        let x = xv
+            .as_float()
+            .or_else(|| xv.as_integer().map(|i| i as f64))
+            .unwrap_or(f64::NAN);
         let vals: Vec<f64> = f.values(&s.metric, c).into_iter().flatten().collect();
-        by_x.entry((x * 1e6).round() as i64).or_insert((x, Vec::new())).1.extend(vals);
+        by_x.entry((x * 1e6).round() as i64)
+            .or_insert((x, Vec::new()))
+            .1
+            .extend(vals);
     }
     let xs: Vec<f64> = by_x.values().map(|v| v.0).collect();
-    let stat = |g: fn(&Describe) -> Option<f64>| by_x.values().map(|v| g(&describe(&v.1)).unwrap_or(f64::NAN)).collect::<Vec<f64>>();
+    let stat = |g: fn(&Describe) -> Option<f64>| {
+        by_x.values()
+            .map(|v| g(&describe(&v.1)).unwrap_or(f64::NAN))
+            .collect::<Vec<f64>>()
+    };
     let over = s.over.clone().unwrap_or_else(|| "replicates".into());
     Ok(Chart {
         title: format!("{}: {} against {}", f.plan.study.name, s.metric, s.x),
         x_label: s.x.clone(),
         y_label: s.metric.clone(),
         layers: vec![
-            Layer::Band { name: format!("min-max over {over}"), x: xs.clone(), lo: stat(|d| d.min), hi: stat(|d| d.max) },
-            Layer::Line { name: format!("mean over {over}"), x: xs.clone(), y: stat(|d| d.mean) },
+            Layer::Band {
+                name: format!("min-max over {over}"),
+                x: xs.clone(),
+                lo: stat(|d| d.min),
+                hi: stat(|d| d.max),
+            },
+            Layer::Line {
+                name: format!("mean over {over}"),
+                x: xs.clone(),
+                y: stat(|d| d.mean),
+            },
         ],
         ..Chart::default()
     })
@@ -457,18 +588,33 @@ fn sweep_chart(f: &Finished, s: &SweepSpec) -> Result<Chart, StudyError> {
 /// Replicate-0 traces of every cell: (label, path).
 pub fn kept_traces(f: &Finished) -> Vec<(String, PathBuf)> {
     (0..f.plan.cells.len())
-        .map(|c| (f.row_label(c), f.dir.join("traces").join(crate::jobs::trace_name(c, 0))))
+        .map(|c| {
+            (
+                f.row_label(c),
+                f.dir.join("traces").join(crate::jobs::trace_name(c, 0)),
+            )
+        })
         .filter(|(_, p)| p.exists())
         .collect()
 }
 
 /// One of the paper's figures from one or more trace files, overlaid.
-pub fn trace_chart(kind: TracePlot, traces: &[(String, PathBuf)], title_prefix: &str) -> Result<Chart, StudyError> {
+pub fn trace_chart(
+    kind: TracePlot,
+    traces: &[(String, PathBuf)],
+    title_prefix: &str,
+) -> Result<Chart, StudyError> {
     let mut layers = Vec::new();
     for (label, path) in traces {
         let b = read_parquet(path)?;
         let col = |n: &str| -> Result<Vec<f64>, StudyError> {
-            Ok(b.iter().map(|x| x.f64_col(n)).collect::<Result<Vec<_>, _>>()?.into_iter().flatten().map(|v| v.unwrap_or(f64::NAN)).collect())
+            Ok(b.iter()
+                .map(|x| x.f64_col(n))
+                .collect::<Result<Vec<_>, _>>()?
+                .into_iter()
+                .flatten()
+                .map(|v| v.unwrap_or(f64::NAN))
+                .collect())
         };
         let deg = |v: Vec<f64>| v.into_iter().map(f64::to_degrees).collect::<Vec<_>>();
         let t = col("t_s")?;
@@ -476,13 +622,29 @@ pub fn trace_chart(kind: TracePlot, traces: &[(String, PathBuf)], title_prefix: 
         match kind {
             TracePlot::Rcf1n => layers.push(line(label.clone(), t, col("rcf1n")?)),
             TracePlot::Slip => {
-                layers.push(line(format!("{label} front"), t.clone(), deg(col("alpha_front_rad")?)));
-                layers.push(line(format!("{label} rear"), t, deg(col("alpha_rear_rad")?)));
+                layers.push(line(
+                    format!("{label} front"),
+                    t.clone(),
+                    deg(col("alpha_front_rad")?),
+                ));
+                layers.push(line(
+                    format!("{label} rear"),
+                    t,
+                    deg(col("alpha_rear_rad")?),
+                ));
             }
-            TracePlot::RollPhase => layers.push(line(label.clone(), deg(col("phi_rad")?), deg(col("phi_rate_radps")?))),
+            TracePlot::RollPhase => layers.push(line(
+                label.clone(),
+                deg(col("phi_rad")?),
+                deg(col("phi_rate_radps")?),
+            )),
             TracePlot::Trajectory => layers.push(line(label.clone(), col("x_m")?, col("y_m")?)),
             TracePlot::Road => {
-                layers.push(line(format!("{label} zg1 (left)"), t.clone(), col("zg1_m")?));
+                layers.push(line(
+                    format!("{label} zg1 (left)"),
+                    t.clone(),
+                    col("zg1_m")?,
+                ));
                 layers.push(line(format!("{label} zg3 (right)"), t, col("zg3_m")?));
             }
             TracePlot::Tyre4 => {
@@ -494,7 +656,11 @@ pub fn trace_chart(kind: TracePlot, traces: &[(String, PathBuf)], title_prefix: 
     let (title, x, y) = match kind {
         TracePlot::Rcf1n => ("RCF1n time history", "t [s]", "RCF1n [-]"),
         TracePlot::Slip => ("slip angles", "t [s]", "alpha [deg]"),
-        TracePlot::RollPhase => ("roll phase portrait", "roll angle [deg]", "roll rate [deg/s]"),
+        TracePlot::RollPhase => (
+            "roll phase portrait",
+            "roll angle [deg]",
+            "roll rate [deg/s]",
+        ),
         TracePlot::Trajectory => ("trajectory", "X [m]", "Y [m]"),
         TracePlot::Road => ("road heights", "t [s]", "zg [m]"),
         TracePlot::Tyre4 => ("tyre 4 (right rear) forces", "t [s]", "force [N]"),
@@ -512,7 +678,10 @@ pub fn trace_chart(kind: TracePlot, traces: &[(String, PathBuf)], title_prefix: 
 /// Writes `DIR/report.md` and `DIR/plots/*.svg`; returns the Markdown.
 pub fn write_report(dir: &Path) -> Result<String, StudyError> {
     let f = Finished::load(dir)?;
-    let md = format!("# rollsweep report\n\n{}", render(&f, &dir.join("plots"), "plots/")?);
+    let md = format!(
+        "# rollsweep report\n\n{}",
+        render(&f, &dir.join("plots"), "plots/")?
+    );
     crate::table::atomic_write_bytes(&dir.join("report.md"), md.as_bytes())?;
     Ok(md)
 }
@@ -533,9 +702,15 @@ pub struct RiskColumn {
 
 /// The probabilities a risk study reports: two-wheel lift, then each threshold.
 pub fn risk_columns(risk: &crate::risk::RiskSpec) -> Vec<RiskColumn> {
-    let mut v = vec![RiskColumn { name: "two-wheel lift".into(), column: "p_two_wheel_lift".into() }];
+    let mut v = vec![RiskColumn {
+        name: "two-wheel lift".into(),
+        column: "p_two_wheel_lift".into(),
+    }];
     for &t in &risk.thresholds {
-        v.push(RiskColumn { name: format!("{} > {t}", risk.metric), column: crate::risk::probability_column(&risk.metric, t) });
+        v.push(RiskColumn {
+            name: format!("{} > {t}", risk.metric),
+            column: crate::risk::probability_column(&risk.metric, t),
+        });
     }
     v
 }
@@ -553,12 +728,24 @@ pub struct Passing {
 /// The lowest (first, second) at which `p` (per cell, by the cells listed in order)
 /// exceeds each level; `order_first` / `order_second` give each cell's position on the
 /// two axes.
-pub fn first_passing(cells: &[(usize, usize, Option<f64>)], names_first: &[String], names_second: &[String], levels: &[f64]) -> Vec<Passing> {
+pub fn first_passing(
+    cells: &[(usize, usize, Option<f64>)],
+    names_first: &[String],
+    names_second: &[String],
+    levels: &[f64],
+) -> Vec<Passing> {
     levels
         .iter()
         .map(|&level| {
-            let best = cells.iter().filter(|(_, _, p)| p.is_some_and(|p| p > level)).map(|(a, b, _)| (*a, *b)).min();
-            Passing { level, at: best.map(|(a, b)| (names_first[a].clone(), names_second[b].clone())) }
+            let best = cells
+                .iter()
+                .filter(|(_, _, p)| p.is_some_and(|p| p > level))
+                .map(|(a, b, _)| (*a, *b))
+                .min();
+            Passing {
+                level,
+                at: best.map(|(a, b)| (names_first[a].clone(), names_second[b].clone())),
+            }
         })
         .collect()
 }
@@ -577,7 +764,9 @@ fn categories(f: &Finished, path: Option<usize>) -> (Vec<String>, Vec<usize>) {
     let mut names: Vec<String> = Vec::new();
     let mut of = Vec::with_capacity(f.plan.cells.len());
     for c in &f.plan.cells {
-        let v = path.map(|p| display_value(&c.params[p])).unwrap_or_default();
+        let v = path
+            .map(|p| display_value(&c.params[p]))
+            .unwrap_or_default();
         let i = names.iter().position(|n| *n == v).unwrap_or_else(|| {
             names.push(v);
             names.len() - 1
@@ -595,7 +784,11 @@ fn panel_key(f: &Finished, c: usize, skip: &[Option<usize>]) -> String {
             parts.push(format!("{path} = {}", display_value(&cell.params[p])));
         }
     }
-    if parts.is_empty() { "all cells".into() } else { parts.join(", ") }
+    if parts.is_empty() {
+        "all cells".into()
+    } else {
+        parts.join(", ")
+    }
 }
 
 fn group(f: &Finished, skip: &[Option<usize>]) -> Vec<(String, Vec<usize>)> {
@@ -616,10 +809,13 @@ fn group(f: &Finished, skip: &[Option<usize>]) -> Vec<(String, Vec<usize>)> {
 /// heat maps over class x speed, and where each probability first passes 1 %, 10 % and
 /// 50 %. The figures are read from `cells.parquet`, so the report and the table agree.
 fn risk_section(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<String, StudyError> {
-    let Some(risk) = &f.plan.study.risk else { return Ok(String::new()) };
+    let Some(risk) = &f.plan.study.risk else {
+        return Ok(String::new());
+    };
     let write_svg = |file: &str, svg: String| -> Result<String, StudyError> {
         let path = plots_dir.join(file);
-        std::fs::write(&path, svg).map_err(|e| StudyError::Output(format!("{}: {e}", path.display())))?;
+        std::fs::write(&path, svg)
+            .map_err(|e| StudyError::Output(format!("{}: {e}", path.display())))?;
         Ok(format!("{link_prefix}{file}"))
     };
     let name = &f.plan.study.name;
@@ -628,14 +824,19 @@ fn risk_section(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Str
     let mut n_jobs: Vec<u64> = Vec::new();
     let mut n_ok: Vec<u64> = Vec::new();
     let mut hit: Vec<Option<bool>> = Vec::new();
-    let metric_cols: Vec<String> = ["_p50", "_p95", "_p99"].iter().map(|q| format!("{}{q}", risk.metric)).collect();
+    let metric_cols: Vec<String> = ["_p50", "_p95", "_p99"]
+        .iter()
+        .map(|q| format!("{}{q}", risk.metric))
+        .collect();
     let adaptive = f.plan.adaptive();
     for b in read_parquet(&f.dir.join("cells.parquet"))? {
         n_jobs.extend(b.u64_col("n_jobs")?);
         n_ok.extend(b.u64_col("n_ok")?);
         if adaptive.is_some() {
             hit.extend(b.bool_col("hit_budget")?);
-            col.entry("target_half_width".into()).or_default().extend(b.f64_col("target_half_width")?);
+            col.entry("target_half_width".into())
+                .or_default()
+                .extend(b.f64_col("target_half_width")?);
         }
         for p in &probs {
             for suffix in ["", "_ci95_lo", "_ci95_hi"] {
@@ -652,7 +853,9 @@ fn risk_section(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Str
     let x_path = idx("road.class").or_else(|| f.plan.study.axes.last().and_then(|a| idx(&a.path)));
     let series_path = idx("road.coherence").filter(|s| Some(*s) != x_path);
     let speed_path = idx("speed_kmh").filter(|s| Some(*s) != x_path && Some(*s) != series_path);
-    let x_label = x_path.map(|p| f.plan.param_paths[p].clone()).unwrap_or_else(|| "cell".into());
+    let x_label = x_path
+        .map(|p| f.plan.param_paths[p].clone())
+        .unwrap_or_else(|| "cell".into());
     let (x_names, x_of) = categories(f, x_path);
     let (s_names, s_of) = categories(f, series_path);
     let (v_names, v_of) = categories(f, speed_path);
@@ -664,11 +867,18 @@ fn risk_section(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Str
         "Probabilities per cell over its road realisations, in %, with the 95 % Wilson score interval in brackets (it stays meaningful at 0 of n and n of n: for 0 of n the upper end is z^2 / (n + z^2) = 3.84 / (n + 3.84)). Events: two-wheel lift, and `{}` strictly above each threshold; jobs that failed or diverged do not count. Quantiles are type 7 over the realisations. Common random numbers: replicate r sees the same road seed in every cell.\n",
         risk.metric
     );
-    let not_ok: Vec<(u64, usize)> = (0..n_jobs.len()).map(|c| (n_jobs[c] - n_ok.get(c).copied().unwrap_or(0), c)).filter(|x| x.0 > 0).collect();
+    let not_ok: Vec<(u64, usize)> = (0..n_jobs.len())
+        .map(|c| (n_jobs[c] - n_ok.get(c).copied().unwrap_or(0), c))
+        .filter(|x| x.0 > 0)
+        .collect();
     if !not_ok.is_empty() {
         let mut worst = not_ok.clone();
         worst.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
-        let list: Vec<String> = worst.iter().take(5).map(|(k, c)| format!("`{}` ({k} of {})", f.plan.cells[*c].key, n_jobs[*c])).collect();
+        let list: Vec<String> = worst
+            .iter()
+            .take(5)
+            .map(|(k, c)| format!("`{}` ({k} of {})", f.plan.cells[*c].key, n_jobs[*c]))
+            .collect();
         let _ = writeln!(
             md,
             "{} job(s) in {} cell(s) failed or diverged and are left out of n (see `status`, `reason` in jobs.parquet); most in {}.\n",
@@ -678,7 +888,9 @@ fn risk_section(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Str
         );
     }
     if let Some(a) = adaptive {
-        let hits: Vec<usize> = (0..f.plan.cells.len()).filter(|&c| hit.get(c).copied().flatten() == Some(true)).collect();
+        let hits: Vec<usize> = (0..f.plan.cells.len())
+            .filter(|&c| hit.get(c).copied().flatten() == Some(true))
+            .collect();
         let _ = writeln!(
             md,
             "Adaptive replicates: each stochastic cell ran {} realisations, then batches of {} until the Wilson half-width of `{}` was below {} or {} realisations (the budget) were reached; `n` below is the count used.\n",
@@ -687,9 +899,19 @@ fn risk_section(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Str
         if hits.is_empty() {
             let _ = writeln!(md, "No cell hit the budget.\n");
         } else {
-            let _ = writeln!(md, "{} cell(s) hit the budget of {} realisations without reaching the half-width:\n", hits.len(), a.max_replicates);
+            let _ = writeln!(
+                md,
+                "{} cell(s) hit the budget of {} realisations without reaching the half-width:\n",
+                hits.len(),
+                a.max_replicates
+            );
             for c in hits {
-                let _ = writeln!(md, "- `{}` (half-width {} %)", f.plan.cells[c].key, pct(get("target_half_width", c)));
+                let _ = writeln!(
+                    md,
+                    "- `{}` (half-width {} %)",
+                    f.plan.cells[c].key,
+                    pct(get("target_half_width", c))
+                );
             }
             md.push('\n');
         }
@@ -708,7 +930,10 @@ fn risk_section(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Str
     let _ = writeln!(md, "|---|---|---|---|---|");
     for (panel, cells) in &heat_panels {
         for p in &probs {
-            let pts: Vec<(usize, usize, Option<f64>)> = cells.iter().map(|&c| (x_of[c], v_of[c], get(&p.column, c))).collect();
+            let pts: Vec<(usize, usize, Option<f64>)> = cells
+                .iter()
+                .map(|&c| (x_of[c], v_of[c], get(&p.column, c)))
+                .collect();
             let passing = first_passing(&pts, &x_names, &v_names, &levels);
             let cellstr: Vec<String> = passing
                 .iter()
@@ -726,21 +951,50 @@ fn risk_section(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Str
     // Tables and curves per panel (all parameters but class and coherence).
     for (panel, cells) in group(f, &[x_path, series_path]) {
         let _ = writeln!(md, "#### {panel}\n");
-        let mut head = format!("| {x_label} | {} | n |", series_path.map_or("-".into(), |p| f.plan.param_paths[p].clone()));
+        let mut head = format!(
+            "| {x_label} | {} | n |",
+            series_path.map_or("-".into(), |p| f.plan.param_paths[p].clone())
+        );
         let mut rule = "|---|---|---|".to_string();
         for p in &probs {
             let _ = write!(head, " P({}) % [95 % CI] |", p.name);
             rule.push_str("---|");
         }
-        let _ = writeln!(md, "{head} {m} p50 | p95 | p99 |\n{rule}---|---|---|", m = risk.metric);
+        let _ = writeln!(
+            md,
+            "{head} {m} p50 | p95 | p99 |\n{rule}---|---|---|",
+            m = risk.metric
+        );
         for &c in &cells {
-            let (nj, no) = (n_jobs.get(c).copied().unwrap_or(0), n_ok.get(c).copied().unwrap_or(0));
-            let n_text = if nj == no { nj.to_string() } else { format!("{no} of {nj}") };
-            let mut row = format!("| {} | {} | {n_text}{} |", x_names[x_of[c]], s_names[s_of[c]], if hit.get(c).copied().flatten() == Some(true) { " (budget)" } else { "" });
+            let (nj, no) = (
+                n_jobs.get(c).copied().unwrap_or(0),
+                n_ok.get(c).copied().unwrap_or(0),
+            );
+            let n_text = if nj == no {
+                nj.to_string()
+            } else {
+                format!("{no} of {nj}")
+            };
+            let mut row = format!(
+                "| {} | {} | {n_text}{} |",
+                x_names[x_of[c]],
+                s_names[s_of[c]],
+                if hit.get(c).copied().flatten() == Some(true) {
+                    " (budget)"
+                } else {
+                    ""
+                }
+            );
             for p in &probs {
                 let lo = get(&format!("{}_ci95_lo", p.column), c);
                 let hi = get(&format!("{}_ci95_hi", p.column), c);
-                let _ = write!(row, " {} [{}, {}] |", pct(get(&p.column, c)), pct(lo), pct(hi));
+                let _ = write!(
+                    row,
+                    " {} [{}, {}] |",
+                    pct(get(&p.column, c)),
+                    pct(lo),
+                    pct(hi)
+                );
             }
             for m in &metric_cols {
                 let _ = write!(row, " {} |", f4(get(m, c)));
@@ -748,7 +1002,11 @@ fn risk_section(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Str
             let _ = writeln!(md, "{row}");
         }
         md.push('\n');
-        let ticks: Vec<(f64, String)> = x_names.iter().enumerate().map(|(i, n)| (i as f64, n.clone())).collect();
+        let ticks: Vec<(f64, String)> = x_names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (i as f64, n.clone()))
+            .collect();
         let mut links = Vec::new();
         for p in &probs {
             let mut layers = Vec::new();
@@ -757,15 +1015,35 @@ fn risk_section(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Str
                 let mut pts: Vec<(usize, f64, f64, f64)> = cells
                     .iter()
                     .filter(|&&c| s_of[c] == si)
-                    .filter_map(|&c| Some((x_of[c], get(&p.column, c)?, get(&format!("{}_ci95_lo", p.column), c)?, get(&format!("{}_ci95_hi", p.column), c)?)))
+                    .filter_map(|&c| {
+                        Some((
+                            x_of[c],
+                            get(&p.column, c)?,
+                            get(&format!("{}_ci95_lo", p.column), c)?,
+                            get(&format!("{}_ci95_hi", p.column), c)?,
+                        ))
+                    })
                     .collect();
                 if pts.is_empty() {
                     continue;
                 }
                 pts.sort_by_key(|q| q.0);
                 let x: Vec<f64> = pts.iter().map(|q| q.0 as f64).collect();
-                layers.push(Layer::Band { name: String::new(), x: x.clone(), lo: pts.iter().map(|q| 100.0 * q.2).collect(), hi: pts.iter().map(|q| 100.0 * q.3).collect() });
-                layers.push(Layer::Line { name: if sname.is_empty() { p.name.clone() } else { sname.clone() }, x, y: pts.iter().map(|q| 100.0 * q.1).collect() });
+                layers.push(Layer::Band {
+                    name: String::new(),
+                    x: x.clone(),
+                    lo: pts.iter().map(|q| 100.0 * q.2).collect(),
+                    hi: pts.iter().map(|q| 100.0 * q.3).collect(),
+                });
+                layers.push(Layer::Line {
+                    name: if sname.is_empty() {
+                        p.name.clone()
+                    } else {
+                        sname.clone()
+                    },
+                    x,
+                    y: pts.iter().map(|q| 100.0 * q.1).collect(),
+                });
                 colours.extend([si, si]);
             }
             let chart = Chart {
@@ -777,7 +1055,10 @@ fn risk_section(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Str
                 colours,
                 ..Chart::default()
             };
-            let link = write_svg(&format!("{name}-risk-{}-{}.svg", slug(&p.column), slug(&panel)), chart.render())?;
+            let link = write_svg(
+                &format!("{name}-risk-{}-{}.svg", slug(&p.column), slug(&panel)),
+                chart.render(),
+            )?;
             links.push(format!("![P({}), {panel}]({link})", p.name));
         }
         let _ = writeln!(md, "{}\n", links.join(" "));
@@ -785,7 +1066,10 @@ fn risk_section(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Str
 
     // Heat maps over class x speed, per remaining panel.
     if speed_path.is_some() {
-        let _ = writeln!(md, "#### Heat maps: probability [%] over {x_label} x speed\n");
+        let _ = writeln!(
+            md,
+            "#### Heat maps: probability [%] over {x_label} x speed\n"
+        );
         for (panel, cells) in &heat_panels {
             let mut links = Vec::new();
             for p in &probs {
@@ -804,7 +1088,10 @@ fn risk_section(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Str
                     hi: 1.0,
                     percent: true,
                 };
-                let link = write_svg(&format!("{name}-heat-{}-{}.svg", slug(&p.column), slug(panel)), h.render())?;
+                let link = write_svg(
+                    &format!("{name}-heat-{}-{}.svg", slug(&p.column), slug(panel)),
+                    h.render(),
+                )?;
                 links.push(format!("![P({}), {panel}]({link})", p.name));
             }
             let _ = writeln!(md, "{}\n", links.join(" "));

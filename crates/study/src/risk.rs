@@ -97,20 +97,43 @@ impl RiskSpec {
             reason: reason.into(),
         };
         if !crate::reduce::CELL_METRICS.contains(&self.metric.as_str()) {
-            return Err(bad("metric", self.metric.clone(), &format!("not a per-cell figure; one of {}", crate::reduce::CELL_METRICS.join(", "))));
+            return Err(bad(
+                "metric",
+                self.metric.clone(),
+                &format!(
+                    "not a per-cell figure; one of {}",
+                    crate::reduce::CELL_METRICS.join(", ")
+                ),
+            ));
         }
         for (i, t) in self.thresholds.iter().enumerate() {
             if !t.is_finite() {
-                return Err(bad(&format!("thresholds[{i}]"), t.to_string(), "must be finite"));
+                return Err(bad(
+                    &format!("thresholds[{i}]"),
+                    t.to_string(),
+                    "must be finite",
+                ));
             }
-            if self.thresholds[..i].iter().any(|u| threshold_tag(*u) == threshold_tag(*t)) {
-                return Err(bad(&format!("thresholds[{i}]"), t.to_string(), "duplicate threshold"));
+            if self.thresholds[..i]
+                .iter()
+                .any(|u| threshold_tag(*u) == threshold_tag(*t))
+            {
+                return Err(bad(
+                    &format!("thresholds[{i}]"),
+                    t.to_string(),
+                    "duplicate threshold",
+                ));
             }
         }
         if let Some(a) = &self.adaptive {
-            self.target().map_err(|r| bad("adaptive.target", a.target.clone(), &r))?;
+            self.target()
+                .map_err(|r| bad("adaptive.target", a.target.clone(), &r))?;
             if !(a.half_width > 0.0 && a.half_width < 0.5) {
-                return Err(bad("adaptive.half_width", a.half_width.to_string(), "must be in (0, 0.5)"));
+                return Err(bad(
+                    "adaptive.half_width",
+                    a.half_width.to_string(),
+                    "must be in (0, 0.5)",
+                ));
             }
             if a.batch == 0 {
                 return Err(bad("adaptive.batch", "0".into(), "must be >= 1"));
@@ -124,7 +147,9 @@ impl RiskSpec {
 
     /// The adaptive target, resolved against the thresholds.
     pub fn target(&self) -> Result<Target, String> {
-        let Some(a) = &self.adaptive else { return Err("no [risk.adaptive]".into()) };
+        let Some(a) = &self.adaptive else {
+            return Err("no [risk.adaptive]".into());
+        };
         if a.target == "two_wheel_lift" {
             return Ok(Target::TwoWheelLift);
         }
@@ -132,7 +157,12 @@ impl RiskSpec {
             .target
             .strip_prefix(&format!("{}_gt_", self.metric))
             .and_then(|t| t.replace('p', ".").replace('m', "-").parse::<f64>().ok())
-            .ok_or_else(|| format!("expected `two_wheel_lift` or `{}_gt_T` with T one of the thresholds", self.metric))?;
+            .ok_or_else(|| {
+                format!(
+                    "expected `two_wheel_lift` or `{}_gt_T` with T one of the thresholds",
+                    self.metric
+                )
+            })?;
         self.thresholds
             .iter()
             .position(|u| threshold_tag(*u) == threshold_tag(t))
@@ -143,7 +173,13 @@ impl RiskSpec {
 
 /// The outcome of one job for `target`: `None` when it does not count (not ok, or no
 /// finite metric), else whether the event happened.
-pub fn event(target: Target, thresholds: &[f64], ok: bool, lift: bool, metric: Option<f64>) -> Option<bool> {
+pub fn event(
+    target: Target,
+    thresholds: &[f64],
+    ok: bool,
+    lift: bool,
+    metric: Option<f64>,
+) -> Option<bool> {
     if !ok {
         return None;
     }
@@ -194,7 +230,12 @@ mod tests {
     use super::*;
 
     fn a(batch: u64, max: u64) -> Adaptive {
-        Adaptive { target: "two_wheel_lift".into(), half_width: 0.05, batch, max_replicates: max }
+        Adaptive {
+            target: "two_wheel_lift".into(),
+            half_width: 0.05,
+            batch,
+            max_replicates: max,
+        }
     }
 
     #[test]

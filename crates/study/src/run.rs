@@ -27,9 +27,9 @@ use serde::{Deserialize, Serialize};
 use crate::StudyError;
 use crate::jobs::{JobRow, jobs_table, metrics, run_job};
 use crate::plan::Plan;
-use rollsweep_model::ResolvedCase;
 use crate::progress::Progress;
 use crate::table::atomic_write_bytes;
+use rollsweep_model::ResolvedCase;
 
 /// A deterministic 1/N of the chunks: chunk k belongs to shard k mod N (0-based K).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -49,7 +49,9 @@ impl Shard {
             value: text.into(),
             reason: reason.into(),
         };
-        let (k, n) = text.split_once('/').ok_or_else(|| bad("expected K/N, e.g. 0/4"))?;
+        let (k, n) = text
+            .split_once('/')
+            .ok_or_else(|| bad("expected K/N, e.g. 0/4"))?;
         let index: u64 = k.trim().parse().map_err(|_| bad("K is not a number"))?;
         let count: u64 = n.trim().parse().map_err(|_| bad("N is not a number"))?;
         if count == 0 || index >= count {
@@ -137,10 +139,15 @@ pub fn prepare(plan: &Plan, dir: &Path, options: &RunOptions) -> Result<(), Stud
             )));
         }
         if lock.shard != options.shard {
-            return Err(input(format!("holds shard {:?}, not {:?}", lock.shard, options.shard)));
+            return Err(input(format!(
+                "holds shard {:?}, not {:?}",
+                lock.shard, options.shard
+            )));
         }
         if !options.resume {
-            return Err(input("already holds results of this study; add --resume to continue it".into()));
+            return Err(input(
+                "already holds results of this study; add --resume to continue it".into(),
+            ));
         }
         return Ok(());
     }
@@ -149,8 +156,14 @@ pub fn prepare(plan: &Plan, dir: &Path, options: &RunOptions) -> Result<(), Stud
     }
     std::fs::create_dir_all(dir.join("chunks")).map_err(io)?;
     let study_toml = toml::to_string(&plan.study).map_err(|e| StudyError::Output(e.to_string()))?;
-    let lock = Lock { study_id: plan.study_id.clone(), study_toml, origin: plan.origin.clone(), shard: options.shard };
-    let text = serde_json::to_string_pretty(&lock).map_err(|e| StudyError::Output(e.to_string()))?;
+    let lock = Lock {
+        study_id: plan.study_id.clone(),
+        study_toml,
+        origin: plan.origin.clone(),
+        shard: options.shard,
+    };
+    let text =
+        serde_json::to_string_pretty(&lock).map_err(|e| StudyError::Output(e.to_string()))?;
     atomic_write_bytes(&dir.join(LOCK), text.as_bytes())
 }
 
@@ -163,18 +176,36 @@ pub fn run_chunks(
     progress: &dyn Progress,
 ) -> Result<RunStats, StudyError> {
     if plan.adaptive().is_some() {
-        return Err(StudyError::Output("run_chunks: an adaptive study runs through `execute` (rounds of batches)".into()));
+        return Err(StudyError::Output(
+            "run_chunks: an adaptive study runs through `execute` (rounds of batches)".into(),
+        ));
     }
     let trace_dir = (plan.study.keep.traces > 0).then(|| dir.join("traces"));
     if let Some(t) = &trace_dir {
-        std::fs::create_dir_all(t).map_err(|e| StudyError::Output(format!("{}: {e}", t.display())))?;
+        std::fs::create_dir_all(t)
+            .map_err(|e| StudyError::Output(format!("{}: {e}", t.display())))?;
     }
-    let mine: Vec<u64> = (0..plan.chunks()).filter(|k| options.shard.is_none_or(|s| s.owns(*k))).collect();
-    let (done, todo): (Vec<u64>, Vec<u64>) = mine.into_iter().partition(|&k| chunk_path(dir, k).exists());
-    let jobs_in = |ks: &[u64]| ks.iter().map(|&k| plan.chunk_jobs(k).count() as u64).sum::<u64>();
+    let mine: Vec<u64> = (0..plan.chunks())
+        .filter(|k| options.shard.is_none_or(|s| s.owns(*k)))
+        .collect();
+    let (done, todo): (Vec<u64>, Vec<u64>) =
+        mine.into_iter().partition(|&k| chunk_path(dir, k).exists());
+    let jobs_in = |ks: &[u64]| {
+        ks.iter()
+            .map(|&k| plan.chunk_jobs(k).count() as u64)
+            .sum::<u64>()
+    };
     progress.start(jobs_in(&done) + jobs_in(&todo), jobs_in(&done));
     let not_ok = AtomicU64::new(0);
-    let result = run_listed(plan, cases, dir, trace_dir.as_deref(), &todo, &not_ok, progress);
+    let result = run_listed(
+        plan,
+        cases,
+        dir,
+        trace_dir.as_deref(),
+        &todo,
+        &not_ok,
+        progress,
+    );
     progress.finish();
     result?;
     Ok(RunStats {
@@ -206,7 +237,12 @@ fn run_listed(
                 run_job(plan, cases, job, keep)
             })
             .collect();
-        not_ok.fetch_add(rows.iter().filter(|r| r.status == "failed" || r.status == "diverged").count() as u64, Ordering::Relaxed);
+        not_ok.fetch_add(
+            rows.iter()
+                .filter(|r| r.status == "failed" || r.status == "diverged")
+                .count() as u64,
+            Ordering::Relaxed,
+        );
         jobs_table(plan, &rows, &metrics).write_parquet(&chunk_path(dir, k))?;
         progress.advance(rows.len() as u64);
         Ok::<(), StudyError>(())
@@ -227,9 +263,19 @@ struct CellState {
 
 /// Reads chunk `k` of an adaptive study and adds its events to `st`, then applies the
 /// stopping rule at the chunk's end.
-fn absorb(plan: &Plan, a: &crate::risk::Adaptive, cell_end: u64, st: &mut CellState, path: &Path) -> Result<(), StudyError> {
+fn absorb(
+    plan: &Plan,
+    a: &crate::risk::Adaptive,
+    cell_end: u64,
+    st: &mut CellState,
+    path: &Path,
+) -> Result<(), StudyError> {
     use crate::table::BatchExt;
-    let risk = plan.study.risk.as_ref().ok_or_else(|| StudyError::Output("adaptive study without [risk]".into()))?;
+    let risk = plan
+        .study
+        .risk
+        .as_ref()
+        .ok_or_else(|| StudyError::Output("adaptive study without [risk]".into()))?;
     let target = risk.target().map_err(StudyError::Output)?;
     for b in crate::table::read_parquet(path)? {
         let status = b.str_col("status")?;
@@ -237,7 +283,13 @@ fn absorb(plan: &Plan, a: &crate::risk::Adaptive, cell_end: u64, st: &mut CellSt
         let metric = b.f64_col(&risk.metric)?;
         for r in 0..b.num_rows() {
             let ok = matches!(status[r].as_deref(), Some("ok" | "stopped_at_lift_off"));
-            if let Some(e) = crate::risk::event(target, &risk.thresholds, ok, lift[r].unwrap_or(false), metric[r]) {
+            if let Some(e) = crate::risk::event(
+                target,
+                &risk.thresholds,
+                ok,
+                lift[r].unwrap_or(false),
+                metric[r],
+            ) {
                 st.n += 1;
                 st.k += usize::from(e);
             }
@@ -261,12 +313,19 @@ fn run_adaptive(
     };
     let trace_dir = (plan.study.keep.traces > 0).then(|| dir.join("traces"));
     if let Some(t) = &trace_dir {
-        std::fs::create_dir_all(t).map_err(|e| StudyError::Output(format!("{}: {e}", t.display())))?;
+        std::fs::create_dir_all(t)
+            .map_err(|e| StudyError::Output(format!("{}: {e}", t.display())))?;
     }
     let n_cells = plan.cells.len();
     let cell_end = |c: usize| batches.cell_first[c + 1];
-    let mut state: Vec<CellState> =
-        (0..n_cells).map(|c| CellState { next: batches.cell_first[c], k: 0, n: 0, done: false }).collect();
+    let mut state: Vec<CellState> = (0..n_cells)
+        .map(|c| CellState {
+            next: batches.cell_first[c],
+            k: 0,
+            n: 0,
+            done: false,
+        })
+        .collect();
     // Resume: read back every cell's existing chunks, in order.
     let mut stats = RunStats::default();
     let mut reused_jobs = 0;
@@ -288,9 +347,20 @@ fn run_adaptive(
             if todo.is_empty() {
                 return Ok(());
             }
-            run_listed(plan, cases, dir, trace_dir.as_deref(), &todo, &not_ok, progress)?;
+            run_listed(
+                plan,
+                cases,
+                dir,
+                trace_dir.as_deref(),
+                &todo,
+                &not_ok,
+                progress,
+            )?;
             stats.chunks_run += todo.len() as u64;
-            stats.jobs_run += todo.iter().map(|&k| plan.chunk_jobs(k).count() as u64).sum::<u64>();
+            stats.jobs_run += todo
+                .iter()
+                .map(|&k| plan.chunk_jobs(k).count() as u64)
+                .sum::<u64>();
             let next: Vec<(usize, CellState)> = state
                 .par_iter()
                 .enumerate()
@@ -310,7 +380,9 @@ fn run_adaptive(
     progress.finish();
     result?;
     stats.jobs_not_ok = not_ok.into_inner();
-    let used = (0..n_cells).flat_map(|c| batches.cell_first[c]..state[c].next).collect();
+    let used = (0..n_cells)
+        .flat_map(|c| batches.cell_first[c]..state[c].next)
+        .collect();
     Ok((stats, used))
 }
 
@@ -340,9 +412,11 @@ pub fn execute(
     }
     if plan.adaptive().is_some() {
         let (stats, used) = run_adaptive(plan, &cases, dir, progress)?;
-        let chunks: Vec<(u64, PathBuf)> = used.into_iter().map(|k| (k, chunk_path(dir, k))).collect();
+        let chunks: Vec<(u64, PathBuf)> =
+            used.into_iter().map(|k| (k, chunk_path(dir, k))).collect();
         let manifest = crate::reduce::finalize_chunks(plan, &chunks, dir)?;
-        std::fs::remove_dir_all(dir.join("chunks")).map_err(|e| StudyError::Output(format!("{}: {e}", dir.display())))?;
+        std::fs::remove_dir_all(dir.join("chunks"))
+            .map_err(|e| StudyError::Output(format!("{}: {e}", dir.display())))?;
         return Ok((stats, Some(manifest)));
     }
     let stats = run_chunks(plan, &cases, dir, options, progress)?;
@@ -351,7 +425,8 @@ pub fn execute(
     }
     let chunks: Vec<PathBuf> = (0..plan.chunks()).map(|k| chunk_path(dir, k)).collect();
     let manifest = crate::reduce::finalize(plan, &chunks, dir)?;
-    std::fs::remove_dir_all(dir.join("chunks")).map_err(|e| StudyError::Output(format!("{}: {e}", dir.display())))?;
+    std::fs::remove_dir_all(dir.join("chunks"))
+        .map_err(|e| StudyError::Output(format!("{}: {e}", dir.display())))?;
     Ok((stats, Some(manifest)))
 }
 
@@ -365,17 +440,28 @@ pub fn merge(shard_dirs: &[PathBuf], out: &Path) -> Result<crate::reduce::Manife
         value: what.display().to_string(),
         reason,
     };
-    let first = shard_dirs.first().ok_or_else(|| refuse(Path::new("-"), "no shard folders given".into()))?;
+    let first = shard_dirs
+        .first()
+        .ok_or_else(|| refuse(Path::new("-"), "no shard folders given".into()))?;
     let mut lock0: Option<Lock> = None;
     for d in shard_dirs {
-        let lock = read_lock(d)?.ok_or_else(|| refuse(d, format!("has no {LOCK}: not a rollsweep output folder")))?;
+        let lock = read_lock(d)?
+            .ok_or_else(|| refuse(d, format!("has no {LOCK}: not a rollsweep output folder")))?;
         if lock.shard.is_none() {
             return Err(refuse(d, "is a full run, not a shard".into()));
         }
         match &lock0 {
             None => lock0 = Some(lock),
             Some(l) if l.study_id != lock.study_id => {
-                return Err(refuse(d, format!("belongs to study {} but {} belongs to {}", lock.study_id, first.display(), l.study_id)));
+                return Err(refuse(
+                    d,
+                    format!(
+                        "belongs to study {} but {} belongs to {}",
+                        lock.study_id,
+                        first.display(),
+                        l.study_id
+                    ),
+                ));
             }
             Some(_) => {}
         }
@@ -384,34 +470,65 @@ pub fn merge(shard_dirs: &[PathBuf], out: &Path) -> Result<crate::reduce::Manife
     let study = crate::StudyFile::from_toml(&lock.study_toml, &lock.origin)?;
     let plan = Plan::new(study, &lock.origin, None)?;
     if plan.adaptive().is_some() {
-        return Err(refuse(first, "an adaptive study has no shards to merge".into()));
+        return Err(refuse(
+            first,
+            "an adaptive study has no shards to merge".into(),
+        ));
     }
     if plan.study_id != lock.study_id {
-        return Err(refuse(first, "its study does not hash to its id (edited by hand?)".into()));
+        return Err(refuse(
+            first,
+            "its study does not hash to its id (edited by hand?)".into(),
+        ));
     }
     let mut found: Vec<Option<PathBuf>> = vec![None; plan.chunks() as usize];
     for d in shard_dirs {
-        let entries = std::fs::read_dir(d.join("chunks")).map_err(|e| refuse(d, format!("chunks/: {e}")))?;
+        let entries =
+            std::fs::read_dir(d.join("chunks")).map_err(|e| refuse(d, format!("chunks/: {e}")))?;
         for e in entries {
             let path = e.map_err(|e| StudyError::Output(e.to_string()))?.path();
-            let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-            let Some(k) = name.strip_prefix("chunk-").and_then(|n| n.strip_suffix(".parquet")).and_then(|n| n.parse::<usize>().ok()) else {
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let Some(k) = name
+                .strip_prefix("chunk-")
+                .and_then(|n| n.strip_suffix(".parquet"))
+                .and_then(|n| n.parse::<usize>().ok())
+            else {
                 continue;
             };
-            let slot = found.get_mut(k).ok_or_else(|| refuse(&path, "chunk index beyond the study".into()))?;
+            let slot = found
+                .get_mut(k)
+                .ok_or_else(|| refuse(&path, "chunk index beyond the study".into()))?;
             if let Some(other) = slot {
-                return Err(refuse(&path, format!("duplicate of {} (a shard given twice?)", other.display())));
+                return Err(refuse(
+                    &path,
+                    format!("duplicate of {} (a shard given twice?)", other.display()),
+                ));
             }
             *slot = Some(path);
         }
     }
-    let missing: Vec<usize> = found.iter().enumerate().filter(|(_, p)| p.is_none()).map(|(k, _)| k).collect();
+    let missing: Vec<usize> = found
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.is_none())
+        .map(|(k, _)| k)
+        .collect();
     if !missing.is_empty() {
-        let shards: std::collections::BTreeSet<u64> =
-            missing.iter().map(|&k| k as u64 % lock.shard.map_or(1, |s| s.count)).collect();
+        let shards: std::collections::BTreeSet<u64> = missing
+            .iter()
+            .map(|&k| k as u64 % lock.shard.map_or(1, |s| s.count))
+            .collect();
         return Err(refuse(
             first,
-            format!("{} of {} chunks missing (first: {:?}); shards incomplete or not given: {shards:?}", missing.len(), found.len(), &missing[..missing.len().min(5)]),
+            format!(
+                "{} of {} chunks missing (first: {:?}); shards incomplete or not given: {shards:?}",
+                missing.len(),
+                found.len(),
+                &missing[..missing.len().min(5)]
+            ),
         ));
     }
     let chunks: Vec<PathBuf> = found.into_iter().flatten().collect();

@@ -39,13 +39,20 @@ mod tests {
         // SplitMix64 reference: the first output of seed 0 is 0xE220A8397B1DCDAF.
         assert_eq!(mix(0), 0xE220_A839_7B1D_CDAF);
         // Computed with an independent Python transcription of the formula in the docs.
-        assert_eq!(job_seed(20130501, 0, ROAD_STREAM), 8_877_295_407_500_511_231);
-        assert_eq!(job_seed(20130501, 1, ROAD_STREAM), 4_049_001_753_457_321_059);
+        assert_eq!(
+            job_seed(20130501, 0, ROAD_STREAM),
+            8_877_295_407_500_511_231
+        );
+        assert_eq!(
+            job_seed(20130501, 1, ROAD_STREAM),
+            4_049_001_753_457_321_059
+        );
     }
 
     #[test]
     fn replicates_and_studies_differ() {
-        let s: std::collections::BTreeSet<u64> = (0..1000).map(|r| job_seed(7, r, ROAD_STREAM)).collect();
+        let s: std::collections::BTreeSet<u64> =
+            (0..1000).map(|r| job_seed(7, r, ROAD_STREAM)).collect();
         assert_eq!(s.len(), 1000);
         assert_ne!(job_seed(7, 0, ROAD_STREAM), job_seed(8, 0, ROAD_STREAM));
     }

@@ -43,7 +43,8 @@ pub fn describe(values: &[f64]) -> Describe {
     }
     v.sort_by(f64::total_cmp);
     let mean = mean(&v);
-    let std = (n > 1).then(|| (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt());
+    let std = (n > 1)
+        .then(|| (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt());
     let half = std.map(|s| t975(n - 1) * s / (n as f64).sqrt());
     Describe {
         n,
@@ -89,9 +90,10 @@ pub fn percentile_of(values: &[f64], x: f64) -> Option<f64> {
 /// Exact table to df = 30, then the Cornish-Fisher expansion (error < 1e-5 there).
 pub fn t975(df: usize) -> f64 {
     const TABLE: [f64; 30] = [
-        12.706205, 4.302653, 3.182446, 2.776445, 2.570582, 2.446912, 2.364624, 2.306004, 2.262157, 2.228139,
-        2.200985, 2.178813, 2.160369, 2.144787, 2.131450, 2.119905, 2.109816, 2.100922, 2.093024, 2.085963,
-        2.079614, 2.073873, 2.068658, 2.063899, 2.059539, 2.055529, 2.051831, 2.048407, 2.045230, 2.042272,
+        12.706205, 4.302653, 3.182446, 2.776445, 2.570582, 2.446912, 2.364624, 2.306004, 2.262157,
+        2.228139, 2.200985, 2.178813, 2.160369, 2.144787, 2.131450, 2.119905, 2.109816, 2.100922,
+        2.093024, 2.085963, 2.079614, 2.073873, 2.068658, 2.063899, 2.059539, 2.055529, 2.051831,
+        2.048407, 2.045230, 2.042272,
     ];
     if df == 0 {
         return f64::INFINITY;
@@ -125,7 +127,13 @@ pub struct Proportion {
 /// Wilson's 95 % score interval for k successes in n trials.
 pub fn wilson(k: usize, n: usize) -> Proportion {
     if n == 0 {
-        return Proportion { k, n, p: None, lo: None, hi: None };
+        return Proportion {
+            k,
+            n,
+            p: None,
+            lo: None,
+            hi: None,
+        };
     }
     let z: f64 = 1.959963984540054;
     let (kf, nf) = (k as f64, n as f64);
@@ -134,9 +142,23 @@ pub fn wilson(k: usize, n: usize) -> Proportion {
     let centre = (p + z2 / (2.0 * nf)) / (1.0 + z2 / nf);
     let half = z / (1.0 + z2 / nf) * (p * (1.0 - p) / nf + z2 / (4.0 * nf * nf)).sqrt();
     // At k = 0 and k = n the ends are exactly 0 and 1.
-    let lo = if k == 0 { 0.0 } else { (centre - half).max(0.0) };
-    let hi = if k == n { 1.0 } else { (centre + half).min(1.0) };
-    Proportion { k, n, p: Some(p), lo: Some(lo), hi: Some(hi) }
+    let lo = if k == 0 {
+        0.0
+    } else {
+        (centre - half).max(0.0)
+    };
+    let hi = if k == n {
+        1.0
+    } else {
+        (centre + half).min(1.0)
+    };
+    Proportion {
+        k,
+        n,
+        p: Some(p),
+        lo: Some(lo),
+        hi: Some(hi),
+    }
 }
 
 #[cfg(test)]
@@ -156,7 +178,10 @@ mod tests {
         let half = 3.182446 * d.std.unwrap() / 2.0;
         assert!((d.ci95_hi.unwrap() - (2.5 + half)).abs() < 1e-12);
         let one = describe(&[7.0]);
-        assert_eq!((one.mean, one.std, one.ci95_lo, one.p95), (Some(7.0), None, None, Some(7.0)));
+        assert_eq!(
+            (one.mean, one.std, one.ci95_lo, one.p95),
+            (Some(7.0), None, None, Some(7.0))
+        );
         assert_eq!(describe(&[]).n, 0);
     }
 

@@ -133,8 +133,10 @@ fn default_max_jobs() -> u64 {
 impl StudyFile {
     /// Parses and checks the file's own constraints (cells are checked by the planner).
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, StudyError> {
-        let study: Self =
-            toml::from_str(text).map_err(|e| StudyError::Parse { origin: origin.into(), message: e.to_string() })?;
+        let study: Self = toml::from_str(text).map_err(|e| StudyError::Parse {
+            origin: origin.into(),
+            message: e.to_string(),
+        })?;
         study.validate(origin)?;
         Ok(study)
     }
@@ -142,8 +144,10 @@ impl StudyFile {
     /// Reads a file.
     pub fn read(path: &std::path::Path) -> Result<Self, StudyError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| StudyError::Parse { origin: origin.clone(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| StudyError::Parse {
+            origin: origin.clone(),
+            message: e.to_string(),
+        })?;
         Self::from_toml(&text, &origin)
     }
 
@@ -164,7 +168,11 @@ impl StudyFile {
             return Err(bad("replicates", "0".into(), "must be >= 1"));
         }
         if self.chunk_size == 0 || self.chunk_size > 1_000_000 {
-            return Err(bad("chunk_size", self.chunk_size.to_string(), "must be in 1..=1000000"));
+            return Err(bad(
+                "chunk_size",
+                self.chunk_size.to_string(),
+                "must be in 1..=1000000",
+            ));
         }
         if self.max_jobs == 0 {
             return Err(bad("max_jobs", "0".into(), "must be >= 1"));
@@ -178,24 +186,41 @@ impl StudyFile {
         let mut labels = std::collections::BTreeSet::new();
         for (i, c) in self.cells.iter().enumerate() {
             if !labels.insert(c.label.as_str()) {
-                return Err(bad(&format!("cell[{i}].label"), format!("{:?}", c.label), "duplicate label"));
+                return Err(bad(
+                    &format!("cell[{i}].label"),
+                    format!("{:?}", c.label),
+                    "duplicate label",
+                ));
             }
             for path in c.set.keys() {
-                check_path(path).map_err(|r| bad(&format!("cell[{i}].set.{path}"), path.clone(), &r))?;
+                check_path(path)
+                    .map_err(|r| bad(&format!("cell[{i}].set.{path}"), path.clone(), &r))?;
             }
         }
         for (i, a) in self.axes.iter().enumerate() {
             check_path(&a.path).map_err(|r| bad(&format!("axis[{i}].path"), a.path.clone(), &r))?;
             if a.values.is_empty() {
-                return Err(bad(&format!("axis[{i}].values"), "[]".into(), &format!("axis `{}` is empty", a.path)));
+                return Err(bad(
+                    &format!("axis[{i}].values"),
+                    "[]".into(),
+                    &format!("axis `{}` is empty", a.path),
+                ));
             }
             for (j, v) in a.values.iter().enumerate() {
                 if a.values[..j].contains(v) {
-                    return Err(bad(&format!("axis[{i}].values[{j}]"), v.to_string(), "duplicate value"));
+                    return Err(bad(
+                        &format!("axis[{i}].values[{j}]"),
+                        v.to_string(),
+                        "duplicate value",
+                    ));
                 }
             }
             if self.axes[..i].iter().any(|b| b.path == a.path) {
-                return Err(bad(&format!("axis[{i}].path"), a.path.clone(), "two axes over the same path"));
+                return Err(bad(
+                    &format!("axis[{i}].path"),
+                    a.path.clone(),
+                    "two axes over the same path",
+                ));
             }
         }
         Ok(())
@@ -207,7 +232,10 @@ fn check_path(path: &str) -> Result<(), String> {
         return Err("not a dotted path".into());
     }
     if path == "seed" {
-        return Err("the road seed comes from the study seed and the replicate; it cannot be an axis".into());
+        return Err(
+            "the road seed comes from the study seed and the replicate; it cannot be an axis"
+                .into(),
+        );
     }
     Ok(())
 }

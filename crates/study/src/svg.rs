@@ -5,7 +5,9 @@
 use std::fmt::Write;
 
 /// Colour cycle (colour-blind-safe Okabe-Ito).
-pub const COLOURS: [&str; 7] = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000"];
+pub const COLOURS: [&str; 7] = [
+    "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000",
+];
 
 /// What a chart draws.
 #[derive(Debug, Clone, PartialEq)]
@@ -76,7 +78,9 @@ const T: f64 = 40.0;
 const B: f64 = 55.0;
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 /// Round tick positions covering [lo, hi].
@@ -86,7 +90,11 @@ pub fn ticks(lo: f64, hi: f64) -> Vec<f64> {
     }
     let raw = (hi - lo) / 6.0;
     let mag = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 2.5, 5.0, 10.0].iter().map(|m| m * mag).find(|s| *s >= raw).unwrap_or(10.0 * mag);
+    let step = [1.0, 2.0, 2.5, 5.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * mag);
     let first = (lo / step).ceil() as i64;
     let last = (hi / step).floor() as i64;
     (first..=last).map(|k| k as f64 * step).collect()
@@ -107,7 +115,12 @@ fn fmt_tick(v: f64) -> String {
 
 impl Chart {
     fn bounds(&self) -> (f64, f64, f64, f64) {
-        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
         let mut see = |x: f64, y: Option<f64>| {
             if x.is_finite() {
                 x0 = x0.min(x);
@@ -157,7 +170,12 @@ impl Chart {
             let (sx, sy) = ((x1 - x0) / pw, (y1 - y0) / ph);
             let s = sx.max(sy);
             let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
-            (x0, x1, y0, y1) = (cx - 0.5 * s * pw, cx + 0.5 * s * pw, cy - 0.5 * s * ph, cy + 0.5 * s * ph);
+            (x0, x1, y0, y1) = (
+                cx - 0.5 * s * pw,
+                cx + 0.5 * s * pw,
+                cy - 0.5 * s * ph,
+                cy + 0.5 * s * ph,
+            );
         }
         let px = |x: f64| L + (x - x0) / (x1 - x0) * pw;
         let py = |y: f64| T + ph - (y - y0) / (y1 - y0) * ph;
@@ -166,23 +184,58 @@ impl Chart {
             s,
             "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{H}\" viewBox=\"0 0 {W} {H}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"{W}\" height=\"{H}\" fill=\"white\"/>\n"
         );
-        let _ = writeln!(s, "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>", W / 2.0, esc(&self.title));
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>",
+            W / 2.0,
+            esc(&self.title)
+        );
         let x_ticks: Vec<(f64, String)> = if self.x_tick_labels.is_empty() {
-            ticks(x0, x1).into_iter().map(|t| (t, fmt_tick(t))).collect()
+            ticks(x0, x1)
+                .into_iter()
+                .map(|t| (t, fmt_tick(t)))
+                .collect()
         } else {
             self.x_tick_labels.clone()
         };
         for (t, text) in x_ticks {
             let x = px(t);
-            let _ = writeln!(s, "<line x1=\"{x:.1}\" y1=\"{T}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#e0e0e0\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>", T + ph, T + ph + 16.0, esc(&text));
+            let _ = writeln!(
+                s,
+                "<line x1=\"{x:.1}\" y1=\"{T}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#e0e0e0\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+                T + ph,
+                T + ph + 16.0,
+                esc(&text)
+            );
         }
         for t in ticks(y0, y1) {
             let y = py(t);
-            let _ = writeln!(s, "<line x1=\"{L}\" y1=\"{y:.1}\" x2=\"{}\" y2=\"{y:.1}\" stroke=\"#e0e0e0\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>", L + pw, L - 6.0, y + 4.0, fmt_tick(t));
+            let _ = writeln!(
+                s,
+                "<line x1=\"{L}\" y1=\"{y:.1}\" x2=\"{}\" y2=\"{y:.1}\" stroke=\"#e0e0e0\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>",
+                L + pw,
+                L - 6.0,
+                y + 4.0,
+                fmt_tick(t)
+            );
         }
-        let _ = writeln!(s, "<rect x=\"{L}\" y=\"{T}\" width=\"{pw}\" height=\"{ph}\" fill=\"none\" stroke=\"#333\"/>");
-        let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>", L + pw / 2.0, H - 12.0, esc(&self.x_label));
-        let _ = writeln!(s, "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">{}</text>", T + ph / 2.0, esc(&self.y_label));
+        let _ = writeln!(
+            s,
+            "<rect x=\"{L}\" y=\"{T}\" width=\"{pw}\" height=\"{ph}\" fill=\"none\" stroke=\"#333\"/>"
+        );
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+            L + pw / 2.0,
+            H - 12.0,
+            esc(&self.x_label)
+        );
+        let _ = writeln!(
+            s,
+            "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">{}</text>",
+            T + ph / 2.0,
+            esc(&self.y_label)
+        );
         let mut legend = Vec::new();
         for (i, l) in self.layers.iter().enumerate() {
             let c = COLOURS[self.colours.get(i).copied().unwrap_or(i) % COLOURS.len()];
@@ -194,26 +247,56 @@ impl Chart {
                         .filter(|(a, b)| a.is_finite() && b.is_finite())
                         .map(|(a, b)| format!("{:.2},{:.2}", px(*a), py(*b)))
                         .collect();
-                    let _ = writeln!(s, "<polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"1.5\" points=\"{}\"/>", pts.join(" "));
+                    let _ = writeln!(
+                        s,
+                        "<polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"1.5\" points=\"{}\"/>",
+                        pts.join(" ")
+                    );
                     legend.push((name.clone(), c, false));
                 }
                 Layer::Band { name, x, lo, hi } => {
-                    let mut pts: Vec<String> = x.iter().zip(lo).map(|(a, b)| format!("{:.2},{:.2}", px(*a), py(*b))).collect();
-                    pts.extend(x.iter().zip(hi).rev().map(|(a, b)| format!("{:.2},{:.2}", px(*a), py(*b))));
-                    let _ = writeln!(s, "<polygon fill=\"{c}\" fill-opacity=\"0.2\" stroke=\"none\" points=\"{}\"/>", pts.join(" "));
+                    let mut pts: Vec<String> = x
+                        .iter()
+                        .zip(lo)
+                        .map(|(a, b)| format!("{:.2},{:.2}", px(*a), py(*b)))
+                        .collect();
+                    pts.extend(
+                        x.iter()
+                            .zip(hi)
+                            .rev()
+                            .map(|(a, b)| format!("{:.2},{:.2}", px(*a), py(*b))),
+                    );
+                    let _ = writeln!(
+                        s,
+                        "<polygon fill=\"{c}\" fill-opacity=\"0.2\" stroke=\"none\" points=\"{}\"/>",
+                        pts.join(" ")
+                    );
                     legend.push((name.clone(), c, true));
                 }
-                Layer::Histogram { name, edges, counts } => {
+                Layer::Histogram {
+                    name,
+                    edges,
+                    counts,
+                } => {
                     for (k, n) in counts.iter().enumerate() {
                         let (a, b) = (px(edges[k]), px(edges[k + 1]));
                         let (top, base) = (py(*n), py(0.0));
-                        let _ = writeln!(s, "<rect x=\"{a:.2}\" y=\"{top:.2}\" width=\"{:.2}\" height=\"{:.2}\" fill=\"{c}\" fill-opacity=\"0.6\" stroke=\"{c}\"/>", (b - a).max(0.5), (base - top).max(0.0));
+                        let _ = writeln!(
+                            s,
+                            "<rect x=\"{a:.2}\" y=\"{top:.2}\" width=\"{:.2}\" height=\"{:.2}\" fill=\"{c}\" fill-opacity=\"0.6\" stroke=\"{c}\"/>",
+                            (b - a).max(0.5),
+                            (base - top).max(0.0)
+                        );
                     }
                     legend.push((name.clone(), c, true));
                 }
                 Layer::VLine { name, x } => {
                     let xx = px(*x);
-                    let _ = writeln!(s, "<line x1=\"{xx:.2}\" y1=\"{T}\" x2=\"{xx:.2}\" y2=\"{}\" stroke=\"{c}\" stroke-width=\"2\" stroke-dasharray=\"6 3\"/>", T + ph);
+                    let _ = writeln!(
+                        s,
+                        "<line x1=\"{xx:.2}\" y1=\"{T}\" x2=\"{xx:.2}\" y2=\"{}\" stroke=\"{c}\" stroke-width=\"2\" stroke-dasharray=\"6 3\"/>",
+                        T + ph
+                    );
                     legend.push((name.clone(), c, false));
                 }
             }
@@ -223,9 +306,19 @@ impl Chart {
             let y = T + 14.0 + 16.0 * k as f64;
             let x = L + pw - 180.0;
             if *filled {
-                let _ = write!(s, "<rect x=\"{x}\" y=\"{}\" width=\"18\" height=\"10\" fill=\"{c}\" fill-opacity=\"0.5\"/>", y - 9.0);
+                let _ = write!(
+                    s,
+                    "<rect x=\"{x}\" y=\"{}\" width=\"18\" height=\"10\" fill=\"{c}\" fill-opacity=\"0.5\"/>",
+                    y - 9.0
+                );
             } else {
-                let _ = write!(s, "<line x1=\"{x}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{c}\" stroke-width=\"2\"/>", y - 4.0, x + 18.0, y - 4.0);
+                let _ = write!(
+                    s,
+                    "<line x1=\"{x}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{c}\" stroke-width=\"2\"/>",
+                    y - 4.0,
+                    x + 18.0,
+                    y - 4.0
+                );
             }
             let _ = writeln!(s, "<text x=\"{}\" y=\"{y}\">{}</text>", x + 24.0, esc(name));
         }
@@ -259,8 +352,18 @@ pub struct HeatMap {
 
 /// A point of the sequential colour scale (viridis stops, reversed: light = low), t in [0, 1].
 pub fn scale_colour(t: f64) -> (u8, u8, u8) {
-    const STOPS: [(f64, f64, f64); 5] = [(253.0, 231.0, 37.0), (94.0, 201.0, 98.0), (33.0, 145.0, 140.0), (59.0, 82.0, 139.0), (68.0, 1.0, 84.0)];
-    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 } * (STOPS.len() - 1) as f64;
+    const STOPS: [(f64, f64, f64); 5] = [
+        (253.0, 231.0, 37.0),
+        (94.0, 201.0, 98.0),
+        (33.0, 145.0, 140.0),
+        (59.0, 82.0, 139.0),
+        (68.0, 1.0, 84.0),
+    ];
+    let t = if t.is_finite() {
+        t.clamp(0.0, 1.0)
+    } else {
+        0.0
+    } * (STOPS.len() - 1) as f64;
     let i = (t.floor() as usize).min(STOPS.len() - 2);
     let f = t - i as f64;
     let mix = |a: f64, b: f64| (a + f * (b - a)).round() as u8;
@@ -272,7 +375,11 @@ impl HeatMap {
     fn text(&self, v: f64) -> String {
         if self.percent {
             let p = 100.0 * v;
-            if p == 0.0 || p >= 10.0 { format!("{p:.0}") } else { format!("{p:.1}") }
+            if p == 0.0 || p >= 10.0 {
+                format!("{p:.0}")
+            } else {
+                format!("{p:.1}")
+            }
         } else {
             format!("{v:.3}")
         }
@@ -281,21 +388,45 @@ impl HeatMap {
     /// Renders the heat map as an SVG document.
     pub fn render(&self) -> String {
         let (pw, ph) = (W - L - R - 70.0, H - T - B);
-        let (nc, nr) = (self.columns.len().max(1) as f64, self.rows.len().max(1) as f64);
+        let (nc, nr) = (
+            self.columns.len().max(1) as f64,
+            self.rows.len().max(1) as f64,
+        );
         let (cw, rh) = (pw / nc, ph / nr);
         let mut s = String::new();
         let _ = write!(
             s,
             "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{H}\" viewBox=\"0 0 {W} {H}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"{W}\" height=\"{H}\" fill=\"white\"/>\n"
         );
-        let _ = writeln!(s, "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>", W / 2.0, esc(&self.title));
-        let span = if self.hi > self.lo { self.hi - self.lo } else { 1.0 };
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>",
+            W / 2.0,
+            esc(&self.title)
+        );
+        let span = if self.hi > self.lo {
+            self.hi - self.lo
+        } else {
+            1.0
+        };
         for (r, row) in self.rows.iter().enumerate() {
             let y = T + r as f64 * rh;
-            let _ = writeln!(s, "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>", L - 6.0, y + rh / 2.0 + 4.0, esc(row));
+            let _ = writeln!(
+                s,
+                "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>",
+                L - 6.0,
+                y + rh / 2.0 + 4.0,
+                esc(row)
+            );
             for c in 0..self.columns.len() {
                 let x = L + c as f64 * cw;
-                let v = self.values.get(r).and_then(|v| v.get(c)).copied().flatten().filter(|v| v.is_finite());
+                let v = self
+                    .values
+                    .get(r)
+                    .and_then(|v| v.get(c))
+                    .copied()
+                    .flatten()
+                    .filter(|v| v.is_finite());
                 let (fill, label, dark) = match v {
                     Some(v) => {
                         let t = (v - self.lo) / span;
@@ -315,21 +446,55 @@ impl HeatMap {
             }
         }
         for (c, col) in self.columns.iter().enumerate() {
-            let _ = writeln!(s, "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>", L + (c as f64 + 0.5) * cw, T + ph + 16.0, esc(col));
+            let _ = writeln!(
+                s,
+                "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+                L + (c as f64 + 0.5) * cw,
+                T + ph + 16.0,
+                esc(col)
+            );
         }
-        let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>", L + pw / 2.0, H - 12.0, esc(&self.x_label));
-        let _ = writeln!(s, "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">{}</text>", T + ph / 2.0, esc(&self.y_label));
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+            L + pw / 2.0,
+            H - 12.0,
+            esc(&self.x_label)
+        );
+        let _ = writeln!(
+            s,
+            "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">{}</text>",
+            T + ph / 2.0,
+            esc(&self.y_label)
+        );
         // Colour bar.
         let bx = L + pw + 20.0;
         let steps = 20;
         for k in 0..steps {
             let t = 1.0 - (k as f64 + 0.5) / steps as f64;
             let (cr, cg, cb) = scale_colour(t);
-            let _ = writeln!(s, "<rect x=\"{bx}\" y=\"{:.1}\" width=\"14\" height=\"{:.1}\" fill=\"#{cr:02x}{cg:02x}{cb:02x}\"/>", T + k as f64 * ph / steps as f64, ph / steps as f64 + 0.5);
+            let _ = writeln!(
+                s,
+                "<rect x=\"{bx}\" y=\"{:.1}\" width=\"14\" height=\"{:.1}\" fill=\"#{cr:02x}{cg:02x}{cb:02x}\"/>",
+                T + k as f64 * ph / steps as f64,
+                ph / steps as f64 + 0.5
+            );
         }
         let unit = if self.percent { " %" } else { "" };
-        let _ = writeln!(s, "<text x=\"{}\" y=\"{}\">{}{unit}</text>", bx + 18.0, T + 10.0, self.text(self.hi));
-        let _ = writeln!(s, "<text x=\"{}\" y=\"{}\">{}{unit}</text>", bx + 18.0, T + ph, self.text(self.lo));
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"{}\">{}{unit}</text>",
+            bx + 18.0,
+            T + 10.0,
+            self.text(self.hi)
+        );
+        let _ = writeln!(
+            s,
+            "<text x=\"{}\" y=\"{}\">{}{unit}</text>",
+            bx + 18.0,
+            T + ph,
+            self.text(self.lo)
+        );
         s.push_str("</svg>\n");
         s
     }
@@ -338,11 +503,19 @@ impl HeatMap {
 /// Histogram of `values` with `bins` equal bins over their range.
 pub fn histogram(values: &[f64], bins: usize) -> (Vec<f64>, Vec<f64>) {
     let v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
-    let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    let (lo, hi) = v
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
     if v.is_empty() {
         return (vec![0.0, 1.0], vec![0.0]);
     }
-    let (lo, hi) = if hi > lo { (lo, hi) } else { (lo - 0.5, hi + 0.5) };
+    let (lo, hi) = if hi > lo {
+        (lo, hi)
+    } else {
+        (lo - 0.5, hi + 0.5)
+    };
     let w = (hi - lo) / bins as f64;
     let edges: Vec<f64> = (0..=bins).map(|k| lo + k as f64 * w).collect();
     let mut counts = vec![0.0; bins];
@@ -373,9 +546,20 @@ mod tests {
             x_label: "x".into(),
             y_label: "y".into(),
             layers: vec![
-                Layer::Histogram { name: "h".into(), edges, counts },
-                Layer::VLine { name: "paper".into(), x: 2.2 },
-                Layer::Line { name: "l".into(), x: vec![1.0, 2.0], y: vec![0.0, f64::NAN] },
+                Layer::Histogram {
+                    name: "h".into(),
+                    edges,
+                    counts,
+                },
+                Layer::VLine {
+                    name: "paper".into(),
+                    x: 2.2,
+                },
+                Layer::Line {
+                    name: "l".into(),
+                    x: vec![1.0, 2.0],
+                    y: vec![0.0, f64::NAN],
+                },
             ],
             ..Chart::default()
         };
@@ -400,7 +584,9 @@ mod tests {
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
         // One rect per cell (4), 20 colour-bar steps, the background.
         assert_eq!(svg.matches("<rect").count(), 4 + 20 + 1);
-        assert!(svg.contains(">0.5</text>") && svg.contains(">50</text>") && svg.contains("#d0d0d0"));
+        assert!(
+            svg.contains(">0.5</text>") && svg.contains(">50</text>") && svg.contains("#d0d0d0")
+        );
         assert_eq!(scale_colour(0.0), (253, 231, 37));
         assert_eq!(scale_colour(1.0), (68, 1, 84));
     }

@@ -213,7 +213,10 @@ pub fn read_parquet(path: &Path) -> Result<Vec<RecordBatch>, StudyError> {
     use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
     let ctx = |e: &dyn std::fmt::Display| StudyError::Output(format!("{}: {e}", path.display()));
     let file = File::open(path).map_err(|e| ctx(&e))?;
-    let reader = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| ctx(&e))?.build().map_err(|e| ctx(&e))?;
+    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+        .map_err(|e| ctx(&e))?
+        .build()
+        .map_err(|e| ctx(&e))?;
     reader.collect::<Result<Vec<_>, _>>().map_err(|e| ctx(&e))
 }
 
@@ -240,10 +243,16 @@ impl BatchExt for RecordBatch {
         Ok(column::<Float64Array>(self, name)?.iter().collect())
     }
     fn u64_col(&self, name: &str) -> Result<Vec<u64>, StudyError> {
-        Ok(column::<UInt64Array>(self, name)?.iter().map(|v| v.unwrap_or(0)).collect())
+        Ok(column::<UInt64Array>(self, name)?
+            .iter()
+            .map(|v| v.unwrap_or(0))
+            .collect())
     }
     fn str_col(&self, name: &str) -> Result<Vec<Option<String>>, StudyError> {
-        Ok(column::<StringArray>(self, name)?.iter().map(|v| v.map(str::to_string)).collect())
+        Ok(column::<StringArray>(self, name)?
+            .iter()
+            .map(|v| v.map(str::to_string))
+            .collect())
     }
     fn bool_col(&self, name: &str) -> Result<Vec<Option<bool>>, StudyError> {
         Ok(column::<BooleanArray>(self, name)?.iter().collect())

@@ -50,14 +50,28 @@ struct Convergence {
 /// a class C coh3 ISO road (a new realisation per run, generation included) and the
 /// periodic road of section 4.1.
 fn cases() -> Result<Vec<(&'static str, &'static str, Scenario)>, Failure> {
-    let road = |text: &str| -> Result<RoadSpec, Failure> { toml::from_str(text).map_err(|e| Failure::Other(e.to_string())) };
+    let road = |text: &str| -> Result<RoadSpec, Failure> {
+        toml::from_str(text).map_err(|e| Failure::Other(e.to_string()))
+    };
     Ok(vec![
         ("fishhook_no_road", "none", Scenario::default()),
-        ("fishhook_iso_c_coh3", "iso", Scenario { road: road("kind = \"iso\"\nclass = \"C\"\ncoherence = \"coh3\"")?, ..Scenario::default() }),
+        (
+            "fishhook_iso_c_coh3",
+            "iso",
+            Scenario {
+                road: road("kind = \"iso\"\nclass = \"C\"\ncoherence = \"coh3\"")?,
+                ..Scenario::default()
+            },
+        ),
         (
             "fishhook_periodic",
             "periodic",
-            Scenario { road: road("kind = \"periodic\"\namplitude_m = 0.02\nwavelength_m = 13.0\nphase_deg = 90.0")?, ..Scenario::default() },
+            Scenario {
+                road: road(
+                    "kind = \"periodic\"\namplitude_m = 0.02\nwavelength_m = 13.0\nphase_deg = 90.0",
+                )?,
+                ..Scenario::default()
+            },
         ),
     ])
 }
@@ -65,51 +79,105 @@ fn cases() -> Result<Vec<(&'static str, &'static str, Scenario)>, Failure> {
 /// One job as a study runs it: generate the road for `seed`, simulate, keep the summary.
 fn job(s: &Scenario, case: &rollsweep_model::ResolvedCase, seed: u64) -> Result<Summary, Failure> {
     let c = &s.case;
-    let road = Road::generate(&s.road, c.speed_kmh / 3.6, c.vehicle.wheelbase_m(), c.duration_s, seed)?;
+    let road = Road::generate(
+        &s.road,
+        c.speed_kmh / 3.6,
+        c.vehicle.wheelbase_m(),
+        c.duration_s,
+        seed,
+    )?;
     Ok(case.run_on(|t| road.heights(t), &mut ()).summary)
 }
 
 pub fn run(args: &BenchArgs) -> CmdResult {
     if args.runs == 0 || args.threads.contains(&0) {
-        return Err(Failure::Input("bench: --runs and --threads must be >= 1".into()));
+        return Err(Failure::Input(
+            "bench: --runs and --threads must be >= 1".into(),
+        ));
     }
     let mut results = Vec::new();
     for (name, road, scenario) in cases()? {
         let case = scenario.case.resolve()?;
         for &threads in &args.threads {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| Failure::Other(e.to_string()))?;
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .map_err(|e| Failure::Other(e.to_string()))?;
             // Warm-up, then the timed batch.
-            pool.install(|| (0..threads.max(4) as u64).into_par_iter().try_for_each(|i| job(&scenario, &case, i).map(drop)))?;
+            pool.install(|| {
+                (0..threads.max(4) as u64)
+                    .into_par_iter()
+                    .try_for_each(|i| job(&scenario, &case, i).map(drop))
+            })?;
             let start = Instant::now();
             let sink: f64 = pool.install(|| {
-                (0..args.runs as u64).into_par_iter().map(|i| job(&scenario, &case, i).map(|s| s.peak_rcf1n)).sum::<Result<f64, Failure>>()
+                (0..args.runs as u64)
+                    .into_par_iter()
+                    .map(|i| job(&scenario, &case, i).map(|s| s.peak_rcf1n))
+                    .sum::<Result<f64, Failure>>()
             })?;
             let seconds = start.elapsed().as_secs_f64();
             std::hint::black_box(sink);
             let runs_per_s = args.runs as f64 / seconds;
-            results.push(CaseResult { name, road, threads, runs: args.runs, seconds, runs_per_s, runs_per_s_per_core: runs_per_s / threads as f64 });
+            results.push(CaseResult {
+                name,
+                road,
+                threads,
+                runs: args.runs,
+                seconds,
+                runs_per_s,
+                runs_per_s_per_core: runs_per_s / threads as f64,
+            });
         }
     }
     // Convergence of the default step: every peak against a run at a step ten times smaller.
     let mut convergence = Vec::new();
     for (name, _, scenario) in cases()? {
-        let fine = Scenario { case: Case { dt_s: scenario.case.dt_s / 10.0, ..scenario.case.clone() }, ..scenario.clone() };
-        let (a, b) = (job(&scenario, &scenario.case.resolve()?, 1)?, job(&fine, &fine.case.resolve()?, 1)?);
+        let fine = Scenario {
+            case: Case {
+                dt_s: scenario.case.dt_s / 10.0,
+                ..scenario.case.clone()
+            },
+            ..scenario.clone()
+        };
+        let (a, b) = (
+            job(&scenario, &scenario.case.resolve()?, 1)?,
+            job(&fine, &fine.case.resolve()?, 1)?,
+        );
         let (worst_rel_err, peak) = a.worst_relative_difference(&b);
-        convergence.push(Convergence { case: name, worst_rel_err, peak });
+        convergence.push(Convergence {
+            case: name,
+            worst_rel_err,
+            peak,
+        });
     }
-    let max_err = convergence.iter().map(|c| c.worst_rel_err).fold(0.0, f64::max);
+    let max_err = convergence
+        .iter()
+        .map(|c| c.worst_rel_err)
+        .fold(0.0, f64::max);
     if args.json {
         let v = serde_json::json!({ "cases": results, "convergence": convergence, "convergence_max_rel_err": max_err, "dt_s": Scenario::default().case.dt_s });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(ExitCode::SUCCESS);
     }
-    println!("rollsweep bench: 10 s fishhook 1a, tyre A, 54 km/h, summaries only, dt {} s ({} runs per row)", Scenario::default().case.dt_s, args.runs);
-    println!("{:<22} {:>9} {:>8} {:>12} {:>16}", "case", "road", "threads", "runs/s", "runs/s per core");
+    println!(
+        "rollsweep bench: 10 s fishhook 1a, tyre A, 54 km/h, summaries only, dt {} s ({} runs per row)",
+        Scenario::default().case.dt_s,
+        args.runs
+    );
+    println!(
+        "{:<22} {:>9} {:>8} {:>12} {:>16}",
+        "case", "road", "threads", "runs/s", "runs/s per core"
+    );
     for r in &results {
-        println!("{:<22} {:>9} {:>8} {:>12.0} {:>16.0}", r.name, r.road, r.threads, r.runs_per_s, r.runs_per_s_per_core);
+        println!(
+            "{:<22} {:>9} {:>8} {:>12.0} {:>16.0}",
+            r.name, r.road, r.threads, r.runs_per_s, r.runs_per_s_per_core
+        );
     }
-    println!("convergence of the default step (worst |peak / peak at dt/10 - 1| over every reported peak, seed 1):");
+    println!(
+        "convergence of the default step (worst |peak / peak at dt/10 - 1| over every reported peak, seed 1):"
+    );
     for c in &convergence {
         println!("  {:<22} {:.2e} ({})", c.case, c.worst_rel_err, c.peak);
     }

@@ -39,7 +39,9 @@ pub fn run(args: &RoadArgs) -> CmdResult {
                 report.cutoff_cpm,
                 report.sigma_m
             );
-            println!("PSD per octave band: estimate / (ISO line x envelope gain, x |G31|^2 for the right tracks in paper mode) - 1 [%]");
+            println!(
+                "PSD per octave band: estimate / (ISO line x envelope gain, x |G31|^2 for the right tracks in paper mode) - 1 [%]"
+            );
             println!(
                 "  {:>9} {:>9} {:>8} {:>8} {:>8} {:>8}",
                 "n [c/m]", "f [Hz]", "zg1", "zg2", "zg3", "zg4"

@@ -30,7 +30,7 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
 /// Seconds per job on one thread, from a few jobs spread over the plan.
 fn time_per_job(plan: &Plan) -> Result<f64, Failure> {
     let cases = plan.resolve_cells()?;
-    let samples = plan.total_jobs.min(6).max(1);
+    let samples = plan.total_jobs.clamp(1, 6);
     let start = Instant::now();
     for i in 0..samples {
         let j = i * plan.total_jobs / samples;
@@ -60,18 +60,28 @@ pub fn plan(args: &PlanArgs) -> CmdResult {
         return Ok(ExitCode::SUCCESS);
     }
     println!("study {} (id {})", s.name, s.study_id);
-    println!("  cells {} ({} on stochastic roads), jobs {}, chunks {} of {}", s.cells, s.stochastic_cells, s.jobs, s.chunks, plan.study.chunk_size);
+    println!(
+        "  cells {} ({} on stochastic roads), jobs {}, chunks {} of {}",
+        s.cells, s.stochastic_cells, s.jobs, s.chunks, plan.study.chunk_size
+    );
     if !s.labels.is_empty() {
         println!("  explicit cells: {}", s.labels.join(" | "));
     }
     for (path, values) in &s.axes {
         println!("  axis {path}: {}", values.join(", "));
     }
-    println!("  replicates per stochastic cell {}, study seed {}", plan.study.replicates, plan.study.seed);
+    println!(
+        "  replicates per stochastic cell {}, study seed {}",
+        plan.study.replicates, plan.study.seed
+    );
     if let Some(b) = &s.baseline {
         println!("  baseline cell: {b}");
     }
-    println!("  estimated run time on {threads} thread(s): {} ({:.2} ms per job)", human(estimate), per_job * 1e3);
+    println!(
+        "  estimated run time on {threads} thread(s): {} ({:.2} ms per job)",
+        human(estimate),
+        per_job * 1e3
+    );
     Ok(ExitCode::SUCCESS)
 }
 
@@ -86,12 +96,17 @@ impl Reporter {
         let bar = std::io::stderr().is_terminal().then(|| {
             let b = indicatif::ProgressBar::new(0);
             b.set_style(
-                indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} jobs  {per_sec}  ETA {eta}")
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} jobs  {per_sec}  ETA {eta}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
             );
             b
         });
-        Self { bar, plain: Mutex::new((Instant::now(), 0, 0)) }
+        Self {
+            bar,
+            plain: Mutex::new((Instant::now(), 0, 0)),
+        }
     }
 }
 
@@ -127,7 +142,10 @@ impl Progress for Reporter {
 pub fn run(args: &RunArgs) -> CmdResult {
     let plan = load(&args.study, args.replicates)?;
     let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
-    let options = RunOptions { resume: args.resume, shard };
+    let options = RunOptions {
+        resume: args.resume,
+        shard,
+    };
     let pool = pool(args.threads)?;
     let start = Instant::now();
     let reporter = Reporter::new();
@@ -148,12 +166,21 @@ pub fn run(args: &RunArgs) -> CmdResult {
     }
     let not_ok = match &manifest {
         Some(m) => {
-            println!("wrote {}/jobs.parquet, cells.parquet, study.json (content hash {})", args.out.display(), &m.content_hash[..16]);
+            println!(
+                "wrote {}/jobs.parquet, cells.parquet, study.json (content hash {})",
+                args.out.display(),
+                &m.content_hash[..16]
+            );
             m.jobs_not_ok
         }
         None => {
             if let Some(s) = shard {
-                println!("shard {}/{} complete in {}; join the shards with `rollsweep merge`", s.index, s.count, args.out.display());
+                println!(
+                    "shard {}/{} complete in {}; join the shards with `rollsweep merge`",
+                    s.index,
+                    s.count,
+                    args.out.display()
+                );
             } else {
                 println!("{} was already complete", args.out.display());
             }
@@ -161,7 +188,9 @@ pub fn run(args: &RunArgs) -> CmdResult {
         }
     };
     if not_ok > 0 {
-        eprintln!("warning: {not_ok} job(s) failed or diverged; see the status and reason columns of jobs.parquet");
+        eprintln!(
+            "warning: {not_ok} job(s) failed or diverged; see the status and reason columns of jobs.parquet"
+        );
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
@@ -169,6 +198,17 @@ pub fn run(args: &RunArgs) -> CmdResult {
 
 pub fn merge(args: &MergeArgs) -> CmdResult {
     let m = merge_shards(&args.shards, &args.out)?;
-    println!("merged {} shard folders into {} ({} jobs, {} cells, content hash {})", args.shards.len(), args.out.display(), m.jobs, m.cells, &m.content_hash[..16]);
-    Ok(if m.jobs_not_ok > 0 { ExitCode::from(1) } else { ExitCode::SUCCESS })
+    println!(
+        "merged {} shard folders into {} ({} jobs, {} cells, content hash {})",
+        args.shards.len(),
+        args.out.display(),
+        m.jobs,
+        m.cells,
+        &m.content_hash[..16]
+    );
+    Ok(if m.jobs_not_ok > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
 }
