@@ -223,19 +223,7 @@ impl Chart {
             s,
             "<rect x=\"{L}\" y=\"{T}\" width=\"{pw}\" height=\"{ph}\" fill=\"none\" stroke=\"#333\"/>"
         );
-        let _ = writeln!(
-            s,
-            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
-            L + pw / 2.0,
-            H - 12.0,
-            esc(&self.x_label)
-        );
-        let _ = writeln!(
-            s,
-            "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">{}</text>",
-            T + ph / 2.0,
-            esc(&self.y_label)
-        );
+        axis_labels(&mut s, pw, ph, &self.x_label, &self.y_label);
         let mut legend = Vec::new();
         for (i, l) in self.layers.iter().enumerate() {
             let c = COLOURS[self.colours.get(i).copied().unwrap_or(i) % COLOURS.len()];
@@ -454,19 +442,7 @@ impl HeatMap {
                 esc(col)
             );
         }
-        let _ = writeln!(
-            s,
-            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
-            L + pw / 2.0,
-            H - 12.0,
-            esc(&self.x_label)
-        );
-        let _ = writeln!(
-            s,
-            "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">{}</text>",
-            T + ph / 2.0,
-            esc(&self.y_label)
-        );
+        axis_labels(&mut s, pw, ph, &self.x_label, &self.y_label);
         // Colour bar.
         let bx = L + pw + 20.0;
         let steps = 20;
@@ -498,6 +474,23 @@ impl HeatMap {
         s.push_str("</svg>\n");
         s
     }
+}
+
+/// Writes the x-axis label under and the y-axis label left of a plot area of `pw` x `ph`.
+fn axis_labels(s: &mut String, pw: f64, ph: f64, x_label: &str, y_label: &str) {
+    let _ = writeln!(
+        s,
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+        L + pw / 2.0,
+        H - 12.0,
+        esc(x_label)
+    );
+    let _ = writeln!(
+        s,
+        "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">{}</text>",
+        T + ph / 2.0,
+        esc(y_label)
+    );
 }
 
 /// Histogram of `values` with `bins` equal bins over their range.
