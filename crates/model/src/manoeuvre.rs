@@ -242,82 +242,48 @@ impl Manoeuvre {
             self.amplitude_deg.is_some(),
             k.has_amplitude(),
         )?;
-        let check = |name: &str, v: Option<f64>, ok: fn(f64) -> bool, what: &str| match v {
-            Some(x) if !ok(x) => Err(ModelError::invalid(&format!("manoeuvre.{name}"), x, what)),
-            _ => Ok(()),
-        };
-        check(
-            "amplitude_deg",
-            self.amplitude_deg,
-            |x| x.is_finite() && x > 0.0,
-            "must be > 0 (use direction for the sign)",
-        )?;
-        check(
-            "rate_dps",
-            self.rate_dps,
-            |x| x.is_finite() && x > 0.0,
-            "must be > 0",
-        )?;
-        check(
-            "dwell_s",
-            self.dwell_s,
-            |x| x.is_finite() && x >= 0.0,
-            "must be >= 0",
-        )?;
-        check(
-            "hold_s",
-            self.hold_s,
-            |x| x.is_finite() && x >= 0.0,
-            "must be >= 0",
-        )?;
-        check(
-            "frequency_hz",
-            self.frequency_hz,
-            |x| x.is_finite() && x > 0.0,
-            "must be > 0",
-        )?;
-        check(
-            "cycles",
-            self.cycles,
-            |x| x.is_finite() && x > 0.0,
-            "must be > 0",
-        )?;
-        check(
-            "steering_ratio",
-            Some(self.steering_ratio),
-            |x| x.is_finite() && x > 0.0,
-            "must be > 0",
-        )?;
-        check(
-            "start_s",
-            Some(self.start_s),
-            |x| x.is_finite() && x >= 0.0,
-            "must be >= 0",
-        )?;
-        check(
-            "sis.ay_g",
-            Some(self.sis.ay_g),
-            |x| x.is_finite() && x > 0.0,
-            "must be > 0",
-        )?;
-        check(
-            "sis.speed_kmh",
-            Some(self.sis.speed_kmh),
-            |x| x.is_finite() && x > 0.0,
-            "must be > 0",
-        )?;
-        check(
-            "sis.rate_dps",
-            Some(self.sis.rate_dps),
-            |x| x.is_finite() && x > 0.0,
-            "must be > 0",
-        )?;
-        check(
-            "sis.multiplier",
-            self.sis.multiplier,
-            |x| x.is_finite() && x > 0.0,
-            "must be > 0",
-        )?;
+        if let Some(a) = self.amplitude_deg
+            && !(a.is_finite() && a > 0.0)
+        {
+            return Err(ModelError::invalid(
+                "manoeuvre.amplitude_deg",
+                a,
+                "must be > 0 (use direction for the sign)",
+            ));
+        }
+        let positive = [
+            ("rate_dps", self.rate_dps),
+            ("frequency_hz", self.frequency_hz),
+            ("cycles", self.cycles),
+            ("steering_ratio", Some(self.steering_ratio)),
+            ("sis.ay_g", Some(self.sis.ay_g)),
+            ("sis.speed_kmh", Some(self.sis.speed_kmh)),
+            ("sis.rate_dps", Some(self.sis.rate_dps)),
+            ("sis.multiplier", self.sis.multiplier),
+        ];
+        let non_negative = [
+            ("dwell_s", self.dwell_s),
+            ("hold_s", self.hold_s),
+            ("start_s", Some(self.start_s)),
+        ];
+        for (name, v) in positive {
+            if let Some(x) = v.filter(|x| !(x.is_finite() && *x > 0.0)) {
+                return Err(ModelError::invalid(
+                    &format!("manoeuvre.{name}"),
+                    x,
+                    "must be > 0",
+                ));
+            }
+        }
+        for (name, v) in non_negative {
+            if let Some(x) = v.filter(|x| !(x.is_finite() && *x >= 0.0)) {
+                return Err(ModelError::invalid(
+                    &format!("manoeuvre.{name}"),
+                    x,
+                    "must be >= 0",
+                ));
+            }
+        }
         Ok(())
     }
 
