@@ -247,6 +247,54 @@ fn runs_are_bit_identical() {
     assert_eq!(t1, t2);
 }
 
+/// The AVX2 copy of the loop (taken by `simulate` on CPUs that have it) and the
+/// baseline copy give the same bits, sample by sample, with every model option and a
+/// rough road: no fused multiply-add, no reassociation, no libm in the tyre.
+#[test]
+fn every_instruction_set_gives_the_same_bits() {
+    // A sum of incommensurate sinusoids, different per wheel, 2-4 cm: rough enough to
+    // exercise lift-off, contact switching and large slips.
+    let road = |t: f64| -> [f64; 4] {
+        std::array::from_fn(|i| {
+            let k = i as f64;
+            0.02 * (7.3 * t + k).sin()
+                + 0.01 * (41.0 * t + 2.0 * k).sin()
+                + 0.005 * (97.0 * t).cos()
+        })
+    };
+    let full = Case {
+        contact: Contact::Unilateral,
+        roll_equation: RollEquation::Full,
+        slip_angle: SlipAngle::Atan,
+        speed_kmh: 80.0,
+        ..Case::default()
+    };
+    for case in [Case::default(), full] {
+        let options = (case.contact, case.roll_equation, case.slip_angle);
+        let case = case.resolve().unwrap();
+        let (mut fast, mut portable) = (Vec::new(), Vec::new());
+        let a = simulate(&case.model, &case.steer, road, &case.integration, &mut fast);
+        let b = simulate_portable(
+            &case.model,
+            &case.steer,
+            road,
+            &case.integration,
+            &mut portable,
+        );
+        assert_eq!(a, b, "{options:?}");
+        assert_eq!(fast.len(), portable.len());
+        for (x, y) in fast.iter().zip(&portable) {
+            let bits = |s: &Sample| {
+                let mut v: Vec<u64> = s.state.to_array().iter().map(|f| f.to_bits()).collect();
+                v.extend(s.out.fy.iter().chain(&s.out.fz).map(|f| f.to_bits()));
+                v.extend([s.rcf.rcf1, s.rcf.rcf3, s.out.ay].map(f64::to_bits));
+                v
+            };
+            assert_eq!(bits(x), bits(y), "{options:?} at t = {}", x.t);
+        }
+    }
+}
+
 #[test]
 fn right_fishhook_mirrors_the_left_one() {
     let left = reference();

@@ -57,6 +57,17 @@ pub struct ModelOptions {
 /// Number of integrated states.
 pub const N_STATES: usize = 19;
 
+/// `[f(0), .., f(N-1)]`. Used instead of `std::array::from_fn` in the hot loop, whose
+/// closure the compiler does not always inline (measured: 4 % of a run in `try_from_fn`).
+#[inline(always)]
+fn lanes<const N: usize>(f: impl Fn(usize) -> f64) -> [f64; N] {
+    let mut a = [0.0; N];
+    for (i, v) in a.iter_mut().enumerate() {
+        *v = f(i);
+    }
+    a
+}
+
 /// The integrated state. SI units; angles in rad.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct State {
@@ -141,12 +152,15 @@ impl State {
     #[inline]
     fn add_scaled(&self, rate: &Self, h: f64) -> Self {
         let (a, b) = (self.to_array(), rate.to_array());
-        Self::from_array(&std::array::from_fn(|i| a[i] + h * b[i]))
+        Self::from_array(&lanes(|i| a[i] + h * b[i]))
     }
 
-    /// True when every component is finite.
+    /// True when every component is finite. `v * 0` is 0 for a finite `v` and NaN for
+    /// an infinite or NaN one, so the sum is 0 exactly when all are finite (one
+    /// branch-free pass instead of 19 tests).
+    #[inline]
     pub fn is_finite(&self) -> bool {
-        self.to_array().iter().all(|v| v.is_finite())
+        self.to_array().iter().map(|v| v * 0.0).sum::<f64>() == 0.0
     }
 }
 
@@ -268,8 +282,9 @@ impl Model {
         self.derivative_at(x, &Inputs::new(delta, *zg))
     }
 
-    /// [`Model::derivative`] with the time-only inputs precomputed.
-    #[inline]
+    /// [`Model::derivative`] with the time-only inputs precomputed. Always inlined, so
+    /// that it is compiled for the instruction set of the loop that calls it.
+    #[inline(always)]
     pub fn derivative_at(&self, x: &State, inputs: &Inputs) -> (State, Outputs) {
         let v = &self.vehicle;
         let vx = self.speed_mps;
@@ -277,7 +292,7 @@ impl Model {
 
         // Tyre loads (13) and slip angles.
         let kt = &v.tyre_vertical_stiffness_n_per_m.0;
-        let fz: [f64; 4] = std::array::from_fn(|i| self.fzs[i] + kt[i] * (zg[i] - x.zu[i]));
+        let fz: [f64; 4] = lanes(|i| self.fzs[i] + kt[i] * (zg[i] - x.zu[i]));
         let (front_kin, rear_kin) = (
             (x.vy + v.a_m * x.r) * self.inv_vx,
             (x.vy - v.b_m * x.r) * self.inv_vx,
@@ -286,8 +301,7 @@ impl Model {
             SlipAngle::SmallAngle => (delta - front_kin, -rear_kin),
             SlipAngle::Atan => (delta - front_kin.atan(), -rear_kin.atan()),
         };
-        let alpha: [f64; 4] =
-            std::array::from_fn(|i| if is_front(i) { alpha_front } else { alpha_rear });
+        let alpha: [f64; 4] = lanes(|i| if is_front(i) { alpha_front } else { alpha_rear });
         let fy = self.tyre.lateral_forces(alpha, fz);
 
         // Steering model (2)-(4).
@@ -321,7 +335,7 @@ impl Model {
             * self.inv_roll;
 
         // Unsprung masses: tyre force up, suspension force (reaction of fs) down.
-        let zu_ddot: [f64; 4] = std::array::from_fn(|i| {
+        let zu_ddot: [f64; 4] = lanes(|i| {
             // Tyre force minus its static part: kt (zg - zu), or for a lifted wheel
             // under unilateral contact max(Fz, 0) - Fzs = -Fzs.
             let spring = kt[i] * (zg[i] - x.zu[i]);
@@ -386,7 +400,7 @@ impl Model {
 
     /// [`Model::rk4_step`] with the inputs at the midpoint and the end of the step
     /// precomputed (the caller reuses `end` for the next step's first stage).
-    #[inline]
+    #[inline(always)]
     pub fn rk4_step_at(&self, x: &State, k1: &State, h: f64, mid: &Inputs, end: &Inputs) -> State {
         let (k2, _) = self.derivative_at(&x.add_scaled(k1, 0.5 * h), mid);
         let (k3, _) = self.derivative_at(&x.add_scaled(&k2, 0.5 * h), mid);
@@ -398,7 +412,7 @@ impl Model {
             k3.to_array(),
             k4.to_array(),
         );
-        State::from_array(&std::array::from_fn(|i| {
+        State::from_array(&lanes(|i| {
             a[i] + h / 6.0 * (b1[i] + 2.0 * (b2[i] + b3[i]) + b4[i])
         }))
     }

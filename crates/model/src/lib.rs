@@ -16,6 +16,7 @@
 //! - [`case`]: a user-level case and its resolution (NHTSA amplitude rule).
 //! - [`linear`]: modal analysis (16) and frequency responses of the ride/roll model.
 //! - [`calibrate`]: the grip calibration that makes the reference case hit Table 6.
+//! - [`math`]: platform-stable, branch-free `atan` and `sin` for the tyre hot loop.
 
 pub mod calibrate;
 pub mod case;
@@ -23,6 +24,7 @@ pub mod dynamics;
 mod error;
 pub mod linear;
 pub mod manoeuvre;
+pub mod math;
 pub mod simulate;
 pub mod tyre;
 pub mod vehicle;
@@ -33,6 +35,8 @@ pub use dynamics::{
 };
 pub use error::ModelError;
 pub use manoeuvre::{Direction, Manoeuvre, ManoeuvreKind, Steer};
-pub use simulate::{Integration, Recorder, Run, Sample, Status, Summary, simulate};
+pub use simulate::{
+    Integration, Recorder, Run, Sample, Status, Summary, simulate, simulate_portable,
+};
 pub use tyre::MagicFormula;
 pub use vehicle::{PerCorner, Vehicle};

@@ -282,9 +282,68 @@ pub struct Run {
 /// Largest roll angle [rad] the model is trusted at; beyond it a run counts as diverged.
 pub const MAX_ROLL_RAD: f64 = 1.0;
 
-/// Simulates one run from rest (static equilibrium on the road at t = 0) with steer `steer` and road heights
-/// `road(t)` [m], sampling every step into `recorder`.
+/// Simulates one run from rest (static equilibrium on the road at t = 0) with steer
+/// `steer` and road heights `road(t)` [m], sampling every step into `recorder`.
+///
+/// On x86-64 CPUs with AVX2 the loop runs in a copy compiled for AVX2 (four tyres per
+/// vector instead of two); it gives the same bits as [`simulate_portable`], since both
+/// use only IEEE `+ - * /` and Rust never fuses a multiply and an add (tested).
 pub fn simulate<R, O>(
+    model: &Model,
+    steer: &Steer,
+    road: R,
+    integration: &Integration,
+    recorder: &mut O,
+) -> Run
+where
+    R: Fn(f64) -> [f64; 4],
+    O: Recorder + ?Sized,
+{
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of
+        // calling a `#[target_feature(enable = "avx2")]` function.
+        #[allow(unsafe_code)]
+        return unsafe { simulate_avx2(model, steer, road, integration, recorder) };
+    }
+    simulate_portable(model, steer, road, integration, recorder)
+}
+
+/// [`simulate`] compiled with AVX2 enabled.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn simulate_avx2<R, O>(
+    model: &Model,
+    steer: &Steer,
+    road: R,
+    integration: &Integration,
+    recorder: &mut O,
+) -> Run
+where
+    R: Fn(f64) -> [f64; 4],
+    O: Recorder + ?Sized,
+{
+    run_steps(model, steer, road, integration, recorder)
+}
+
+/// [`simulate`] on the target's baseline instruction set (no runtime dispatch).
+pub fn simulate_portable<R, O>(
+    model: &Model,
+    steer: &Steer,
+    road: R,
+    integration: &Integration,
+    recorder: &mut O,
+) -> Run
+where
+    R: Fn(f64) -> [f64; 4],
+    O: Recorder + ?Sized,
+{
+    run_steps(model, steer, road, integration, recorder)
+}
+
+/// The integration loop of [`simulate`]; inlined into each instruction-set copy.
+#[inline(always)]
+fn run_steps<R, O>(
     model: &Model,
     steer: &Steer,
     road: R,

@@ -16,6 +16,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::ModelError;
+use crate::math;
 
 /// One Magic Formula lateral coefficient set (units in the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -48,29 +49,33 @@ impl MagicFormula {
     }
 
     /// The four tyres' lateral forces [N] at once (slip angles [rad], loads [N]); lane
-    /// `i` equals `lateral_force(alpha[i], fz[i])` bit for bit. libm `atan` / `sin` are
-    /// kept: branch-free polynomial versions (Cephes atan, Taylor sin, both within 2 ulp)
-    /// were measured 47 % slower per run, since the three calls per tyre form a
-    /// latency-bound chain and libm's `atan` costs only ~5 ns here.
-    #[inline]
+    /// `i` equals `lateral_force(alpha[i], fz[i])` bit for bit. `atan` and `sin` are
+    /// [`crate::math`]'s branch-free versions (within 2 ulp, the same bits on every
+    /// platform), so the four lanes inline into one straight-line, vectorisable block.
+    #[inline(always)]
     pub fn lateral_forces(&self, alpha_rad: [f64; 4], fz_n: [f64; 4]) -> [f64; 4] {
-        std::array::from_fn(|i| self.lateral_force_lane(alpha_rad[i], fz_n[i]))
+        // A plain loop, not `array::from_fn`: from_fn's closure is not inlined here,
+        // which makes the four lanes four opaque calls (measured 1.7x slower per run).
+        let mut fy = [0.0; 4];
+        for i in 0..4 {
+            fy[i] = self.lateral_force_lane(alpha_rad[i], fz_n[i]);
+        }
+        fy
     }
 
     #[inline(always)]
     fn lateral_force_lane(&self, alpha_rad: f64, fz_n: f64) -> f64 {
-        if fz_n <= 0.0 {
-            return 0.0;
-        }
         let fz = fz_n * 1e-3;
         let c = self.b0;
         let d = (self.b1 * fz + self.b2) * fz;
         let x = fz / self.b4;
-        let bcd = self.b3 * 2.0 * x / (1.0 + x * x);
-        let b = bcd / (c * d);
+        // B = BCD / (C D), BCD = b3 2x / (1 + x^2): one division on the latency chain.
+        let b = (self.b3 * 2.0 * x) / ((1.0 + x * x) * (c * d));
         let e = self.b5 * fz + self.b6;
         let ba = b * alpha_rad;
-        d * (c * (ba - e * (ba - ba.atan())).atan()).sin()
+        let fy = d * math::sin_pi(c * math::atan(ba - e * (ba - math::atan(ba))));
+        // A lifted (or unloaded) tyre carries no force; a select, not a branch.
+        if fz_n > 0.0 { fy } else { 0.0 }
     }
 
     /// Peak lateral force D [N] at load `fz` [N].

@@ -1,0 +1,232 @@
+//! `atan` and `sin` for the Magic Formula hot loop: branch-free, pure IEEE-754
+//! arithmetic, so the same bits on every platform.
+//!
+//! The system libm's `atan`/`sin` differ between C libraries (glibc, musl, macOS) in the
+//! last bit, and each call is opaque to the compiler. These versions use only `+ - * /`,
+//! comparisons, selects and sign copies (no fused multiply-add, which Rust never
+//! contracts), so a run gives the same bytes on any IEEE-754 target, and the four tyres'
+//! evaluations can be inlined and vectorised together.
+//!
+//! # atan
+//!
+//! One division reduces `a = |x|` to `|t| <= tan(pi/8)`:
+//!
+//! | range of `a`                  | `t`               | offset |
+//! |-------------------------------|-------------------|--------|
+//! | `a <= tan(pi/8)`              | `a`               | 0      |
+//! | `tan(pi/8) < a <= tan(3pi/8)` | `(a - 1)/(a + 1)` | pi/4   |
+//! | `a > tan(3pi/8)`              | `-1/a`            | pi/2   |
+//!
+//! (`a - 1` is exact there by Sterbenz's lemma.) Then `atan t = t + t u P(u)`,
+//! `u = t^2`, with `P` of degree 10 (evaluated by Estrin's scheme), the Chebyshev interpolant (mpmath `chebyfit`,
+//! 50 digits) of `(atan(sqrt u) - sqrt u) / u^1.5` on `[0, tan^2(pi/8)]`: approximation
+//! error below `6e-18 |t|`. The offsets are added as a high and a low part.
+//!
+//! # sin
+//!
+//! For `|y| <= pi` (the Magic Formula needs `|C atan(.)| < C pi/2 < pi` since `C < 2`):
+//! `|y| > pi/2` is reflected to `pi - |y|` (exact by Sterbenz, plus the low part of
+//! pi), then `sin s = s + s v S(v)`, `v = s^2`, `S` of degree 7 interpolating
+//! `(sin(sqrt v) - sqrt v) / v^1.5` on `[0, (pi/2)^2]`: approximation error below
+//! `1e-18 |s|`.
+//!
+//! Measured error against the (correctly rounded) glibc functions: at most 2 ulp for
+//! both, see the tests.
+
+/// tan(pi/8).
+const TAN_PI_8: f64 = 0.414_213_562_373_095_05;
+/// tan(3 pi/8).
+const TAN_3PI_8: f64 = 2.414_213_562_373_095;
+/// pi/4 = `PI_4_HI + PI_4_LO`.
+const PI_4_HI: f64 = std::f64::consts::FRAC_PI_4;
+const PI_4_LO: f64 = 3.061_616_997_868_383e-17;
+/// pi/2 = `PI_2_HI + PI_2_LO`.
+const PI_2_HI: f64 = std::f64::consts::FRAC_PI_2;
+const PI_2_LO: f64 = 6.123_233_995_736_766e-17;
+/// pi = `PI_HI + PI_LO`.
+const PI_HI: f64 = std::f64::consts::PI;
+const PI_LO: f64 = 1.224_646_799_147_353_2e-16;
+
+/// `P(u)`, highest degree first.
+const ATAN_P: [f64; 11] = [
+    -0.019_176_887_119_062_259,
+    0.039_231_658_295_587_191,
+    -0.050_854_497_379_402_599,
+    0.058_581_489_128_022_099,
+    -0.066_645_114_473_819_48,
+    0.076_921_831_908_260_866,
+    -0.090_909_045_781_239_019,
+    0.111_111_110_152_563_62,
+    -0.142_857_142_846_665_43,
+    0.199_999_999_999_955_21,
+    -0.333_333_333_333_333_3,
+];
+
+/// `S(v)`, highest degree first.
+const SIN_S: [f64; 8] = [
+    2.731_444_766_986_399_3e-15,
+    -7.643_970_296_798_572e-13,
+    1.605_897_731_246_408_8e-10,
+    -2.505_210_761_699_618_3e-8,
+    2.755_731_921_916_323_3e-6,
+    -1.984_126_984_125_497_4e-4,
+    8.333_333_333_333_316e-3,
+    -0.166_666_666_666_666_66,
+];
+
+/// Estrin evaluation of `c` (highest degree first) at `x`: pairs `c_{2k} + c_{2k+1} x`
+/// combined with `x^2`, `x^4`, `x^8`, so the dependency chain is about 4 multiply-adds
+/// deep instead of `N - 1` (the hot loop is latency-bound). Up to degree 15.
+#[inline(always)]
+fn estrin<const N: usize>(c: &[f64; N], x: f64) -> f64 {
+    // Lowest degree first, padded with zeros to 16 coefficients.
+    let mut p = [0.0; 16];
+    for (k, &ck) in c.iter().rev().enumerate() {
+        p[k] = ck;
+    }
+    let x2 = x * x;
+    let x4 = x2 * x2;
+    let x8 = x4 * x4;
+    let q: [f64; 8] = [
+        p[0] + p[1] * x,
+        p[2] + p[3] * x,
+        p[4] + p[5] * x,
+        p[6] + p[7] * x,
+        p[8] + p[9] * x,
+        p[10] + p[11] * x,
+        p[12] + p[13] * x,
+        p[14] + p[15] * x,
+    ];
+    let r = [
+        q[0] + q[1] * x2,
+        q[2] + q[3] * x2,
+        q[4] + q[5] * x2,
+        q[6] + q[7] * x2,
+    ];
+    let s = [r[0] + r[1] * x4, r[2] + r[3] * x4];
+    s[0] + s[1] * x8
+}
+
+/// `atan(x)` [rad], within 2 ulp of the correctly rounded value; odd, `atan(+-inf) =
+/// +-pi/2`, NaN in, NaN out. Branch-free (the range choice is a select).
+#[inline(always)]
+pub fn atan(x: f64) -> f64 {
+    let a = x.abs();
+    let (num, den, hi, lo) = if a > TAN_3PI_8 {
+        (-1.0, a, PI_2_HI, PI_2_LO)
+    } else if a > TAN_PI_8 {
+        (a - 1.0, a + 1.0, PI_4_HI, PI_4_LO)
+    } else {
+        (a, 1.0, 0.0, 0.0)
+    };
+    let t = num / den;
+    let u = t * t;
+    let r = hi + (t + (t * u * estrin(&ATAN_P, u) + lo));
+    r.copysign(x)
+}
+
+/// `sin(y)` for `|y| <= pi`, within 2 ulp of the correctly rounded value; odd. Outside
+/// `[-pi, pi]` the result is wrong (the Magic Formula never goes there: `|C atan| <
+/// pi`). Branch-free.
+#[inline(always)]
+pub fn sin_pi(y: f64) -> f64 {
+    let a = y.abs();
+    // Reflect (pi/2, pi] onto [0, pi/2): sin(a) = sin(pi - a).
+    let s = if a > PI_2_HI { (PI_HI - a) + PI_LO } else { a };
+    let v = s * s;
+    let r = s + s * v * estrin(&SIN_S, v);
+    r.copysign(y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Distance in ulps between two finite doubles of the same sign.
+    fn ulps(a: f64, b: f64) -> u64 {
+        if a == b {
+            return 0;
+        }
+        assert_eq!(a.is_sign_negative(), b.is_sign_negative(), "{a} vs {b}");
+        (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs()
+    }
+
+    /// Deterministic sample of `[lo, hi]`: a uniform grid plus a log-spaced one.
+    fn points(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+        let mut v: Vec<f64> = (0..=n)
+            .map(|i| lo + (hi - lo) * i as f64 / n as f64)
+            .collect();
+        for k in 0..n {
+            let m = 10f64.powf(-300.0 + 300.5 * k as f64 / n as f64);
+            if m <= hi {
+                v.push(m);
+                v.push(-m);
+            }
+        }
+        v.retain(|x| (lo..=hi).contains(x));
+        v
+    }
+
+    #[test]
+    fn atan_is_within_two_ulp_of_libm() {
+        let mut worst = 0;
+        for x in points(-1e6, 1e6, 200_000)
+            .into_iter()
+            .chain(points(-4.0, 4.0, 400_000))
+        {
+            let (got, want) = (atan(x), x.atan());
+            worst = worst.max(ulps(got, want));
+        }
+        assert!(worst <= 2, "worst {worst} ulp");
+    }
+
+    /// The range boundaries, and values just beside them.
+    #[test]
+    fn atan_is_continuous_at_the_reduction_boundaries() {
+        for b in [TAN_PI_8, TAN_3PI_8] {
+            let mut x = b;
+            for _ in 0..4 {
+                for y in [x, -x] {
+                    assert!(ulps(atan(y), y.atan()) <= 2, "{y}");
+                }
+                x = f64::from_bits(x.to_bits() + 1);
+            }
+        }
+    }
+
+    #[test]
+    fn atan_special_values() {
+        assert_eq!(atan(0.0), 0.0);
+        assert!(atan(-0.0).is_sign_negative());
+        assert_eq!(atan(f64::INFINITY), std::f64::consts::FRAC_PI_2);
+        assert_eq!(atan(f64::NEG_INFINITY), -std::f64::consts::FRAC_PI_2);
+        assert!(atan(f64::NAN).is_nan());
+        assert_eq!(atan(1.0), std::f64::consts::FRAC_PI_4);
+        assert_eq!(atan(1e-300), 1e-300);
+    }
+
+    #[test]
+    fn sin_is_within_two_ulp_of_libm_on_minus_pi_pi() {
+        let mut worst = 0;
+        for y in points(-std::f64::consts::PI, std::f64::consts::PI, 600_000) {
+            let (got, want) = (sin_pi(y), y.sin());
+            if want == 0.0 {
+                assert_eq!(got, 0.0);
+                continue;
+            }
+            worst = worst.max(ulps(got, want));
+        }
+        assert!(worst <= 2, "worst {worst} ulp");
+    }
+
+    #[test]
+    fn sin_special_values() {
+        assert_eq!(sin_pi(0.0), 0.0);
+        assert!(sin_pi(-0.0).is_sign_negative());
+        assert!(ulps(sin_pi(std::f64::consts::FRAC_PI_2), 1.0) <= 1);
+        assert!(sin_pi(f64::NAN).is_nan());
+        // sin(pi) = 1.2246e-16 (pi is not exact in binary), as libm gives it.
+        let p = std::f64::consts::PI;
+        assert_eq!(sin_pi(p), p.sin());
+    }
+}
