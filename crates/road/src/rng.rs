@@ -99,10 +99,19 @@ impl ZigTable {
     }
 }
 
+/// `u64` words drawn from the generator per refill of a [`NormalStream`]'s buffer: 2 KiB,
+/// eight of rand_chacha's own 4-block (256 byte) refills. Bulk `fill_bytes` gives the same
+/// words as consecutive `next_u64()` calls (both read the keystream's `u32` words in
+/// order, `u64` = little-endian pair, first word low), so buffering changes no value.
+const BUF_WORDS: usize = 256;
+
 /// A seeded stream of standard normal deviates (the module docs give the mapping).
 #[derive(Debug, Clone)]
 pub struct NormalStream {
     rng: ChaCha8Rng,
+    /// Keystream words not yet used are `buf[pos..]`.
+    buf: [u64; BUF_WORDS],
+    pos: usize,
     table: &'static ZigTable,
 }
 
@@ -113,33 +122,75 @@ impl NormalStream {
         rng.set_stream(stream);
         Self {
             rng,
+            buf: [0; BUF_WORDS],
+            pos: BUF_WORDS,
             table: ZigTable::get(),
         }
+    }
+
+    /// The generator's next `u64` (step 3 of the module docs), from the buffer.
+    #[inline(always)]
+    fn next_u64(&mut self) -> u64 {
+        if self.pos >= BUF_WORDS {
+            self.refill();
+        }
+        let w = self.buf[self.pos];
+        self.pos += 1;
+        w
+    }
+
+    /// Refills the buffer with the next `BUF_WORDS` words of the keystream.
+    #[inline(never)]
+    fn refill(&mut self) {
+        let mut bytes = [0u8; BUF_WORDS * 8];
+        self.rng.fill_bytes(&mut bytes);
+        for (w, b) in self.buf.iter_mut().zip(bytes.chunks_exact(8)) {
+            let mut le = [0u8; 8];
+            le.copy_from_slice(b);
+            *w = u64::from_le_bytes(le);
+        }
+        self.pos = 0;
     }
 
     /// Next uniform deviate in `[0, 1)`.
     #[inline]
     pub fn uniform(&mut self) -> f64 {
-        u64_to_unit(self.rng.next_u64())
+        u64_to_unit(self.next_u64())
     }
 
     /// Next uniform deviate in `(0, 1]`.
     #[inline]
     fn uniform_open0(&mut self) -> f64 {
-        ((self.rng.next_u64() >> 11) + 1) as f64 * UNIT_53
+        ((self.next_u64() >> 11) + 1) as f64 * UNIT_53
     }
 
-    /// Next standard normal deviate (ziggurat, module docs).
-    #[inline]
+    /// Fills `out` with the next `out.len()` standard normal deviates, in order.
+    pub fn fill_normals(&mut self, out: &mut [f64]) {
+        for x in out {
+            *x = self.normal();
+        }
+    }
+
+    /// Next standard normal deviate (ziggurat, module docs). The fast path (one `u64`,
+    /// about 98.8 % of the deviates) is inlined; the rest is [`Self::normal_slow`].
+    #[inline(always)]
     pub fn normal(&mut self) -> f64 {
         let t = self.table;
+        let w = self.next_u64();
+        let i = (w & 0x7F) as usize;
+        let u = 2.0 * u64_to_unit(w) - 1.0;
+        if u.abs() < t.r[i] {
+            return u * t.x[i];
+        }
+        self.normal_slow(i, u)
+    }
+
+    /// The rest of the ziggurat attempt that drew block `i` and `u` and missed the
+    /// rectangle: the tail (block 0) or the wedge test, then new attempts.
+    #[inline(never)]
+    fn normal_slow(&mut self, mut i: usize, mut u: f64) -> f64 {
+        let t = self.table;
         loop {
-            let w = self.rng.next_u64();
-            let i = (w & 0x7F) as usize;
-            let u = 2.0 * u64_to_unit(w) - 1.0;
-            if u.abs() < t.r[i] {
-                return u * t.x[i];
-            }
             if i == 0 {
                 return self.tail(u < 0.0);
             }
@@ -148,6 +199,12 @@ impl NormalStream {
             let f1 = (-0.5 * (t.x[i + 1] * t.x[i + 1] - x * x)).exp();
             if f1 + self.uniform() * (f0 - f1) < 1.0 {
                 return x;
+            }
+            let w = self.next_u64();
+            i = (w & 0x7F) as usize;
+            u = 2.0 * u64_to_unit(w) - 1.0;
+            if u.abs() < t.r[i] {
+                return u * t.x[i];
             }
         }
     }
