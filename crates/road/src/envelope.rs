@@ -73,78 +73,114 @@ pub fn envelope_psd_gain(envelope_m: f64, n_cpm: f64) -> f64 {
     envelope_gain(envelope_m, n_cpm).powi(2)
 }
 
-/// Running sums of one track for [`smooth_pair`], at raw index `c`:
-/// `tri = sum_{|d| < m} (m - |d|) z_{c+d}` (and its neighbours), `ahead = sum_{k=1}^{m}
-/// z_{c+k}`, `behind = sum_{k=0}^{m-1} z_{c-k}`. Then `tri_{c+1} = tri_c + ahead - behind`.
+/// Running sums of both tracks of a pair for [`smooth_pairs`], at raw index `c`, one
+/// `[left, right]` lane each: `tri = sum_{|d| < m} (m - |d|) z_{c+d}` (and its
+/// predecessor `tri_prev`), `ahead = sum_{k=1}^{m} z_{c+k}`,
+/// `behind = sum_{k=0}^{m-1} z_{c-k}`. Then `tri_{c+1} = tri_c + ahead - behind`.
+/// The two lanes see the same operations in the same order (so they may run as one
+/// SIMD pair); each lane is exactly the one-track computation.
 #[derive(Debug, Clone, Copy)]
 struct Sums {
-    tri_prev: f64,
-    tri: f64,
-    ahead: f64,
-    behind: f64,
+    tri_prev: [f64; 2],
+    tri: [f64; 2],
+    ahead: [f64; 2],
+    behind: [f64; 2],
+}
+
+/// Lane-wise `a + b`, `a - b` and `k a` of `[left, right]` pairs.
+#[inline(always)]
+fn add(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] + b[0], a[1] + b[1]]
+}
+#[inline(always)]
+fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
+}
+#[inline(always)]
+fn scale(k: f64, a: [f64; 2]) -> [f64; 2] {
+    [k * a[0], k * a[1]]
 }
 
 impl Sums {
     /// The sums at `c = m` (the first output), from the first `2m + 1` samples.
-    fn start(z: &[f64], m: usize) -> Self {
+    fn start(z: &[[f64; 2]], m: usize) -> Self {
         // At c = m - 1: the triangle directly, the two boxes directly.
         let c = m - 1;
-        let tri_prev: f64 = (0..2 * m - 1)
-            .map(|l| (m - l.abs_diff(c)) as f64 * z[l])
-            .sum();
-        let ahead: f64 = z[m..2 * m].iter().sum();
-        let behind: f64 = z[..m].iter().sum();
+        let lane = |j: usize| {
+            let tri_prev: f64 = (0..2 * m - 1)
+                .map(|l| (m - l.abs_diff(c)) as f64 * z[l][j])
+                .sum();
+            let ahead: f64 = z[m..2 * m].iter().map(|p| p[j]).sum();
+            let behind: f64 = z[..m].iter().map(|p| p[j]).sum();
+            [tri_prev, ahead, behind]
+        };
+        let (l, r) = (lane(0), lane(1));
+        let (tri_prev, ahead, behind) = ([l[0], r[0]], [l[1], r[1]], [l[2], r[2]]);
         // Step to c = m.
         Self {
             tri_prev,
-            tri: tri_prev + ahead - behind,
-            ahead: ahead + z[2 * m] - z[m],
-            behind: behind + z[m] - z[0],
+            tri: sub(add(tri_prev, ahead), behind),
+            ahead: sub(add(ahead, z[2 * m]), z[m]),
+            behind: sub(add(behind, z[m]), z[0]),
         }
     }
 
     /// Knot value and per-index slope at `c` (unnormalised: times `m^2`, value times 6),
-    /// then the sums moved to `c + 1` (the boxes only when `c + m + 1` exists).
-    #[inline]
-    fn next(&mut self, z: &[f64], c: usize, m: usize) -> (f64, f64) {
-        let diff = self.ahead - self.behind;
-        let tri_next = self.tri + diff;
-        let y6 = self.tri_prev + 4.0 * self.tri + tri_next;
-        let d = diff + z[c] - 0.5 * (z[c + m] + z[c - m]);
+    /// from `w = z[c - m ..= c + m]`; the triangle moves to `c + 1`, the boxes do not.
+    #[inline(always)]
+    fn knot(&mut self, w: &[[f64; 2]], m: usize) -> ([f64; 2], [f64; 2]) {
+        let diff = sub(self.ahead, self.behind);
+        let tri_next = add(self.tri, diff);
+        let y6 = add(add(self.tri_prev, scale(4.0, self.tri)), tri_next);
+        let d = sub(add(diff, w[m]), scale(0.5, add(w[2 * m], w[0])));
         self.tri_prev = self.tri;
         self.tri = tri_next;
-        if let Some(&zin) = z.get(c + m + 1) {
-            self.ahead += zin - z[c + 1];
-            self.behind += z[c + 1] - z[c + 1 - m];
-        }
         (y6, d)
+    }
+
+    /// Moves the boxes to `c + 1`, from `w = z[c - m ..= c + m + 1]`.
+    #[inline(always)]
+    fn slide(&mut self, w: &[[f64; 2]], m: usize) {
+        self.ahead = add(self.ahead, sub(w[2 * m + 1], w[m + 1]));
+        self.behind = add(self.behind, sub(w[m + 1], w[1]));
     }
 }
 
-/// The enveloped pair of raw tracks `left`, `right` (same length `> 2 m`, `m >= 1`):
+/// The enveloped pairs of raw tracks `z = [left, right]` (length `> 2 m`, `m >= 1`):
 /// knot values and per-index slopes `dx y'` of the module docs,
 /// `[yl_c, yr_c, dx yl'_c, dx yr'_c]` for `c = m .. len - m` (output index `c - m`).
 /// One pass of running sums (the triangle's change from one index to the next is the
 /// difference of the two boxes beside it), O(n) whatever `m`.
-pub(crate) fn smooth_pair(left: &[f64], right: &[f64], m: usize) -> Vec<[f64; 4]> {
-    debug_assert!(m >= 1 && left.len() > 2 * m && left.len() == right.len());
-    let n = left.len();
+pub(crate) fn smooth_pairs(z: &[[f64; 2]], m: usize) -> Vec<[f64; 4]> {
+    debug_assert!(m >= 1 && z.len() > 2 * m);
+    let n = z.len();
     let inv_m2 = 1.0 / (m * m) as f64;
     let inv_6m2 = inv_m2 / 6.0;
-    let (mut l, mut r) = (Sums::start(left, m), Sums::start(right, m));
-    (m..n - m)
-        .map(|c| {
-            let (yl, dl) = l.next(left, c, m);
-            let (yr, dr) = r.next(right, c, m);
-            [yl * inv_6m2, yr * inv_6m2, dl * inv_m2, dr * inv_m2]
-        })
-        .collect()
+    let mut s = Sums::start(z, m);
+    let mut knots = vec![[0.0; 4]; n - 2 * m];
+    let Some((last, knots_but_last)) = knots.split_last_mut() else {
+        unreachable!("len > 2 m")
+    };
+    // A plain loop on locals (the sums stay in registers): every c but the last, then the
+    // last, whose boxes would need z[n].
+    for (k, w) in knots_but_last.iter_mut().zip(z.windows(2 * m + 2)) {
+        let (y, d) = s.knot(w, m);
+        s.slide(w, m);
+        *k = [y[0] * inv_6m2, y[1] * inv_6m2, d[0] * inv_m2, d[1] * inv_m2];
+    }
+    let (y, d) = s.knot(&z[n - 2 * m - 1..], m);
+    *last = [y[0] * inv_6m2, y[1] * inv_6m2, d[0] * inv_m2, d[1] * inv_m2];
+    knots
 }
 
-/// [`smooth_pair`] of one track, as `[y_c, dx y'_c]`.
+/// [`smooth_pairs`] of one track, as `[y_c, dx y'_c]`.
 #[cfg(test)]
 fn smooth(z: &[f64], m: usize) -> Vec<[f64; 2]> {
-    smooth_pair(z, z, m).iter().map(|v| [v[0], v[2]]).collect()
+    let pairs: Vec<[f64; 2]> = z.iter().map(|&x| [x, x]).collect();
+    smooth_pairs(&pairs, m)
+        .iter()
+        .map(|v| [v[0], v[2]])
+        .collect()
 }
 
 #[cfg(test)]

@@ -122,22 +122,37 @@ pub(crate) struct Biquad {
 }
 
 impl Biquad {
-    /// Filters `input` from the states `state` (`[s1, s2]`; unused entries ignored).
-    pub fn filter(&self, input: &[f64], state: [f64; 2]) -> Vec<f64> {
+    /// The states to start from: `state` with the entries beyond `order` zeroed.
+    #[inline]
+    pub fn start(&self, state: [f64; 2]) -> [f64; 2] {
+        [state[0], if self.order == 2 { state[1] } else { 0.0 }]
+    }
+
+    /// One sample: the output for input `u`, the states `s` (from [`Self::start`]) advanced.
+    /// Order 0 is the plain gain `b0 u`; orders 1 and 2 run the transposed direct form II
+    /// of the type docs (the unused coefficients of order 1 are zero).
+    #[inline(always)]
+    pub fn step(&self, u: f64, s: &mut [f64; 2]) -> f64 {
         let [b0, b1, b2] = self.b;
         let [a1, a2] = self.a;
         if self.order == 0 {
-            return input.iter().map(|&u| b0 * u).collect();
+            return b0 * u;
         }
-        let (mut s1, mut s2) = (state[0], if self.order == 2 { state[1] } else { 0.0 });
-        let mut out = vec![0.0; input.len()];
-        for (y, &u) in out.iter_mut().zip(input) {
-            let v = b0 * u + s1;
-            s1 = b1 * u - a1 * v + s2;
-            s2 = b2 * u - a2 * v;
-            *y = v;
-        }
-        out
+        let v = b0 * u + s[0];
+        s[0] = b1 * u - a1 * v + s[1];
+        s[1] = b2 * u - a2 * v;
+        v
+    }
+
+    /// Filters `input` from the states `state` (`[s1, s2]`; unused entries ignored).
+    pub fn filter(&self, input: &[f64], state: [f64; 2]) -> Vec<f64> {
+        self.filter_iter(input.iter().copied(), state)
+    }
+
+    /// [`Self::filter`] of the inputs of an iterator.
+    pub fn filter_iter(&self, input: impl Iterator<Item = f64>, state: [f64; 2]) -> Vec<f64> {
+        let mut s = self.start(state);
+        input.map(|u| self.step(u, &mut s)).collect()
     }
 
     /// The discrete frequency response at `w dt` [rad/sample], as (re, im).

@@ -39,7 +39,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::envelope::smooth_pair;
+use crate::envelope::smooth_pairs;
 use crate::error::RoadError;
 use crate::filter::Biquad;
 use crate::rng::{
@@ -128,13 +128,13 @@ pub(crate) enum PairTrack {
 }
 
 impl PairTrack {
-    /// The raw pair `(left, right)` of `m` steps' envelope: unchanged for `m = 0`, else
+    /// The raw pairs `[left, right]` of `m` steps' envelope: unchanged for `m = 0`, else
     /// smoothed, `m` samples shorter at each end.
-    fn new(left: &[f64], right: &[f64], m: usize) -> Self {
+    fn new(pairs: Vec<[f64; 2]>, m: usize) -> Self {
         if m == 0 {
-            return PairTrack::Linear(left.iter().zip(right).map(|(&l, &r)| [l, r]).collect());
+            return PairTrack::Linear(pairs);
         }
-        PairTrack::Hermite(smooth_pair(left, right, m))
+        PairTrack::Hermite(smooth_pairs(&pairs, m))
     }
 }
 
@@ -191,78 +191,100 @@ pub(crate) fn generate_tracks(
         sigma,
         nodes: nodes_a,
     };
-    let mut out_a = run_chain(&chain_a, n, seed, STREAM_LEFT, STREAM_INIT_LEFT);
+    let (mut front, rest_a) = run_chain(&chain_a, n, seed, STREAM_LEFT, STREAM_INIT_LEFT);
+    // Pade rear [Pade zg1, Pade G zg1] from nodes 1 and 2 of chain A.
+    let mut rear: Option<Vec<[f64; 2]>> = pade.map(|_| {
+        rest_a[0]
+            .iter()
+            .zip(&rest_a[1])
+            .map(|(&l, &r)| [l, r])
+            .collect()
+    });
 
-    // Chain B (PSD-preserving), fed by the independent track: [H, Pade(H zg1')].
-    let out_b = match spec.mode {
-        CoherenceMode::Paper => None,
-        CoherenceMode::PsdPreserving => {
-            let h = spec
-                .coherence
-                .complementary_tf("iso.coherence")?
-                .bilinear(dt);
-            let mut nodes_b = vec![node(Input::Source, h)];
-            if let Some(p) = pade {
-                nodes_b.push(node(Input::Node(0), p));
-            }
-            let chain_b = Chain {
-                rho,
-                q,
-                sigma,
-                nodes: nodes_b,
-            };
-            Some(run_chain(
-                &chain_b,
-                n,
-                seed,
-                STREAM_INCOHERENT,
-                STREAM_INIT_INCOHERENT,
-            ))
+    // Chain B (PSD-preserving), fed by the independent track: [H, Pade(H zg1')], added to
+    // the right tracks (front: G zg1 + H zg1', rear: Pade G zg1 + Pade H zg1').
+    if spec.mode == CoherenceMode::PsdPreserving {
+        let h = spec
+            .coherence
+            .complementary_tf("iso.coherence")?
+            .bilinear(dt);
+        let mut nodes_b = vec![node(Input::Source, h)];
+        if let Some(p) = pade {
+            nodes_b.push(node(Input::Node(0), p));
         }
-    };
-    // out_a = [zg1, G zg1, (Pade zg1, Pade G zg1)], out_b = [zg1', H zg1', (Pade H zg1')].
-    if let Some(b) = &out_b {
-        add_assign(&mut out_a[1], &b[1]);
-        if pade.is_some() {
-            add_assign(&mut out_a[3], &b[2]);
+        let chain_b = Chain {
+            rho,
+            q,
+            sigma,
+            nodes: nodes_b,
+        };
+        let (b, rest_b) = run_chain(&chain_b, n, seed, STREAM_INCOHERENT, STREAM_INIT_INCOHERENT);
+        add_right(&mut front, b.iter().map(|p| p[1]));
+        if let Some(rear) = &mut rear {
+            add_right(rear, rest_b[0].iter().copied());
         }
     }
-    let front = PairTrack::new(&out_a[0], &out_a[1], m);
-    let rear = pade.map(|_| PairTrack::new(&out_a[2], &out_a[3], m));
+    let front = PairTrack::new(front, m);
+    let rear = rear.map(|r| PairTrack::new(r, m));
     Ok(IsoTracks { front, rear })
 }
 
-fn add_assign(a: &mut [f64], b: &[f64]) {
-    for (x, y) in a.iter_mut().zip(b) {
-        *x += y;
+/// Adds `b` to the right (second) track of `pairs`, `r <- r + b`.
+fn add_right(pairs: &mut [[f64; 2]], b: impl Iterator<Item = f64>) {
+    for (p, y) in pairs.iter_mut().zip(b) {
+        p[1] += y;
     }
 }
 
-/// Runs a chain for `n` samples: the source from `stream`, the filters' initial states
-/// from `init_stream`. Returns the source followed by every node's output.
-fn run_chain(chain: &Chain, n: usize, seed: u64, stream: u64, init_stream: u64) -> Vec<Vec<f64>> {
+/// Deviates drawn at a time by [`run_chain`].
+const NORMAL_CHUNK: usize = 256;
+
+/// Runs a chain for `n` samples (at least one): the source from `stream`, the filters'
+/// initial states from `init_stream`. Node 0 must be fed by the source; it is run in the
+/// same pass as the AR(1) recurrence. Returns `[source, node 0]` per sample and the
+/// outputs of the later nodes.
+fn run_chain(
+    chain: &Chain,
+    n: usize,
+    seed: u64,
+    stream: u64,
+    init_stream: u64,
+) -> (Vec<[f64; 2]>, Vec<Vec<f64>>) {
+    debug_assert_eq!(chain.nodes[0].input, Input::Source);
     let mut rng = NormalStream::new(seed, stream);
-    let mut z = Vec::with_capacity(n);
     let z0 = chain.sigma * rng.normal();
-    let mut prev = z0;
-    z.push(z0);
-    for _ in 1..n {
-        prev = chain.rho * prev + chain.q * rng.normal();
-        z.push(prev);
-    }
     let mut init = NormalStream::new(seed, init_stream);
     let states = chain.initial_states(z0, &mut init);
-    let mut out: Vec<Vec<f64>> = Vec::with_capacity(chain.nodes.len() + 1);
-    out.push(z);
-    for (node, st) in chain.nodes.iter().zip(states) {
-        let input = match node.input {
-            Input::Source => &out[0],
-            Input::Node(i) => &out[i + 1],
-        };
-        let y = node.filter.filter(input, st);
-        out.push(y);
+
+    let (rho, q) = (chain.rho, chain.q);
+    let first = chain.nodes[0].filter;
+    let mut s = first.start(states[0]);
+    let mut pairs = vec![[0.0; 2]; n.max(1)];
+    let mut z = z0;
+    pairs[0] = [z, first.step(z, &mut s)];
+    // The deviates in chunks, consumed in stream order: the ziggurat's loop and this
+    // latency-bound recurrence each run free of the other's branches and calls (so the
+    // recurrences' states stay in registers).
+    let mut w = [0.0; NORMAL_CHUNK];
+    for chunk in pairs[1..].chunks_mut(NORMAL_CHUNK) {
+        let w = &mut w[..chunk.len()];
+        rng.fill_normals(w);
+        for (p, &x) in chunk.iter_mut().zip(w.iter()) {
+            z = rho * z + q * x;
+            *p = [z, first.step(z, &mut s)];
+        }
     }
-    out
+
+    let mut rest: Vec<Vec<f64>> = Vec::with_capacity(chain.nodes.len() - 1);
+    for (node, &st) in chain.nodes.iter().zip(&states).skip(1) {
+        let y = match node.input {
+            Input::Source => node.filter.filter_iter(pairs.iter().map(|p| p[0]), st),
+            Input::Node(0) => node.filter.filter_iter(pairs.iter().map(|p| p[1]), st),
+            Input::Node(i) => node.filter.filter(&rest[i - 1], st),
+        };
+        rest.push(y);
+    }
+    (pairs, rest)
 }
 
 #[cfg(test)]
