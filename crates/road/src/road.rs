@@ -78,17 +78,36 @@ enum Rear {
     Filtered(PairTrack),
 }
 
+/// The grid interval `i` (`0 ..= len - 2`) holding the fractional index `u` clamped to
+/// `[0, len - 1]`, and the position `f = u - i` in it (`f = 1` at the last point; a NaN
+/// `u` gives `i = 0`, `f = NaN`). `len >= 2`. The clamped `u` is below
+/// [`MAX_SAMPLES`] `< 2^63`, so the conversion through `i64` equals the saturating
+/// `as usize` and needs no unsigned fix-up.
+#[inline(always)]
+fn cell(len: usize, u: f64) -> (usize, f64) {
+    let last = len - 1;
+    let u = u.clamp(0.0, last as f64);
+    let i = ((u as i64) as usize).min(last - 1);
+    (i, u - i as f64)
+}
+
+/// Points `i` and `i + 1` of `v`, with one bounds check.
+#[inline(always)]
+fn pair<T: Copy>(v: &[T], i: usize) -> [T; 2] {
+    match v.get(i..i + 2) {
+        Some(&[a, b]) => [a, b],
+        _ => unreachable!("cell gives i <= len - 2"),
+    }
+}
+
 /// Cubic Hermite interpolation of enveloped knots `[yl, yr, dl, dr]` (slopes per index)
 /// at fractional index `u`, held constant beyond the ends (a NaN index gives NaN).
 /// `v` has at least two points. Exact for the enveloped road (a C^2 cubic spline with
 /// these knots, see [`crate::envelope`]).
 #[inline]
 fn hermite(v: &[[f64; 4]], u: f64) -> [f64; 2] {
-    let last = v.len() - 1;
-    let u = u.clamp(0.0, last as f64);
-    let i = (u as usize).min(last - 1);
-    let f = u - i as f64;
-    let (a, b) = (v[i], v[i + 1]);
+    let (i, f) = cell(v.len(), u);
+    let [a, b] = pair(v, i);
     // p(f) = y0 + f (d0 + f (c2 + f c3)), the Hermite cubic in power form.
     let cubic = |y0: f64, y1: f64, d0: f64, d1: f64| {
         let dy = y1 - y0;
@@ -113,11 +132,8 @@ impl PairTrack {
 /// ends (a NaN index gives NaN). `v` has at least two points.
 #[inline]
 fn lerp(v: &[[f64; 2]], u: f64) -> [f64; 2] {
-    let last = v.len() - 1;
-    let u = u.clamp(0.0, last as f64);
-    let i = (u as usize).min(last - 1);
-    let f = u - i as f64;
-    let (a, b) = (v[i], v[i + 1]);
+    let (i, f) = cell(v.len(), u);
+    let [a, b] = pair(v, i);
     [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
 }
 
