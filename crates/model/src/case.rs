@@ -59,6 +59,14 @@ pub struct Case {
     pub duration_s: f64,
     /// Stop at two-wheel lift-off.
     pub stop_at_two_wheel_lift: bool,
+    /// Peak samples per step (1, 2 or 4, see [`Integration::peak_samples`]); unset:
+    /// 4 on a rough (ISO) road, 1 otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_samples: Option<u32>,
+    /// Integrate against the wheels' road response (see
+    /// [`Integration::road_response`]); unset: on a rough (ISO) road only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub road_response: Option<bool>,
 }
 
 impl Default for Case {
@@ -76,6 +84,8 @@ impl Default for Case {
             dt_s: integration.dt_s,
             duration_s: integration.duration_s,
             stop_at_two_wheel_lift: integration.stop_at_two_wheel_lift,
+            peak_samples: None,
+            road_response: None,
         }
     }
 }
@@ -130,12 +140,26 @@ impl Case {
         }
     }
 
-    /// Integration settings of this case.
+    /// Integration settings of this case on a smooth road (flat or periodic).
     pub fn integration(&self) -> Integration {
-        Integration {
+        self.integration_on(false)
+    }
+
+    /// Integration settings of this case on a road that is `rough` (ISO: content up to
+    /// the tyre envelope's cut-off) or not: unset options take the road's defaults
+    /// ([`Integration::for_rough_road`]).
+    pub fn integration_on(&self, rough: bool) -> Integration {
+        let base = Integration {
             dt_s: self.dt_s,
             duration_s: self.duration_s,
             stop_at_two_wheel_lift: self.stop_at_two_wheel_lift,
+            ..Integration::default()
+        };
+        let road_default = if rough { base.for_rough_road() } else { base };
+        Integration {
+            peak_samples: self.peak_samples.unwrap_or(road_default.peak_samples),
+            road_response: self.road_response.unwrap_or(road_default.road_response),
+            ..road_default
         }
     }
 
@@ -153,8 +177,13 @@ impl Case {
     }
 
     /// Validates everything and fixes the steering amplitude (running the SIS test if
-    /// the amplitude is not given).
+    /// the amplitude is not given), for a smooth road.
     pub fn resolve(&self) -> Result<ResolvedCase, ModelError> {
+        self.resolve_on(false)
+    }
+
+    /// [`Case::resolve`] for a road that is `rough` or not (see [`Case::integration_on`]).
+    pub fn resolve_on(&self, rough: bool) -> Result<ResolvedCase, ModelError> {
         if !(self.speed_kmh.is_finite() && self.speed_kmh > 0.0) {
             return Err(ModelError::invalid(
                 "speed_kmh",
@@ -162,7 +191,7 @@ impl Case {
                 "must be > 0",
             ));
         }
-        let integration = self.integration();
+        let integration = self.integration_on(rough);
         integration.validate()?;
         self.manoeuvre.validate()?;
         let (tyre_name, tyre) = self.tyre_coefficients()?;

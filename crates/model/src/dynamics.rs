@@ -433,7 +433,7 @@ pub struct Rcf {
 
 impl Rcf {
     /// Evaluates the factors from the state and the outputs of [`Model::derivative`].
-    #[inline]
+    #[inline(always)]
     pub fn new(v: &Vehicle, x: &State, out: &Outputs) -> Self {
         let g = v.gravity_mps2;
         let reference = v.rcf1_reference();

@@ -17,6 +17,7 @@
 //! - [`linear`]: modal analysis (16) and frequency responses of the ride/roll model.
 //! - [`calibrate`]: the grip calibration that makes the reference case hit Table 6.
 //! - [`math`]: platform-stable, branch-free `atan` and `sin` for the tyre hot loop.
+//! - [`road_response`]: the wheels' exact road response, for rough roads at a long step.
 
 pub mod calibrate;
 pub mod case;
@@ -25,6 +26,7 @@ mod error;
 pub mod linear;
 pub mod manoeuvre;
 pub mod math;
+pub mod road_response;
 pub mod simulate;
 pub mod tyre;
 pub mod vehicle;

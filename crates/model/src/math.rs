@@ -47,7 +47,8 @@ const PI_2_LO: f64 = 6.123_233_995_736_766e-17;
 const PI_HI: f64 = std::f64::consts::PI;
 const PI_LO: f64 = 1.224_646_799_147_353_2e-16;
 
-/// `P(u)`, highest degree first.
+/// `P(u)`, highest degree first (mpmath's digits; the compiler rounds them to f64).
+#[allow(clippy::excessive_precision)]
 const ATAN_P: [f64; 11] = [
     -0.019_176_887_119_062_259,
     0.039_231_658_295_587_191,
@@ -63,6 +64,7 @@ const ATAN_P: [f64; 11] = [
 ];
 
 /// `S(v)`, highest degree first.
+#[allow(clippy::excessive_precision)]
 const SIN_S: [f64; 8] = [
     2.731_444_766_986_399_3e-15,
     -7.643_970_296_798_572e-13,

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::ModelError;
 use crate::dynamics::{Inputs, Model, Outputs, Rcf, State};
 use crate::manoeuvre::{ManoeuvreKind, Steer};
+use crate::road_response::{QuarterGrid, StepGrid, WheelFilter};
 
 /// Integration settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -21,6 +22,15 @@ pub struct Integration {
     /// Stop at the first two-wheel lift-off (the paper's termination test). Default
     /// false: record and continue, since the paper reports RCF values above 1.
     pub stop_at_two_wheel_lift: bool,
+    /// Samples per step folded into the [`Summary`]'s peaks: 1, 2 or 4. With 2 or 4 the
+    /// points inside each step are read off the RK4 dense output (the cubic Hermite of
+    /// the state through both ends and their derivatives) and each peak is refined to the
+    /// vertex of the parabola through it and its two neighbours. Default 1; rough
+    /// (ISO) roads need 4, see [`Integration::for_rough_road`].
+    pub peak_samples: u32,
+    /// Integrate the deviation from the wheels' road response (see
+    /// [`crate::road_response`]) instead of the state itself. Default false.
+    pub road_response: bool,
 }
 
 impl Default for Integration {
@@ -29,6 +39,8 @@ impl Default for Integration {
             dt_s: 1e-2,
             duration_s: 10.0,
             stop_at_two_wheel_lift: false,
+            peak_samples: 1,
+            road_response: false,
         }
     }
 }
@@ -43,6 +55,13 @@ impl Integration {
                 "must be in (0, 0.02] s (RK4 stability at wheel hop)",
             ));
         }
+        if ![1, 2, 4].contains(&self.peak_samples) {
+            return Err(ModelError::invalid(
+                "peak_samples",
+                self.peak_samples as f64,
+                "must be 1, 2 or 4",
+            ));
+        }
         if !(self.duration_s.is_finite() && self.duration_s > 0.0 && self.duration_s <= 3600.0) {
             return Err(ModelError::invalid(
                 "duration_s",
@@ -51,6 +70,19 @@ impl Integration {
             ));
         }
         Ok(())
+    }
+
+    /// The settings a rough road needs at the same step: the wheels' road response and
+    /// four peak samples per step. On the reference fishhook over ISO class C (coh3)
+    /// every peak is then within 0.1 % of a run at a ten times smaller step (measured
+    /// against its magnitude, or the natural scale of a peak near zero; see
+    /// tests/convergence.rs), where the plain step misses tyre-load minima by up to 12 %.
+    pub fn for_rough_road(self) -> Self {
+        Self {
+            peak_samples: 4,
+            road_response: true,
+            ..self
+        }
     }
 
     /// Number of steps.
@@ -198,6 +230,46 @@ impl Summary {
             .fold((0.0, String::new()), |w, p| if p.0 > w.0 { p } else { w })
     }
 
+    /// The natural scale of each of [`Summary::peaks`] for `vehicle`, for peaks that
+    /// can sit near zero: a tyre's static load for its loads and lateral forces, RCF1's
+    /// rest value `g (m + n) / 4` for min RCF1; 0 (a purely relative comparison) for the
+    /// RCFs, angles, rates and ay.
+    pub fn peak_scales(vehicle: &crate::Vehicle) -> Vec<f64> {
+        let fzs = vehicle.static_loads_n();
+        let mut v = vec![
+            0.0,
+            vehicle.rcf1_reference(),
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ];
+        for f in fzs {
+            v.extend([f; 4]);
+        }
+        v
+    }
+
+    /// The largest `|self - reference| / max(|reference|, scale)` over
+    /// [`Summary::peaks`] with [`Summary::peak_scales`], and the peak's name: the
+    /// relative difference, except that a peak near zero (a tyre load of a few hundred
+    /// newtons, an RCF1 of 0.07 m/s^2 near rollover) is compared on its natural scale.
+    pub fn worst_scaled_difference(
+        &self,
+        reference: &Summary,
+        vehicle: &crate::Vehicle,
+    ) -> (f64, String) {
+        self.peaks()
+            .into_iter()
+            .zip(reference.peaks())
+            .zip(Self::peak_scales(vehicle))
+            .map(|(((name, x), (_, y)), scale)| ((x - y).abs() / y.abs().max(scale), name))
+            .fold((0.0, String::new()), |w, p| if p.0 > w.0 { p } else { w })
+    }
+
     fn new() -> Self {
         Self {
             peak_rcf1n: f64::NEG_INFINITY,
@@ -224,49 +296,158 @@ impl Summary {
         }
     }
 
-    /// Folds one sample in. Angles are kept in rad until [`Summary::finish`].
-    #[inline]
-    fn update(&mut self, s: &Sample) {
-        let (x, o, rcf) = (&s.state, &s.out, &s.rcf);
-        if rcf.rcf1n > self.peak_rcf1n {
-            self.peak_rcf1n = rcf.rcf1n;
-            self.t_peak_rcf1n_s = s.t;
-        }
-        self.min_rcf1_mps2 = self.min_rcf1_mps2.min(rcf.rcf1);
-        self.peak_rcf2 = self.peak_rcf2.max(rcf.rcf2);
-        if rcf.rcf3 > self.peak_rcf3 {
-            self.peak_rcf3 = rcf.rcf3;
-            self.t_peak_rcf3_s = s.t;
-        }
-        self.max_abs_alpha_front_deg = self.max_abs_alpha_front_deg.max(o.alpha_front.abs());
-        self.max_abs_alpha_rear_deg = self.max_abs_alpha_rear_deg.max(o.alpha_rear.abs());
-        self.max_abs_roll_deg = self.max_abs_roll_deg.max(x.phi.abs());
-        self.max_abs_roll_rate_dps = self.max_abs_roll_rate_dps.max(x.phi_dot.abs());
-        self.max_abs_ay_mps2 = self.max_abs_ay_mps2.max(o.ay.abs());
-        for i in 0..4 {
-            self.min_fz_n[i] = self.min_fz_n[i].min(o.fz[i]);
-            self.max_fz_n[i] = self.max_fz_n[i].max(o.fz[i]);
-            self.min_fy_n[i] = self.min_fy_n[i].min(o.fy[i]);
-            self.max_fy_n[i] = self.max_fy_n[i].max(o.fy[i]);
-            if o.fz[i] <= 0.0 && self.t_lift_off_s[i].is_none() {
+    /// Folds one sample's lift-off state in (the peaks are tracked by [`PeakTracker`]).
+    #[inline(always)]
+    fn update_lift_off(&mut self, s: &Sample) {
+        let off = s.out.fz.map(|f| f <= 0.0);
+        for (i, &o) in off.iter().enumerate() {
+            if o && self.t_lift_off_s[i].is_none() {
                 self.t_lift_off_s[i] = Some(s.t);
             }
         }
-        let off = o.fz.map(|f| f <= 0.0);
         if !self.two_wheel_lift && ((off[0] && off[1]) || (off[2] && off[3])) {
             self.two_wheel_lift = true;
             self.t_two_wheel_lift_s = Some(s.t);
         }
     }
 
-    fn finish(&mut self, last: &State) {
-        self.max_abs_alpha_front_deg = self.max_abs_alpha_front_deg.to_degrees();
-        self.max_abs_alpha_rear_deg = self.max_abs_alpha_rear_deg.to_degrees();
-        self.max_abs_roll_deg = self.max_abs_roll_deg.to_degrees();
-        self.max_abs_roll_rate_dps = self.max_abs_roll_rate_dps.to_degrees();
+    /// Writes the tracked peaks and the final state in (angles converted to degrees).
+    fn finish(&mut self, peaks: &PeakTracker, last: &State) {
+        let (v, t) = (&peaks.best, &peaks.t_best);
+        self.peak_rcf1n = v[0];
+        self.t_peak_rcf1n_s = t[0];
+        self.min_rcf1_mps2 = -v[1];
+        self.peak_rcf2 = v[2];
+        self.peak_rcf3 = v[3];
+        self.t_peak_rcf3_s = t[1];
+        self.max_abs_alpha_front_deg = v[4].to_degrees();
+        self.max_abs_alpha_rear_deg = v[5].to_degrees();
+        self.max_abs_roll_deg = v[6].to_degrees();
+        self.max_abs_roll_rate_dps = v[7].to_degrees();
+        self.max_abs_ay_mps2 = v[8];
+        for i in 0..4 {
+            self.max_fz_n[i] = v[9 + i];
+            self.min_fz_n[i] = -v[13 + i];
+            self.max_fy_n[i] = v[17 + i];
+            self.min_fy_n[i] = -v[21 + i];
+        }
         self.final_heading_deg = last.psi.to_degrees();
         self.final_x_m = last.x;
         self.final_y_m = last.y;
+    }
+}
+
+/// Number of signals whose extremes a [`Summary`] reports.
+const N_PEAKS: usize = 25;
+
+/// The signals of one sample whose maxima are the Summary's peaks (minima as maxima of
+/// the negated signal): RCF1n, -RCF1, RCF2, RCF3, |alpha1|, |alpha2|, |phi|, |phi'|,
+/// |ay|, Fz_i, -Fz_i, Fy_i, -Fy_i.
+#[inline(always)]
+fn peak_signals(s: &Sample) -> [f64; N_PEAKS] {
+    let (x, o, r) = (&s.state, &s.out, &s.rcf);
+    let mut v = [0.0; N_PEAKS];
+    v[..9].copy_from_slice(&[
+        r.rcf1n,
+        -r.rcf1,
+        r.rcf2,
+        r.rcf3,
+        o.alpha_front.abs(),
+        o.alpha_rear.abs(),
+        x.phi.abs(),
+        x.phi_dot.abs(),
+        o.ay.abs(),
+    ]);
+    for i in 0..4 {
+        v[9 + i] = o.fz[i];
+        v[13 + i] = -o.fz[i];
+        v[17 + i] = o.fy[i];
+        v[21 + i] = -o.fy[i];
+    }
+    v
+}
+
+/// Running maxima of [`peak_signals`] over samples equally spaced by `spacing` [s], in
+/// time order. With `refine`, a sample that is a local maximum of three consecutive
+/// samples also proposes the vertex of the parabola through them: for a smooth signal
+/// the error of the peak falls from `|f''| d^2 / 8` to `O(d^3)`. The times of the
+/// RCF1n and RCF3 peaks are kept (the Summary reports them).
+#[derive(Debug, Clone)]
+struct PeakTracker {
+    refine: bool,
+    spacing: f64,
+    best: [f64; N_PEAKS],
+    /// Times of the RCF1n and RCF3 maxima [s].
+    t_best: [f64; 2],
+    /// The two previous samples (older first), the newer one's time, and how many
+    /// samples have been seen.
+    older: [f64; N_PEAKS],
+    newer: [f64; N_PEAKS],
+    t_newer: f64,
+    seen: usize,
+}
+
+/// Signals of [`peak_signals`] whose peak time is kept: RCF1n and RCF3.
+const TIMED: [usize; 2] = [0, 3];
+
+impl PeakTracker {
+    fn new(refine: bool, spacing: f64) -> Self {
+        Self {
+            refine,
+            spacing,
+            best: [f64::NEG_INFINITY; N_PEAKS],
+            t_best: [0.0; 2],
+            older: [0.0; N_PEAKS],
+            newer: [0.0; N_PEAKS],
+            t_newer: 0.0,
+            seen: 0,
+        }
+    }
+
+    /// Proposes value `v` at time `t` for signal `q`.
+    #[inline(always)]
+    fn propose(&mut self, q: usize, v: f64, t: f64) {
+        if let Some(k) = TIMED.iter().position(|&p| p == q)
+            && v > self.best[q]
+        {
+            self.t_best[k] = t;
+        }
+        self.best[q] = self.best[q].max(v);
+    }
+
+    /// Folds the signals `c` of the sample at `t` in.
+    #[inline(always)]
+    fn fold(&mut self, t: f64, c: [f64; N_PEAKS]) {
+        for (k, &q) in TIMED.iter().enumerate() {
+            if c[q] > self.best[q] {
+                self.t_best[k] = t;
+            }
+        }
+        for (b, v) in self.best.iter_mut().zip(c) {
+            *b = b.max(v);
+        }
+        if !self.refine {
+            return;
+        }
+        if self.seen >= 2 {
+            let (a, b) = (self.older, self.newer);
+            for q in 0..N_PEAKS {
+                // Through (-1, a), (0, b), (1, c) with b the largest and curvature
+                // k = a - 2b + c < 0, the vertex is b - (c - a)^2 / (8k) <= b - k/8: skip
+                // (one well-predicted test) unless that bound beats the best so far.
+                let k = a[q] - 2.0 * b[q] + c[q];
+                if (b[q] > a[q]) & (b[q] >= c[q]) & (k < 0.0) & (b[q] - 0.125 * k > self.best[q]) {
+                    let d = c[q] - a[q];
+                    let vertex = b[q] - d * d / (8.0 * k);
+                    let tv = self.t_newer - self.spacing * d / (2.0 * k);
+                    self.propose(q, vertex, tv);
+                }
+            }
+        }
+        self.older = self.newer;
+        self.newer = c;
+        self.t_newer = t;
+        self.seen += 1;
     }
 }
 
@@ -354,12 +535,75 @@ where
     R: Fn(f64) -> [f64; 4],
     O: Recorder + ?Sized,
 {
+    if integration.road_response || integration.peak_samples > 1 {
+        run_quarter_steps(model, steer, &road, integration, recorder)
+    } else {
+        run_plain_steps(model, steer, &road, integration, recorder)
+    }
+}
+
+/// `Some(status)` when the state after a step at `t` has left the model.
+#[inline(always)]
+fn divergence(next: &State, t: f64) -> Option<Status> {
+    if !next.is_finite() {
+        return Some(Status::Diverged {
+            t_s: t,
+            reason: "non-finite state".into(),
+        });
+    }
+    if next.phi.abs() > MAX_ROLL_RAD {
+        return Some(Status::Diverged {
+            t_s: t,
+            reason: format!(
+                "roll angle {:.1} deg beyond the model's range (rollover)",
+                next.phi.to_degrees()
+            ),
+        });
+    }
+    None
+}
+
+/// The sample at `t` of state `x` with inputs `inputs` and its outputs `out`.
+#[inline(always)]
+fn sample_at(
+    model: &Model,
+    t: f64,
+    handwheel: f64,
+    inputs: &Inputs,
+    x: &State,
+    out: &Outputs,
+) -> Sample {
+    Sample {
+        t,
+        handwheel,
+        delta: inputs.delta,
+        zg: inputs.zg,
+        state: *x,
+        out: *out,
+        rcf: Rcf::new(&model.vehicle, x, out),
+    }
+}
+
+/// Plain RK4 on the state, one peak sample per step: smooth roads.
+#[inline(always)]
+fn run_plain_steps<R, O>(
+    model: &Model,
+    steer: &Steer,
+    road: &R,
+    integration: &Integration,
+    recorder: &mut O,
+) -> Run
+where
+    R: Fn(f64) -> [f64; 4],
+    O: Recorder + ?Sized,
+{
     let h = integration.dt_s;
     let n = integration.steps();
     // Start in static equilibrium on the road under the wheels at t = 0 (on a flat road:
     // the zero state), so a road that does not start at zero height causes no transient.
     let mut x = crate::linear::static_equilibrium(&model.vehicle, &road(0.0));
     let mut summary = Summary::new();
+    let mut peaks = PeakTracker::new(false, h);
     let mut status = Status::Ok;
     // Time-only inputs at the current step; the end of one step is the next one's start,
     // so steer, cos(steer) and the road are evaluated twice per step, not four times.
@@ -369,16 +613,9 @@ where
     for k in 0..=n {
         let t = k as f64 * h;
         let (k1, out) = model.derivative_at(&x, &now);
-        let sample = Sample {
-            t,
-            handwheel,
-            delta: now.delta,
-            zg: now.zg,
-            state: x,
-            out,
-            rcf: Rcf::new(&model.vehicle, &x, &out),
-        };
-        summary.update(&sample);
+        let sample = sample_at(model, t, handwheel, &now, &x, &out);
+        peaks.fold(t, peak_signals(&sample));
+        summary.update_lift_off(&sample);
         recorder.record(&sample);
         if integration.stop_at_two_wheel_lift && summary.two_wheel_lift {
             status = Status::StoppedAtLiftOff { t_s: t };
@@ -394,28 +631,181 @@ where
         let hw_end = steer.handwheel(te);
         let end = inputs_at(te, hw_end);
         let next = model.rk4_step_at(&x, &k1, h, &mid, &end);
-        if !next.is_finite() {
-            status = Status::Diverged {
-                t_s: te,
-                reason: "non-finite state".into(),
-            };
-            break;
-        }
-        if next.phi.abs() > MAX_ROLL_RAD {
-            status = Status::Diverged {
-                t_s: te,
-                reason: format!(
-                    "roll angle {:.1} deg beyond the model's range (rollover)",
-                    next.phi.to_degrees()
-                ),
-            };
+        if let Some(s) = divergence(&next, te) {
+            status = s;
             break;
         }
         x = next;
         handwheel = hw_end;
         now = end;
     }
-    summary.finish(&x);
+    summary.finish(&peaks, &x);
+    Run { status, summary }
+}
+
+/// `x` with the road response at point `m` of `g` added to (`sign` 1) or taken from
+/// (`sign` -1) its unsprung components.
+#[inline(always)]
+fn shift(x: &State, g: &StepGrid, m: usize, sign: f64) -> State {
+    let mut s = *x;
+    for i in 0..4 {
+        s.zu[i] += sign * g.p[m][i];
+        s.zu_dot[i] += sign * g.pv[m][i];
+    }
+    s
+}
+
+/// A state derivative minus the road response's derivative at point `m` of `g`.
+#[inline(always)]
+fn minus_response_rate(f: &State, g: &StepGrid, m: usize) -> State {
+    let mut s = *f;
+    for i in 0..4 {
+        s.zu[i] -= g.pv[m][i];
+        s.zu_dot[i] -= g.pa[m][i];
+    }
+    s
+}
+
+/// `y'` of the deviation `y` at point `m` of `g` (a function, not a closure, so that it
+/// is inlined into, and compiled for the instruction set of, the loop).
+#[inline(always)]
+fn deviation_rate(model: &Model, y: &State, g: &StepGrid, m: usize, inputs: &Inputs) -> State {
+    let (f, _) = model.derivative_at(&shift(y, g, m, 1.0), inputs);
+    minus_response_rate(&f, g, m)
+}
+
+/// `a + c b`, component-wise.
+#[inline(always)]
+fn axpy(a: &State, c: f64, b: &State) -> State {
+    let (a, b) = (a.to_array(), b.to_array());
+    let mut r = [0.0; crate::dynamics::N_STATES];
+    for i in 0..r.len() {
+        r[i] = a[i] + c * b[i];
+    }
+    State::from_array(&r)
+}
+
+/// The cubic Hermite dense output at fraction `s` of a step `h` from `(y0, f0)` to
+/// `(y1, f1)`.
+#[inline(always)]
+fn hermite(y0: &State, f0: &State, y1: &State, f1: &State, h: f64, s: f64) -> State {
+    let (s2, s3) = (s * s, s * s * s);
+    let (h00, h10, h01, h11) = (
+        2.0 * s3 - 3.0 * s2 + 1.0,
+        (s3 - 2.0 * s2 + s) * h,
+        3.0 * s2 - 2.0 * s3,
+        (s3 - s2) * h,
+    );
+    let (a, b, c, d) = (y0.to_array(), f0.to_array(), y1.to_array(), f1.to_array());
+    let mut r = [0.0; crate::dynamics::N_STATES];
+    for i in 0..r.len() {
+        r[i] = h00 * a[i] + h10 * b[i] + h01 * c[i] + h11 * d[i];
+    }
+    State::from_array(&r)
+}
+
+/// RK4 on the quarter-step grid: optionally on the deviation `y = x - p(t)` from the
+/// wheels' road response ([`crate::road_response`]), with 1, 2 or 4 peak samples per
+/// step read off the dense output. Rough roads.
+#[inline(always)]
+fn run_quarter_steps<R, O>(
+    model: &Model,
+    steer: &Steer,
+    road: &R,
+    integration: &Integration,
+    recorder: &mut O,
+) -> Run
+where
+    R: Fn(f64) -> [f64; 4],
+    O: Recorder + ?Sized,
+{
+    let h = integration.dt_s;
+    let n = integration.steps();
+    let d = 0.25 * h;
+    let stride = (4 / integration.peak_samples.clamp(1, 4)) as usize;
+    let filter = integration
+        .road_response
+        .then(|| WheelFilter::new(&model.vehicle, d));
+    let mut grid = QuarterGrid::new(road, h, n, filter);
+    // This step's grid and the previous one's, swapped each step (no copies).
+    let (mut g, mut g_prev) = (StepGrid::default(), StepGrid::default());
+    grid.next_step(&mut g);
+    // Quarter-grid time of point m of step k, the step points as the plain loop has them.
+    let time = |k: usize, m: usize| match m {
+        0 => k as f64 * h,
+        4 => (k + 1) as f64 * h,
+        _ => k as f64 * h + m as f64 * d,
+    };
+    let mut x = crate::linear::static_equilibrium(&model.vehicle, &g.zg[0]);
+    let mut y = shift(&x, &g, 0, -1.0);
+    let mut summary = Summary::new();
+    let mut peaks = PeakTracker::new(stride < 4, stride as f64 * d);
+    let mut status = Status::Ok;
+    let mut handwheel = steer.handwheel(0.0);
+    let mut now = Inputs::new(handwheel / steer.ratio, g.zg[0]);
+    // The previous step's start (y, y'), for its inner samples (its grid is g_prev).
+    let mut previous: Option<(State, State)> = None;
+    for k in 0..=n {
+        let t = time(k, 0);
+        let (f, out) = model.derivative_at(&x, &now);
+        let ky = minus_response_rate(&f, &g, 0);
+        if let Some((y0, k0)) = &previous {
+            let gp = &g_prev;
+            for m in (stride..4).step_by(stride) {
+                let tq = time(k - 1, m);
+                let hw = steer.handwheel(tq);
+                let inputs = Inputs::new(hw / steer.ratio, gp.zg[m]);
+                let xq = shift(&hermite(y0, k0, &y, &ky, h, m as f64 * 0.25), gp, m, 1.0);
+                let (_, oq) = model.derivative_at(&xq, &inputs);
+                let sq = sample_at(model, tq, hw, &inputs, &xq, &oq);
+                peaks.fold(tq, peak_signals(&sq));
+                summary.update_lift_off(&sq);
+            }
+        }
+        let sample = sample_at(model, t, handwheel, &now, &x, &out);
+        peaks.fold(t, peak_signals(&sample));
+        summary.update_lift_off(&sample);
+        recorder.record(&sample);
+        if integration.stop_at_two_wheel_lift && summary.two_wheel_lift {
+            status = Status::StoppedAtLiftOff { t_s: t };
+            break;
+        }
+        if k == n {
+            break;
+        }
+        let mid = Inputs::new(steer.road_wheel(time(k, 2)), g.zg[2]);
+        let te = time(k, 4);
+        let hw_end = steer.handwheel(te);
+        let end = Inputs::new(hw_end / steer.ratio, g.zg[4]);
+        let k2 = deviation_rate(model, &axpy(&y, 0.5 * h, &ky), &g, 2, &mid);
+        let k3 = deviation_rate(model, &axpy(&y, 0.5 * h, &k2), &g, 2, &mid);
+        let k4 = deviation_rate(model, &axpy(&y, h, &k3), &g, 4, &end);
+        let (a, b1, b2, b3, b4) = (
+            y.to_array(),
+            ky.to_array(),
+            k2.to_array(),
+            k3.to_array(),
+            k4.to_array(),
+        );
+        let mut r = [0.0; crate::dynamics::N_STATES];
+        for i in 0..r.len() {
+            r[i] = a[i] + h / 6.0 * (b1[i] + 2.0 * (b2[i] + b3[i]) + b4[i]);
+        }
+        let y_next = State::from_array(&r);
+        let x_next = shift(&y_next, &g, 4, 1.0);
+        if let Some(s) = divergence(&x_next, te) {
+            status = s;
+            break;
+        }
+        previous = Some((y, ky));
+        std::mem::swap(&mut g, &mut g_prev);
+        grid.next_step(&mut g);
+        y = y_next;
+        x = x_next;
+        handwheel = hw_end;
+        now = end;
+    }
+    summary.finish(&peaks, &x);
     Run { status, summary }
 }
 

@@ -73,6 +73,13 @@ impl From<RoadSpecRepr> for RoadSpec {
 }
 
 impl RoadSpec {
+    /// True for roads with content up to the tyre envelope's cut-off (ISO): the
+    /// integrator then needs its rough-road settings (the model's
+    /// `Integration::for_rough_road`). Flat and periodic roads are smooth.
+    pub fn is_rough(&self) -> bool {
+        matches!(self, RoadSpec::Iso(_))
+    }
+
     /// The TOML `kind` of this road.
     pub fn kind(&self) -> &'static str {
         match self {

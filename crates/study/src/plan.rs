@@ -286,12 +286,16 @@ impl Plan {
         self.cells
             .par_iter()
             .map(|c| {
-                c.scenario.case.resolve().map_err(|e| StudyError::Invalid {
-                    origin: self.origin.clone(),
-                    key: format!("cell {}", c.key),
-                    value: "case".into(),
-                    reason: e.to_string(),
-                })
+                let rough = c.scenario.road.is_rough();
+                c.scenario
+                    .case
+                    .resolve_on(rough)
+                    .map_err(|e| StudyError::Invalid {
+                        origin: self.origin.clone(),
+                        key: format!("cell {}", c.key),
+                        value: "case".into(),
+                        reason: e.to_string(),
+                    })
             })
             .collect()
     }

@@ -76,7 +76,10 @@ pub struct ResolvedScenario {
 impl Scenario {
     /// Resolves the case (NHTSA amplitude) and generates the road.
     pub fn resolve(&self) -> Result<ResolvedScenario, StudyError> {
-        let case = self.case.resolve().map_err(StudyError::Model)?;
+        let case = self
+            .case
+            .resolve_on(self.road.is_rough())
+            .map_err(StudyError::Model)?;
         let road = self.generate_road()?;
         Ok(ResolvedScenario { case, road })
     }

@@ -42,8 +42,13 @@ struct CaseResult {
 #[derive(Debug, Serialize)]
 struct Convergence {
     case: &'static str,
+    /// `|peak / peak at dt/10 - 1|`, on the peak's natural scale where it is near zero
+    /// (`Summary::worst_scaled_difference`).
     worst_rel_err: f64,
     peak: String,
+    /// The same, relative to the value itself for every peak.
+    worst_unscaled_rel_err: f64,
+    unscaled_peak: String,
 }
 
 /// The three reference cases: the paper's fishhook (tyre A, 54 km/h, 10 s) on no road,
@@ -97,7 +102,7 @@ pub fn run(args: &BenchArgs) -> CmdResult {
     }
     let mut results = Vec::new();
     for (name, road, scenario) in cases()? {
-        let case = scenario.case.resolve()?;
+        let case = scenario.case.resolve_on(scenario.road.is_rough())?;
         for &threads in &args.threads {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -133,6 +138,7 @@ pub fn run(args: &BenchArgs) -> CmdResult {
     // Convergence of the default step: every peak against a run at a step ten times smaller.
     let mut convergence = Vec::new();
     for (name, _, scenario) in cases()? {
+        let rough = scenario.road.is_rough();
         let fine = Scenario {
             case: Case {
                 dt_s: scenario.case.dt_s / 10.0,
@@ -141,22 +147,24 @@ pub fn run(args: &BenchArgs) -> CmdResult {
             ..scenario.clone()
         };
         let (a, b) = (
-            job(&scenario, &scenario.case.resolve()?, 1)?,
-            job(&fine, &fine.case.resolve()?, 1)?,
+            job(&scenario, &scenario.case.resolve_on(rough)?, 1)?,
+            job(&fine, &fine.case.resolve_on(rough)?, 1)?,
         );
-        let (worst_rel_err, peak) = a.worst_relative_difference(&b);
+        let (worst_rel_err, peak) = a.worst_scaled_difference(&b, &scenario.case.vehicle);
+        let (worst_unscaled_rel_err, unscaled_peak) = a.worst_relative_difference(&b);
         convergence.push(Convergence {
             case: name,
             worst_rel_err,
             peak,
+            worst_unscaled_rel_err,
+            unscaled_peak,
         });
     }
-    let max_err = convergence
-        .iter()
-        .map(|c| c.worst_rel_err)
-        .fold(0.0, f64::max);
+    let max_of = |f: fn(&Convergence) -> f64| convergence.iter().map(f).fold(0.0, f64::max);
+    let max_err = max_of(|c| c.worst_rel_err);
+    let max_unscaled = max_of(|c| c.worst_unscaled_rel_err);
     if args.json {
-        let v = serde_json::json!({ "cases": results, "convergence": convergence, "convergence_max_rel_err": max_err, "dt_s": Scenario::default().case.dt_s });
+        let v = serde_json::json!({ "cases": results, "convergence": convergence, "convergence_max_rel_err": max_err, "convergence_max_unscaled_rel_err": max_unscaled, "dt_s": Scenario::default().case.dt_s });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(ExitCode::SUCCESS);
     }
@@ -176,11 +184,15 @@ pub fn run(args: &BenchArgs) -> CmdResult {
         );
     }
     println!(
-        "convergence of the default step (worst |peak / peak at dt/10 - 1| over every reported peak, seed 1):"
+        "convergence of the default settings (worst |peak / peak at dt/10 - 1| over every reported peak, seed 1;"
     );
+    println!("  on the natural scale of peaks near zero, then relative to the value itself):");
     for c in &convergence {
-        println!("  {:<22} {:.2e} ({})", c.case, c.worst_rel_err, c.peak);
+        println!(
+            "  {:<22} {:.2e} ({})   {:.2e} ({})",
+            c.case, c.worst_rel_err, c.peak, c.worst_unscaled_rel_err, c.unscaled_peak
+        );
     }
-    println!("convergence_max_rel_err {max_err:.2e}");
+    println!("convergence_max_rel_err {max_err:.2e} (unscaled {max_unscaled:.2e})");
     Ok(ExitCode::SUCCESS)
 }

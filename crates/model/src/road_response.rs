@@ -1,0 +1,314 @@
+//! The wheels' road response, so that rough roads can be integrated at a long step.
+//!
+//! # Why
+//!
+//! The tyre spring of (12) passes the road straight into the unsprung equations. An ISO
+//! road (even enveloped) has content up to ~75 Hz at 54 km/h; RK4 at 10 ms samples that
+//! forcing every 5 ms, and the wheel-hop response (hence every tyre load, lateral force
+//! and RCF) comes out 0.1-1 % off a run at 1 ms, however finely the result is sampled.
+//!
+//! # Change of variables
+//!
+//! Let `p(t)` be the response of each unsprung mass to its road with the body held at
+//! rest (2 states per corner, linear):
+//!
+//! `mu_i p_i'' = kt_i (zg_i - p_i) - ks_i p_i - cs_i p_i'`,
+//! `p_i(0) = kt_i zg_i(0) / (kt_i + ks_i)`, `p_i'(0) = 0`.
+//!
+//! The integrator advances `y = x - p(t)` (only the `zu`, `zu'` components of `p` are
+//! non-zero) with `y' = f(y + p(t), t) - p'(t)`: the same solution, since `p` is added
+//! back exactly. In `y`'s unsprung rows the road terms cancel,
+//!
+//! `mu_i y_i'' = -kt_i y_i - ks_i (y_i - zs_i) - cs_i (y_i' - zs_i')`,
+//!
+//! so `y` is driven by the body only and is smooth; the road's fast content sits in
+//! `p`, which is computed exactly.
+//!
+//! # Discretisation
+//!
+//! The road is sampled on the quarter-step grid `t_j = j h/4` (the RK4 stages and the
+//! dense peak samples are all on it). Between samples the road is the cubic through the
+//! four nearest samples, `u_{j-1} .. u_{j+2}`, and `p` is propagated exactly for that
+//! input: `P_{j+1} = Phi P_j + G [u_{j-1}, u_j, u_{j+1}, u_{j+2}]` with
+//! `Phi = e^{A d}` and `G` read from the exponential of the system augmented by the
+//! input's Taylor coefficients (Van Loan's block method), `d = h/4`. Before the first
+//! and after the last sample the road is extrapolated quadratically. The road is thus
+//! seen through a cubic interpolant of 2.5 ms samples (at the default step): error
+//! `~ (w d)^4 / 384` of a component at `w`, 5e-5 at 24 Hz.
+
+use nalgebra::{Matrix2, SMatrix, Vector2};
+
+use crate::vehicle::Vehicle;
+
+/// Exact one-sample propagator of the four corners' road-response filters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct WheelFilter {
+    /// `e^{A_i d}` per corner, row-major `[p, p']`.
+    phi: [[f64; 4]; 4],
+    /// Input gains per corner: row 0 (`p`) and row 1 (`p'`) for `u_{j-1} .. u_{j+2}`.
+    gain: [[[f64; 4]; 2]; 4],
+    /// `kt / mu`, `(kt + ks) / mu`... as the acceleration `p''` needs them.
+    kt_mu: [f64; 4],
+    ks_mu: [f64; 4],
+    cs_mu: [f64; 4],
+    /// Static share `kt / (kt + ks)` of a road height carried by the wheel's deflection.
+    p0_gain: [f64; 4],
+}
+
+impl WheelFilter {
+    /// The propagator for sample spacing `d` [s].
+    pub(crate) fn new(v: &Vehicle, d: f64) -> Self {
+        let (mu, kt, ks, cs) = (
+            v.unsprung_mass_kg.0,
+            v.tyre_vertical_stiffness_n_per_m.0,
+            v.suspension_stiffness_n_per_m.0,
+            v.suspension_damping_ns_per_m.0,
+        );
+        let mut phi = [[0.0; 4]; 4];
+        let mut gain = [[[0.0; 4]; 2]; 4];
+        // Taylor coefficients (u, d u', d^2 u'', d^3 u''') at the interval start of the
+        // cubic through u_{-1}, u_0, u_1, u_2 at -d, 0, d, 2d.
+        let taylor = SMatrix::<f64, 4, 4>::from_row_slice(&[
+            0.0,
+            1.0,
+            0.0,
+            0.0, //
+            -1.0 / 3.0,
+            -0.5,
+            1.0,
+            -1.0 / 6.0, //
+            1.0,
+            -2.0,
+            1.0,
+            0.0, //
+            -1.0,
+            3.0,
+            -3.0,
+            1.0,
+        ]);
+        for i in 0..4 {
+            let a = Matrix2::new(0.0, 1.0, -(kt[i] + ks[i]) / mu[i], -cs[i] / mu[i]);
+            let b = Vector2::new(0.0, kt[i] / mu[i]);
+            // Augmented state [p, p', q0..q3] with q0 = u(s), q_k' = q_{k+1}: exp(M d)
+            // maps (p, p', u, u', u'', u''') at s = 0 to the state at s = d.
+            let mut m = SMatrix::<f64, 6, 6>::zeros();
+            m.fixed_view_mut::<2, 2>(0, 0).copy_from(&a);
+            m.fixed_view_mut::<2, 1>(0, 2).copy_from(&b);
+            for k in 0..3 {
+                m[(2 + k, 3 + k)] = 1.0;
+            }
+            let e = (m * d).exp();
+            // Columns for (u, u', u'', u''') scaled to (u, d u', d^2 u'', d^3 u''').
+            let mut by_taylor = SMatrix::<f64, 2, 4>::zeros();
+            for k in 0..4 {
+                let scale = d.powi(-(k as i32));
+                for r in 0..2 {
+                    by_taylor[(r, k)] = e[(r, 2 + k)] * scale;
+                }
+            }
+            let g = by_taylor * taylor;
+            phi[i] = [e[(0, 0)], e[(0, 1)], e[(1, 0)], e[(1, 1)]];
+            for r in 0..2 {
+                for c in 0..4 {
+                    gain[i][r][c] = g[(r, c)];
+                }
+            }
+        }
+        Self {
+            phi,
+            gain,
+            kt_mu: std::array::from_fn(|i| kt[i] / mu[i]),
+            ks_mu: std::array::from_fn(|i| ks[i] / mu[i]),
+            cs_mu: std::array::from_fn(|i| cs[i] / mu[i]),
+            p0_gain: std::array::from_fn(|i| kt[i] / (kt[i] + ks[i])),
+        }
+    }
+
+    /// The filters' state at rest on road heights `zg` [m]: `([p; 4], [p'; 4])`.
+    pub(crate) fn at_rest(&self, zg: &[f64; 4]) -> ([f64; 4], [f64; 4]) {
+        (std::array::from_fn(|i| self.p0_gain[i] * zg[i]), [0.0; 4])
+    }
+
+    /// One sample on: `(p, p')` at `t_j` to `t_{j+1}` given the road samples
+    /// `u = [u_{j-1}, u_j, u_{j+1}, u_{j+2}]` (each the four wheels).
+    #[inline(always)]
+    pub(crate) fn advance(&self, p: &mut [f64; 4], pv: &mut [f64; 4], u: &[[f64; 4]; 4]) {
+        for i in 0..4 {
+            let (f, g) = (&self.phi[i], &self.gain[i]);
+            let (z, w) = (p[i], pv[i]);
+            let gz = g[0][0] * u[0][i] + g[0][1] * u[1][i] + g[0][2] * u[2][i] + g[0][3] * u[3][i];
+            let gw = g[1][0] * u[0][i] + g[1][1] * u[1][i] + g[1][2] * u[2][i] + g[1][3] * u[3][i];
+            p[i] = f[0] * z + f[1] * w + gz;
+            pv[i] = f[2] * z + f[3] * w + gw;
+        }
+    }
+
+    /// `p''` [m/s^2] from the filter equation at road heights `zg`.
+    #[inline(always)]
+    pub(crate) fn acceleration(&self, p: &[f64; 4], pv: &[f64; 4], zg: &[f64; 4]) -> [f64; 4] {
+        let mut a = [0.0; 4];
+        for i in 0..4 {
+            a[i] = self.kt_mu[i] * (zg[i] - p[i]) - self.ks_mu[i] * p[i] - self.cs_mu[i] * pv[i];
+        }
+        a
+    }
+}
+
+/// Road heights and the wheels' road response at the five quarter-step points
+/// `t_k + m h/4`, `m = 0..=4`, of one step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct StepGrid {
+    /// Road heights zg [m].
+    pub zg: [[f64; 4]; 5],
+    /// Road response p [m] (zero without the road response).
+    pub p: [[f64; 4]; 5],
+    /// Its rate p' [m/s].
+    pub pv: [[f64; 4]; 5],
+    /// Its acceleration p'' [m/s^2].
+    pub pa: [[f64; 4]; 5],
+}
+
+/// Walks the quarter-step grid one step at a time: samples the road one sample ahead
+/// (the cubic needs `u_{j+2}`) and propagates the road response.
+pub(crate) struct QuarterGrid<'a, R> {
+    road: &'a R,
+    d: f64,
+    /// Index of the current step's first sample.
+    j: usize,
+    /// Last sample index the road may be asked for (later ones are extrapolated).
+    j_last: usize,
+    /// Road samples `u_{j-1}, u_j, u_{j+1}` at the current step's start.
+    u: [[f64; 4]; 3],
+    filter: Option<WheelFilter>,
+    p: [f64; 4],
+    pv: [f64; 4],
+}
+
+impl<'a, R: Fn(f64) -> [f64; 4]> QuarterGrid<'a, R> {
+    /// Starts at t = 0 for `steps` steps of `h` [s]; with `filter`, the road response
+    /// starts at rest on the road at t = 0.
+    pub(crate) fn new(road: &'a R, h: f64, steps: usize, filter: Option<WheelFilter>) -> Self {
+        let d = 0.25 * h;
+        let (u0, u1, u2) = (road(0.0), road(d), road(2.0 * d));
+        // Quadratic extrapolation to t = -d.
+        let um: [f64; 4] = std::array::from_fn(|i| 3.0 * u0[i] - 3.0 * u1[i] + u2[i]);
+        let (p, pv) = filter.map_or(([0.0; 4], [0.0; 4]), |f| f.at_rest(&u0));
+        Self {
+            road,
+            d,
+            j: 0,
+            j_last: 4 * steps,
+            u: [um, u0, u1],
+            filter,
+            p,
+            pv,
+        }
+    }
+
+    /// Road sample `j` (extrapolated quadratically past the last step).
+    fn sample(&self, j: usize, prev: &[[f64; 4]; 3]) -> [f64; 4] {
+        if j <= self.j_last {
+            (self.road)(j as f64 * self.d)
+        } else {
+            std::array::from_fn(|i| 3.0 * prev[2][i] - 3.0 * prev[1][i] + prev[0][i])
+        }
+    }
+
+    /// Writes the grid of the step starting at the current sample into `g` and moves on
+    /// to the next step.
+    #[inline(always)]
+    pub(crate) fn next_step(&mut self, g: &mut StepGrid) {
+        // window[m] = u_{j+m-1}, m = 0..=6.
+        let mut window = [[0.0; 4]; 7];
+        window[..3].copy_from_slice(&self.u);
+        for m in 3..7 {
+            let prev = [window[m - 3], window[m - 2], window[m - 1]];
+            window[m] = self.sample(self.j + m - 1, &prev);
+        }
+        for m in 0..5 {
+            g.zg[m] = window[m + 1];
+            g.p[m] = self.p;
+            g.pv[m] = self.pv;
+            if let Some(f) = &self.filter {
+                g.pa[m] = f.acceleration(&self.p, &self.pv, &g.zg[m]);
+                if m < 4 {
+                    let u = [window[m], window[m + 1], window[m + 2], window[m + 3]];
+                    f.advance(&mut self.p, &mut self.pv, &u);
+                }
+            }
+        }
+        // The last point's state was not advanced past: p, pv now hold t_{j+4}.
+        self.j += 4;
+        self.u = [window[4], window[5], window[6]];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The exact propagator against a fine RK4 of the filter equation on a smooth road
+    /// (a cubic input is reproduced exactly, so a smooth road is followed to the cubic's
+    /// interpolation error).
+    #[test]
+    fn propagator_matches_a_fine_integration() {
+        let v = Vehicle::default();
+        let h = 0.01;
+        let road = |t: f64| -> [f64; 4] {
+            std::array::from_fn(|i| 0.01 * (9.0 * t + i as f64).sin() + 0.002 * (60.0 * t).sin())
+        };
+        let steps = 200;
+        let mut grid = QuarterGrid::new(&road, h, steps, Some(WheelFilter::new(&v, h / 4.0)));
+        let mut coarse = Vec::new();
+        let mut g = StepGrid::default();
+        for _ in 0..steps {
+            grid.next_step(&mut g);
+            coarse.push((g.p[0], g.pv[0]));
+        }
+        // Reference: RK4 at 1e-5 s on the same equation.
+        let (mu, kt, ks, cs) = (
+            v.unsprung_mass_kg.0,
+            v.tyre_vertical_stiffness_n_per_m.0,
+            v.suspension_stiffness_n_per_m.0,
+            v.suspension_damping_ns_per_m.0,
+        );
+        let f = |t: f64, z: [f64; 4], w: [f64; 4]| -> ([f64; 4], [f64; 4]) {
+            let g = road(t);
+            (
+                w,
+                std::array::from_fn(|i| {
+                    (kt[i] * (g[i] - z[i]) - ks[i] * z[i] - cs[i] * w[i]) / mu[i]
+                }),
+            )
+        };
+        let dt = 1e-5;
+        let per = (h / dt).round() as usize;
+        let g0 = road(0.0);
+        let mut z: [f64; 4] = std::array::from_fn(|i| kt[i] * g0[i] / (kt[i] + ks[i]));
+        let mut w = [0.0; 4];
+        let mut worst = 0.0f64;
+        for (k, (pz, _)) in coarse.iter().enumerate() {
+            for i in 0..4 {
+                worst = worst.max((pz[i] - z[i]).abs());
+            }
+            for s in 0..per {
+                let t = (k * per + s) as f64 * dt;
+                let add = |a: [f64; 4], b: [f64; 4], c: f64| -> [f64; 4] {
+                    std::array::from_fn(|i| a[i] + c * b[i])
+                };
+                let (a1, b1) = f(t, z, w);
+                let (a2, b2) = f(t + dt / 2.0, add(z, a1, dt / 2.0), add(w, b1, dt / 2.0));
+                let (a3, b3) = f(t + dt / 2.0, add(z, a2, dt / 2.0), add(w, b2, dt / 2.0));
+                let (a4, b4) = f(t + dt, add(z, a3, dt), add(w, b3, dt));
+                z = std::array::from_fn(|i| {
+                    z[i] + dt / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])
+                });
+                w = std::array::from_fn(|i| {
+                    w[i] + dt / 6.0 * (b1[i] + 2.0 * b2[i] + 2.0 * b3[i] + b4[i])
+                });
+            }
+        }
+        // 60 rad/s at d = 2.5 ms: cubic interpolation error (w d)^4/384 of 2 mm = 1e-7 m.
+        assert!(worst < 2e-7, "worst {worst:.3e} m");
+    }
+}
