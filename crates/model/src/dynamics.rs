@@ -224,7 +224,7 @@ impl Inputs {
     pub fn new(delta: f64, zg: [f64; 4]) -> Self {
         Self {
             delta,
-            cos_delta: delta.cos(),
+            cos_delta: crate::math::sin_cos(delta).1,
             zg,
         }
     }
@@ -310,7 +310,7 @@ impl Model {
         let ay = (front + rear) * self.inv_mass;
         let vy_dot = ay - vx * x.r;
         let r_dot = (v.a_m * front - v.b_m * rear) * self.inv_yaw;
-        let (sin_psi, cos_psi) = x.psi.sin_cos();
+        let (sin_psi, cos_psi) = crate::math::sin_cos(x.psi);
 
         // Suspension forces on the body (9), with zs = H [z theta phi] (14).
         let ks = &v.suspension_stiffness_n_per_m.0;

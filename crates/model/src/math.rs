@@ -140,6 +140,61 @@ pub fn sin_pi(y: f64) -> f64 {
     r.copysign(y)
 }
 
+/// `pi/2` in three parts of 33 significant bits (fdlibm's `pio2_1`, `pio2_2`,
+/// `pio2_3`): `k * PIO2_n` is exact for `|k| < 2^20`.
+const PIO2_1: f64 = 1.570_796_326_734_125_6;
+const PIO2_2: f64 = 6.077_100_506_303_966e-11;
+const PIO2_3: f64 = 2.022_266_248_711_166_5e-21;
+/// `1.5 * 2^52`: adding and subtracting it rounds to the nearest integer (ties even)
+/// for `|v| < 2^51`, in pure IEEE arithmetic.
+const ROUND_MAGIC: f64 = 6_755_399_441_055_744.0;
+
+/// fdlibm's `__kernel_sin` coefficients, `|r| <= pi/4`.
+#[allow(clippy::excessive_precision)]
+const KSIN: [f64; 6] = [
+    -1.666_666_666_666_663_243_48e-01,
+    8.333_333_333_322_489_461_24e-03,
+    -1.984_126_982_985_794_931_34e-04,
+    2.755_731_370_707_006_767_89e-06,
+    -2.505_076_025_340_686_341_95e-08,
+    1.589_690_995_211_550_102_21e-10,
+];
+/// fdlibm's `__kernel_cos` coefficients, `|r| <= pi/4`.
+#[allow(clippy::excessive_precision)]
+const KCOS: [f64; 6] = [
+    4.166_666_666_666_660_190_37e-02,
+    -1.388_888_888_887_410_957_49e-03,
+    2.480_158_728_947_672_941_78e-05,
+    -2.755_731_435_139_066_330_35e-07,
+    2.087_572_321_298_174_827_90e-09,
+    -1.135_964_755_778_819_482_65e-11,
+];
+
+/// `(sin x, cos x)` for `|x| < 1.6e6` rad (about 250,000 turns), within 2 ulp of the
+/// correctly rounded values (absolutely within 1.2e-16 near their zeros) (fdlibm's kernels after an exact three-part Cody-Waite
+/// reduction by pi/2); beyond that range the reduction loses accuracy. Branch-free
+/// apart from the quadrant select. Used for the heading and the steer angle.
+#[inline(always)]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    let k = (x * std::f64::consts::FRAC_2_PI + ROUND_MAGIC) - ROUND_MAGIC;
+    let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
+    let z = r * r;
+    let ps = KSIN[0] + z * (KSIN[1] + z * (KSIN[2] + z * (KSIN[3] + z * (KSIN[4] + z * KSIN[5]))));
+    let s = r + r * z * ps;
+    let pc =
+        z * (KCOS[0] + z * (KCOS[1] + z * (KCOS[2] + z * (KCOS[3] + z * (KCOS[4] + z * KCOS[5])))));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    let c = w + (((1.0 - w) - hz) + z * pc);
+    // Quadrant k mod 4 (two's complement keeps negative k right).
+    match (k as i64) & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -219,6 +274,39 @@ mod tests {
             worst = worst.max(ulps(got, want));
         }
         assert!(worst <= 2, "worst {worst} ulp");
+    }
+
+    #[test]
+    fn sin_cos_is_within_two_ulp_of_libm() {
+        let mut worst = (0, 0);
+        for x in points(-2e4, 2e4, 400_000)
+            .into_iter()
+            .chain(points(-7.0, 7.0, 400_000))
+        {
+            let (s, c) = sin_cos(x);
+            let (ws, wc) = x.sin_cos();
+            // Near a zero of the function the ulp of the result is tiny: compare there
+            // on the scale of the function's unit amplitude.
+            let close = |a: f64, b: f64| {
+                if b.abs() < 1e-3 {
+                    assert!(
+                        (a - b).abs() <= 1.2e-16 * b.abs().max(1e-3) * 1e3,
+                        "{x}: {a} vs {b}"
+                    );
+                    0
+                } else {
+                    ulps(a, b)
+                }
+            };
+            worst = (worst.0.max(close(s, ws)), worst.1.max(close(c, wc)));
+        }
+        assert!(
+            worst.0 <= 2 && worst.1 <= 2,
+            "worst sin {} cos {} ulp",
+            worst.0,
+            worst.1
+        );
+        assert_eq!(sin_cos(0.0), (0.0, 1.0));
     }
 
     #[test]
