@@ -1,7 +1,9 @@
 //! Criterion bench: one 10 s reference fishhook (tyre A, 54 km/h, default step, summary
 //! only) on a flat road, a periodic road and a class C coh3 ISO road, from a resolved
 //! case (the SIS amplitude is resolved once, outside; the ISO road is generated once,
-//! outside, and its generation is benched separately).
+//! outside, and its generation is benched separately). The ISO road runs with the
+//! rough-road settings studies use there (road response, four peak samples per step)
+//! and, for comparison, with plain steps.
 //! Run: `cargo bench -p rollsweep-model --bench fishhook`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -32,7 +34,15 @@ fn fishhook(c: &mut Criterion) {
         ..IsoSpec::default()
     });
     let road = Road::generate(&iso, 15.0, 2.642, 10.0, 1).expect("ISO road");
+    let rough = Case::default().resolve_on(true).expect("reference case");
     c.bench_function("fishhook_10s_iso_c_coh3_road", |b| {
+        b.iter(|| {
+            black_box(rough.run_on(|t| road.heights(t), &mut ()))
+                .summary
+                .peak_rcf1n
+        })
+    });
+    c.bench_function("fishhook_10s_iso_c_coh3_road_plain_steps", |b| {
         b.iter(|| {
             black_box(case.run_on(|t| road.heights(t), &mut ()))
                 .summary

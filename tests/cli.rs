@@ -100,6 +100,56 @@ fn flags_reach_the_case() {
     assert_eq!(v["vehicle"]["cg_height_m"], 0.55);
 }
 
+/// ISO roads resolve to the rough-road settings; a case can override them, and a bad
+/// value is refused naming the key.
+#[test]
+fn iso_roads_take_the_rough_road_settings() {
+    let json = |extra: &[&str]| {
+        let mut args = vec!["simulate", "--json", "--duration", "2"];
+        args.extend_from_slice(extra);
+        let o = rollsweep(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_str::<serde_json::Value>(&stdout(&o)).unwrap()
+    };
+    let flat = json(&[]);
+    assert_eq!(
+        (
+            flat["peak_samples"].as_u64(),
+            flat["road_response"].as_bool()
+        ),
+        (Some(1), Some(false))
+    );
+    let iso = json(&["--road", "iso", "--class", "C"]);
+    assert_eq!(
+        (iso["peak_samples"].as_u64(), iso["road_response"].as_bool()),
+        (Some(4), Some(true))
+    );
+    let plain = json(&[
+        "--road",
+        "iso",
+        "--class",
+        "C",
+        "--set",
+        "peak_samples=1",
+        "--set",
+        "road_response=false",
+    ]);
+    assert_eq!(
+        (
+            plain["peak_samples"].as_u64(),
+            plain["road_response"].as_bool()
+        ),
+        (Some(1), Some(false))
+    );
+    let o = rollsweep(&["simulate", "--set", "peak_samples=3"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("peak_samples") && stderr(&o).contains('3'),
+        "{}",
+        stderr(&o)
+    );
+}
+
 #[test]
 fn bad_flags_exit_2_naming_flag_and_value() {
     for (args, needles) in [

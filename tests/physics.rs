@@ -471,3 +471,33 @@ fn a_run_starts_at_rest_on_the_road_under_it() {
     }
     assert!(first.phi != 0.0, "uneven road: the car stands rolled");
 }
+
+/// The natural scales line up with the peaks: a tyre's static load for its forces, RCF1's
+/// rest value for min RCF1, 0 (purely relative) elsewhere.
+#[test]
+fn peak_scales_line_up_with_the_peaks() {
+    let v = Vehicle::default();
+    let run = reference().run_flat(&mut ());
+    let (peaks, scales) = (run.summary.peaks(), Summary::peak_scales(&v));
+    assert_eq!(peaks.len(), scales.len());
+    let fzs = v.static_loads_n();
+    for ((name, _), scale) in peaks.iter().zip(&scales) {
+        let want = match name.as_str() {
+            "min_rcf1_mps2" => v.rcf1_reference(),
+            n if n.starts_with("min_f") || n.starts_with("max_f") => {
+                fzs[n[n.len() - 3..n.len() - 2].parse::<usize>().unwrap() - 1]
+            }
+            _ => 0.0,
+        };
+        assert_eq!(*scale, want, "{name}");
+    }
+    // A 1 N difference in a 500 N load minimum counts 1 N / Fzs, not 1 / 500.
+    let mut other = run.summary.clone();
+    other.min_fz_n[0] += 1.0;
+    let (w, which) = other.worst_scaled_difference(&run.summary, &v);
+    assert_eq!(which, "min_fz1_n");
+    assert!(
+        (w - 1.0 / fzs[0].max(run.summary.min_fz_n[0].abs())).abs() < 1e-12,
+        "{w}"
+    );
+}

@@ -29,6 +29,9 @@ struct SimulateJson<'a> {
     slip_angle: rollsweep_model::SlipAngle,
     dt_s: f64,
     duration_s: f64,
+    /// Peak samples per step and the road-response integration, as resolved for the road.
+    peak_samples: u32,
+    road_response: bool,
     road: &'a RoadSpec,
     seed: u64,
     tyre_coefficients: rollsweep_model::MagicFormula,
@@ -72,6 +75,8 @@ pub fn run(args: &SimulateArgs) -> CmdResult {
             slip_angle: scenario.case.slip_angle,
             dt_s: c.integration.dt_s,
             duration_s: c.integration.duration_s,
+            peak_samples: c.integration.peak_samples,
+            road_response: c.integration.road_response,
             road: &scenario.road,
             seed: scenario.seed,
             tyre_coefficients: c.model.tyre,
@@ -117,12 +122,18 @@ fn print_summary(s: &Scenario, r: &ResolvedScenario, report: &RunReport) {
         c.amplitude_deg, m.steering_ratio
     );
     println!(
-        "  road {}  seed {}  contact {:?}  dt {} s  duration {} s",
+        "  road {}  seed {}  contact {:?}  dt {} s  duration {} s  peak samples/step {}{}",
         s.road.kind(),
         s.seed,
         s.case.contact,
         c.integration.dt_s,
-        c.integration.duration_s
+        c.integration.duration_s,
+        c.integration.peak_samples,
+        if c.integration.road_response {
+            "  road response"
+        } else {
+            ""
+        }
     );
     println!(
         "  status {}{}",
