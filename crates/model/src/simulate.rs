@@ -504,27 +504,13 @@ where
     R: Fn(f64) -> [f64; 4],
     O: Recorder + ?Sized,
 {
-    run_steps(model, steer, road, integration, recorder)
+    simulate_portable(model, steer, road, integration, recorder)
 }
 
-/// [`simulate`] on the target's baseline instruction set (no runtime dispatch).
-pub fn simulate_portable<R, O>(
-    model: &Model,
-    steer: &Steer,
-    road: R,
-    integration: &Integration,
-    recorder: &mut O,
-) -> Run
-where
-    R: Fn(f64) -> [f64; 4],
-    O: Recorder + ?Sized,
-{
-    run_steps(model, steer, road, integration, recorder)
-}
-
-/// The integration loop of [`simulate`]; inlined into each instruction-set copy.
+/// [`simulate`] on the target's baseline instruction set (no run-time dispatch). Always
+/// inlined, so that each instruction-set copy compiles the whole loop for itself.
 #[inline(always)]
-fn run_steps<R, O>(
+pub fn simulate_portable<R, O>(
     model: &Model,
     steer: &Steer,
     road: R,
