@@ -101,7 +101,7 @@ pub struct State {
 
 impl State {
     /// Flattens to the integrator's vector.
-    #[inline]
+    #[inline(always)]
     pub fn to_array(&self) -> [f64; N_STATES] {
         let [u0, u1, u2, u3] = self.zu;
         let [w0, w1, w2, w3] = self.zu_dot;
@@ -129,7 +129,7 @@ impl State {
     }
 
     /// Inverse of [`State::to_array`].
-    #[inline]
+    #[inline(always)]
     pub fn from_array(a: &[f64; N_STATES]) -> Self {
         Self {
             vy: a[0],
@@ -149,8 +149,8 @@ impl State {
     }
 
     /// `self + h * rate`, component-wise.
-    #[inline]
-    fn add_scaled(&self, rate: &Self, h: f64) -> Self {
+    #[inline(always)]
+    pub(crate) fn add_scaled(&self, rate: &Self, h: f64) -> Self {
         let (a, b) = (self.to_array(), rate.to_array());
         Self::from_array(&lanes(|i| a[i] + h * b[i]))
     }
@@ -158,7 +158,7 @@ impl State {
     /// True when every component is finite. `v * 0` is 0 for a finite `v` and NaN for
     /// an infinite or NaN one, so the sum is 0 exactly when all are finite (one
     /// branch-free pass instead of 19 tests).
-    #[inline]
+    #[inline(always)]
     pub fn is_finite(&self) -> bool {
         self.to_array().iter().map(|v| v * 0.0).sum::<f64>() == 0.0
     }
@@ -405,17 +405,23 @@ impl Model {
         let (k2, _) = self.derivative_at(&x.add_scaled(k1, 0.5 * h), mid);
         let (k3, _) = self.derivative_at(&x.add_scaled(&k2, 0.5 * h), mid);
         let (k4, _) = self.derivative_at(&x.add_scaled(&k3, h), end);
-        let (a, b1, b2, b3, b4) = (
-            x.to_array(),
-            k1.to_array(),
-            k2.to_array(),
-            k3.to_array(),
-            k4.to_array(),
-        );
-        State::from_array(&lanes(|i| {
-            a[i] + h / 6.0 * (b1[i] + 2.0 * (b2[i] + b3[i]) + b4[i])
-        }))
+        rk4_combine(x, h, [k1, &k2, &k3, &k4])
     }
+}
+
+/// The RK4 update `x + h/6 (k1 + 2 (k2 + k3) + k4)`.
+#[inline(always)]
+pub(crate) fn rk4_combine(x: &State, h: f64, k: [&State; 4]) -> State {
+    let (a, b1, b2, b3, b4) = (
+        x.to_array(),
+        k[0].to_array(),
+        k[1].to_array(),
+        k[2].to_array(),
+        k[3].to_array(),
+    );
+    State::from_array(&lanes(|i| {
+        a[i] + h / 6.0 * (b1[i] + 2.0 * (b2[i] + b3[i]) + b4[i])
+    }))
 }
 
 /// Rollover critical factors (17)-(21) at one instant.

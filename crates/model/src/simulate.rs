@@ -148,6 +148,10 @@ pub enum Status {
 }
 
 /// Peak figures of one run (the `simulate --json` keys). Tyre arrays in order 1..4.
+///
+/// With more than one peak sample per step ([`Integration::peak_samples`]) the peaks are
+/// taken over the dense samples and refined between them, so a peak can lie between,
+/// and beyond, the step samples a [`Recorder`] sees.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Peak RCF1n (21) over the run [-].
@@ -660,17 +664,6 @@ fn deviation_rate(model: &Model, y: &State, g: &StepGrid, m: usize, inputs: &Inp
     minus_response_rate(&f, g, m)
 }
 
-/// `a + c b`, component-wise.
-#[inline(always)]
-fn axpy(a: &State, c: f64, b: &State) -> State {
-    let (a, b) = (a.to_array(), b.to_array());
-    let mut r = [0.0; crate::dynamics::N_STATES];
-    for i in 0..r.len() {
-        r[i] = a[i] + c * b[i];
-    }
-    State::from_array(&r)
-}
-
 /// The cubic Hermite dense output at fraction `s` of a step `h` from `(y0, f0)` to
 /// `(y1, f1)`.
 #[inline(always)]
@@ -763,21 +756,10 @@ where
         let te = time(k, 4);
         let hw_end = steer.handwheel(te);
         let end = Inputs::new(hw_end / steer.ratio, g.zg[4]);
-        let k2 = deviation_rate(model, &axpy(&y, 0.5 * h, &ky), &g, 2, &mid);
-        let k3 = deviation_rate(model, &axpy(&y, 0.5 * h, &k2), &g, 2, &mid);
-        let k4 = deviation_rate(model, &axpy(&y, h, &k3), &g, 4, &end);
-        let (a, b1, b2, b3, b4) = (
-            y.to_array(),
-            ky.to_array(),
-            k2.to_array(),
-            k3.to_array(),
-            k4.to_array(),
-        );
-        let mut r = [0.0; crate::dynamics::N_STATES];
-        for i in 0..r.len() {
-            r[i] = a[i] + h / 6.0 * (b1[i] + 2.0 * (b2[i] + b3[i]) + b4[i]);
-        }
-        let y_next = State::from_array(&r);
+        let k2 = deviation_rate(model, &y.add_scaled(&ky, 0.5 * h), &g, 2, &mid);
+        let k3 = deviation_rate(model, &y.add_scaled(&k2, 0.5 * h), &g, 2, &mid);
+        let k4 = deviation_rate(model, &y.add_scaled(&k3, h), &g, 4, &end);
+        let y_next = crate::dynamics::rk4_combine(&y, h, [&ky, &k2, &k3, &k4]);
         let x_next = shift(&y_next, &g, 4, 1.0);
         if let Some(s) = divergence(&x_next, te) {
             status = s;
