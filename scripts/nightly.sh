@@ -17,7 +17,7 @@ cd "$root"
 study="studies/nightly/nightly.toml"
 baseline="studies/nightly/baseline.toml"
 
-cargo build --release --locked -p rollsweep
+cargo build --release --locked --workspace --bins --benches
 bin="$root/target/release/rollsweep"
 
 work="$(mktemp -d "${TMPDIR:-/tmp}/rollsweep-nightly.XXXXXX")"
