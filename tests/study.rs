@@ -111,6 +111,42 @@ fn expansion_counts_order_and_keys() {
     assert_eq!(grid.cells[3].key, "speed_kmh=54.0; vehicle.cg_height_m=0.5");
 }
 
+/// ISO cells resolve to the rough-road integration, flat cells to plain steps, and a
+/// cell can override it; a bad value is a validation error naming the key.
+#[test]
+fn iso_cells_take_the_rough_road_settings() {
+    let p = plan(SMALL);
+    let cases = p.resolve_cells().unwrap();
+    for (cell, case) in p.cells.iter().zip(&cases) {
+        let rough = cell.scenario.road.is_rough();
+        let i = case.integration;
+        assert_eq!(
+            (i.peak_samples, i.road_response),
+            if rough { (4, true) } else { (1, false) },
+            "{}",
+            cell.key
+        );
+    }
+    let plain = plan(&SMALL.replace(
+        "dt_s = 0.002",
+        "dt_s = 0.002\npeak_samples = 1\nroad_response = false",
+    ));
+    for case in plain.resolve_cells().unwrap() {
+        assert_eq!(
+            (
+                case.integration.peak_samples,
+                case.integration.road_response
+            ),
+            (1, false)
+        );
+    }
+    let e = err(&SMALL.replace("dt_s = 0.002", "dt_s = 0.002\npeak_samples = 3"));
+    assert!(
+        e.contains("peak_samples") && e.contains('3') && e.contains("bad.toml"),
+        "{e}"
+    );
+}
+
 #[test]
 fn every_validation_error_names_file_key_and_value() {
     let cases: &[(&str, &[&str])] = &[

@@ -47,7 +47,7 @@ pub(crate) struct WheelFilter {
     phi: [[f64; 4]; 4],
     /// Input gains per corner: row 0 (`p`) and row 1 (`p'`) for `u_{j-1} .. u_{j+2}`.
     gain: [[[f64; 4]; 2]; 4],
-    /// `kt / mu`, `(kt + ks) / mu`... as the acceleration `p''` needs them.
+    /// `kt / mu` [1/s^2], `ks / mu` [1/s^2] and `cs / mu` [1/s] per corner, for `p''`.
     kt_mu: [f64; 4],
     ks_mu: [f64; 4],
     cs_mu: [f64; 4],
