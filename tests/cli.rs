@@ -383,3 +383,26 @@ fn road_profile_and_check() {
     let o = rollsweep(&["road", "--check"]);
     assert_eq!(o.status.code(), Some(2), "a flat road has nothing to check");
 }
+
+/// `bench --json` has the keys, the rough-road settings on the ISO case, and a
+/// convergence error inside the 0.1 % target.
+#[test]
+fn bench_json_has_the_cases_and_the_convergence() {
+    let o = rollsweep(&["bench", "--runs", "2", "--threads", "1", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let cases = v["cases"].as_array().unwrap();
+    let roads: Vec<&str> = cases.iter().map(|c| c["road"].as_str().unwrap()).collect();
+    assert_eq!(roads, ["none", "iso", "periodic"]);
+    for c in cases {
+        for key in ["name", "threads", "runs_per_s", "runs_per_s_per_core"] {
+            assert!(c.get(key).is_some(), "missing {key}");
+        }
+        let rough = c["road"] == "iso";
+        assert_eq!(c["peak_samples"].as_u64(), Some(if rough { 4 } else { 1 }));
+        assert_eq!(c["road_response"].as_bool(), Some(rough));
+    }
+    let err = v["convergence_max_rel_err"].as_f64().unwrap();
+    assert!(err > 0.0 && err < 1e-3, "{err}");
+    assert!(v["convergence_max_unscaled_rel_err"].as_f64().unwrap() >= err);
+}

@@ -37,6 +37,9 @@ struct CaseResult {
     seconds: f64,
     runs_per_s: f64,
     runs_per_s_per_core: f64,
+    /// The integration settings the case resolved to (the rough-road ones on ISO).
+    peak_samples: u32,
+    road_response: bool,
 }
 
 #[derive(Debug, Serialize)]
@@ -132,6 +135,8 @@ pub fn run(args: &BenchArgs) -> CmdResult {
                 seconds,
                 runs_per_s,
                 runs_per_s_per_core: runs_per_s / threads as f64,
+                peak_samples: case.integration.peak_samples,
+                road_response: case.integration.road_response,
             });
         }
     }
@@ -174,12 +179,17 @@ pub fn run(args: &BenchArgs) -> CmdResult {
         args.runs
     );
     println!(
-        "{:<22} {:>9} {:>8} {:>12} {:>16}",
+        "{:<22} {:>9} {:>8} {:>12} {:>16}  integration",
         "case", "road", "threads", "runs/s", "runs/s per core"
     );
     for r in &results {
+        let settings = if r.road_response {
+            format!("road response, {} peak samples/step", r.peak_samples)
+        } else {
+            format!("plain, {} peak sample/step", r.peak_samples)
+        };
         println!(
-            "{:<22} {:>9} {:>8} {:>12.0} {:>16.0}",
+            "{:<22} {:>9} {:>8} {:>12.0} {:>16.0}  {settings}",
             r.name, r.road, r.threads, r.runs_per_s, r.runs_per_s_per_core
         );
     }
