@@ -455,6 +455,35 @@ impl PeakTracker {
     }
 }
 
+/// What a run folds its samples into: the peaks and the lift-off state.
+#[derive(Debug, Clone)]
+struct Reduction {
+    summary: Summary,
+    peaks: PeakTracker,
+}
+
+impl Reduction {
+    fn new(refine: bool, spacing: f64) -> Self {
+        Self {
+            summary: Summary::new(),
+            peaks: PeakTracker::new(refine, spacing),
+        }
+    }
+
+    /// Folds one sample in (step points and dense samples alike).
+    #[inline(always)]
+    fn fold(&mut self, s: &Sample) {
+        self.peaks.fold(s.t, peak_signals(s));
+        self.summary.update_lift_off(s);
+    }
+
+    /// The Summary of a run that ended in state `last`.
+    fn finish(mut self, last: &State) -> Summary {
+        self.summary.finish(&self.peaks, last);
+        self.summary
+    }
+}
+
 /// Result of one run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Run {
@@ -592,8 +621,7 @@ where
     // Start in static equilibrium on the road under the wheels at t = 0 (on a flat road:
     // the zero state), so a road that does not start at zero height causes no transient.
     let mut x = crate::linear::static_equilibrium(&model.vehicle, &road(0.0));
-    let mut summary = Summary::new();
-    let mut peaks = PeakTracker::new(false, h);
+    let mut reduction = Reduction::new(false, h);
     let mut status = Status::Ok;
     // Time-only inputs at the current step; the end of one step is the next one's start,
     // so steer, cos(steer) and the road are evaluated twice per step, not four times.
@@ -604,10 +632,9 @@ where
         let t = k as f64 * h;
         let (k1, out) = model.derivative_at(&x, &now);
         let sample = sample_at(model, t, handwheel, &now, &x, &out);
-        peaks.fold(t, peak_signals(&sample));
-        summary.update_lift_off(&sample);
+        reduction.fold(&sample);
         recorder.record(&sample);
-        if integration.stop_at_two_wheel_lift && summary.two_wheel_lift {
+        if integration.stop_at_two_wheel_lift && reduction.summary.two_wheel_lift {
             status = Status::StoppedAtLiftOff { t_s: t };
             break;
         }
@@ -629,8 +656,10 @@ where
         handwheel = hw_end;
         now = end;
     }
-    summary.finish(&peaks, &x);
-    Run { status, summary }
+    Run {
+        status,
+        summary: reduction.finish(&x),
+    }
 }
 
 /// `x` with the road response at point `m` of `g` added to (`sign` 1) or taken from
@@ -717,8 +746,7 @@ where
     };
     let mut x = crate::linear::static_equilibrium(&model.vehicle, &g.zg[0]);
     let mut y = shift(&x, &g, 0, -1.0);
-    let mut summary = Summary::new();
-    let mut peaks = PeakTracker::new(stride < 4, stride as f64 * d);
+    let mut reduction = Reduction::new(stride < 4, stride as f64 * d);
     let mut status = Status::Ok;
     let mut handwheel = steer.handwheel(0.0);
     let mut now = Inputs::new(handwheel / steer.ratio, g.zg[0]);
@@ -736,16 +764,13 @@ where
                 let inputs = Inputs::new(hw / steer.ratio, gp.zg[m]);
                 let xq = shift(&hermite(y0, k0, &y, &ky, h, m as f64 * 0.25), gp, m, 1.0);
                 let (_, oq) = model.derivative_at(&xq, &inputs);
-                let sq = sample_at(model, tq, hw, &inputs, &xq, &oq);
-                peaks.fold(tq, peak_signals(&sq));
-                summary.update_lift_off(&sq);
+                reduction.fold(&sample_at(model, tq, hw, &inputs, &xq, &oq));
             }
         }
         let sample = sample_at(model, t, handwheel, &now, &x, &out);
-        peaks.fold(t, peak_signals(&sample));
-        summary.update_lift_off(&sample);
+        reduction.fold(&sample);
         recorder.record(&sample);
-        if integration.stop_at_two_wheel_lift && summary.two_wheel_lift {
+        if integration.stop_at_two_wheel_lift && reduction.summary.two_wheel_lift {
             status = Status::StoppedAtLiftOff { t_s: t };
             break;
         }
@@ -773,8 +798,10 @@ where
         handwheel = hw_end;
         now = end;
     }
-    summary.finish(&peaks, &x);
-    Run { status, summary }
+    Run {
+        status,
+        summary: reduction.finish(&x),
+    }
 }
 
 /// The slowly increasing steer test: the road-wheel angle [deg] at which |ay| first
