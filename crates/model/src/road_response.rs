@@ -154,6 +154,19 @@ impl WheelFilter {
     }
 }
 
+/// Time [s] of quarter-grid point `j` for step `h` [s]: the step points `k h` (as the
+/// plain loop has them), the points between `k h + m h/4`. The road, the steer and the
+/// samples all use this one definition.
+#[inline(always)]
+pub(crate) fn grid_time(h: f64, j: usize) -> f64 {
+    let (k, m) = (j / 4, j % 4);
+    if m == 0 {
+        k as f64 * h
+    } else {
+        k as f64 * h + m as f64 * (0.25 * h)
+    }
+}
+
 /// Road heights and the wheels' road response at the five quarter-step points
 /// `t_k + m h/4`, `m = 0..=4`, of one step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -172,7 +185,8 @@ pub(crate) struct StepGrid {
 /// (the cubic needs `u_{j+2}`) and propagates the road response.
 pub(crate) struct QuarterGrid<'a, R> {
     road: &'a R,
-    d: f64,
+    /// Step [s].
+    h: f64,
     /// Index of the current step's first sample.
     j: usize,
     /// Last sample index the road may be asked for (later ones are extrapolated).
@@ -188,14 +202,13 @@ impl<'a, R: Fn(f64) -> [f64; 4]> QuarterGrid<'a, R> {
     /// Starts at t = 0 for `steps` steps of `h` [s]; with `filter`, the road response
     /// starts at rest on the road at t = 0.
     pub(crate) fn new(road: &'a R, h: f64, steps: usize, filter: Option<WheelFilter>) -> Self {
-        let d = 0.25 * h;
-        let (u0, u1, u2) = (road(0.0), road(d), road(2.0 * d));
+        let (u0, u1, u2) = (road(0.0), road(grid_time(h, 1)), road(grid_time(h, 2)));
         // Quadratic extrapolation to t = -d.
         let um: [f64; 4] = std::array::from_fn(|i| 3.0 * u0[i] - 3.0 * u1[i] + u2[i]);
         let (p, pv) = filter.map_or(([0.0; 4], [0.0; 4]), |f| f.at_rest(&u0));
         Self {
             road,
-            d,
+            h,
             j: 0,
             j_last: 4 * steps,
             u: [um, u0, u1],
@@ -208,7 +221,7 @@ impl<'a, R: Fn(f64) -> [f64; 4]> QuarterGrid<'a, R> {
     /// Road sample `j` (extrapolated quadratically past the last step).
     fn sample(&self, j: usize, prev: &[[f64; 4]; 3]) -> [f64; 4] {
         if j <= self.j_last {
-            (self.road)(j as f64 * self.d)
+            (self.road)(grid_time(self.h, j))
         } else {
             std::array::from_fn(|i| 3.0 * prev[2][i] - 3.0 * prev[1][i] + prev[0][i])
         }

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::ModelError;
 use crate::dynamics::{Inputs, Model, Outputs, Rcf, State};
 use crate::manoeuvre::{ManoeuvreKind, Steer};
-use crate::road_response::{QuarterGrid, StepGrid, WheelFilter};
+use crate::road_response::{QuarterGrid, StepGrid, WheelFilter, grid_time};
 
 /// Integration settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -738,12 +738,8 @@ where
     // This step's grid and the previous one's, swapped each step (no copies).
     let (mut g, mut g_prev) = (StepGrid::default(), StepGrid::default());
     grid.next_step(&mut g);
-    // Quarter-grid time of point m of step k, the step points as the plain loop has them.
-    let time = |k: usize, m: usize| match m {
-        0 => k as f64 * h,
-        4 => (k + 1) as f64 * h,
-        _ => k as f64 * h + m as f64 * d,
-    };
+    // Time of point m of step k on the quarter grid.
+    let time = |k: usize, m: usize| grid_time(h, 4 * k + m);
     let mut x = crate::linear::static_equilibrium(&model.vehicle, &g.zg[0]);
     let mut y = shift(&x, &g, 0, -1.0);
     let mut reduction = Reduction::new(stride < 4, stride as f64 * d);
