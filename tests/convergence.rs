@@ -140,6 +140,40 @@ fn converged_on_iso_class_c_coh3_roads() {
     }
 }
 
+/// The reference case at handwheel amplitude `amplitude_deg` and step `dt_s`, with the
+/// rough-road settings or not.
+fn case_with_amplitude(amplitude_deg: f64, dt_s: f64, rough: bool) -> ResolvedCase {
+    let mut case = Case {
+        dt_s,
+        ..Case::default()
+    };
+    case.manoeuvre.amplitude_deg = Some(amplitude_deg);
+    case.resolve_on(rough).unwrap()
+}
+
+/// Wherever the steer's breakpoints fall inside a step, the peaks converge: the loops
+/// split the step there and sample it. The ramps end 0.42, 0.28, 0.83 and 0.67 of a
+/// 10 ms step after a step point at these amplitudes (720 deg/s); stepping across them
+/// put max |alpha1| 3.3 % off at 75 deg on a flat road.
+#[test]
+fn converged_wherever_the_steer_breakpoints_fall() {
+    let vehicle = Case::default().vehicle;
+    let dt = Integration::default().dt_s;
+    let roads = [
+        ("flat", Road::flat(), false),
+        ("ISO seed 1", iso_road(1), true),
+    ];
+    for (label, road, rough) in &roads {
+        for amplitude in [75.0, 110.0, 150.0, 300.0] {
+            let a = run(&case_with_amplitude(amplitude, dt, *rough), road);
+            let b = run(&case_with_amplitude(amplitude, dt / 10.0, *rough), road);
+            let (w, which) = a.worst_scaled_difference(&b, &vehicle);
+            println!("{label}, {amplitude} deg: worst scaled {w:.2e} ({which})");
+            assert!(w < TOL, "{label}, {amplitude} deg: {which} off by {w:.2e}");
+        }
+    }
+}
+
 /// Plain RK4 with one peak sample per step is not converged on the same roads (so the
 /// test above can fail), and the fine rough-road run agrees with a plain run at 0.1 ms.
 #[test]

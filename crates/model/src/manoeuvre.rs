@@ -406,6 +406,23 @@ impl Steer {
     pub fn end_s(&self) -> f64 {
         self.start_s + self.shape.duration()
     }
+
+    /// Times [s] at which the handwheel angle is not smooth (its rate or a higher
+    /// derivative jumps: the start, the ends of ramps, dwells and holds), in increasing
+    /// order. A fixed-step integrator that steps across one loses its order there, and a
+    /// peak sitting on one (the front slip angle at the end of a ramp) falls between
+    /// samples; the run loops step onto them and sample them.
+    pub fn breakpoints(&self) -> Vec<f64> {
+        let mut times: Vec<f64> = self
+            .shape
+            .breakpoints()
+            .into_iter()
+            .filter(|tau| tau.is_finite())
+            .map(|tau| self.start_s + tau)
+            .collect();
+        times.dedup();
+        times
+    }
 }
 
 impl SteerShape {
@@ -480,6 +497,40 @@ impl SteerShape {
         }
     }
 
+    /// [`Steer::breakpoints`] relative to the start, in increasing order (infinite ones
+    /// are dropped by the caller).
+    fn breakpoints(&self) -> Vec<f64> {
+        match *self {
+            Self::Fishhook {
+                amplitude: a,
+                rate: w,
+                dwell,
+                hold,
+            } => {
+                let t_up = a / w;
+                let t_dwell = t_up + dwell;
+                let t_counter = t_dwell + 2.0 * a / w;
+                let t_hold = t_counter + hold;
+                vec![0.0, t_up, t_dwell, t_counter, t_hold, t_hold + t_up]
+            }
+            Self::Ramp { .. } => vec![0.0],
+            Self::RampHold {
+                amplitude: a,
+                rate: w,
+                hold,
+            } => {
+                let t_up = a / w;
+                vec![0.0, t_up, t_up + hold, t_up + hold + t_up]
+            }
+            Self::SineWithDwell { omega, dwell, .. } => {
+                let t_peak = 1.5 * std::f64::consts::PI / omega;
+                let t_end = 2.0 * std::f64::consts::PI / omega + dwell;
+                vec![0.0, t_peak, t_peak + dwell, t_end]
+            }
+            Self::Sine { end, .. } => vec![0.0, end],
+        }
+    }
+
     fn duration(&self) -> f64 {
         match *self {
             Self::Fishhook {
@@ -510,6 +561,52 @@ mod tests {
             ..Manoeuvre::fishhook()
         }
         .resolve(amplitude_deg)
+    }
+
+    /// Each breakpoint is a jump in the handwheel rate (or, for the sine's peak, in its
+    /// curvature), and between breakpoints the rate changes smoothly.
+    #[test]
+    fn breakpoints_are_where_the_handwheel_is_not_smooth() {
+        let e = 1e-6;
+        let rate = |s: &Steer, t: f64| (s.handwheel(t + e) - s.handwheel(t)) / e;
+        let sine_with_dwell = Manoeuvre {
+            amplitude_deg: Some(100.0),
+            ..Manoeuvre::new(ManoeuvreKind::SineWithDwell)
+        }
+        .resolve(100.0);
+        for (steer, n) in [(fishhook(200.0), 6), (sine_with_dwell, 4)] {
+            let b = steer.breakpoints();
+            assert_eq!(b.len(), n, "{b:?}");
+            assert!(b.windows(2).all(|w| w[0] < w[1]), "{b:?}");
+            for &t in &b {
+                let (before, after) = (rate(&steer, t - 1e-3), rate(&steer, t + 1e-3));
+                let curvature_before = (rate(&steer, t - 1e-3) - rate(&steer, t - 2e-3)) / 1e-3;
+                let curvature_after = (rate(&steer, t + 2e-3) - rate(&steer, t + 1e-3)) / 1e-3;
+                let jump =
+                    (after - before).abs() + 1e-3 * (curvature_after - curvature_before).abs();
+                assert!(jump > 1e-3, "no kink at {t}: rate {before} -> {after}");
+            }
+            // Halfway between breakpoints the rate is continuous: its change shrinks with
+            // the interval (a jump would not).
+            for w in b.windows(2) {
+                let t = 0.5 * (w[0] + w[1]);
+                let change = |dt: f64| (rate(&steer, t + dt) - rate(&steer, t - dt)).abs();
+                assert!(change(1e-4) <= 0.05 * change(1e-2) + 1e-6, "jump at {t}");
+            }
+        }
+        let s = fishhook(200.0);
+        let t_up = 200.0 / 720.0;
+        let expected = [
+            0.0,
+            t_up,
+            t_up + 0.25,
+            3.0 * t_up + 0.25,
+            3.0 * t_up + 3.25,
+            4.0 * t_up + 3.25,
+        ];
+        for (b, x) in s.breakpoints().iter().zip(expected) {
+            assert!((b - (1.0 + x)).abs() < 1e-12, "{b} vs {}", 1.0 + x);
+        }
     }
 
     #[test]

@@ -167,18 +167,25 @@ pub(crate) fn grid_time(h: f64, j: usize) -> f64 {
     }
 }
 
+/// The wheels' road response at one instant (zero without the road response).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Response {
+    /// p [m].
+    pub p: [f64; 4],
+    /// p' [m/s].
+    pub pv: [f64; 4],
+    /// p'' [m/s^2].
+    pub pa: [f64; 4],
+}
+
 /// Road heights and the wheels' road response at the five quarter-step points
 /// `t_k + m h/4`, `m = 0..=4`, of one step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(crate) struct StepGrid {
     /// Road heights zg [m].
     pub zg: [[f64; 4]; 5],
-    /// Road response p [m] (zero without the road response).
-    pub p: [[f64; 4]; 5],
-    /// Its rate p' [m/s].
-    pub pv: [[f64; 4]; 5],
-    /// Its acceleration p'' [m/s^2].
-    pub pa: [[f64; 4]; 5],
+    /// Road response.
+    pub r: [Response; 5],
 }
 
 /// Walks the quarter-step grid one step at a time: samples the road one sample ahead
@@ -240,10 +247,10 @@ impl<'a, R: Fn(f64) -> [f64; 4]> QuarterGrid<'a, R> {
         }
         for m in 0..5 {
             g.zg[m] = window[m + 1];
-            g.p[m] = self.p;
-            g.pv[m] = self.pv;
+            g.r[m].p = self.p;
+            g.r[m].pv = self.pv;
             if let Some(f) = &self.filter {
-                g.pa[m] = f.acceleration(&self.p, &self.pv, &g.zg[m]);
+                g.r[m].pa = f.acceleration(&self.p, &self.pv, &g.zg[m]);
                 if m < 4 {
                     let u = [window[m], window[m + 1], window[m + 2], window[m + 3]];
                     f.advance(&mut self.p, &mut self.pv, &u);
@@ -253,6 +260,45 @@ impl<'a, R: Fn(f64) -> [f64; 4]> QuarterGrid<'a, R> {
         // The last point's state was not advanced past: p, pv now hold t_{j+4}.
         self.j += 4;
         self.u = [window[4], window[5], window[6]];
+    }
+}
+
+impl<R> QuarterGrid<'_, R> {
+    /// The road response `u` quarter-step points [-] (0 <= u <= 4) into step `g`, off
+    /// the grid points, on road heights `zg` [m] there: `p`, `p'` from the cubic Hermite
+    /// through the neighbouring points, `p''` from the filter equation (so that the road
+    /// terms still cancel in the deviation's equations). Used only at the steer's
+    /// breakpoints, a few times per run; its error is of the order of the road's own
+    /// cubic interpolation.
+    pub(crate) fn response_between(&self, g: &StepGrid, u: f64, zg: &[f64; 4]) -> Response {
+        let Some(f) = &self.filter else {
+            return Response::default();
+        };
+        let d = 0.25 * self.h;
+        let m = (u.floor() as usize).min(3);
+        let s = u - m as f64;
+        let (a, b) = (&g.r[m], &g.r[m + 1]);
+        let (s2, s3) = (s * s, s * s * s);
+        let (h00, h10, h01, h11) = (
+            2.0 * s3 - 3.0 * s2 + 1.0,
+            s3 - 2.0 * s2 + s,
+            3.0 * s2 - 2.0 * s3,
+            s3 - s2,
+        );
+        // d/ds of the basis, divided by d for d/dt.
+        let (d00, d10, d01, d11) = (
+            6.0 * s2 - 6.0 * s,
+            3.0 * s2 - 4.0 * s + 1.0,
+            6.0 * s - 6.0 * s2,
+            3.0 * s2 - 2.0 * s,
+        );
+        let mut r = Response::default();
+        for i in 0..4 {
+            r.p[i] = h00 * a.p[i] + h10 * d * a.pv[i] + h01 * b.p[i] + h11 * d * b.pv[i];
+            r.pv[i] = (d00 * a.p[i] + d01 * b.p[i]) / d + d10 * a.pv[i] + d11 * b.pv[i];
+        }
+        r.pa = f.acceleration(&r.p, &r.pv, zg);
+        r
     }
 }
 
@@ -276,7 +322,7 @@ mod tests {
         let mut g = StepGrid::default();
         for _ in 0..steps {
             grid.next_step(&mut g);
-            coarse.push((g.p[0], g.pv[0]));
+            coarse.push((g.r[0].p, g.r[0].pv));
         }
         // Reference: RK4 at 1e-5 s on the same equation.
         let (mu, kt, ks, cs) = (

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::ModelError;
 use crate::dynamics::{Inputs, Model, Outputs, Rcf, State};
 use crate::manoeuvre::{ManoeuvreKind, Steer};
-use crate::road_response::{QuarterGrid, StepGrid, WheelFilter, grid_time};
+use crate::road_response::{QuarterGrid, Response, StepGrid, WheelFilter, grid_time};
 
 /// Integration settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -14,19 +14,21 @@ use crate::road_response::{QuarterGrid, StepGrid, WheelFilter, grid_time};
 pub struct Integration {
     /// Fixed RK4 step [s]. Default 10 ms: on the reference fishhook every Summary peak
     /// is then within 0.1 % of a run at 1 ms, flat and on a periodic road (worst
-    /// 4.4e-4 and 6.2e-4; tests/convergence.rs). Wheel hop (12 Hz, |lambda| h = 0.77) is
-    /// well inside RK4's stability limit (2.8).
+    /// 3.0e-5 and 7.0e-5; tests/convergence.rs). Wheel hop (12 Hz, |lambda| h = 0.77) is
+    /// well inside RK4's stability limit (2.8). A step that holds a steer breakpoint
+    /// ([`Steer::breakpoints`]) is split there.
     pub dt_s: f64,
     /// Simulated time [s]. Default 10 s (the paper's figures).
     pub duration_s: f64,
     /// Stop at the first two-wheel lift-off (the paper's termination test). Default
     /// false: record and continue, since the paper reports RCF values above 1.
     pub stop_at_two_wheel_lift: bool,
-    /// Samples per step folded into the [`Summary`]'s peaks: 1, 2 or 4. With 2 or 4 the
-    /// points inside each step are read off the RK4 dense output (the cubic Hermite of
-    /// the state through both ends and their derivatives) and each peak is refined to the
-    /// vertex of the parabola through it and its two neighbours. Default 1; rough
-    /// (ISO) roads need 4, see [`Integration::for_rough_road`].
+    /// Samples per step folded into the [`Summary`]'s peaks: 1, 2 or 4, plus one at
+    /// each steer breakpoint. With 2 or 4 the points inside each step are read off the
+    /// RK4 dense output (the cubic Hermite of the state through both ends and their
+    /// derivatives). Each peak is refined to the vertex of the parabola through it and
+    /// its two neighbours (unless they straddle a breakpoint). Default 1; rough (ISO)
+    /// roads need 4, see [`Integration::for_rough_road`].
     pub peak_samples: u32,
     /// Integrate the deviation from the wheels' road response (see
     /// [`crate::road_response`]) instead of the state itself. Default false.
@@ -149,9 +151,9 @@ pub enum Status {
 
 /// Peak figures of one run (the `simulate --json` keys). Tyre arrays in order 1..4.
 ///
-/// With more than one peak sample per step ([`Integration::peak_samples`]) the peaks are
-/// taken over the dense samples and refined between them, so a peak can lie between,
-/// and beyond, the step samples a [`Recorder`] sees.
+/// The peaks are taken over the step points, the dense samples
+/// ([`Integration::peak_samples`]) and the steer breakpoints, and refined between them,
+/// so a peak can lie between, and beyond, the step samples a [`Recorder`] sees.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Peak RCF1n (21) over the run [-].
@@ -372,14 +374,17 @@ fn peak_signals(s: &Sample) -> [f64; N_PEAKS] {
 }
 
 /// Running maxima of [`peak_signals`] over samples equally spaced by `spacing` [s], in
-/// time order. With `refine`, a sample that is a local maximum of three consecutive
-/// samples also proposes the vertex of the parabola through them: for a smooth signal
-/// the error of the peak falls from `|f''| d^2 / 8` to `O(d^3)`. The times of the
-/// RCF1n and RCF3 peaks are kept (the Summary reports them).
+/// time order. A sample that is a local maximum of three consecutive samples also
+/// proposes the vertex of the parabola through them: for a smooth signal
+/// the error of the peak falls from `|f''| d^2 / 8` to `O(d^3)`. Three samples that
+/// straddle a steer breakpoint are not smooth there and propose nothing. The times of
+/// the RCF1n and RCF3 peaks are kept (the Summary reports them).
 #[derive(Debug, Clone)]
 struct PeakTracker {
-    refine: bool,
     spacing: f64,
+    /// Steer breakpoints [s], increasing, and the first not before the oldest sample.
+    cuts: Vec<f64>,
+    next_cut: usize,
     best: [f64; N_PEAKS],
     /// Times of the RCF1n and RCF3 maxima [s].
     t_best: [f64; 2],
@@ -395,10 +400,11 @@ struct PeakTracker {
 const TIMED: [usize; 2] = [0, 3];
 
 impl PeakTracker {
-    fn new(refine: bool, spacing: f64) -> Self {
+    fn new(spacing: f64, cuts: Vec<f64>) -> Self {
         Self {
-            refine,
             spacing,
+            cuts,
+            next_cut: 0,
             best: [f64::NEG_INFINITY; N_PEAKS],
             t_best: [0.0; 2],
             older: [0.0; N_PEAKS],
@@ -419,6 +425,25 @@ impl PeakTracker {
         self.best[q] = self.best[q].max(v);
     }
 
+    /// Whether a steer breakpoint lies strictly inside `(t0, t1)` (by more than 1e-6 of
+    /// the spacing); `t0` must not decrease from call to call.
+    #[inline(always)]
+    fn straddles_a_cut(&mut self, t0: f64, t1: f64) -> bool {
+        let tol = 1e-6 * self.spacing;
+        while self.next_cut < self.cuts.len() && self.cuts[self.next_cut] <= t0 + tol {
+            self.next_cut += 1;
+        }
+        self.cuts.get(self.next_cut).is_some_and(|&c| c < t1 - tol)
+    }
+
+    /// Folds the signals `c` of a sample at `t` off the equally spaced ones in (a steer
+    /// breakpoint): its values count, but it takes no part in the refinement.
+    fn observe(&mut self, t: f64, c: [f64; N_PEAKS]) {
+        for (q, v) in c.into_iter().enumerate() {
+            self.propose(q, v, t);
+        }
+    }
+
     /// Folds the signals `c` of the sample at `t` in.
     #[inline(always)]
     fn fold(&mut self, t: f64, c: [f64; N_PEAKS]) {
@@ -430,10 +455,7 @@ impl PeakTracker {
         for (b, v) in self.best.iter_mut().zip(c) {
             *b = b.max(v);
         }
-        if !self.refine {
-            return;
-        }
-        if self.seen >= 2 {
+        if self.seen >= 2 && !self.straddles_a_cut(self.t_newer - self.spacing, t) {
             let (a, b) = (self.older, self.newer);
             for q in 0..N_PEAKS {
                 // Through (-1, a), (0, b), (1, c) with b the largest and curvature
@@ -463,10 +485,10 @@ struct Reduction {
 }
 
 impl Reduction {
-    fn new(refine: bool, spacing: f64) -> Self {
+    fn new(spacing: f64, cuts: Vec<f64>) -> Self {
         Self {
             summary: Summary::new(),
-            peaks: PeakTracker::new(refine, spacing),
+            peaks: PeakTracker::new(spacing, cuts),
         }
     }
 
@@ -474,6 +496,12 @@ impl Reduction {
     #[inline(always)]
     fn fold(&mut self, s: &Sample) {
         self.peaks.fold(s.t, peak_signals(s));
+        self.summary.update_lift_off(s);
+    }
+
+    /// Folds a sample off the equally spaced ones in (see [`PeakTracker::observe`]).
+    fn observe(&mut self, s: &Sample) {
+        self.peaks.observe(s.t, peak_signals(s));
         self.summary.update_lift_off(s);
     }
 
@@ -603,7 +631,41 @@ fn sample_at(
     }
 }
 
-/// Plain RK4 on the state, one peak sample per step: smooth roads.
+/// The steer's breakpoints ([`Steer::breakpoints`]) strictly inside steps, in order. One
+/// within `1e-6 h` of a step point counts as on it (a sub-step that short gains
+/// nothing).
+struct Breakpoints {
+    times: Vec<f64>,
+    next: usize,
+    tol: f64,
+}
+
+impl Breakpoints {
+    fn new(steer: &Steer, h: f64) -> Self {
+        Self {
+            times: steer.breakpoints(),
+            next: 0,
+            tol: 1e-6 * h,
+        }
+    }
+
+    /// The next breakpoint strictly inside the step `(t0, t1)`, if any (call with
+    /// consecutive steps; each breakpoint is returned once).
+    #[inline(always)]
+    fn next_inside(&mut self, t0: f64, t1: f64) -> Option<f64> {
+        while self.next < self.times.len() && self.times[self.next] <= t0 + self.tol {
+            self.next += 1;
+        }
+        let t = *self.times.get(self.next)?;
+        (t < t1 - self.tol).then(|| {
+            self.next += 1;
+            t
+        })
+    }
+}
+
+/// Plain RK4 on the state, one (refined) peak sample per step: smooth roads. A step across a
+/// steer breakpoint is split there, and the breakpoint is sampled.
 #[inline(always)]
 fn run_plain_steps<R, O>(
     model: &Model,
@@ -621,14 +683,15 @@ where
     // Start in static equilibrium on the road under the wheels at t = 0 (on a flat road:
     // the zero state), so a road that does not start at zero height causes no transient.
     let mut x = crate::linear::static_equilibrium(&model.vehicle, &road(0.0));
-    let mut reduction = Reduction::new(false, h);
+    let mut reduction = Reduction::new(h, steer.breakpoints());
     let mut status = Status::Ok;
+    let mut breakpoints = Breakpoints::new(steer, h);
     // Time-only inputs at the current step; the end of one step is the next one's start,
     // so steer, cos(steer) and the road are evaluated twice per step, not four times.
     let inputs_at = |t: f64, handwheel: f64| Inputs::new(handwheel / steer.ratio, road(t));
     let mut handwheel = steer.handwheel(0.0);
     let mut now = inputs_at(0.0, handwheel);
-    for k in 0..=n {
+    'steps: for k in 0..=n {
         let t = k as f64 * h;
         let (k1, out) = model.derivative_at(&x, &now);
         let sample = sample_at(model, t, handwheel, &now, &x, &out);
@@ -641,13 +704,31 @@ where
         if k == n {
             break;
         }
-        let tm = t + 0.5 * h;
-        let mid = Inputs::new(steer.road_wheel(tm), road(tm));
         // The next sample's time, computed as the loop computes it.
         let te = (k + 1) as f64 * h;
         let hw_end = steer.handwheel(te);
         let end = inputs_at(te, hw_end);
-        let next = model.rk4_step_at(&x, &k1, h, &mid, &end);
+        // Sub-steps up to each breakpoint inside the step, sampled there.
+        let (mut xa, mut fa, mut ta) = (x, k1, t);
+        while let Some(tc) = breakpoints.next_inside(ta, te) {
+            let hs = tc - ta;
+            let tm = ta + 0.5 * hs;
+            let mid = Inputs::new(steer.road_wheel(tm), road(tm));
+            let hw_c = steer.handwheel(tc);
+            let at_c = inputs_at(tc, hw_c);
+            let xc = model.rk4_step_at(&xa, &fa, hs, &mid, &at_c);
+            if let Some(s) = divergence(&xc, tc) {
+                status = s;
+                break 'steps;
+            }
+            let (fc, oc) = model.derivative_at(&xc, &at_c);
+            reduction.observe(&sample_at(model, tc, hw_c, &at_c, &xc, &oc));
+            (xa, fa, ta) = (xc, fc, tc);
+        }
+        let hs = if ta == t { h } else { te - ta };
+        let tm = ta + 0.5 * hs;
+        let mid = Inputs::new(steer.road_wheel(tm), road(tm));
+        let next = model.rk4_step_at(&xa, &fa, hs, &mid, &end);
         if let Some(s) = divergence(&next, te) {
             status = s;
             break;
@@ -662,35 +743,35 @@ where
     }
 }
 
-/// `x` with the road response at point `m` of `g` added to (`sign` 1) or taken from
-/// (`sign` -1) its unsprung components.
+/// `x` with the road response `r` added to (`sign` 1) or taken from (`sign` -1) its
+/// unsprung components.
 #[inline(always)]
-fn shift(x: &State, g: &StepGrid, m: usize, sign: f64) -> State {
+fn shift(x: &State, r: &Response, sign: f64) -> State {
     let mut s = *x;
     for i in 0..4 {
-        s.zu[i] += sign * g.p[m][i];
-        s.zu_dot[i] += sign * g.pv[m][i];
+        s.zu[i] += sign * r.p[i];
+        s.zu_dot[i] += sign * r.pv[i];
     }
     s
 }
 
-/// A state derivative minus the road response's derivative at point `m` of `g`.
+/// A state derivative minus the road response's derivative (at the same instant as `r`).
 #[inline(always)]
-fn minus_response_rate(f: &State, g: &StepGrid, m: usize) -> State {
+fn minus_response_rate(f: &State, r: &Response) -> State {
     let mut s = *f;
     for i in 0..4 {
-        s.zu[i] -= g.pv[m][i];
-        s.zu_dot[i] -= g.pa[m][i];
+        s.zu[i] -= r.pv[i];
+        s.zu_dot[i] -= r.pa[i];
     }
     s
 }
 
-/// `y'` of the deviation `y` at point `m` of `g` (a function, not a closure, so that it
-/// is inlined into, and compiled for the instruction set of, the loop).
+/// `y'` of the deviation `y` where the road response is `r` (a function, not a closure,
+/// so that it is inlined into, and compiled for the instruction set of, the loop).
 #[inline(always)]
-fn deviation_rate(model: &Model, y: &State, g: &StepGrid, m: usize, inputs: &Inputs) -> State {
-    let (f, _) = model.derivative_at(&shift(y, g, m, 1.0), inputs);
-    minus_response_rate(&f, g, m)
+fn deviation_rate(model: &Model, y: &State, r: &Response, inputs: &Inputs) -> State {
+    let (f, _) = model.derivative_at(&shift(y, r, 1.0), inputs);
+    minus_response_rate(&f, r)
 }
 
 /// The cubic Hermite dense output at fraction `s` of a step `h` from `(y0, f0)` to
@@ -712,9 +793,21 @@ fn hermite(y0: &State, f0: &State, y1: &State, f1: &State, h: f64, s: f64) -> St
     State::from_array(&r)
 }
 
+/// A point of the dense output inside a step split at steer breakpoints: time [s],
+/// the deviation `y` and its rate `y'`.
+#[derive(Debug, Clone, Copy)]
+struct Knot {
+    t: f64,
+    y: State,
+    f: State,
+}
+
 /// RK4 on the quarter-step grid: optionally on the deviation `y = x - p(t)` from the
 /// wheels' road response ([`crate::road_response`]), with 1, 2 or 4 peak samples per
-/// step read off the dense output. Rough roads.
+/// step read off the dense output. Rough roads. A step across a steer breakpoint is
+/// split there (the road response between grid points from
+/// [`QuarterGrid::response_between`]), the breakpoint is sampled, and the step's dense
+/// samples come from the sub-step they fall in.
 #[inline(always)]
 fn run_quarter_steps<R, O>(
     model: &Model,
@@ -741,26 +834,52 @@ where
     // Time of point m of step k on the quarter grid.
     let time = |k: usize, m: usize| grid_time(h, 4 * k + m);
     let mut x = crate::linear::static_equilibrium(&model.vehicle, &g.zg[0]);
-    let mut y = shift(&x, &g, 0, -1.0);
-    let mut reduction = Reduction::new(stride < 4, stride as f64 * d);
+    let mut y = shift(&x, &g.r[0], -1.0);
+    let mut reduction = Reduction::new(stride as f64 * d, steer.breakpoints());
     let mut status = Status::Ok;
+    let mut breakpoints = Breakpoints::new(steer, h);
     let mut handwheel = steer.handwheel(0.0);
     let mut now = Inputs::new(handwheel / steer.ratio, g.zg[0]);
-    // The previous step's start (y, y'), for its inner samples (its grid is g_prev).
+    // The previous step's start (y, y'), for its inner samples (its grid is g_prev); and
+    // when it was split, its breakpoints' knots and samples too.
     let mut previous: Option<(State, State)> = None;
-    for k in 0..=n {
+    let (mut knots, mut breaks): (Vec<Knot>, Vec<Sample>) =
+        (Vec::with_capacity(8), Vec::with_capacity(8));
+    'steps: for k in 0..=n {
         let t = time(k, 0);
         let (f, out) = model.derivative_at(&x, &now);
-        let ky = minus_response_rate(&f, &g, 0);
+        let ky = minus_response_rate(&f, &g.r[0]);
         if let Some((y0, k0)) = &previous {
             let gp = &g_prev;
+            let mut pending = breaks.iter().peekable();
             for m in (stride..4).step_by(stride) {
                 let tq = time(k - 1, m);
+                while let Some(b) = pending.next_if(|b| b.t < tq) {
+                    reduction.observe(b);
+                }
                 let hw = steer.handwheel(tq);
                 let inputs = Inputs::new(hw / steer.ratio, gp.zg[m]);
-                let xq = shift(&hermite(y0, k0, &y, &ky, h, m as f64 * 0.25), gp, m, 1.0);
+                let yq = if knots.is_empty() {
+                    hermite(y0, k0, &y, &ky, h, m as f64 * 0.25)
+                } else {
+                    // The sub-step [a, b] that holds tq.
+                    let start = Knot {
+                        t: time(k - 1, 0),
+                        y: *y0,
+                        f: *k0,
+                    };
+                    let stop = Knot { t, y, f: ky };
+                    let i = knots.partition_point(|kn| kn.t <= tq);
+                    let a = if i == 0 { &start } else { &knots[i - 1] };
+                    let b = knots.get(i).unwrap_or(&stop);
+                    hermite(&a.y, &a.f, &b.y, &b.f, b.t - a.t, (tq - a.t) / (b.t - a.t))
+                };
+                let xq = shift(&yq, &gp.r[m], 1.0);
                 let (_, oq) = model.derivative_at(&xq, &inputs);
                 reduction.fold(&sample_at(model, tq, hw, &inputs, &xq, &oq));
+            }
+            for b in pending {
+                reduction.observe(b);
             }
         }
         let sample = sample_at(model, t, handwheel, &now, &x, &out);
@@ -773,15 +892,58 @@ where
         if k == n {
             break;
         }
-        let mid = Inputs::new(steer.road_wheel(time(k, 2)), g.zg[2]);
         let te = time(k, 4);
         let hw_end = steer.handwheel(te);
         let end = Inputs::new(hw_end / steer.ratio, g.zg[4]);
-        let k2 = deviation_rate(model, &y.add_scaled(&ky, 0.5 * h), &g, 2, &mid);
-        let k3 = deviation_rate(model, &y.add_scaled(&k2, 0.5 * h), &g, 2, &mid);
-        let k4 = deviation_rate(model, &y.add_scaled(&k3, h), &g, 4, &end);
-        let y_next = crate::dynamics::rk4_combine(&y, h, [&ky, &k2, &k3, &k4]);
-        let x_next = shift(&y_next, &g, 4, 1.0);
+        knots.clear();
+        breaks.clear();
+        // Sub-steps up to each breakpoint inside the step, sampled there.
+        let (mut ya, mut fa, mut ta) = (y, ky, t);
+        while let Some(tc) = breakpoints.next_inside(ta, te) {
+            let hs = tc - ta;
+            let at = |t: f64| {
+                let zg = road(t);
+                let r = grid.response_between(&g, (t - time(k, 0)) / d, &zg);
+                (Inputs::new(steer.road_wheel(t), zg), r)
+            };
+            let ((mid, r_mid), (at_c, r_c)) = (at(ta + 0.5 * hs), at(tc));
+            let k2 = deviation_rate(model, &ya.add_scaled(&fa, 0.5 * hs), &r_mid, &mid);
+            let k3 = deviation_rate(model, &ya.add_scaled(&k2, 0.5 * hs), &r_mid, &mid);
+            let k4 = deviation_rate(model, &ya.add_scaled(&k3, hs), &r_c, &at_c);
+            let yc = crate::dynamics::rk4_combine(&ya, hs, [&fa, &k2, &k3, &k4]);
+            let xc = shift(&yc, &r_c, 1.0);
+            if let Some(s) = divergence(&xc, tc) {
+                status = s;
+                break 'steps;
+            }
+            let (fc, oc) = model.derivative_at(&xc, &at_c);
+            let hw_c = steer.handwheel(tc);
+            breaks.push(sample_at(model, tc, hw_c, &at_c, &xc, &oc));
+            (ya, fa, ta) = (yc, minus_response_rate(&fc, &r_c), tc);
+            knots.push(Knot {
+                t: ta,
+                y: ya,
+                f: fa,
+            });
+        }
+        let y_next = if knots.is_empty() {
+            let mid = Inputs::new(steer.road_wheel(time(k, 2)), g.zg[2]);
+            let k2 = deviation_rate(model, &y.add_scaled(&ky, 0.5 * h), &g.r[2], &mid);
+            let k3 = deviation_rate(model, &y.add_scaled(&k2, 0.5 * h), &g.r[2], &mid);
+            let k4 = deviation_rate(model, &y.add_scaled(&k3, h), &g.r[4], &end);
+            crate::dynamics::rk4_combine(&y, h, [&ky, &k2, &k3, &k4])
+        } else {
+            let hs = te - ta;
+            let tm = ta + 0.5 * hs;
+            let zg = road(tm);
+            let r_mid = grid.response_between(&g, (tm - t) / d, &zg);
+            let mid = Inputs::new(steer.road_wheel(tm), zg);
+            let k2 = deviation_rate(model, &ya.add_scaled(&fa, 0.5 * hs), &r_mid, &mid);
+            let k3 = deviation_rate(model, &ya.add_scaled(&k2, 0.5 * hs), &r_mid, &mid);
+            let k4 = deviation_rate(model, &ya.add_scaled(&k3, hs), &g.r[4], &end);
+            crate::dynamics::rk4_combine(&ya, hs, [&fa, &k2, &k3, &k4])
+        };
+        let x_next = shift(&y_next, &g.r[4], 1.0);
         if let Some(s) = divergence(&x_next, te) {
             status = s;
             break;
