@@ -203,6 +203,7 @@ pub struct Model {
     inv_pitch: f64,
     inv_roll: f64,
     inv_vx: f64,
+    rcf: RcfConstants,
 }
 
 /// The inputs of one derivative evaluation that depend on time only: road-wheel steer
@@ -262,12 +263,20 @@ impl Model {
             inv_pitch: 1.0 / vehicle.pitch_inertia_kgm2,
             inv_roll: 1.0 / vehicle.roll_inertia_kgm2,
             inv_vx: 1.0 / speed_mps,
+            rcf: RcfConstants::new(&vehicle),
         })
     }
 
     /// The same model at another forward speed [m/s].
     pub fn at_speed(&self, speed_mps: f64) -> Result<Self, ModelError> {
         Self::new(self.vehicle, self.tyre, self.options, speed_mps)
+    }
+
+    /// The rollover critical factors at state `x` with outputs `out` (same as
+    /// [`Rcf::new`] with this model's vehicle).
+    #[inline(always)]
+    pub fn rcf(&self, x: &State, out: &Outputs) -> Rcf {
+        self.rcf.factors(x, out)
     }
 
     /// Static tyre loads Fzs_i [N].
@@ -441,17 +450,52 @@ impl Rcf {
     /// Evaluates the factors from the state and the outputs of [`Model::derivative`].
     #[inline(always)]
     pub fn new(v: &Vehicle, x: &State, out: &Outputs) -> Self {
+        RcfConstants::new(v).factors(x, out)
+    }
+}
+
+/// The vehicle constants of the rollover critical factors, with their divisions done
+/// once (the factors are evaluated at every peak sample).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct RcfConstants {
+    /// g (m + n) / 4 [m/s^2], RCF1 at rest.
+    reference: f64,
+    /// 0.5 / reference [s^2/m].
+    half_inv_reference: f64,
+    /// d g [m^2/s^2], h [m], Ix / ms [m^2].
+    roll_arm_g: f64,
+    cg_height: f64,
+    roll_inertia_per_mass: f64,
+    /// 4 h / ((m + n) g) [s^2/m].
+    rcf2_gain: f64,
+}
+
+impl RcfConstants {
+    pub(crate) fn new(v: &Vehicle) -> Self {
         let g = v.gravity_mps2;
         let reference = v.rcf1_reference();
-        let rcf1 = reference
-            - x.phi.abs() * v.roll_arm_m * g
-            - out.ay.abs() * (v.cg_height_m + x.z)
-            - out.phi_ddot.abs() * v.roll_inertia_kgm2 / v.sprung_mass_kg;
-        let rcf1n = 1.0 / (0.5 * rcf1 / reference + 0.5) - 1.0;
-        let rcf2 = (4.0 * v.cg_height_m * out.ay / ((v.track_front_m + v.track_rear_m) * g)).abs();
+        Self {
+            reference,
+            half_inv_reference: 0.5 / reference,
+            roll_arm_g: v.roll_arm_m * g,
+            cg_height: v.cg_height_m,
+            roll_inertia_per_mass: v.roll_inertia_kgm2 / v.sprung_mass_kg,
+            rcf2_gain: 4.0 * v.cg_height_m / ((v.track_front_m + v.track_rear_m) * g),
+        }
+    }
+
+    /// RCF1-3 (17)-(21) at state `x` with outputs `out`.
+    #[inline(always)]
+    pub(crate) fn factors(&self, x: &State, out: &Outputs) -> Rcf {
+        let rcf1 = self.reference
+            - x.phi.abs() * self.roll_arm_g
+            - out.ay.abs() * (self.cg_height + x.z)
+            - out.phi_ddot.abs() * self.roll_inertia_per_mass;
+        let rcf1n = 1.0 / (rcf1 * self.half_inv_reference + 0.5) - 1.0;
+        let rcf2 = (self.rcf2_gain * out.ay).abs();
         let f = &out.fz;
         let rcf3 = ((f[LF] + f[LR] - f[RF] - f[RR]) / (f[LF] + f[LR] + f[RF] + f[RR])).abs();
-        Self {
+        Rcf {
             rcf1,
             rcf1n,
             rcf2,

@@ -627,7 +627,7 @@ fn sample_at(
         zg: inputs.zg,
         state: *x,
         out: *out,
-        rcf: Rcf::new(&model.vehicle, x, out),
+        rcf: model.rcf(x, out),
     }
 }
 
