@@ -1,5 +1,9 @@
 //! `rollsweep`: parse, run, map to exit codes (0 ok, 1 a run failed or drift, 2 bad input).
 
+// The argument docs are clap's `--help` text, where unit brackets like `[s]` must stay
+// unescaped; rustdoc would read them as links.
+#![allow(rustdoc::broken_intra_doc_links)]
+
 use std::process::ExitCode;
 
 use clap::Parser;

@@ -53,9 +53,9 @@ pub struct Case {
     pub roll_equation: RollEquation,
     /// Slip-angle kinematics.
     pub slip_angle: SlipAngle,
-    /// Fixed RK4 step [s].
+    /// Fixed RK4 step \[s\].
     pub dt_s: f64,
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub duration_s: f64,
     /// Stop at two-wheel lift-off.
     pub stop_at_two_wheel_lift: bool,
@@ -98,15 +98,15 @@ pub enum AmplitudeSource {
     Given,
     /// NHTSA rule: multiplier x handwheel at `ay_g` in a simulated SIS test.
     SisRule {
-        /// Road-wheel angle at which the SIS test reached `ay_g` [deg].
+        /// Road-wheel angle at which the SIS test reached `ay_g` \[deg\].
         sis_road_wheel_deg: f64,
-        /// The SIS handwheel angle (road-wheel x steering ratio) [deg].
+        /// The SIS handwheel angle (road-wheel x steering ratio) \[deg\].
         sis_handwheel_deg: f64,
         /// Multiplier applied.
         multiplier: f64,
         /// SIS test speed [km/h].
         speed_kmh: f64,
-        /// Lateral acceleration of the reading [g].
+        /// Lateral acceleration of the reading \[g\].
         ay_g: f64,
     },
     /// The manoeuvre has no amplitude (SIS ramp, straight).
@@ -122,7 +122,7 @@ pub struct ResolvedCase {
     pub tyre_name: String,
     /// The steering input.
     pub steer: Steer,
-    /// Handwheel amplitude [deg] (0 for SIS).
+    /// Handwheel amplitude \[deg\] (0 for SIS).
     pub amplitude_deg: f64,
     /// How the amplitude was obtained.
     pub amplitude_source: AmplitudeSource,
@@ -234,7 +234,7 @@ impl Case {
 }
 
 impl ResolvedCase {
-    /// Runs on the given road heights `road(t)` [m].
+    /// Runs on the given road heights `road(t)` \[m\].
     pub fn run_on<R, O>(&self, road: R, recorder: &mut O) -> Run
     where
         R: Fn(f64) -> [f64; 4],

@@ -75,25 +75,25 @@ pub struct State {
     pub vy: f64,
     /// Yaw rate r [rad/s] (the paper's gamma-dot).
     pub r: f64,
-    /// Heading psi [rad].
+    /// Heading psi \[rad\].
     pub psi: f64,
-    /// Ground position X [m].
+    /// Ground position X \[m\].
     pub x: f64,
-    /// Ground position Y [m] (left positive).
+    /// Ground position Y \[m\] (left positive).
     pub y: f64,
-    /// Sprung-mass bounce z [m], up positive, from static equilibrium.
+    /// Sprung-mass bounce z \[m\], up positive, from static equilibrium.
     pub z: f64,
     /// dz/dt [m/s].
     pub z_dot: f64,
-    /// Pitch theta [rad] (front down for theta > 0, since zs_front = z - a theta).
+    /// Pitch theta \[rad\] (front down for theta > 0, since zs_front = z - a theta).
     pub theta: f64,
     /// d theta/dt [rad/s].
     pub theta_dot: f64,
-    /// Roll phi [rad], > 0 lifts the left side.
+    /// Roll phi \[rad\], > 0 lifts the left side.
     pub phi: f64,
     /// d phi/dt [rad/s].
     pub phi_dot: f64,
-    /// Unsprung displacements zu_i [m], up positive, from static equilibrium.
+    /// Unsprung displacements zu_i \[m\], up positive, from static equilibrium.
     pub zu: [f64; 4],
     /// dzu_i/dt [m/s].
     pub zu_dot: [f64; 4],
@@ -169,13 +169,13 @@ impl State {
 pub struct Outputs {
     /// Lateral acceleration ay = dvy/dt + vx r [m/s^2] (4).
     pub ay: f64,
-    /// Front slip angle alpha1 [rad] (tyres 1 and 3).
+    /// Front slip angle alpha1 \[rad\] (tyres 1 and 3).
     pub alpha_front: f64,
-    /// Rear slip angle alpha2 [rad] (tyres 2 and 4).
+    /// Rear slip angle alpha2 \[rad\] (tyres 2 and 4).
     pub alpha_rear: f64,
-    /// Tyre loads Fz_i [N] (13), as the linear spring gives them (may be < 0).
+    /// Tyre loads Fz_i \[N\] (13), as the linear spring gives them (may be < 0).
     pub fz: [f64; 4],
-    /// Lateral tyre forces Fy_i [N].
+    /// Lateral tyre forces Fy_i \[N\].
     pub fy: [f64; 4],
     /// Roll acceleration d2phi/dt2 [rad/s^2].
     pub phi_ddot: f64,
@@ -207,20 +207,20 @@ pub struct Model {
 }
 
 /// The inputs of one derivative evaluation that depend on time only: road-wheel steer
-/// delta1 [rad], its cosine, and the four road heights [m]. Computed once per distinct
+/// delta1 \[rad\], its cosine, and the four road heights \[m\]. Computed once per distinct
 /// time of an RK4 step (the end of one step is the start of the next).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Inputs {
-    /// Road-wheel angle delta1 [rad].
+    /// Road-wheel angle delta1 \[rad\].
     pub delta: f64,
     /// cos(delta1).
     pub cos_delta: f64,
-    /// Road heights zg_i [m].
+    /// Road heights zg_i \[m\].
     pub zg: [f64; 4],
 }
 
 impl Inputs {
-    /// Inputs at steer `delta` [rad] and road heights `zg` [m].
+    /// Inputs at steer `delta` \[rad\] and road heights `zg` \[m\].
     #[inline]
     pub fn new(delta: f64, zg: [f64; 4]) -> Self {
         Self {
@@ -279,13 +279,13 @@ impl Model {
         self.rcf.factors(x, out)
     }
 
-    /// Static tyre loads Fzs_i [N].
+    /// Static tyre loads Fzs_i \[N\].
     pub fn static_loads_n(&self) -> [f64; 4] {
         self.fzs
     }
 
-    /// State derivative and outputs at road-wheel steer `delta` [rad] and road heights
-    /// `zg` [m].
+    /// State derivative and outputs at road-wheel steer `delta` \[rad\] and road heights
+    /// `zg` \[m\].
     #[inline]
     pub fn derivative(&self, x: &State, delta: f64, zg: &[f64; 4]) -> (State, Outputs) {
         self.derivative_at(x, &Inputs::new(delta, *zg))
@@ -384,8 +384,8 @@ impl Model {
     }
 
     /// One classical RK4 step of size `h` from `(t, x)`, given the derivative `k1`
-    /// already evaluated there. `steer(t)` is the road-wheel angle [rad], `road(t)` the
-    /// four road heights [m].
+    /// already evaluated there. `steer(t)` is the road-wheel angle \[rad\], `road(t)` the
+    /// four road heights \[m\].
     #[inline]
     pub fn rk4_step<S, R>(
         &self,
@@ -462,7 +462,7 @@ pub(crate) struct RcfConstants {
     reference: f64,
     /// 0.5 / reference [s^2/m].
     half_inv_reference: f64,
-    /// d g [m^2/s^2], h [m], Ix / ms [m^2].
+    /// d g [m^2/s^2], h \[m\], Ix / ms [m^2].
     roll_arm_g: f64,
     cg_height: f64,
     roll_inertia_per_mass: f64,

@@ -28,7 +28,7 @@ pub enum ModelError {
         "the slowly increasing steer test at {speed_kmh} km/h never reached {ay_g} g; give manoeuvre.amplitude_deg"
     )]
     SisUnreached {
-        /// Target [g].
+        /// Target \[g\].
         ay_g: f64,
         /// SIS speed [km/h].
         speed_kmh: f64,

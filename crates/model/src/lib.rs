@@ -12,7 +12,7 @@
 //! - [`vehicle`]: parameters and geometry.
 //! - [`manoeuvre`]: fishhook 1a, SIS, J-turn, sine with dwell, step steer, slalom.
 //! - [`dynamics`]: equations of motion (2)-(15), RK4 step, RCFs (17)-(21).
-//! - [`simulate`]: one run reduced to a [`Summary`]; the SIS test.
+//! - [`simulate`](mod@simulate): one run reduced to a [`Summary`]; the SIS test.
 //! - [`case`]: a user-level case and its resolution (NHTSA amplitude rule).
 //! - [`linear`]: modal analysis (16) and frequency responses of the ride/roll model.
 //! - [`calibrate`]: the grip calibration that makes the reference case hit Table 6.

@@ -77,7 +77,7 @@ impl Matrices {
     }
 }
 
-/// The state at rest on constant road heights `zg` [m]: the static solution of
+/// The state at rest on constant road heights `zg` \[m\]: the static solution of
 /// K q = [0, 0, 0, Kt zg] with the gravity term in K (consistent with the small-angle
 /// roll equation (8)); lateral states zero. Exactly the zero state on a flat road.
 pub fn static_equilibrium(v: &Vehicle, zg: &[f64; 4]) -> State {
@@ -107,7 +107,7 @@ pub fn static_equilibrium(v: &Vehicle, zg: &[f64; 4]) -> State {
 /// One undamped mode.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Mode {
-    /// Natural frequency [Hz].
+    /// Natural frequency \[Hz\].
     pub frequency_hz: f64,
     /// Share of the mode's kinetic energy in each DOF [%], in [`DOF_NAMES`] order.
     pub energy_pct: [f64; 7],
@@ -144,7 +144,7 @@ pub enum Input {
     /// Road: unit amplitude on the right track, the left lagging by `phase_deg`
     /// (zg1 = e^{-j sigma}, zg3 = 1), rear tracks in phase with the front.
     Road {
-        /// Left/right phase difference sigma [deg].
+        /// Left/right phase difference sigma \[deg\].
         phase_deg: f64,
     },
 }
@@ -153,9 +153,9 @@ pub enum Input {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Output {
-    /// Roll angle phi [rad].
+    /// Roll angle phi \[rad\].
     Roll,
-    /// Left-front wheel bounce zu1 [m].
+    /// Left-front wheel bounce zu1 \[m\].
     WheelBounce,
 }
 
@@ -195,17 +195,17 @@ pub struct FrequencyResponse {
     pub input: Input,
     /// Output.
     pub output: Output,
-    /// Frequency of the largest magnitude [Hz].
+    /// Frequency of the largest magnitude \[Hz\].
     pub peak_hz: f64,
     /// Largest magnitude (rad per m/s^2, rad/m, m per m/s^2 or m/m).
     pub peak_magnitude: f64,
-    /// Every local maximum of the magnitude [Hz], ascending.
+    /// Every local maximum of the magnitude \[Hz\], ascending.
     pub resonances_hz: Vec<f64>,
-    /// Frequencies [Hz], log-spaced.
+    /// Frequencies \[Hz\], log-spaced.
     pub frequency_hz: Vec<f64>,
     /// |output/input|.
     pub magnitude: Vec<f64>,
-    /// Phase of output/input [deg].
+    /// Phase of output/input \[deg\].
     pub phase_deg: Vec<f64>,
 }
 

@@ -100,7 +100,7 @@ impl Direction {
 pub struct SisRule {
     /// Multiplier on the SIS angle; `None` takes the manoeuvre's NHTSA default.
     pub multiplier: Option<f64>,
-    /// Lateral acceleration of the SIS reading [g]. NHTSA: 0.3.
+    /// Lateral acceleration of the SIS reading \[g\]. NHTSA: 0.3.
     pub ay_g: f64,
     /// Speed of the SIS test [km/h]. Default 54 km/h, the paper's reference speed
     /// (the only speed the paper uses); NHTSA tests at 50 mph = 80.47 km/h. The
@@ -137,7 +137,7 @@ impl Default for SisRule {
 pub struct Manoeuvre {
     /// Which manoeuvre.
     pub kind: ManoeuvreKind,
-    /// Handwheel amplitude [deg]; `None` derives it from a simulated SIS test.
+    /// Handwheel amplitude \[deg\]; `None` derives it from a simulated SIS test.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub amplitude_deg: Option<f64>,
     /// The SIS rule used when `amplitude_deg` is not given.
@@ -147,7 +147,7 @@ pub struct Manoeuvre {
     /// the kind's default (720, 1000, 500, 13.5).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rate_dps: Option<f64>,
-    /// Fishhook dwell after the first steer, T1 [s]. Default 0.25.
+    /// Fishhook dwell after the first steer, T1 \[s\]. Default 0.25.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dwell_s: Option<f64>,
     /// Hold: fishhook T2 after the counter-steer (default 3 s); J-turn and step: hold
@@ -155,7 +155,7 @@ pub struct Manoeuvre {
     /// (default 0.5 s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hold_s: Option<f64>,
-    /// Sine frequency [Hz]: sine with dwell (default 0.7), slalom (default 0.5).
+    /// Sine frequency \[Hz\]: sine with dwell (default 0.7), slalom (default 0.5).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frequency_hz: Option<f64>,
     /// Slalom cycles; `None` runs to the end.
@@ -167,7 +167,7 @@ pub struct Manoeuvre {
     /// road-wheel amplitude does not depend on it.
     #[serde(default = "default_ratio")]
     pub steering_ratio: f64,
-    /// Time of the first steer [s]. Default 1 s (the paper's plots show a straight run-in).
+    /// Time of the first steer \[s\]. Default 1 s (the paper's plots show a straight run-in).
     #[serde(default = "default_start")]
     pub start_s: f64,
     /// First steer direction. Default left (the paper's fishhook).
@@ -294,7 +294,7 @@ impl Manoeuvre {
             .unwrap_or_else(|| self.kind.default_sis_multiplier())
     }
 
-    /// Resolves the manoeuvre with a known handwheel amplitude [deg].
+    /// Resolves the manoeuvre with a known handwheel amplitude \[deg\].
     pub fn resolve(&self, amplitude_deg: f64) -> Steer {
         use ManoeuvreKind as K;
         let rate = self
@@ -344,7 +344,7 @@ impl Manoeuvre {
 pub struct Steer {
     /// The time shape.
     pub shape: SteerShape,
-    /// First steer time [s].
+    /// First steer time \[s\].
     pub start_s: f64,
     /// +1 left first, -1 right first.
     pub sign: f64,
@@ -355,7 +355,7 @@ pub struct Steer {
 /// Handwheel time shapes, relative to the start time, for a left steer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SteerShape {
-    /// Fishhook 1a: amplitude [rad], rate [rad/s], dwell T1 [s], hold T2 [s].
+    /// Fishhook 1a: amplitude \[rad\], rate [rad/s], dwell T1 \[s\], hold T2 \[s\].
     Fishhook {
         amplitude: f64,
         rate: f64,
@@ -364,7 +364,7 @@ pub enum SteerShape {
     },
     /// Unbounded ramp at `rate` [rad/s].
     Ramp { rate: f64 },
-    /// Ramp to `amplitude`, hold for `hold` [s], ramp back to zero.
+    /// Ramp to `amplitude`, hold for `hold` \[s\], ramp back to zero.
     RampHold {
         amplitude: f64,
         rate: f64,
@@ -376,7 +376,7 @@ pub enum SteerShape {
         omega: f64,
         dwell: f64,
     },
-    /// A sin(omega t) until `end` [s].
+    /// A sin(omega t) until `end` \[s\].
     Sine {
         amplitude: f64,
         omega: f64,
@@ -385,7 +385,7 @@ pub enum SteerShape {
 }
 
 impl Steer {
-    /// Handwheel angle [rad] at time `t` [s].
+    /// Handwheel angle \[rad\] at time `t` \[s\].
     #[inline]
     pub fn handwheel(&self, t: f64) -> f64 {
         let tau = t - self.start_s;
@@ -395,19 +395,19 @@ impl Steer {
         self.sign * self.shape.at(tau)
     }
 
-    /// Road-wheel (front tyre) steer angle delta1 [rad] at time `t` [s].
+    /// Road-wheel (front tyre) steer angle delta1 \[rad\] at time `t` \[s\].
     #[inline]
     pub fn road_wheel(&self, t: f64) -> f64 {
         self.handwheel(t) / self.ratio
     }
 
-    /// Time [s] after which the handwheel stays at its final value (infinite for
+    /// Time \[s\] after which the handwheel stays at its final value (infinite for
     /// open-ended shapes).
     pub fn end_s(&self) -> f64 {
         self.start_s + self.shape.duration()
     }
 
-    /// Times [s] at which the handwheel angle is not smooth (its rate or a higher
+    /// Times \[s\] at which the handwheel angle is not smooth (its rate or a higher
     /// derivative jumps: the start, the ends of ramps, dwells and holds), in increasing
     /// order. A fixed-step integrator that steps across one loses its order there, and a
     /// peak sitting on one (the front slip angle at the end of a ramp) falls between

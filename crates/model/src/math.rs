@@ -109,7 +109,7 @@ fn estrin<const N: usize>(c: &[f64; N], x: f64) -> f64 {
     s[0] + s[1] * x8
 }
 
-/// `atan(x)` [rad], within 2 ulp of the correctly rounded value; odd, `atan(+-inf) =
+/// `atan(x)` \[rad\], within 2 ulp of the correctly rounded value; odd, `atan(+-inf) =
 /// +-pi/2`, NaN in, NaN out. Branch-free (the range choice is a select).
 #[inline(always)]
 pub fn atan(x: f64) -> f64 {

@@ -56,7 +56,7 @@ pub(crate) struct WheelFilter {
 }
 
 impl WheelFilter {
-    /// The propagator for sample spacing `d` [s].
+    /// The propagator for sample spacing `d` \[s\].
     pub(crate) fn new(v: &Vehicle, d: f64) -> Self {
         let (mu, kt, ks, cs) = (
             v.unsprung_mass_kg.0,
@@ -124,7 +124,7 @@ impl WheelFilter {
         }
     }
 
-    /// The filters' state at rest on road heights `zg` [m]: `([p; 4], [p'; 4])`.
+    /// The filters' state at rest on road heights `zg` \[m\]: `([p; 4], [p'; 4])`.
     pub(crate) fn at_rest(&self, zg: &[f64; 4]) -> ([f64; 4], [f64; 4]) {
         (std::array::from_fn(|i| self.p0_gain[i] * zg[i]), [0.0; 4])
     }
@@ -154,7 +154,7 @@ impl WheelFilter {
     }
 }
 
-/// Time [s] of quarter-grid point `j` for step `h` [s]: the step points `k h` (as the
+/// Time \[s\] of quarter-grid point `j` for step `h` \[s\]: the step points `k h` (as the
 /// plain loop has them), the points between `k h + m h/4`. The road, the steer and the
 /// samples all use this one definition.
 #[inline(always)]
@@ -170,7 +170,7 @@ pub(crate) fn grid_time(h: f64, j: usize) -> f64 {
 /// The wheels' road response at one instant (zero without the road response).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(crate) struct Response {
-    /// p [m].
+    /// p \[m\].
     pub p: [f64; 4],
     /// p' [m/s].
     pub pv: [f64; 4],
@@ -182,7 +182,7 @@ pub(crate) struct Response {
 /// `t_k + m h/4`, `m = 0..=4`, of one step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(crate) struct StepGrid {
-    /// Road heights zg [m].
+    /// Road heights zg \[m\].
     pub zg: [[f64; 4]; 5],
     /// Road response.
     pub r: [Response; 5],
@@ -192,7 +192,7 @@ pub(crate) struct StepGrid {
 /// (the cubic needs `u_{j+2}`) and propagates the road response.
 pub(crate) struct QuarterGrid<'a, R> {
     road: &'a R,
-    /// Step [s].
+    /// Step \[s\].
     h: f64,
     /// Index of the current step's first sample.
     j: usize,
@@ -206,7 +206,7 @@ pub(crate) struct QuarterGrid<'a, R> {
 }
 
 impl<'a, R: Fn(f64) -> [f64; 4]> QuarterGrid<'a, R> {
-    /// Starts at t = 0 for `steps` steps of `h` [s]; with `filter`, the road response
+    /// Starts at t = 0 for `steps` steps of `h` \[s\]; with `filter`, the road response
     /// starts at rest on the road at t = 0.
     pub(crate) fn new(road: &'a R, h: f64, steps: usize, filter: Option<WheelFilter>) -> Self {
         let (u0, u1, u2) = (road(0.0), road(grid_time(h, 1)), road(grid_time(h, 2)));
@@ -265,7 +265,7 @@ impl<'a, R: Fn(f64) -> [f64; 4]> QuarterGrid<'a, R> {
 
 impl<R> QuarterGrid<'_, R> {
     /// The road response `u` quarter-step points [-] (0 <= u <= 4) into step `g`, off
-    /// the grid points, on road heights `zg` [m] there: `p`, `p'` from the cubic Hermite
+    /// the grid points, on road heights `zg` \[m\] there: `p`, `p'` from the cubic Hermite
     /// through the neighbouring points, `p''` from the filter equation (so that the road
     /// terms still cancel in the deviation's equations). Used only at the steer's
     /// breakpoints, a few times per run; its error is of the order of the road's own

@@ -12,13 +12,13 @@ use crate::road_response::{QuarterGrid, Response, StepGrid, WheelFilter, grid_ti
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Integration {
-    /// Fixed RK4 step [s]. Default 10 ms: on the reference fishhook every Summary peak
+    /// Fixed RK4 step \[s\]. Default 10 ms: on the reference fishhook every Summary peak
     /// is then within 0.1 % of a run at 1 ms, flat and on a periodic road (worst
     /// 3.0e-5 and 7.0e-5; tests/convergence.rs). Wheel hop (12 Hz, |lambda| h = 0.77) is
     /// well inside RK4's stability limit (2.8). A step that holds a steer breakpoint
     /// ([`Steer::breakpoints`]) is split there.
     pub dt_s: f64,
-    /// Simulated time [s]. Default 10 s (the paper's figures).
+    /// Simulated time \[s\]. Default 10 s (the paper's figures).
     pub duration_s: f64,
     /// Stop at the first two-wheel lift-off (the paper's termination test). Default
     /// false: record and continue, since the paper reports RCF values above 1.
@@ -96,13 +96,13 @@ impl Integration {
 /// One instant of a run, as handed to a [`Recorder`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
-    /// Time [s].
+    /// Time \[s\].
     pub t: f64,
-    /// Handwheel angle [rad].
+    /// Handwheel angle \[rad\].
     pub handwheel: f64,
-    /// Road-wheel angle delta1 [rad].
+    /// Road-wheel angle delta1 \[rad\].
     pub delta: f64,
-    /// Road heights zg_i [m].
+    /// Road heights zg_i \[m\].
     pub zg: [f64; 4],
     /// State.
     pub state: State,
@@ -137,12 +137,12 @@ pub enum Status {
     Ok,
     /// Stopped at two-wheel lift-off because `stop_at_two_wheel_lift` was set.
     StoppedAtLiftOff {
-        /// Time [s].
+        /// Time \[s\].
         t_s: f64,
     },
     /// A state became non-finite or left the model's range (|roll| > 1 rad).
     Diverged {
-        /// Time [s].
+        /// Time \[s\].
         t_s: f64,
         /// What happened.
         reason: String,
@@ -158,7 +158,7 @@ pub enum Status {
 pub struct Summary {
     /// Peak RCF1n (21) over the run [-].
     pub peak_rcf1n: f64,
-    /// Time of the peak RCF1n [s].
+    /// Time of the peak RCF1n \[s\].
     pub t_peak_rcf1n_s: f64,
     /// Minimum RCF1 (17) over the run [m/s^2].
     pub min_rcf1_mps2: f64,
@@ -166,37 +166,37 @@ pub struct Summary {
     pub peak_rcf2: f64,
     /// Peak RCF3 = LTR [-].
     pub peak_rcf3: f64,
-    /// Time of the peak RCF3 [s].
+    /// Time of the peak RCF3 \[s\].
     pub t_peak_rcf3_s: f64,
-    /// max |alpha1| (front) [deg].
+    /// max |alpha1| (front) \[deg\].
     pub max_abs_alpha_front_deg: f64,
-    /// max |alpha2| (rear) [deg].
+    /// max |alpha2| (rear) \[deg\].
     pub max_abs_alpha_rear_deg: f64,
-    /// max |phi| [deg].
+    /// max |phi| \[deg\].
     pub max_abs_roll_deg: f64,
     /// max |dphi/dt| [deg/s].
     pub max_abs_roll_rate_dps: f64,
     /// max |ay| [m/s^2].
     pub max_abs_ay_mps2: f64,
-    /// Minimum tyre load per tyre [N].
+    /// Minimum tyre load per tyre \[N\].
     pub min_fz_n: [f64; 4],
-    /// Maximum tyre load per tyre [N].
+    /// Maximum tyre load per tyre \[N\].
     pub max_fz_n: [f64; 4],
-    /// Minimum lateral force per tyre [N].
+    /// Minimum lateral force per tyre \[N\].
     pub min_fy_n: [f64; 4],
-    /// Maximum lateral force per tyre [N].
+    /// Maximum lateral force per tyre \[N\].
     pub max_fy_n: [f64; 4],
-    /// First time each tyre's load reached zero [s], if it did.
+    /// First time each tyre's load reached zero \[s\], if it did.
     pub t_lift_off_s: [Option<f64>; 4],
     /// Whether both tyres of one side were off the ground at once.
     pub two_wheel_lift: bool,
-    /// First time of two-wheel lift-off [s].
+    /// First time of two-wheel lift-off \[s\].
     pub t_two_wheel_lift_s: Option<f64>,
-    /// Final heading [deg].
+    /// Final heading \[deg\].
     pub final_heading_deg: f64,
-    /// Final ground position X [m].
+    /// Final ground position X \[m\].
     pub final_x_m: f64,
-    /// Final ground position Y [m].
+    /// Final ground position Y \[m\].
     pub final_y_m: f64,
 }
 
@@ -373,7 +373,7 @@ fn peak_signals(s: &Sample) -> [f64; N_PEAKS] {
     v
 }
 
-/// Running maxima of [`peak_signals`] over samples equally spaced by `spacing` [s], in
+/// Running maxima of [`peak_signals`] over samples equally spaced by `spacing` \[s\], in
 /// time order. A sample that is a local maximum of three consecutive samples also
 /// proposes the vertex of the parabola through them: for a smooth signal
 /// the error of the peak falls from `|f''| d^2 / 8` to `O(d^3)`. Three samples that
@@ -382,11 +382,11 @@ fn peak_signals(s: &Sample) -> [f64; N_PEAKS] {
 #[derive(Debug, Clone)]
 struct PeakTracker {
     spacing: f64,
-    /// Steer breakpoints [s], increasing, and the first not before the oldest sample.
+    /// Steer breakpoints \[s\], increasing, and the first not before the oldest sample.
     cuts: Vec<f64>,
     next_cut: usize,
     best: [f64; N_PEAKS],
-    /// Times of the RCF1n and RCF3 maxima [s].
+    /// Times of the RCF1n and RCF3 maxima \[s\].
     t_best: [f64; 2],
     /// The two previous samples (older first), the newer one's time, and how many
     /// samples have been seen.
@@ -521,11 +521,11 @@ pub struct Run {
     pub summary: Summary,
 }
 
-/// Largest roll angle [rad] the model is trusted at; beyond it a run counts as diverged.
+/// Largest roll angle \[rad\] the model is trusted at; beyond it a run counts as diverged.
 pub const MAX_ROLL_RAD: f64 = 1.0;
 
 /// Simulates one run from rest (static equilibrium on the road at t = 0) with steer
-/// `steer` and road heights `road(t)` [m], sampling every step into `recorder`.
+/// `steer` and road heights `road(t)` \[m\], sampling every step into `recorder`.
 ///
 /// On x86-64 CPUs with AVX2 the loop runs in a copy compiled for AVX2 (four tyres per
 /// vector instead of two); it gives the same bits as [`simulate_portable`], since both
@@ -793,7 +793,7 @@ fn hermite(y0: &State, f0: &State, y1: &State, f1: &State, h: f64, s: f64) -> St
     State::from_array(&r)
 }
 
-/// A point of the dense output inside a step split at steer breakpoints: time [s],
+/// A point of the dense output inside a step split at steer breakpoints: time \[s\],
 /// the deviation `y` and its rate `y'`.
 #[derive(Debug, Clone, Copy)]
 struct Knot {
@@ -962,7 +962,7 @@ where
     }
 }
 
-/// The slowly increasing steer test: the road-wheel angle [deg] at which |ay| first
+/// The slowly increasing steer test: the road-wheel angle \[deg\] at which |ay| first
 /// reaches `ay_g` g, for a steer ramp at `rate_dps` (road-wheel deg/s), on a flat road, at the model's
 /// speed. Linear interpolation between steps.
 pub fn sis_road_wheel_deg(

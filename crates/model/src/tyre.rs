@@ -3,7 +3,7 @@
 //! ```text
 //! Fy = D sin(C atan(B alpha - E (B alpha - atan(B alpha))))
 //! C  = b0
-//! D  = b1 Fz^2 + b2 Fz                 [N], Fz in kN
+//! D  = b1 Fz^2 + b2 Fz                 \[N\], Fz in kN
 //! B  = b3 sin(2 atan(Fz / b4)) / (C D) [1/rad]
 //! E  = b5 Fz + b6
 //! ```
@@ -30,7 +30,7 @@ pub struct MagicFormula {
     pub b2: f64,
     /// Asymptotic cornering stiffness [N/rad].
     pub b3: f64,
-    /// Load at which the cornering stiffness peaks [kN].
+    /// Load at which the cornering stiffness peaks \[kN\].
     pub b4: f64,
     /// Load dependence of the curvature E [1/kN].
     pub b5: f64,
@@ -39,7 +39,7 @@ pub struct MagicFormula {
 }
 
 impl MagicFormula {
-    /// Lateral force [N] at slip angle `alpha` [rad] and vertical load `fz` [N].
+    /// Lateral force \[N\] at slip angle `alpha` \[rad\] and vertical load `fz` \[N\].
     /// Positive slip gives positive force; zero or negative load gives zero force.
     /// Same bits as lane `i` of [`MagicFormula::lateral_forces`], which the model's hot
     /// loop calls.
@@ -48,7 +48,7 @@ impl MagicFormula {
         self.lateral_force_lane(alpha_rad, fz_n)
     }
 
-    /// The four tyres' lateral forces [N] at once (slip angles [rad], loads [N]); lane
+    /// The four tyres' lateral forces \[N\] at once (slip angles \[rad\], loads \[N\]); lane
     /// `i` equals `lateral_force(alpha[i], fz[i])` bit for bit. `atan` and `sin` are
     /// [`crate::math`]'s branch-free versions (within 2 ulp, the same bits on every
     /// platform), so the four lanes inline into one straight-line, vectorisable block.
@@ -78,19 +78,19 @@ impl MagicFormula {
         if fz_n > 0.0 { fy } else { 0.0 }
     }
 
-    /// Peak lateral force D [N] at load `fz` [N].
+    /// Peak lateral force D \[N\] at load `fz` \[N\].
     pub fn peak_force_n(&self, fz_n: f64) -> f64 {
         let fz = fz_n * 1e-3;
         (self.b1 * fz + self.b2) * fz
     }
 
-    /// Cornering stiffness BCD = dFy/dalpha at alpha = 0 [N/rad], load `fz` [N].
+    /// Cornering stiffness BCD = dFy/dalpha at alpha = 0 [N/rad], load `fz` \[N\].
     pub fn cornering_stiffness_n_per_rad(&self, fz_n: f64) -> f64 {
         let x = fz_n * 1e-3 / self.b4;
         self.b3 * 2.0 * x / (1.0 + x * x)
     }
 
-    /// Slip angle of the peak force [rad] at load `fz` [N] (closed form: the curve peaks
+    /// Slip angle of the peak force \[rad\] at load `fz` \[N\] (closed form: the curve peaks
     /// where C atan(phi) = pi/2, phi = B alpha - E (B alpha - atan(B alpha))).
     pub fn peak_slip_rad(&self, fz_n: f64) -> f64 {
         let fz = fz_n * 1e-3;
@@ -177,11 +177,11 @@ fn peak_shape_argument(c: f64, e: f64) -> f64 {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Table2Target {
-    /// Slip angle at peak lateral force [deg].
+    /// Slip angle at peak lateral force \[deg\].
     pub peak_slip_deg: f64,
     /// Peak lateral force over vertical load [-].
     pub peak_mu: f64,
-    /// Load at which the target holds [N]: the static front wheel load b mv g/(2(a+b)).
+    /// Load at which the target holds \[N\]: the static front wheel load b mv g/(2(a+b)).
     pub reference_load_n: f64,
 }
 
@@ -195,7 +195,7 @@ pub struct ShapeChoice {
     pub e: f64,
     /// Relative fall of the peak coefficient with load, -(dmu/dFz)/mu [1/kN].
     pub mu_load_sensitivity_per_kn: f64,
-    /// Load at which cornering stiffness peaks [kN] (b4): above the loads of a
+    /// Load at which cornering stiffness peaks \[kN\] (b4): above the loads of a
     /// rollover manoeuvre, so stiffness rises with load and saturates.
     pub stiffness_peak_load_kn: f64,
 }

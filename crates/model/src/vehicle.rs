@@ -68,24 +68,24 @@ impl<'de> Deserialize<'de> for PerCorner {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Vehicle {
-    /// CG to front axle, `a` [m]. Default 1.178.
+    /// CG to front axle, `a` \[m\]. Default 1.178.
     pub a_m: f64,
-    /// CG to rear axle, `b` [m]. Default 1.464.
+    /// CG to rear axle, `b` \[m\]. Default 1.464.
     pub b_m: f64,
-    /// Front track width, the paper's `m` [m] (a length, not a mass). Default 1.458.
+    /// Front track width, the paper's `m` \[m\] (a length, not a mass). Default 1.458.
     pub track_front_m: f64,
-    /// Rear track width, the paper's `n` [m]. Default 1.455.
+    /// Rear track width, the paper's `n` \[m\]. Default 1.455.
     pub track_rear_m: f64,
-    /// Sprung-mass CG height above ground, `h` [m]. Default 0.506.
+    /// Sprung-mass CG height above ground, `h` \[m\]. Default 0.506.
     pub cg_height_m: f64,
-    /// CG to roll axis distance, `d` [m]. Default 0.256.
+    /// CG to roll axis distance, `d` \[m\]. Default 0.256.
     pub roll_arm_m: f64,
-    /// Sprung mass `ms` [kg]. Default 1403.3.
+    /// Sprung mass `ms` \[kg\]. Default 1403.3.
     pub sprung_mass_kg: f64,
-    /// Total vehicle mass `mv` [kg], used by the lateral equations and static loads.
+    /// Total vehicle mass `mv` \[kg\], used by the lateral equations and static loads.
     /// Default 1559.2.
     pub total_mass_kg: f64,
-    /// Unsprung mass per corner `mu_i` [kg]. Not printed in the paper; the default
+    /// Unsprung mass per corner `mu_i` \[kg\]. Not printed in the paper; the default
     /// (mv - ms)/4 = 38.975 is what mv and ms imply.
     pub unsprung_mass_kg: PerCorner,
     /// Yaw inertia `Iz`, total mass [kg m^2]. Default 2340.
@@ -129,12 +129,12 @@ impl Default for Vehicle {
 }
 
 impl Vehicle {
-    /// Wheelbase `a + b` [m].
+    /// Wheelbase `a + b` \[m\].
     pub fn wheelbase_m(&self) -> f64 {
         self.a_m + self.b_m
     }
 
-    /// Static tyre loads `Fzs_i` [N] (13): `b mv g / (2(a+b))` front, `a mv g / (2(a+b))` rear.
+    /// Static tyre loads `Fzs_i` \[N\] (13): `b mv g / (2(a+b))` front, `a mv g / (2(a+b))` rear.
     pub fn static_loads_n(&self) -> [f64; 4] {
         let l = self.wheelbase_m();
         let w = self.total_mass_kg * self.gravity_mps2;

@@ -18,11 +18,11 @@ pub(crate) struct PeriodicRoad {
     amplitude: f64,
     /// 2 pi f [rad/s].
     omega: f64,
-    /// `psi0 - sigma` [rad].
+    /// `psi0 - sigma` \[rad\].
     phase_left: f64,
-    /// `psi0` [rad].
+    /// `psi0` \[rad\].
     phase_right: f64,
-    /// Rear phase offset `-omega td` [rad], `None` when in phase.
+    /// Rear phase offset `-omega td` \[rad\], `None` when in phase.
     rear_offset: Option<f64>,
 }
 

@@ -172,7 +172,7 @@ impl NormalStream {
     }
 
     /// Next standard normal deviate (ziggurat, module docs). The fast path (one `u64`,
-    /// about 98.8 % of the deviates) is inlined; the rest is [`Self::normal_slow`].
+    /// about 98.8 % of the deviates) is inlined; the rest is `normal_slow`.
     #[inline(always)]
     pub fn normal(&mut self) -> f64 {
         let t = self.table;

@@ -20,9 +20,9 @@ pub struct JobRow {
     pub status: String,
     /// Why it diverged or failed.
     pub reason: Option<String>,
-    /// End time of a run that stopped early [s].
+    /// End time of a run that stopped early \[s\].
     pub t_end_s: Option<f64>,
-    /// Handwheel amplitude used [deg].
+    /// Handwheel amplitude used \[deg\].
     pub amplitude_deg: f64,
     /// Figures (None for a failed job).
     pub summary: Option<Summary>,

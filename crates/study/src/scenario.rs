@@ -195,7 +195,7 @@ pub struct RunReport {
     /// Why a run diverged.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
-    /// When the run ended early [s].
+    /// When the run ended early \[s\].
     #[serde(skip_serializing_if = "Option::is_none")]
     pub t_end_s: Option<f64>,
     /// The peaks.

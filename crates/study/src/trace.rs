@@ -63,7 +63,7 @@ impl TraceRecorder {
     }
 }
 
-/// A road profile as a table: t_s, distance of the front axle, zg1..zg4 [m], sampled
+/// A road profile as a table: t_s, distance of the front axle, zg1..zg4 \[m\], sampled
 /// at `dt_s` over `duration_s`.
 pub fn road_table(road: &Road, dt_s: f64, duration_s: f64) -> Table {
     let n = (duration_s / dt_s).round() as usize;
