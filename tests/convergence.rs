@@ -174,6 +174,30 @@ fn converged_wherever_the_steer_breakpoints_fall() {
     }
 }
 
+/// Faster than the reference speed the road's content rises and the default step falls
+/// short on ISO roads (72 km/h: up to 1.2e-3, 90 km/h: up to 3.8e-3 on these seeds, as
+/// the README says); 5 ms brings 90 km/h back within 0.1 % of a 0.5 ms run.
+#[test]
+fn iso_roads_at_90_kmh_converge_at_5_ms() {
+    let vehicle = Case::default().vehicle;
+    let case = |dt_s: f64| {
+        Case {
+            dt_s,
+            speed_kmh: 90.0,
+            ..Case::default()
+        }
+        .resolve_on(true)
+        .unwrap()
+    };
+    let (coarse, fine) = (case(5e-3), case(5e-4));
+    for seed in 1..=3 {
+        let road = Road::generate(&RoadSpec::Iso(iso_spec()), 25.0, 2.642, 10.0, seed).unwrap();
+        let (w, which) = run(&coarse, &road).worst_scaled_difference(&run(&fine, &road), &vehicle);
+        println!("90 km/h, seed {seed}, 5 ms: worst scaled {w:.2e} ({which})");
+        assert!(w < TOL, "seed {seed}: {which} off by {w:.2e}");
+    }
+}
+
 /// Plain RK4 with one peak sample per step is not converged on the same roads (so the
 /// test above can fail), and the fine rough-road run agrees with a plain run at 0.1 ms.
 #[test]
