@@ -457,12 +457,22 @@ impl PeakTracker {
         }
         if self.seen >= 2 && !self.straddles_a_cut(self.t_newer - self.spacing, t) {
             let (a, b) = (self.older, self.newer);
+            // Through (-1, a), (0, b), (1, c) with b the largest and curvature
+            // k = a - 2b + c < 0, the vertex is b - (c - a)^2 / (8k) <= b - k/8: only a
+            // signal whose bound beats the best so far can propose one. The test runs
+            // over all signals at once (branch-free, vectorised); hits are rare.
+            let mut hits = [false; N_PEAKS];
+            let mut any = false;
             for q in 0..N_PEAKS {
-                // Through (-1, a), (0, b), (1, c) with b the largest and curvature
-                // k = a - 2b + c < 0, the vertex is b - (c - a)^2 / (8k) <= b - k/8: skip
-                // (one well-predicted test) unless that bound beats the best so far.
                 let k = a[q] - 2.0 * b[q] + c[q];
-                if (b[q] > a[q]) & (b[q] >= c[q]) & (k < 0.0) & (b[q] - 0.125 * k > self.best[q]) {
+                let hit =
+                    (b[q] > a[q]) & (b[q] >= c[q]) & (k < 0.0) & (b[q] - 0.125 * k > self.best[q]);
+                hits[q] = hit;
+                any |= hit;
+            }
+            if any {
+                for q in (0..N_PEAKS).filter(|&q| hits[q]) {
+                    let k = a[q] - 2.0 * b[q] + c[q];
                     let d = c[q] - a[q];
                     let vertex = b[q] - d * d / (8.0 * k);
                     let tv = self.t_newer - self.spacing * d / (2.0 * k);
