@@ -388,10 +388,10 @@ struct PeakTracker {
     best: [f64; N_PEAKS],
     /// Times of the RCF1n and RCF3 maxima \[s\].
     t_best: [f64; 2],
-    /// The two previous samples (older first), the newer one's time, and how many
-    /// samples have been seen.
-    older: [f64; N_PEAKS],
-    newer: [f64; N_PEAKS],
+    /// The two previous samples, `prev[newer]` the newer one (a ring: each sample is
+    /// written once), the newer one's time, and how many samples have been seen.
+    prev: [[f64; N_PEAKS]; 2],
+    newer: usize,
     t_newer: f64,
     seen: usize,
 }
@@ -407,8 +407,8 @@ impl PeakTracker {
             next_cut: 0,
             best: [f64::NEG_INFINITY; N_PEAKS],
             t_best: [0.0; 2],
-            older: [0.0; N_PEAKS],
-            newer: [0.0; N_PEAKS],
+            prev: [[0.0; N_PEAKS]; 2],
+            newer: 0,
             t_newer: 0.0,
             seen: 0,
         }
@@ -456,32 +456,35 @@ impl PeakTracker {
             *b = b.max(v);
         }
         if self.seen >= 2 && !self.straddles_a_cut(self.t_newer - self.spacing, t) {
-            let (a, b) = (self.older, self.newer);
             // Through (-1, a), (0, b), (1, c) with b the largest and curvature
             // k = a - 2b + c < 0, the vertex is b - (c - a)^2 / (8k) <= b - k/8: only a
             // signal whose bound beats the best so far can propose one. The test runs
-            // over all signals at once (branch-free, vectorised); hits are rare.
-            let mut hits = [false; N_PEAKS];
+            // over all signals at once (a branch-free reduction); hits are rare.
+            let can_beat =
+                |a: &[f64; N_PEAKS], b: &[f64; N_PEAKS], best: &[f64; N_PEAKS], q: usize| {
+                    let k = a[q] - 2.0 * b[q] + c[q];
+                    (b[q] > a[q]) & (b[q] >= c[q]) & (k < 0.0) & (b[q] - 0.125 * k > best[q])
+                };
+            let (a, b) = (&self.prev[1 - self.newer], &self.prev[self.newer]);
             let mut any = false;
             for q in 0..N_PEAKS {
-                let k = a[q] - 2.0 * b[q] + c[q];
-                let hit =
-                    (b[q] > a[q]) & (b[q] >= c[q]) & (k < 0.0) & (b[q] - 0.125 * k > self.best[q]);
-                hits[q] = hit;
-                any |= hit;
+                any |= can_beat(a, b, &self.best, q);
             }
             if any {
-                for q in (0..N_PEAKS).filter(|&q| hits[q]) {
-                    let k = a[q] - 2.0 * b[q] + c[q];
-                    let d = c[q] - a[q];
-                    let vertex = b[q] - d * d / (8.0 * k);
-                    let tv = self.t_newer - self.spacing * d / (2.0 * k);
-                    self.propose(q, vertex, tv);
+                let (a, b) = (self.prev[1 - self.newer], self.prev[self.newer]);
+                for q in 0..N_PEAKS {
+                    if can_beat(&a, &b, &self.best, q) {
+                        let k = a[q] - 2.0 * b[q] + c[q];
+                        let d = c[q] - a[q];
+                        let vertex = b[q] - d * d / (8.0 * k);
+                        let tv = self.t_newer - self.spacing * d / (2.0 * k);
+                        self.propose(q, vertex, tv);
+                    }
                 }
             }
         }
-        self.older = self.newer;
-        self.newer = c;
+        self.newer = 1 - self.newer;
+        self.prev[self.newer] = c;
         self.t_newer = t;
         self.seen += 1;
     }
