@@ -432,13 +432,9 @@ impl SteerShape {
             Self::Fishhook {
                 amplitude: a,
                 rate: w,
-                dwell,
-                hold,
+                ..
             } => {
-                let t_up = a / w;
-                let t_dwell = t_up + dwell;
-                let t_counter = t_dwell + 2.0 * a / w;
-                let t_hold = t_counter + hold;
+                let [t_up, t_dwell, t_counter, t_hold, ..] = self.phase_ends().0;
                 if tau < t_up {
                     w * tau
                 } else if tau < t_dwell {
@@ -457,7 +453,7 @@ impl SteerShape {
                 rate: w,
                 hold,
             } => {
-                let t_up = a / w;
+                let t_up = self.phase_ends().0[0];
                 if tau < t_up {
                     w * tau
                 } else if tau < t_up + hold {
@@ -471,8 +467,7 @@ impl SteerShape {
                 omega,
                 dwell,
             } => {
-                let t_peak = 1.5 * std::f64::consts::PI / omega;
-                let t_end = 2.0 * std::f64::consts::PI / omega + dwell;
+                let [t_peak, _, t_end, ..] = self.phase_ends().0;
                 if tau < t_peak {
                     a * (omega * tau).sin()
                 } else if tau < t_peak + dwell {
@@ -497,9 +492,12 @@ impl SteerShape {
         }
     }
 
-    /// [`Steer::breakpoints`] relative to the start, in increasing order (infinite ones
-    /// are dropped by the caller).
-    fn breakpoints(&self) -> Vec<f64> {
+    /// The times after the start [s] at which the shape's phases end, in order, and
+    /// how many there are; the last is the shape's end (infinite for an open-ended one).
+    /// The one definition of the timing that `at`, the breakpoints and the duration use.
+    #[inline]
+    fn phase_ends(&self) -> ([f64; 5], usize) {
+        let inf = f64::INFINITY;
         match *self {
             Self::Fishhook {
                 amplitude: a,
@@ -511,43 +509,38 @@ impl SteerShape {
                 let t_dwell = t_up + dwell;
                 let t_counter = t_dwell + 2.0 * a / w;
                 let t_hold = t_counter + hold;
-                vec![0.0, t_up, t_dwell, t_counter, t_hold, t_hold + t_up]
+                ([t_up, t_dwell, t_counter, t_hold, t_hold + t_up], 5)
             }
-            Self::Ramp { .. } => vec![0.0],
+            Self::Ramp { .. } => ([inf; 5], 1),
             Self::RampHold {
                 amplitude: a,
                 rate: w,
                 hold,
             } => {
                 let t_up = a / w;
-                vec![0.0, t_up, t_up + hold, t_up + hold + t_up]
+                ([t_up, t_up + hold, t_up + hold + t_up, inf, inf], 3)
             }
             Self::SineWithDwell { omega, dwell, .. } => {
                 let t_peak = 1.5 * std::f64::consts::PI / omega;
-                let t_end = 2.0 * std::f64::consts::PI / omega + dwell;
-                vec![0.0, t_peak, t_peak + dwell, t_end]
+                let t_end = std::f64::consts::TAU / omega + dwell;
+                ([t_peak, t_peak + dwell, t_end, inf, inf], 3)
             }
-            Self::Sine { end, .. } => vec![0.0, end],
+            Self::Sine { end, .. } => ([end, inf, inf, inf, inf], 1),
         }
     }
 
+    /// [`Steer::breakpoints`] relative to the start: the start and every finite phase
+    /// end.
+    fn breakpoints(&self) -> Vec<f64> {
+        let (ends, n) = self.phase_ends();
+        std::iter::once(0.0)
+            .chain(ends[..n].iter().copied())
+            .collect()
+    }
+
     fn duration(&self) -> f64 {
-        match *self {
-            Self::Fishhook {
-                amplitude: a,
-                rate: w,
-                dwell,
-                hold,
-            } => 4.0 * a / w + dwell + hold,
-            Self::Ramp { .. } => f64::INFINITY,
-            Self::RampHold {
-                amplitude: a,
-                rate: w,
-                hold,
-            } => 2.0 * a / w + hold,
-            Self::SineWithDwell { omega, dwell, .. } => std::f64::consts::TAU / omega + dwell,
-            Self::Sine { end, .. } => end,
-        }
+        let (ends, n) = self.phase_ends();
+        ends[n - 1]
     }
 }
 
