@@ -787,6 +787,23 @@ fn deviation_rate(model: &Model, y: &State, r: &Response, inputs: &Inputs) -> St
     minus_response_rate(&f, r)
 }
 
+/// One RK4 step of the deviation `y`, whose rate `f` at the start is known, over `h`
+/// [s], with the road response and inputs at the midpoint and at the end.
+#[inline(always)]
+fn deviation_step(
+    model: &Model,
+    y: &State,
+    f: &State,
+    h: f64,
+    (r_mid, mid): (&Response, &Inputs),
+    (r_end, end): (&Response, &Inputs),
+) -> State {
+    let k2 = deviation_rate(model, &y.add_scaled(f, 0.5 * h), r_mid, mid);
+    let k3 = deviation_rate(model, &y.add_scaled(&k2, 0.5 * h), r_mid, mid);
+    let k4 = deviation_rate(model, &y.add_scaled(&k3, h), r_end, end);
+    crate::dynamics::rk4_combine(y, h, [f, &k2, &k3, &k4])
+}
+
 /// The cubic Hermite dense output at fraction `s` of a step `h` from `(y0, f0)` to
 /// `(y1, f1)`.
 #[inline(always)]
@@ -911,19 +928,17 @@ where
         knots.clear();
         breaks.clear();
         // Sub-steps up to each breakpoint inside the step, sampled there.
+        // Inputs and road response off the grid points (at breakpoints only).
+        let at = |tq: f64| {
+            let zg = road(tq);
+            let r = grid.response_between(&g, (tq - t) / d, &zg);
+            (Inputs::new(steer.road_wheel(tq), zg), r)
+        };
         let (mut ya, mut fa, mut ta) = (y, ky, t);
         while let Some(tc) = breakpoints.next_inside(ta, te) {
             let hs = tc - ta;
-            let at = |t: f64| {
-                let zg = road(t);
-                let r = grid.response_between(&g, (t - time(k, 0)) / d, &zg);
-                (Inputs::new(steer.road_wheel(t), zg), r)
-            };
             let ((mid, r_mid), (at_c, r_c)) = (at(ta + 0.5 * hs), at(tc));
-            let k2 = deviation_rate(model, &ya.add_scaled(&fa, 0.5 * hs), &r_mid, &mid);
-            let k3 = deviation_rate(model, &ya.add_scaled(&k2, 0.5 * hs), &r_mid, &mid);
-            let k4 = deviation_rate(model, &ya.add_scaled(&k3, hs), &r_c, &at_c);
-            let yc = crate::dynamics::rk4_combine(&ya, hs, [&fa, &k2, &k3, &k4]);
+            let yc = deviation_step(model, &ya, &fa, hs, (&r_mid, &mid), (&r_c, &at_c));
             let xc = shift(&yc, &r_c, 1.0);
             if let Some(s) = divergence(&xc, tc) {
                 status = s;
@@ -941,20 +956,10 @@ where
         }
         let y_next = if knots.is_empty() {
             let mid = Inputs::new(steer.road_wheel(time(k, 2)), g.zg[2]);
-            let k2 = deviation_rate(model, &y.add_scaled(&ky, 0.5 * h), &g.r[2], &mid);
-            let k3 = deviation_rate(model, &y.add_scaled(&k2, 0.5 * h), &g.r[2], &mid);
-            let k4 = deviation_rate(model, &y.add_scaled(&k3, h), &g.r[4], &end);
-            crate::dynamics::rk4_combine(&y, h, [&ky, &k2, &k3, &k4])
+            deviation_step(model, &y, &ky, h, (&g.r[2], &mid), (&g.r[4], &end))
         } else {
-            let hs = te - ta;
-            let tm = ta + 0.5 * hs;
-            let zg = road(tm);
-            let r_mid = grid.response_between(&g, (tm - t) / d, &zg);
-            let mid = Inputs::new(steer.road_wheel(tm), zg);
-            let k2 = deviation_rate(model, &ya.add_scaled(&fa, 0.5 * hs), &r_mid, &mid);
-            let k3 = deviation_rate(model, &ya.add_scaled(&k2, 0.5 * hs), &r_mid, &mid);
-            let k4 = deviation_rate(model, &ya.add_scaled(&k3, hs), &g.r[4], &end);
-            crate::dynamics::rk4_combine(&ya, hs, [&fa, &k2, &k3, &k4])
+            let (mid, r_mid) = at(ta + 0.5 * (te - ta));
+            deviation_step(model, &ya, &fa, te - ta, (&r_mid, &mid), (&g.r[4], &end))
         };
         let x_next = shift(&y_next, &g.r[4], 1.0);
         if let Some(s) = divergence(&x_next, te) {
