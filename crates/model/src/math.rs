@@ -195,6 +195,20 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
+/// The cubic Hermite basis at fraction `s` of an interval: `[h00, h10, h01, h11]`, so
+/// that `h00 y0 + h10 T y0' + h01 y1 + h11 T y1'` interpolates over an interval of
+/// length `T`.
+#[inline(always)]
+pub(crate) fn hermite_basis(s: f64) -> [f64; 4] {
+    let (s2, s3) = (s * s, s * s * s);
+    [
+        2.0 * s3 - 3.0 * s2 + 1.0,
+        s3 - 2.0 * s2 + s,
+        3.0 * s2 - 2.0 * s3,
+        s3 - s2,
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -278,13 +278,8 @@ impl<R> QuarterGrid<'_, R> {
         let m = (u.floor() as usize).min(3);
         let s = u - m as f64;
         let (a, b) = (&g.r[m], &g.r[m + 1]);
-        let (s2, s3) = (s * s, s * s * s);
-        let (h00, h10, h01, h11) = (
-            2.0 * s3 - 3.0 * s2 + 1.0,
-            s3 - 2.0 * s2 + s,
-            3.0 * s2 - 2.0 * s3,
-            s3 - s2,
-        );
+        let [h00, h10, h01, h11] = crate::math::hermite_basis(s);
+        let s2 = s * s;
         // d/ds of the basis, divided by d for d/dt.
         let (d00, d10, d01, d11) = (
             6.0 * s2 - 6.0 * s,
@@ -319,10 +314,14 @@ mod tests {
         let steps = 200;
         let mut grid = QuarterGrid::new(&road, h, steps, Some(WheelFilter::new(&v, h / 4.0)));
         let mut coarse = Vec::new();
+        // Off the grid, half a quarter step into each step (where a breakpoint can be).
+        let mut between = Vec::new();
         let mut g = StepGrid::default();
-        for _ in 0..steps {
+        for k in 0..steps {
             grid.next_step(&mut g);
             coarse.push((g.r[0].p, g.r[0].pv));
+            let t = k as f64 * h + h / 8.0;
+            between.push(grid.response_between(&g, 0.5, &road(t)));
         }
         // Reference: RK4 at 1e-5 s on the same equation.
         let (mu, kt, ks, cs) = (
@@ -346,11 +345,19 @@ mod tests {
         let mut z: [f64; 4] = std::array::from_fn(|i| kt[i] * g0[i] / (kt[i] + ks[i]));
         let mut w = [0.0; 4];
         let mut worst = 0.0f64;
+        let (mut worst_between, mut worst_rate_between) = (0.0f64, 0.0f64);
         for (k, (pz, _)) in coarse.iter().enumerate() {
             for i in 0..4 {
                 worst = worst.max((pz[i] - z[i]).abs());
             }
             for s in 0..per {
+                if s == per / 8 {
+                    let r = &between[k];
+                    for i in 0..4 {
+                        worst_between = worst_between.max((r.p[i] - z[i]).abs());
+                        worst_rate_between = worst_rate_between.max((r.pv[i] - w[i]).abs());
+                    }
+                }
                 let t = (k * per + s) as f64 * dt;
                 let add = |a: [f64; 4], b: [f64; 4], c: f64| -> [f64; 4] {
                     std::array::from_fn(|i| a[i] + c * b[i])
@@ -369,5 +376,13 @@ mod tests {
         }
         // 60 rad/s at d = 2.5 ms: cubic interpolation error (w d)^4/384 of 2 mm = 1e-7 m.
         assert!(worst < 2e-7, "worst {worst:.3e} m");
+        // Between grid points p from the cubic Hermite of (p, p') is as accurate as on
+        // them (measured 3.5e-8 m); its derivative is an order less accurate, O((w d)^3)
+        // relative (measured 2.4e-6 m/s, against p' amplitudes of ~0.1 m/s).
+        assert!(worst_between < 2e-7, "between: {worst_between:.3e} m");
+        assert!(
+            worst_rate_between < 1e-5,
+            "between: {worst_rate_between:.3e} m/s"
+        );
     }
 }

@@ -382,9 +382,8 @@ fn peak_signals(s: &Sample) -> [f64; N_PEAKS] {
 #[derive(Debug, Clone)]
 struct PeakTracker {
     spacing: f64,
-    /// Steer breakpoints \[s\], increasing, and the first not before the oldest sample.
-    cuts: Vec<f64>,
-    next_cut: usize,
+    /// Steer breakpoints: refinement does not reach across them.
+    cuts: Breakpoints,
     best: [f64; N_PEAKS],
     /// Times of the RCF1n and RCF3 maxima \[s\].
     t_best: [f64; 2],
@@ -400,11 +399,10 @@ struct PeakTracker {
 const TIMED: [usize; 2] = [0, 3];
 
 impl PeakTracker {
-    fn new(spacing: f64, cuts: Vec<f64>) -> Self {
+    fn new(spacing: f64, breakpoints: Vec<f64>) -> Self {
         Self {
             spacing,
-            cuts,
-            next_cut: 0,
+            cuts: Breakpoints::new(breakpoints, spacing),
             best: [f64::NEG_INFINITY; N_PEAKS],
             t_best: [0.0; 2],
             prev: [[0.0; N_PEAKS]; 2],
@@ -423,17 +421,6 @@ impl PeakTracker {
             self.t_best[k] = t;
         }
         self.best[q] = self.best[q].max(v);
-    }
-
-    /// Whether a steer breakpoint lies strictly inside `(t0, t1)` (by more than 1e-6 of
-    /// the spacing); `t0` must not decrease from call to call.
-    #[inline(always)]
-    fn straddles_a_cut(&mut self, t0: f64, t1: f64) -> bool {
-        let tol = 1e-6 * self.spacing;
-        while self.next_cut < self.cuts.len() && self.cuts[self.next_cut] <= t0 + tol {
-            self.next_cut += 1;
-        }
-        self.cuts.get(self.next_cut).is_some_and(|&c| c < t1 - tol)
     }
 
     /// Folds the signals `c` of a sample at `t` off the equally spaced ones in (a steer
@@ -455,7 +442,8 @@ impl PeakTracker {
         for (b, v) in self.best.iter_mut().zip(c) {
             *b = b.max(v);
         }
-        if self.seen >= 2 && !self.straddles_a_cut(self.t_newer - self.spacing, t) {
+        let t_older = self.t_newer - self.spacing;
+        if self.seen >= 2 && self.cuts.first_inside(t_older, t).is_none() {
             // Through (-1, a), (0, b), (1, c) with b the largest and curvature
             // k = a - 2b + c < 0, the vertex is b - (c - a)^2 / (8k) <= b - k/8: only a
             // signal whose bound beats the best so far can propose one. The test runs
@@ -498,10 +486,10 @@ struct Reduction {
 }
 
 impl Reduction {
-    fn new(spacing: f64, cuts: Vec<f64>) -> Self {
+    fn new(spacing: f64, breakpoints: Vec<f64>) -> Self {
         Self {
             summary: Summary::new(),
-            peaks: PeakTracker::new(spacing, cuts),
+            peaks: PeakTracker::new(spacing, breakpoints),
         }
     }
 
@@ -644,9 +632,10 @@ fn sample_at(
     }
 }
 
-/// The steer's breakpoints ([`Steer::breakpoints`]) strictly inside steps, in order. One
-/// within `1e-6 h` of a step point counts as on it (a sub-step that short gains
-/// nothing).
+/// Steer breakpoints ([`Steer::breakpoints`]) walked in time order: which one, if any,
+/// lies strictly inside an interval. One within `tol` of an end counts as on it (a
+/// sub-step that short gains nothing, and a sample there is on the breakpoint).
+#[derive(Debug, Clone)]
 struct Breakpoints {
     times: Vec<f64>,
     next: usize,
@@ -654,26 +643,26 @@ struct Breakpoints {
 }
 
 impl Breakpoints {
-    fn new(steer: &Steer, h: f64) -> Self {
+    /// `times` increasing [s], tolerance `1e-6 * spacing` [s].
+    fn new(times: Vec<f64>, spacing: f64) -> Self {
         Self {
-            times: steer.breakpoints(),
+            times,
             next: 0,
-            tol: 1e-6 * h,
+            tol: 1e-6 * spacing,
         }
     }
 
-    /// The next breakpoint strictly inside the step `(t0, t1)`, if any (call with
-    /// consecutive steps; each breakpoint is returned once).
+    /// The first breakpoint strictly inside `(t0, t1)`, if any; `t0` must not decrease
+    /// from call to call.
     #[inline(always)]
-    fn next_inside(&mut self, t0: f64, t1: f64) -> Option<f64> {
+    fn first_inside(&mut self, t0: f64, t1: f64) -> Option<f64> {
         while self.next < self.times.len() && self.times[self.next] <= t0 + self.tol {
             self.next += 1;
         }
-        let t = *self.times.get(self.next)?;
-        (t < t1 - self.tol).then(|| {
-            self.next += 1;
-            t
-        })
+        self.times
+            .get(self.next)
+            .copied()
+            .filter(|&t| t < t1 - self.tol)
     }
 }
 
@@ -696,9 +685,9 @@ where
     // Start in static equilibrium on the road under the wheels at t = 0 (on a flat road:
     // the zero state), so a road that does not start at zero height causes no transient.
     let mut x = crate::linear::static_equilibrium(&model.vehicle, &road(0.0));
-    let mut reduction = Reduction::new(h, steer.breakpoints());
+    let mut breakpoints = Breakpoints::new(steer.breakpoints(), h);
+    let mut reduction = Reduction::new(h, breakpoints.times.clone());
     let mut status = Status::Ok;
-    let mut breakpoints = Breakpoints::new(steer, h);
     // Time-only inputs at the current step; the end of one step is the next one's start,
     // so steer, cos(steer) and the road are evaluated twice per step, not four times.
     let inputs_at = |t: f64, handwheel: f64| Inputs::new(handwheel / steer.ratio, road(t));
@@ -723,7 +712,7 @@ where
         let end = inputs_at(te, hw_end);
         // Sub-steps up to each breakpoint inside the step, sampled there.
         let (mut xa, mut fa, mut ta) = (x, k1, t);
-        while let Some(tc) = breakpoints.next_inside(ta, te) {
+        while let Some(tc) = breakpoints.first_inside(ta, te) {
             let hs = tc - ta;
             let tm = ta + 0.5 * hs;
             let mid = Inputs::new(steer.road_wheel(tm), road(tm));
@@ -808,13 +797,8 @@ fn deviation_step(
 /// `(y1, f1)`.
 #[inline(always)]
 fn hermite(y0: &State, f0: &State, y1: &State, f1: &State, h: f64, s: f64) -> State {
-    let (s2, s3) = (s * s, s * s * s);
-    let (h00, h10, h01, h11) = (
-        2.0 * s3 - 3.0 * s2 + 1.0,
-        (s3 - 2.0 * s2 + s) * h,
-        3.0 * s2 - 2.0 * s3,
-        (s3 - s2) * h,
-    );
+    let [h00, h10, h01, h11] = crate::math::hermite_basis(s);
+    let (h10, h11) = (h10 * h, h11 * h);
     let (a, b, c, d) = (y0.to_array(), f0.to_array(), y1.to_array(), f1.to_array());
     let mut r = [0.0; crate::dynamics::N_STATES];
     for i in 0..r.len() {
@@ -865,9 +849,9 @@ where
     let time = |k: usize, m: usize| grid_time(h, 4 * k + m);
     let mut x = crate::linear::static_equilibrium(&model.vehicle, &g.zg[0]);
     let mut y = shift(&x, &g.r[0], -1.0);
-    let mut reduction = Reduction::new(stride as f64 * d, steer.breakpoints());
+    let mut breakpoints = Breakpoints::new(steer.breakpoints(), h);
+    let mut reduction = Reduction::new(stride as f64 * d, breakpoints.times.clone());
     let mut status = Status::Ok;
-    let mut breakpoints = Breakpoints::new(steer, h);
     let mut handwheel = steer.handwheel(0.0);
     let mut now = Inputs::new(handwheel / steer.ratio, g.zg[0]);
     // The previous step's start (y, y'), for its inner samples (its grid is g_prev); and
@@ -935,7 +919,7 @@ where
             (Inputs::new(steer.road_wheel(tq), zg), r)
         };
         let (mut ya, mut fa, mut ta) = (y, ky, t);
-        while let Some(tc) = breakpoints.next_inside(ta, te) {
+        while let Some(tc) = breakpoints.first_inside(ta, te) {
             let hs = tc - ta;
             let ((mid, r_mid), (at_c, r_c)) = (at(ta + 0.5 * hs), at(tc));
             let yc = deviation_step(model, &ya, &fa, hs, (&r_mid, &mid), (&r_c, &at_c));
