@@ -1,21 +1,23 @@
 //! Step convergence of the reference fishhook: every Summary peak at the default step is
 //! within 0.1 % of a run at a ten times smaller step, on the same road.
 //!
-//! Flat and periodic roads meet it with plain RK4 and one peak sample per step. An ISO
-//! road (class C, coh3, paper mode, the default 0.2 m tyre envelope) has content up to
-//! ~75 Hz at 54 km/h: there plain RK4 at 10 ms misses tyre-load minima by up to 12-30 %
-//! (sampling at the steps, and the wheel-hop forcing integrated at 5 ms; tested below).
-//! The rough-road settings (`Integration::for_rough_road`, the default for ISO roads
-//! in studies) integrate the deviation from the wheels' exact road response and take
-//! four refined peak samples per step; every peak is then within 0.1 % of the 1 ms run
-//! measured on its natural scale (`Summary::worst_scaled_difference`: a tyre's static
-//! load for its forces, RCF1's rest value for min RCF1, the value itself otherwise).
-//! Relative to the value itself the few peaks near zero (a 750 N tyre-load minimum, a
-//! 0.07 m/s^2 RCF1) are 0.3-0.8 % off (printed).
+//! Flat and periodic roads meet it with plain RK4 at 10 ms and one peak sample per step.
+//! An ISO road (class C, coh3, paper mode, the default 0.2 m tyre envelope) has content
+//! up to ~75 Hz at 54 km/h: there plain RK4 at 10 ms misses tyre-load minima by up to
+//! 12-30 % (sampling at the steps, and the wheel-hop forcing integrated at 5 ms; tested
+//! below). The rough-road settings (`Integration::for_rough_road`, the default for ISO
+//! roads in studies) integrate the deviation from the wheels' exact road response with
+//! Adams-Bashforth 4 at a quarter step, every quarter step a refined peak sample, at the
+//! rough-road default step (`rough_road_step_s`: 12.5 ms up to 54 km/h, shorter above).
+//! Every peak is then within 0.1 % of the ten times finer run measured on its natural
+//! scale (`Summary::worst_scaled_difference`: a tyre's static load for its forces,
+//! RCF1's rest value for min RCF1, the value itself otherwise), at 36-120 km/h. Relative
+//! to the value itself the few peaks near zero (a 750 N tyre-load minimum, a 0.07 m/s^2
+//! RCF1) are 0.3-0.8 % off (printed).
 
 #![allow(clippy::unwrap_used)] // tests: a panic is the failure report
 
-use rollsweep_model::{Case, Integration, ResolvedCase, Summary};
+use rollsweep_model::{Case, Integration, ResolvedCase, Scheme, Summary};
 
 const TOL: f64 = 1e-3;
 use rollsweep_road::{CoherenceSpec, IsoClass, IsoSpec, PeriodicSpec, Road, RoadSpec};
@@ -27,7 +29,7 @@ fn worst(a: &Summary, b: &Summary) -> (f64, String) {
 
 fn case_at(dt_s: f64) -> ResolvedCase {
     Case {
-        dt_s,
+        dt_s: Some(dt_s),
         ..Case::default()
     }
     .resolve()
@@ -63,13 +65,41 @@ fn run(case: &ResolvedCase, road: &Road) -> Summary {
     case.run_on(|t| road.heights(t), &mut ()).summary
 }
 
-/// The reference case with the rough-road settings at step `dt_s`.
-fn rough_case_at(dt_s: f64) -> ResolvedCase {
+/// The reference case at `speed_kmh` with the rough-road settings, at step `dt_s` or
+/// (`None`) the rough-road default.
+fn rough_case(speed_kmh: f64, dt_s: Option<f64>) -> Case {
     Case {
         dt_s,
+        speed_kmh,
         ..Case::default()
     }
-    .resolve_on(true)
+}
+
+/// [`rough_case`] at 54 km/h, resolved.
+fn rough_case_at(dt_s: Option<f64>) -> ResolvedCase {
+    rough_case(54.0, dt_s).resolve_on(true).unwrap()
+}
+
+/// The rough-road default step and its tenth, resolved, at `speed_kmh`.
+fn rough_pair(speed_kmh: f64) -> (ResolvedCase, ResolvedCase) {
+    let coarse = rough_case(speed_kmh, None).resolve_on(true).unwrap();
+    let dt = coarse.integration.dt_s;
+    let fine = rough_case(speed_kmh, Some(dt / 10.0))
+        .resolve_on(true)
+        .unwrap();
+    assert_eq!(coarse.integration.scheme, Scheme::Adams4);
+    (coarse, fine)
+}
+
+/// Class C coh3 road `seed` at `speed_kmh`.
+fn iso_road_at(speed_kmh: f64, seed: u64) -> Road {
+    Road::generate(
+        &RoadSpec::Iso(iso_spec()),
+        speed_kmh / 3.6,
+        2.642,
+        10.0,
+        seed,
+    )
     .unwrap()
 }
 
@@ -124,13 +154,10 @@ fn converged_on_a_periodic_road() {
 #[test]
 fn converged_on_iso_class_c_coh3_roads() {
     let vehicle = Case::default().vehicle;
-    let dt = Integration::default().dt_s;
+    let (coarse, fine) = rough_pair(54.0);
     for seed in 1..=5 {
         let road = iso_road(seed);
-        let (a, b) = (
-            run(&rough_case_at(dt), &road),
-            run(&rough_case_at(dt / 10.0), &road),
-        );
+        let (a, b) = (run(&coarse, &road), run(&fine, &road));
         let (w, which) = a.worst_scaled_difference(&b, &vehicle);
         let (r, rel_which) = a.worst_relative_difference(&b);
         println!(
@@ -140,11 +167,56 @@ fn converged_on_iso_class_c_coh3_roads() {
     }
 }
 
+/// The rough-road default step holds the 0.1 % at the paper's other speeds and beyond:
+/// faster, the road's content rises and the step shrinks (72 km/h: 8.1 ms, 90 km/h: 5.8
+/// ms, 120 km/h: 3.8 ms); slower, the 12.5 ms cap leaves margin.
+#[test]
+fn iso_roads_converge_at_the_default_step_at_every_speed() {
+    let vehicle = Case::default().vehicle;
+    for kmh in [36.0, 72.0, 90.0, 120.0] {
+        let (coarse, fine) = rough_pair(kmh);
+        for seed in 1..=3 {
+            let road = iso_road_at(kmh, seed);
+            let (w, which) =
+                run(&coarse, &road).worst_scaled_difference(&run(&fine, &road), &vehicle);
+            println!(
+                "{kmh} km/h, dt {:.2} ms, seed {seed}: worst scaled {w:.2e} ({which})",
+                coarse.integration.dt_s * 1e3
+            );
+            assert!(w < TOL, "{kmh} km/h, seed {seed}: {which} off by {w:.2e}");
+        }
+    }
+}
+
+/// The two schemes on the quarter grid, Adams-Bashforth 4 and RK4 with dense samples,
+/// agree closely at a fine step on an ISO road: an independent check of each.
+#[test]
+fn adams_and_rk4_agree_on_an_iso_road() {
+    let vehicle = Case::default().vehicle;
+    let road = iso_road(2);
+    let scheme = |scheme| {
+        Case {
+            dt_s: Some(1e-3),
+            scheme: Some(scheme),
+            ..Case::default()
+        }
+        .resolve_on(true)
+        .unwrap()
+    };
+    let (ab, rk) = (
+        run(&scheme(Scheme::Adams4), &road),
+        run(&scheme(Scheme::Rk4), &road),
+    );
+    let (w, which) = ab.worst_scaled_difference(&rk, &vehicle);
+    println!("Adams against RK4 at 1 ms: worst scaled {w:.2e} ({which})");
+    assert!(w < 0.1 * TOL, "{which}: {w:.2e}");
+}
+
 /// The reference case at handwheel amplitude `amplitude_deg` and step `dt_s`, with the
 /// rough-road settings or not.
 fn case_with_amplitude(amplitude_deg: f64, dt_s: f64, rough: bool) -> ResolvedCase {
     let mut case = Case {
-        dt_s,
+        dt_s: Some(dt_s),
         ..Case::default()
     };
     case.manoeuvre.amplitude_deg = Some(amplitude_deg);
@@ -152,49 +224,31 @@ fn case_with_amplitude(amplitude_deg: f64, dt_s: f64, rough: bool) -> ResolvedCa
 }
 
 /// Wherever the steer's breakpoints fall inside a step, the peaks converge: the loops
-/// split the step there and sample it. The ramps end 0.42, 0.28, 0.83 and 0.67 of a
-/// 10 ms step after a step point at these amplitudes (720 deg/s); stepping across them
-/// put max |alpha1| 3.3 % off at 75 deg on a flat road.
+/// split the step there and sample it (and the Adams scheme restarts). At these
+/// amplitudes (720 deg/s) the ramps end 0.42, 0.28, 0.83 and 0.61 of a 10 ms step after
+/// a step point on the flat road, and 0.33, 0.89, 0.67 and 0.56 of a 3.125 ms quarter
+/// step on the rough one; stepping across them put max |alpha1| 3.3 % off at 75 deg on
+/// a flat road.
 #[test]
 fn converged_wherever_the_steer_breakpoints_fall() {
     let vehicle = Case::default().vehicle;
-    let dt = Integration::default().dt_s;
     let roads = [
-        ("flat", Road::flat(), false),
-        ("ISO seed 1", iso_road(1), true),
+        ("flat", Road::flat(), false, Integration::default().dt_s),
+        (
+            "ISO seed 1",
+            iso_road(1),
+            true,
+            rough_case_at(None).integration.dt_s,
+        ),
     ];
-    for (label, road, rough) in &roads {
-        for amplitude in [75.0, 110.0, 150.0, 300.0] {
-            let a = run(&case_with_amplitude(amplitude, dt, *rough), road);
+    for (label, road, rough, dt) in &roads {
+        for amplitude in [75.0, 110.0, 150.0, 170.0] {
+            let a = run(&case_with_amplitude(amplitude, *dt, *rough), road);
             let b = run(&case_with_amplitude(amplitude, dt / 10.0, *rough), road);
             let (w, which) = a.worst_scaled_difference(&b, &vehicle);
             println!("{label}, {amplitude} deg: worst scaled {w:.2e} ({which})");
             assert!(w < TOL, "{label}, {amplitude} deg: {which} off by {w:.2e}");
         }
-    }
-}
-
-/// Faster than the reference speed the road's content rises and the default step falls
-/// short on ISO roads (72 km/h: up to 1.2e-3, 90 km/h: up to 3.8e-3 on these seeds, as
-/// the README says); 5 ms brings 90 km/h back within 0.1 % of a 0.5 ms run.
-#[test]
-fn iso_roads_at_90_kmh_converge_at_5_ms() {
-    let vehicle = Case::default().vehicle;
-    let case = |dt_s: f64| {
-        Case {
-            dt_s,
-            speed_kmh: 90.0,
-            ..Case::default()
-        }
-        .resolve_on(true)
-        .unwrap()
-    };
-    let (coarse, fine) = (case(5e-3), case(5e-4));
-    for seed in 1..=3 {
-        let road = Road::generate(&RoadSpec::Iso(iso_spec()), 25.0, 2.642, 10.0, seed).unwrap();
-        let (w, which) = run(&coarse, &road).worst_scaled_difference(&run(&fine, &road), &vehicle);
-        println!("90 km/h, seed {seed}, 5 ms: worst scaled {w:.2e} ({which})");
-        assert!(w < TOL, "seed {seed}: {which} off by {w:.2e}");
     }
 }
 
@@ -205,7 +259,7 @@ fn plain_steps_miss_iso_road_peaks() {
     let vehicle = Case::default().vehicle;
     let dt = Integration::default().dt_s;
     let road = iso_road(1);
-    let fine = run(&rough_case_at(dt / 10.0), &road);
+    let fine = run(&rough_case_at(Some(dt / 10.0)), &road);
     let (w, which) = run(&case_at(dt), &road).worst_scaled_difference(&fine, &vehicle);
     println!("plain 10 ms: worst scaled {w:.2e} ({which})");
     assert!(w > 10.0 * TOL, "plain steps: {w:.2e}");
@@ -222,7 +276,7 @@ fn rough_settings_agree_with_plain_steps_on_a_flat_road() {
     let dt = Integration::default().dt_s;
     let flat = Road::flat();
     let (w, which) =
-        run(&rough_case_at(dt), &flat).worst_relative_difference(&run(&case_at(dt), &flat));
+        run(&rough_case_at(None), &flat).worst_relative_difference(&run(&case_at(dt), &flat));
     assert!(w < TOL, "{which}: {w:.2e}");
 }
 

@@ -19,7 +19,7 @@ fn steady_turn(
 ) -> (ResolvedCase, Vec<Sample>) {
     let case = Case {
         vehicle,
-        dt_s,
+        dt_s: Some(dt_s),
         speed_kmh,
         duration_s: 12.0,
         manoeuvre: Manoeuvre {
@@ -214,7 +214,7 @@ fn undamped_free_vibration_conserves_energy() {
 fn default_step_is_converged_on_the_reference_case() {
     let base = reference();
     let fine = Case {
-        dt_s: Integration::default().dt_s / 10.0,
+        dt_s: Some(Integration::default().dt_s / 10.0),
         ..Case::default()
     }
     .resolve()
@@ -407,7 +407,7 @@ fn lift_off_is_recorded_and_can_stop_the_run() {
         .flatten()
         .fold(f64::INFINITY, |a, &b| a.min(b));
     // (RK4's inner stages of the step that ends at `first` may already see Fz < 0.)
-    let dt = case.dt_s;
+    let dt = case.step_on(false);
     let before = tl.iter().zip(&tu).take_while(|(a, _)| a.t + dt < first);
     for (a, b) in before {
         assert_eq!(a.state, b.state);

@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use crate::ModelError;
 use crate::dynamics::{Contact, Model, ModelOptions, RollEquation, SlipAngle};
 use crate::manoeuvre::{Manoeuvre, Steer};
-use crate::simulate::{Integration, Recorder, Run, simulate, sis_road_wheel_deg};
+use crate::simulate::{Integration, Recorder, Run, Scheme, simulate, sis_road_wheel_deg};
 use crate::tyre::{MagicFormula, preset};
 use crate::vehicle::Vehicle;
 
@@ -53,8 +53,10 @@ pub struct Case {
     pub roll_equation: RollEquation,
     /// Slip-angle kinematics.
     pub slip_angle: SlipAngle,
-    /// Fixed RK4 step \[s\].
-    pub dt_s: f64,
+    /// Fixed step \[s\]; unset: [`Case::step_on`]'s default for the road (10 ms on a
+    /// smooth road, [`rough_road_step_s`] on a rough one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dt_s: Option<f64>,
     /// Simulated time \[s\].
     pub duration_s: f64,
     /// Stop at two-wheel lift-off.
@@ -67,6 +69,11 @@ pub struct Case {
     /// [`Integration::road_response`]); unset: on a rough (ISO) road only.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub road_response: Option<bool>,
+    /// Integration scheme (see [`Scheme`]); unset: `adams4` on a rough (ISO) road where
+    /// it is stable at the step (above ~10-15 km/h, [`crate::adams::check_stability`]),
+    /// `rk4` otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scheme: Option<Scheme>,
 }
 
 impl Default for Case {
@@ -81,11 +88,12 @@ impl Default for Case {
             contact: Contact::default(),
             roll_equation: RollEquation::default(),
             slip_angle: SlipAngle::default(),
-            dt_s: integration.dt_s,
+            dt_s: None,
             duration_s: integration.duration_s,
             stop_at_two_wheel_lift: integration.stop_at_two_wheel_lift,
             peak_samples: None,
             road_response: None,
+            scheme: None,
         }
     }
 }
@@ -150,7 +158,7 @@ impl Case {
     /// ([`Integration::for_rough_road`]).
     pub fn integration_on(&self, rough: bool) -> Integration {
         let base = Integration {
-            dt_s: self.dt_s,
+            dt_s: self.step_on(rough),
             duration_s: self.duration_s,
             stop_at_two_wheel_lift: self.stop_at_two_wheel_lift,
             ..Integration::default()
@@ -159,8 +167,21 @@ impl Case {
         Integration {
             peak_samples: self.peak_samples.unwrap_or(road_default.peak_samples),
             road_response: self.road_response.unwrap_or(road_default.road_response),
+            scheme: self.scheme.unwrap_or(road_default.scheme),
             ..road_default
         }
+    }
+
+    /// The step \[s\] on a `rough` road or a smooth one: `dt_s` if set, else the road's
+    /// default.
+    pub fn step_on(&self, rough: bool) -> f64 {
+        self.dt_s.unwrap_or_else(|| {
+            if rough {
+                rough_road_step_s(self.speed_kmh)
+            } else {
+                Integration::default().dt_s
+            }
+        })
     }
 
     /// The tyre coefficients in force (preset times grip scale).
@@ -191,11 +212,21 @@ impl Case {
                 "must be > 0",
             ));
         }
-        let integration = self.integration_on(rough);
+        let mut integration = self.integration_on(rough);
         integration.validate()?;
         self.manoeuvre.validate()?;
         let (tyre_name, tyre) = self.tyre_coefficients()?;
         let model = Model::new(self.vehicle, tyre, self.options(), self.speed_kmh / 3.6)?;
+        if integration.scheme == Scheme::Adams4
+            && let Err(e) = crate::adams::check_stability(&model, 0.25 * integration.dt_s)
+        {
+            // Asked for by name, the scheme must be stable; as the rough-road default it
+            // gives way to RK4 (slow speeds, where the lateral modes are fast).
+            match self.scheme {
+                Some(_) => return Err(e),
+                None => integration.scheme = Scheme::Rk4,
+            }
+        }
         let m = &self.manoeuvre;
         let (amplitude_deg, amplitude_source) = match (m.kind, m.amplitude_deg) {
             (kind, _) if !kind.has_amplitude() => (0.0, AmplitudeSource::None),
@@ -206,7 +237,7 @@ impl Case {
                     &sis_model,
                     m.sis.ay_g,
                     m.sis.rate_dps / m.steering_ratio,
-                    self.dt_s,
+                    self.step_on(false),
                 )?;
                 let hw = rw * m.steering_ratio;
                 let multiplier = m.sis_multiplier();
@@ -247,4 +278,22 @@ impl ResolvedCase {
     pub fn run_flat<O: Recorder + ?Sized>(&self, recorder: &mut O) -> Run {
         self.run_on(|_| [0.0; 4], recorder)
     }
+}
+
+/// Speed [km/h] up to which a rough road's default step is [`ROUGH_STEP_MAX_S`].
+pub const ROUGH_STEP_SPEED_KMH: f64 = 54.0;
+
+/// The longest default step on a rough road \[s\] (Adams-Bashforth at 3.1 ms, inside
+/// its stability region at wheel hop with the margin of [`crate::adams::MARGIN`]).
+pub const ROUGH_STEP_MAX_S: f64 = 0.0125;
+
+/// The default step \[s\] on a rough (ISO) road at `speed_kmh`: [`ROUGH_STEP_MAX_S`] up
+/// to [`ROUGH_STEP_SPEED_KMH`], then falling as `speed^-1.5` (72 km/h: 8.1 ms, 90
+/// km/h: 5.8 ms, 120 km/h: 3.8 ms). The tyre-load and force peaks on a rough road are
+/// sampling-limited, and the road's content sweeps up in frequency and grows in
+/// amplitude with the speed; with this rule every peak of the reference fishhook stays
+/// within 0.1 % of a run at a ten times smaller step at 36-120 km/h
+/// (tests/convergence.rs).
+pub fn rough_road_step_s(speed_kmh: f64) -> f64 {
+    ROUGH_STEP_MAX_S * (ROUGH_STEP_SPEED_KMH / speed_kmh).powf(1.5).min(1.0)
 }

@@ -19,6 +19,7 @@
 //! - [`math`]: platform-stable, branch-free `atan` and `sin` for the tyre hot loop.
 //! - [`road_response`]: the wheels' exact road response, for rough roads at a long step.
 
+pub mod adams;
 pub mod calibrate;
 pub mod case;
 pub mod dynamics;
@@ -38,7 +39,7 @@ pub use dynamics::{
 pub use error::ModelError;
 pub use manoeuvre::{Direction, Manoeuvre, ManoeuvreKind, Steer};
 pub use simulate::{
-    Integration, Recorder, Run, Sample, Status, Summary, simulate, simulate_portable,
+    Integration, Recorder, Run, Sample, Scheme, Status, Summary, simulate, simulate_portable,
 };
 pub use tyre::MagicFormula;
 pub use vehicle::{PerCorner, Vehicle};

@@ -26,15 +26,15 @@
 //!
 //! # Discretisation
 //!
-//! The road is sampled on the quarter-step grid `t_j = j h/4` (the RK4 stages and the
-//! dense peak samples are all on it). Between samples the road is the cubic through the
-//! four nearest samples, `u_{j-1} .. u_{j+2}`, and `p` is propagated exactly for that
-//! input: `P_{j+1} = Phi P_j + G [u_{j-1}, u_j, u_{j+1}, u_{j+2}]` with
-//! `Phi = e^{A d}` and `G` read from the exponential of the system augmented by the
-//! input's Taylor coefficients (Van Loan's block method), `d = h/4`. Before the first
-//! and after the last sample the road is extrapolated quadratically. The road is thus
-//! seen through a cubic interpolant of 2.5 ms samples (at the default step): error
-//! `~ (w d)^4 / 384` of a component at `w`, 5e-5 at 24 Hz.
+//! The road is sampled on the quarter-step grid `t_j = j h/4` (the Adams scheme's
+//! points, and the RK4 stages and dense peak samples, are all on it). Between samples
+//! the road is the cubic through the four nearest samples, `u_{j-1} .. u_{j+2}`, and
+//! `p` is propagated exactly for that input: `P_{j+1} = Phi P_j + G [u_{j-1}, u_j,
+//! u_{j+1}, u_{j+2}]` with `Phi = e^{A d}` and `G` read from the exponential of the
+//! system augmented by the input's Taylor coefficients (Van Loan's block method), `d =
+//! h/4`. Before the first and after the last sample the road is extrapolated
+//! quadratically. The road is thus seen through a cubic interpolant of 2.5 ms samples
+//! (at the default step): error `~ (w d)^4 / 384` of a component at `w`, 5e-5 at 24 Hz.
 
 use nalgebra::{Matrix2, SMatrix, Vector2};
 

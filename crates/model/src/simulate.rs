@@ -1,5 +1,6 @@
-//! One run: fixed-step RK4 over a manoeuvre and a road, reduced on the fly to a
-//! [`Summary`] of peaks, with an optional [`Recorder`] for the full time history.
+//! One run: fixed steps (RK4, or Adams-Bashforth 4 on rough roads) over a manoeuvre
+//! and a road, reduced on the fly to a [`Summary`] of peaks, with an optional
+//! [`Recorder`] for the full time history.
 
 use serde::{Deserialize, Serialize};
 
@@ -12,11 +13,12 @@ use crate::road_response::{QuarterGrid, Response, StepGrid, WheelFilter, grid_ti
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Integration {
-    /// Fixed RK4 step \[s\]. Default 10 ms: on the reference fishhook every Summary peak
+    /// Fixed step \[s\]. Default 10 ms: on the reference fishhook every Summary peak
     /// is then within 0.1 % of a run at 1 ms, flat and on a periodic road (worst
     /// 3.0e-5 and 7.0e-5; tests/convergence.rs). Wheel hop (12 Hz, |lambda| h = 0.77) is
-    /// well inside RK4's stability limit (2.8). A step that holds a steer breakpoint
-    /// ([`Steer::breakpoints`]) is split there.
+    /// well inside RK4's stability limit (2.8); the Adams scheme of rough roads steps
+    /// at h/4 and is checked when a case is resolved ([`crate::adams`]). A step that
+    /// holds a steer breakpoint ([`Steer::breakpoints`]) is split there.
     pub dt_s: f64,
     /// Simulated time \[s\]. Default 10 s (the paper's figures).
     pub duration_s: f64,
@@ -33,6 +35,22 @@ pub struct Integration {
     /// Integrate the deviation from the wheels' road response (see
     /// [`crate::road_response`]) instead of the state itself. Default false.
     pub road_response: bool,
+    /// The integration scheme. Default RK4; rough roads use Adams-Bashforth 4 on the
+    /// quarter-step grid, see [`Integration::for_rough_road`].
+    pub scheme: Scheme,
+}
+
+/// How a run advances in time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scheme {
+    /// Classical RK4 at the step `dt_s` (stable up to `|lambda| dt_s = 2.79`).
+    #[default]
+    Rk4,
+    /// Adams-Bashforth 4 at `dt_s / 4`, one model evaluation per quarter-step sample,
+    /// restarted with RK4 at each steer breakpoint ([`crate::adams`]). Needs
+    /// `|lambda| dt_s / 4` well inside 0.3 (checked when a case is resolved).
+    Adams4,
 }
 
 impl Default for Integration {
@@ -43,6 +61,7 @@ impl Default for Integration {
             stop_at_two_wheel_lift: false,
             peak_samples: 1,
             road_response: false,
+            scheme: Scheme::Rk4,
         }
     }
 }
@@ -74,8 +93,9 @@ impl Integration {
         Ok(())
     }
 
-    /// The settings a rough road needs at the same step: the wheels' road response and
-    /// four peak samples per step. On the reference fishhook over ISO class C (coh3)
+    /// The settings a rough road needs at the same step: the wheels' road response,
+    /// four peak samples per step and the Adams scheme that evaluates the model once per
+    /// sample. On the reference fishhook over ISO class C (coh3)
     /// every peak is then within 0.1 % of a run at a ten times smaller step (measured
     /// against its magnitude, or the natural scale of a peak near zero; see
     /// tests/convergence.rs), where the plain step misses tyre-load minima by up to 12 %.
@@ -83,6 +103,7 @@ impl Integration {
         Self {
             peak_samples: 4,
             road_response: true,
+            scheme: Scheme::Adams4,
             ..self
         }
     }
@@ -583,7 +604,9 @@ where
     R: Fn(f64) -> [f64; 4],
     O: Recorder + ?Sized,
 {
-    if integration.road_response || integration.peak_samples > 1 {
+    if integration.scheme == Scheme::Adams4 {
+        run_adams_steps(model, steer, &road, integration, recorder)
+    } else if integration.road_response || integration.peak_samples > 1 {
         run_quarter_steps(model, steer, &road, integration, recorder)
     } else {
         run_plain_steps(model, steer, &road, integration, recorder)
@@ -818,7 +841,8 @@ struct Knot {
 
 /// RK4 on the quarter-step grid: optionally on the deviation `y = x - p(t)` from the
 /// wheels' road response ([`crate::road_response`]), with 1, 2 or 4 peak samples per
-/// step read off the dense output. Rough roads. A step across a steer breakpoint is
+/// step read off the dense output (`scheme = "rk4"` with `peak_samples` > 1 or
+/// `road_response`; the rough-road default is [`run_adams_steps`]). A step across a steer breakpoint is
 /// split there (the road response between grid points from
 /// [`QuarterGrid::response_between`]), the breakpoint is sampled, and the step's dense
 /// samples come from the sub-step they fall in.
@@ -957,6 +981,126 @@ where
         x = x_next;
         handwheel = hw_end;
         now = end;
+    }
+    Run {
+        status,
+        summary: reduction.finish(&x),
+    }
+}
+
+/// Adams-Bashforth 4 ([`crate::adams`]) at `d = h/4` on the quarter-step grid,
+/// optionally on the deviation from the wheels' road response: rough roads. Each grid
+/// point is evaluated once, and that evaluation is both the peak sample and the
+/// method's rate (1, 2 or 4 of every 4 points are folded into the peaks, by
+/// `peak_samples`). The first three points, and the three after each steer breakpoint,
+/// are advanced by RK4 over `d` (the history must be smooth); a quarter step that holds
+/// a breakpoint is split there by RK4, and the breakpoint is sampled.
+#[inline(always)]
+fn run_adams_steps<R, O>(
+    model: &Model,
+    steer: &Steer,
+    road: &R,
+    integration: &Integration,
+    recorder: &mut O,
+) -> Run
+where
+    R: Fn(f64) -> [f64; 4],
+    O: Recorder + ?Sized,
+{
+    let h = integration.dt_s;
+    let n = integration.steps();
+    let d = 0.25 * h;
+    let stride = (4 / integration.peak_samples.clamp(1, 4)) as usize;
+    let filter = integration
+        .road_response
+        .then(|| WheelFilter::new(&model.vehicle, d));
+    let mut grid = QuarterGrid::new(road, h, n, filter);
+    let mut g = StepGrid::default();
+    grid.next_step(&mut g);
+    let time = |k: usize, m: usize| grid_time(h, 4 * k + m);
+    let mut x = crate::linear::static_equilibrium(&model.vehicle, &g.zg[0]);
+    let mut y = shift(&x, &g.r[0], -1.0);
+    let mut breakpoints = Breakpoints::new(steer.breakpoints(), d);
+    let mut reduction = Reduction::new(stride as f64 * d, breakpoints.times.clone());
+    let mut status = Status::Ok;
+    // The deviation's rates at the three previous points, newest first, and how many
+    // of them lie on the present smooth stretch (since the start or the last breakpoint).
+    let mut past = [[0.0; crate::dynamics::N_STATES]; 3];
+    let mut smooth = 0usize;
+    'steps: for k in 0..=n {
+        if k > 0 {
+            grid.next_step(&mut g);
+        }
+        let t_step = time(k, 0);
+        for m in 0..4 {
+            let t = time(k, m);
+            let hw = steer.handwheel(t);
+            let inputs = Inputs::new(hw / steer.ratio, g.zg[m]);
+            let (f, out) = model.derivative_at(&x, &inputs);
+            let fy = minus_response_rate(&f, &g.r[m]);
+            if m % stride == 0 {
+                let sample = sample_at(model, t, hw, &inputs, &x, &out);
+                reduction.fold(&sample);
+                if m == 0 {
+                    recorder.record(&sample);
+                }
+                if integration.stop_at_two_wheel_lift && reduction.summary.two_wheel_lift {
+                    status = Status::StoppedAtLiftOff { t_s: t };
+                    break 'steps;
+                }
+            }
+            if k == n {
+                break 'steps;
+            }
+            let te = time(k, m + 1);
+            // The end's inputs only for an RK4 (re)start: AB4 needs none.
+            let end = || Inputs::new(steer.road_wheel(te), g.zg[m + 1]);
+            // Inputs and road response off the grid points (restarts only).
+            let at = |tq: f64| {
+                let zg = road(tq);
+                let r = grid.response_between(&g, (tq - t_step) / d, &zg);
+                (Inputs::new(steer.road_wheel(tq), zg), r)
+            };
+            let y_next = if let Some(tc) = breakpoints.first_inside(t, te) {
+                let ((mid, r_mid), (at_c, r_c)) = (at(0.5 * (t + tc)), at(tc));
+                let yc = deviation_step(model, &y, &fy, tc - t, (&r_mid, &mid), (&r_c, &at_c));
+                let xc = shift(&yc, &r_c, 1.0);
+                if let Some(s) = divergence(&xc, tc) {
+                    status = s;
+                    break 'steps;
+                }
+                let (fc, oc) = model.derivative_at(&xc, &at_c);
+                let hw_c = steer.handwheel(tc);
+                reduction.observe(&sample_at(model, tc, hw_c, &at_c, &xc, &oc));
+                let fyc = minus_response_rate(&fc, &r_c);
+                let (mid, r_mid) = at(0.5 * (tc + te));
+                smooth = 0;
+                deviation_step(
+                    model,
+                    &yc,
+                    &fyc,
+                    te - tc,
+                    (&r_mid, &mid),
+                    (&g.r[m + 1], &end()),
+                )
+            } else if smooth < 3 {
+                let (mid, r_mid) = at(t + 0.5 * d);
+                smooth += 1;
+                deviation_step(model, &y, &fy, d, (&r_mid, &mid), (&g.r[m + 1], &end()))
+            } else {
+                crate::adams::step(&y, &fy.to_array(), &past, d)
+            };
+            if smooth > 0 {
+                past = [fy.to_array(), past[0], past[1]];
+            }
+            let x_next = shift(&y_next, &g.r[m + 1], 1.0);
+            if let Some(s) = divergence(&x_next, te) {
+                status = s;
+                break 'steps;
+            }
+            y = y_next;
+            x = x_next;
+        }
     }
     Run {
         status,

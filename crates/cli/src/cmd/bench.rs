@@ -8,7 +8,7 @@ use clap::Args;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use rollsweep_model::{Case, Summary};
+use rollsweep_model::{Case, Scheme, Summary};
 use rollsweep_road::{Road, RoadSpec};
 use rollsweep_study::Scenario;
 
@@ -38,6 +38,8 @@ struct CaseResult {
     runs_per_s: f64,
     runs_per_s_per_core: f64,
     /// The integration settings the case resolved to (the rough-road ones on ISO).
+    dt_s: f64,
+    scheme: Scheme,
     peak_samples: u32,
     road_response: bool,
 }
@@ -135,6 +137,8 @@ pub fn run(args: &BenchArgs) -> CmdResult {
                 seconds,
                 runs_per_s,
                 runs_per_s_per_core: runs_per_s / threads as f64,
+                dt_s: case.integration.dt_s,
+                scheme: case.integration.scheme,
                 peak_samples: case.integration.peak_samples,
                 road_response: case.integration.road_response,
             });
@@ -146,7 +150,7 @@ pub fn run(args: &BenchArgs) -> CmdResult {
         let rough = scenario.road.is_rough();
         let fine = Scenario {
             case: Case {
-                dt_s: scenario.case.dt_s / 10.0,
+                dt_s: Some(scenario.case.step_on(rough) / 10.0),
                 ..scenario.case.clone()
             },
             ..scenario.clone()
@@ -169,13 +173,12 @@ pub fn run(args: &BenchArgs) -> CmdResult {
     let max_err = max_of(|c| c.worst_rel_err);
     let max_unscaled = max_of(|c| c.worst_unscaled_rel_err);
     if args.json {
-        let v = serde_json::json!({ "cases": results, "convergence": convergence, "convergence_max_rel_err": max_err, "convergence_max_unscaled_rel_err": max_unscaled, "dt_s": Scenario::default().case.dt_s });
+        let v = serde_json::json!({ "cases": results, "convergence": convergence, "convergence_max_rel_err": max_err, "convergence_max_unscaled_rel_err": max_unscaled });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(ExitCode::SUCCESS);
     }
     println!(
-        "rollsweep bench: 10 s fishhook 1a, tyre A, 54 km/h, summaries only, dt {} s ({} runs per row)",
-        Scenario::default().case.dt_s,
+        "rollsweep bench: 10 s fishhook 1a, tyre A, 54 km/h, summaries only ({} runs per row)",
         args.runs
     );
     println!(
@@ -183,10 +186,22 @@ pub fn run(args: &BenchArgs) -> CmdResult {
         "case", "road", "threads", "runs/s", "runs/s per core"
     );
     for r in &results {
+        let scheme = match r.scheme {
+            Scheme::Rk4 => "RK4",
+            Scheme::Adams4 => "Adams-Bashforth 4 at dt/4",
+        };
         let settings = if r.road_response {
-            format!("road response, {} peak samples/step", r.peak_samples)
+            format!(
+                "{scheme}, dt {} ms, road response, {} peak samples/step",
+                r.dt_s * 1e3,
+                r.peak_samples
+            )
         } else {
-            format!("plain, {} peak sample/step", r.peak_samples)
+            format!(
+                "{scheme}, dt {} ms, {} peak sample/step",
+                r.dt_s * 1e3,
+                r.peak_samples
+            )
         };
         println!(
             "{:<22} {:>9} {:>8} {:>12.0} {:>16.0}  {settings}",

@@ -78,7 +78,9 @@ pub fn run(args: &RoadArgs) -> CmdResult {
     let path = args.out.as_ref().ok_or_else(|| {
         Failure::Input("road: give --out FILE.parquet|FILE.csv, or --check".into())
     })?;
-    let dt = args.sample_dt.unwrap_or(c.dt_s);
+    let dt = args
+        .sample_dt
+        .unwrap_or(c.step_on(scenario.road.is_rough()));
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(Failure::Input(format!("--sample-dt {dt}: must be > 0")));
     }

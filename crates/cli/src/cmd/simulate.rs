@@ -29,7 +29,9 @@ struct SimulateJson<'a> {
     slip_angle: rollsweep_model::SlipAngle,
     dt_s: f64,
     duration_s: f64,
-    /// Peak samples per step and the road-response integration, as resolved for the road.
+    /// Integration scheme, peak samples per step and the road-response integration, as
+    /// resolved for the road.
+    scheme: rollsweep_model::Scheme,
     peak_samples: u32,
     road_response: bool,
     road: &'a RoadSpec,
@@ -75,6 +77,7 @@ pub fn run(args: &SimulateArgs) -> CmdResult {
             slip_angle: scenario.case.slip_angle,
             dt_s: c.integration.dt_s,
             duration_s: c.integration.duration_s,
+            scheme: c.integration.scheme,
             peak_samples: c.integration.peak_samples,
             road_response: c.integration.road_response,
             road: &scenario.road,
@@ -122,10 +125,11 @@ fn print_summary(s: &Scenario, r: &ResolvedScenario, report: &RunReport) {
         c.amplitude_deg, m.steering_ratio
     );
     println!(
-        "  road {}  seed {}  contact {:?}  dt {} s  duration {} s  peak samples/step {}{}",
+        "  road {}  seed {}  contact {:?}  {:?} dt {} s  duration {} s  peak samples/step {}{}",
         s.road.kind(),
         s.seed,
         s.case.contact,
+        c.integration.scheme,
         c.integration.dt_s,
         c.integration.duration_s,
         c.integration.peak_samples,
