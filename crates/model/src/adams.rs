@@ -42,21 +42,50 @@ const WEIGHTS: [f64; 4] = [55.0, -59.0, 37.0, -9.0];
 /// at the edge of the region decays too slowly to be trusted.
 pub const MARGIN: f64 = 1.5;
 
-/// One AB4 step of `d` \[s\] from `y` with rate `f` now and `past = [f_{j-1}, f_{j-2},
-/// f_{j-3}]`.
-#[inline(always)]
-pub(crate) fn step(y: &State, f: &[f64; N_STATES], past: &[[f64; N_STATES]; 3], d: f64) -> State {
-    let a = y.to_array();
-    let c = d / 24.0;
-    let mut r = [0.0; N_STATES];
-    for i in 0..N_STATES {
-        r[i] = a[i]
-            + c * (WEIGHTS[0] * f[i]
-                + WEIGHTS[1] * past[0][i]
-                + WEIGHTS[2] * past[1][i]
-                + WEIGHTS[3] * past[2][i]);
+/// The deviation's rates at the last four points, a ring: each rate is written once.
+#[derive(Debug, Clone)]
+pub(crate) struct History {
+    rates: [[f64; N_STATES]; 4],
+    newest: usize,
+}
+
+impl History {
+    pub(crate) fn new() -> Self {
+        Self {
+            rates: [[0.0; N_STATES]; 4],
+            newest: 0,
+        }
     }
-    State::from_array(&r)
+
+    /// Makes `f` the newest rate, dropping the oldest.
+    #[inline(always)]
+    pub(crate) fn push(&mut self, f: &State) {
+        self.newest = (self.newest + 1) & 3;
+        self.rates[self.newest] = f.to_array();
+    }
+
+    /// One AB4 step of `d` \[s\] from `y`, the newest rate being the one at `y`.
+    #[inline(always)]
+    pub(crate) fn step(&self, y: &State, d: f64) -> State {
+        let j = self.newest;
+        let (f0, f1, f2, f3) = (
+            &self.rates[j],
+            &self.rates[(j + 3) & 3],
+            &self.rates[(j + 2) & 3],
+            &self.rates[(j + 1) & 3],
+        );
+        let a = y.to_array();
+        let c = d / 24.0;
+        let mut r = [0.0; N_STATES];
+        for i in 0..N_STATES {
+            r[i] = a[i]
+                + c * (WEIGHTS[0] * f0[i]
+                    + WEIGHTS[1] * f1[i]
+                    + WEIGHTS[2] * f2[i]
+                    + WEIGHTS[3] * f3[i]);
+        }
+        State::from_array(&r)
+    }
 }
 
 /// Largest root modulus of AB4's stability polynomial at `z = lambda d`: the method

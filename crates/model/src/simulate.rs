@@ -1023,9 +1023,9 @@ where
     let mut breakpoints = Breakpoints::new(steer.breakpoints(), d);
     let mut reduction = Reduction::new(stride as f64 * d, breakpoints.times.clone());
     let mut status = Status::Ok;
-    // The deviation's rates at the three previous points, newest first, and how many
-    // of them lie on the present smooth stretch (since the start or the last breakpoint).
-    let mut past = [[0.0; crate::dynamics::N_STATES]; 3];
+    // The deviation's last rates, and how many of the previous points lie on the
+    // present smooth stretch (since the start or the last breakpoint).
+    let mut history = crate::adams::History::new();
     let mut smooth = 0usize;
     'steps: for k in 0..=n {
         if k > 0 {
@@ -1083,16 +1083,16 @@ where
                     (&r_mid, &mid),
                     (&g.r[m + 1], &end()),
                 )
-            } else if smooth < 3 {
-                let (mid, r_mid) = at(t + 0.5 * d);
-                smooth += 1;
-                deviation_step(model, &y, &fy, d, (&r_mid, &mid), (&g.r[m + 1], &end()))
             } else {
-                crate::adams::step(&y, &fy.to_array(), &past, d)
+                history.push(&fy);
+                if smooth < 3 {
+                    let (mid, r_mid) = at(t + 0.5 * d);
+                    smooth += 1;
+                    deviation_step(model, &y, &fy, d, (&r_mid, &mid), (&g.r[m + 1], &end()))
+                } else {
+                    history.step(&y, d)
+                }
             };
-            if smooth > 0 {
-                past = [fy.to_array(), past[0], past[1]];
-            }
             let x_next = shift(&y_next, &g.r[m + 1], 1.0);
             if let Some(s) = divergence(&x_next, te) {
                 status = s;
