@@ -830,6 +830,54 @@ fn hermite(y0: &State, f0: &State, y1: &State, f1: &State, h: f64, s: f64) -> St
     State::from_array(&r)
 }
 
+/// The quarter-step grid of a run (its road samples and, with `road_response`, the
+/// wheels' road response) and the stride of its peak samples (4 / `peak_samples`).
+#[inline(always)]
+fn quarter_grid<'a, R>(
+    model: &Model,
+    road: &'a R,
+    integration: &Integration,
+) -> (QuarterGrid<'a, R>, usize)
+where
+    R: Fn(f64) -> [f64; 4],
+{
+    let (h, d) = (integration.dt_s, 0.25 * integration.dt_s);
+    let filter = integration
+        .road_response
+        .then(|| WheelFilter::new(&model.vehicle, d));
+    let stride = (4 / integration.peak_samples.clamp(1, 4)) as usize;
+    (
+        QuarterGrid::new(road, h, integration.steps(), filter),
+        stride,
+    )
+}
+
+/// RK4 of the deviation from `(ta, ya, fa)` (time \[s\], deviation, its rate) to the
+/// steer breakpoint `tc` \[s\], with the inputs and road response off the grid points
+/// from `at`: the deviation and its rate at `tc` and the breakpoint's sample, or how
+/// the run ended if the state left the model.
+#[inline(always)]
+fn deviation_to_breakpoint<A>(
+    model: &Model,
+    steer: &Steer,
+    at: &A,
+    (ta, ya, fa): (f64, &State, &State),
+    tc: f64,
+) -> Result<(State, State, Sample), Status>
+where
+    A: Fn(f64) -> (Inputs, Response),
+{
+    let ((mid, r_mid), (at_c, r_c)) = (at(ta + 0.5 * (tc - ta)), at(tc));
+    let yc = deviation_step(model, ya, fa, tc - ta, (&r_mid, &mid), (&r_c, &at_c));
+    let xc = shift(&yc, &r_c, 1.0);
+    if let Some(s) = divergence(&xc, tc) {
+        return Err(s);
+    }
+    let (fc, oc) = model.derivative_at(&xc, &at_c);
+    let sample = sample_at(model, tc, steer.handwheel(tc), &at_c, &xc, &oc);
+    Ok((yc, minus_response_rate(&fc, &r_c), sample))
+}
+
 /// A point of the dense output inside a step split at steer breakpoints: time \[s\],
 /// the deviation `y` and its rate `y'`.
 #[derive(Debug, Clone, Copy)]
@@ -858,14 +906,12 @@ where
     R: Fn(f64) -> [f64; 4],
     O: Recorder + ?Sized,
 {
-    let h = integration.dt_s;
-    let n = integration.steps();
-    let d = 0.25 * h;
-    let stride = (4 / integration.peak_samples.clamp(1, 4)) as usize;
-    let filter = integration
-        .road_response
-        .then(|| WheelFilter::new(&model.vehicle, d));
-    let mut grid = QuarterGrid::new(road, h, n, filter);
+    let (h, n, d) = (
+        integration.dt_s,
+        integration.steps(),
+        0.25 * integration.dt_s,
+    );
+    let (mut grid, stride) = quarter_grid(model, road, integration);
     // This step's grid and the previous one's, swapped each step (no copies).
     let (mut g, mut g_prev) = (StepGrid::default(), StepGrid::default());
     grid.next_step(&mut g);
@@ -944,18 +990,16 @@ where
         };
         let (mut ya, mut fa, mut ta) = (y, ky, t);
         while let Some(tc) = breakpoints.first_inside(ta, te) {
-            let hs = tc - ta;
-            let ((mid, r_mid), (at_c, r_c)) = (at(ta + 0.5 * hs), at(tc));
-            let yc = deviation_step(model, &ya, &fa, hs, (&r_mid, &mid), (&r_c, &at_c));
-            let xc = shift(&yc, &r_c, 1.0);
-            if let Some(s) = divergence(&xc, tc) {
-                status = s;
-                break 'steps;
-            }
-            let (fc, oc) = model.derivative_at(&xc, &at_c);
-            let hw_c = steer.handwheel(tc);
-            breaks.push(sample_at(model, tc, hw_c, &at_c, &xc, &oc));
-            (ya, fa, ta) = (yc, minus_response_rate(&fc, &r_c), tc);
+            let (yc, fc, sample) =
+                match deviation_to_breakpoint(model, steer, &at, (ta, &ya, &fa), tc) {
+                    Ok(c) => c,
+                    Err(s) => {
+                        status = s;
+                        break 'steps;
+                    }
+                };
+            breaks.push(sample);
+            (ya, fa, ta) = (yc, fc, tc);
             knots.push(Knot {
                 t: ta,
                 y: ya,
@@ -1007,14 +1051,12 @@ where
     R: Fn(f64) -> [f64; 4],
     O: Recorder + ?Sized,
 {
-    let h = integration.dt_s;
-    let n = integration.steps();
-    let d = 0.25 * h;
-    let stride = (4 / integration.peak_samples.clamp(1, 4)) as usize;
-    let filter = integration
-        .road_response
-        .then(|| WheelFilter::new(&model.vehicle, d));
-    let mut grid = QuarterGrid::new(road, h, n, filter);
+    let (h, n, d) = (
+        integration.dt_s,
+        integration.steps(),
+        0.25 * integration.dt_s,
+    );
+    let (mut grid, stride) = quarter_grid(model, road, integration);
     let mut g = StepGrid::default();
     grid.next_step(&mut g);
     let time = |k: usize, m: usize| grid_time(h, 4 * k + m);
@@ -1062,18 +1104,16 @@ where
                 (Inputs::new(steer.road_wheel(tq), zg), r)
             };
             let y_next = if let Some(tc) = breakpoints.first_inside(t, te) {
-                let ((mid, r_mid), (at_c, r_c)) = (at(0.5 * (t + tc)), at(tc));
-                let yc = deviation_step(model, &y, &fy, tc - t, (&r_mid, &mid), (&r_c, &at_c));
-                let xc = shift(&yc, &r_c, 1.0);
-                if let Some(s) = divergence(&xc, tc) {
-                    status = s;
-                    break 'steps;
-                }
-                let (fc, oc) = model.derivative_at(&xc, &at_c);
-                let hw_c = steer.handwheel(tc);
-                reduction.observe(&sample_at(model, tc, hw_c, &at_c, &xc, &oc));
-                let fyc = minus_response_rate(&fc, &r_c);
-                let (mid, r_mid) = at(0.5 * (tc + te));
+                let (yc, fyc, sample) =
+                    match deviation_to_breakpoint(model, steer, &at, (t, &y, &fy), tc) {
+                        Ok(c) => c,
+                        Err(s) => {
+                            status = s;
+                            break 'steps;
+                        }
+                    };
+                reduction.observe(&sample);
+                let (mid, r_mid) = at(tc + 0.5 * (te - tc));
                 smooth = 0;
                 deviation_step(
                     model,
