@@ -150,6 +150,66 @@ fn iso_roads_take_the_rough_road_settings() {
     );
 }
 
+/// The scheme and the step a case resolved to are reported: Adams at the rough-road
+/// default step on an ISO road (12.5 ms at 54 km/h, shorter faster), RK4 at 10 ms on a
+/// flat one, and `scheme`/`dt_s` set by name win; an Adams step outside its stability
+/// region exits 2 naming `dt_s`.
+#[test]
+fn the_resolved_scheme_and_step_are_reported() {
+    let json = |extra: &[&str]| {
+        let mut args = vec!["simulate", "--json", "--duration", "2"];
+        args.extend_from_slice(extra);
+        let o = rollsweep(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_str::<serde_json::Value>(&stdout(&o)).unwrap()
+    };
+    let scheme_dt = |v: &serde_json::Value| (v["scheme"].clone(), v["dt_s"].as_f64().unwrap());
+    let flat = scheme_dt(&json(&[]));
+    assert_eq!(flat, (serde_json::json!("rk4"), 0.01));
+    let iso = scheme_dt(&json(&["--road", "iso", "--class", "C"]));
+    assert_eq!(iso, (serde_json::json!("adams4"), 0.0125));
+    let (_, fast) = scheme_dt(&json(&[
+        "--road",
+        "iso",
+        "--class",
+        "C",
+        "--speed-kmh",
+        "90",
+    ]));
+    assert!(
+        (fast - 0.0125 * (54.0f64 / 90.0).powf(1.5)).abs() < 1e-15,
+        "{fast}"
+    );
+    let chosen = scheme_dt(&json(&[
+        "--road",
+        "iso",
+        "--class",
+        "C",
+        "--dt",
+        "0.005",
+        "--set",
+        "scheme=\"rk4\"",
+    ]));
+    assert_eq!(chosen, (serde_json::json!("rk4"), 0.005));
+    let o = rollsweep(&[
+        "simulate",
+        "--road",
+        "iso",
+        "--class",
+        "C",
+        "--dt",
+        "0.02",
+        "--set",
+        "scheme=\"adams4\"",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("dt_s") && stderr(&o).contains("0.02"),
+        "{}",
+        stderr(&o)
+    );
+}
+
 #[test]
 fn bad_flags_exit_2_naming_flag_and_value() {
     for (args, needles) in [
