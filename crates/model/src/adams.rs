@@ -119,9 +119,10 @@ pub fn amplification(z: Complex<f64>) -> f64 {
 const DYNAMIC: [usize; N_DYNAMIC] = [0, 1, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18];
 const N_DYNAMIC: usize = N_STATES - 3;
 
-/// Eigenvalues [1/s] of the model linearised at rest on a flat road (central
-/// differences of the state derivative), over the [`DYNAMIC`] states: the 7 ride DOFs
-/// and the 2 lateral states.
+/// Eigenvalues \[1/s\] of the model linearised at rest on a flat road (central
+/// differences of the state derivative), over the dynamic states (all but the heading
+/// and the position, which nothing depends on): the 7 ride DOFs and the 2 lateral
+/// states.
 pub fn eigenvalues_at_rest(model: &Model) -> Vec<Complex<f64>> {
     let inputs = Inputs::new(0.0, [0.0; 4]);
     let base = State::default().to_array();

@@ -295,5 +295,8 @@ pub const ROUGH_STEP_MAX_S: f64 = 0.0125;
 /// within 0.1 % of a run at a ten times smaller step at 36-120 km/h
 /// (tests/convergence.rs).
 pub fn rough_road_step_s(speed_kmh: f64) -> f64 {
-    ROUGH_STEP_MAX_S * (ROUGH_STEP_SPEED_KMH / speed_kmh).powf(1.5).min(1.0)
+    // x^1.5 as x sqrt(x): sqrt is correctly rounded everywhere, libm's pow is not (the
+    // step, and so every result, must be the same bits on every platform).
+    let x = (ROUGH_STEP_SPEED_KMH / speed_kmh).min(1.0);
+    ROUGH_STEP_MAX_S * (x * x.sqrt())
 }
