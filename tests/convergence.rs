@@ -252,6 +252,35 @@ fn converged_wherever_the_steer_breakpoints_fall() {
     }
 }
 
+/// A short phase that puts two breakpoints inside one quarter step converges like any
+/// other: a 1 ms fishhook dwell at 150 deg puts the ramp's end and the dwell's end 0.67
+/// and 0.99 of the way through the same 3.125 ms quarter step (both are stepped onto
+/// and sampled; stepping across the second one instead costs little here, 1 ms of
+/// RK4, so this checks the split sub-steps rather than the second split itself).
+#[test]
+fn two_breakpoints_in_one_quarter_step_both_count() {
+    let vehicle = Case::default().vehicle;
+    let case = |dt_s: Option<f64>| {
+        let mut c = rough_case(54.0, dt_s);
+        c.manoeuvre.amplitude_deg = Some(150.0);
+        c.manoeuvre.dwell_s = Some(1e-3);
+        c.resolve_on(true).unwrap()
+    };
+    let coarse = case(None);
+    let d = 0.25 * coarse.integration.dt_s;
+    let cuts = coarse.steer.breakpoints();
+    assert!(
+        cuts.windows(2)
+            .any(|w| (w[0] / d).floor() == (w[1] / d).floor()),
+        "no two breakpoints share a quarter step: {cuts:?}"
+    );
+    let fine = case(Some(coarse.integration.dt_s / 10.0));
+    let road = iso_road(1);
+    let (w, which) = run(&coarse, &road).worst_scaled_difference(&run(&fine, &road), &vehicle);
+    println!("two breakpoints in one quarter step: worst scaled {w:.2e} ({which})");
+    assert!(w < TOL, "{which} off by {w:.2e}");
+}
+
 /// Plain RK4 with one peak sample per step is not converged on the same roads (so the
 /// test above can fail), and the fine rough-road run agrees with a plain run at 0.1 ms.
 #[test]

@@ -1103,23 +1103,31 @@ where
                 let r = grid.response_between(&g, (tq - t_step) / d, &zg);
                 (Inputs::new(steer.road_wheel(tq), zg), r)
             };
-            let y_next = if let Some(tc) = breakpoints.first_inside(t, te) {
-                let (yc, fyc, sample) =
-                    match deviation_to_breakpoint(model, steer, &at, (t, &y, &fy), tc) {
-                        Ok(c) => c,
-                        Err(s) => {
-                            status = s;
-                            break 'steps;
-                        }
-                    };
-                reduction.observe(&sample);
-                let (mid, r_mid) = at(tc + 0.5 * (te - tc));
+            let y_next = if let Some(first) = breakpoints.first_inside(t, te) {
+                // Sub-steps up to each breakpoint inside the quarter step (a short
+                // phase can put two in one), each sampled; the history restarts.
+                let (mut ya, mut fa, mut ta) = (y, fy, t);
+                let mut next = Some(first);
+                while let Some(tc) = next {
+                    let (yc, fc, sample) =
+                        match deviation_to_breakpoint(model, steer, &at, (ta, &ya, &fa), tc) {
+                            Ok(c) => c,
+                            Err(s) => {
+                                status = s;
+                                break 'steps;
+                            }
+                        };
+                    reduction.observe(&sample);
+                    (ya, fa, ta) = (yc, fc, tc);
+                    next = breakpoints.first_inside(ta, te);
+                }
+                let (mid, r_mid) = at(ta + 0.5 * (te - ta));
                 smooth = 0;
                 deviation_step(
                     model,
-                    &yc,
-                    &fyc,
-                    te - tc,
+                    &ya,
+                    &fa,
+                    te - ta,
                     (&r_mid, &mid),
                     (&g.r[m + 1], &end()),
                 )
