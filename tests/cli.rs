@@ -20,6 +20,15 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// `simulate --json` of a 2 s run with the `extra` flags, which must succeed.
+fn short_simulate_json(extra: &[&str]) -> serde_json::Value {
+    let mut args = vec!["simulate", "--json", "--duration", "2"];
+    args.extend_from_slice(extra);
+    let o = rollsweep(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_str(&stdout(&o)).unwrap()
+}
+
 fn tmp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("rollsweep-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -104,13 +113,7 @@ fn flags_reach_the_case() {
 /// value is refused naming the key.
 #[test]
 fn iso_roads_take_the_rough_road_settings() {
-    let json = |extra: &[&str]| {
-        let mut args = vec!["simulate", "--json", "--duration", "2"];
-        args.extend_from_slice(extra);
-        let o = rollsweep(&args);
-        assert!(o.status.success(), "{}", stderr(&o));
-        serde_json::from_str::<serde_json::Value>(&stdout(&o)).unwrap()
-    };
+    let json = short_simulate_json;
     let flat = json(&[]);
     assert_eq!(
         (
@@ -156,13 +159,7 @@ fn iso_roads_take_the_rough_road_settings() {
 /// region exits 2 naming `dt_s`.
 #[test]
 fn the_resolved_scheme_and_step_are_reported() {
-    let json = |extra: &[&str]| {
-        let mut args = vec!["simulate", "--json", "--duration", "2"];
-        args.extend_from_slice(extra);
-        let o = rollsweep(&args);
-        assert!(o.status.success(), "{}", stderr(&o));
-        serde_json::from_str::<serde_json::Value>(&stdout(&o)).unwrap()
-    };
+    let json = short_simulate_json;
     let scheme_dt = |v: &serde_json::Value| (v["scheme"].clone(), v["dt_s"].as_f64().unwrap());
     let flat = scheme_dt(&json(&[]));
     assert_eq!(flat, (serde_json::json!("rk4"), 0.01));
