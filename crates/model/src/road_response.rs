@@ -261,6 +261,14 @@ impl<'a, R: Fn(f64) -> [f64; 4]> QuarterGrid<'a, R> {
         self.j += 4;
         self.u = [window[4], window[5], window[6]];
     }
+
+    /// The road heights \[m\] and the road response at `tq` \[s\], off the grid points of
+    /// step `g`, which starts at `t_step` \[s\] ([`QuarterGrid::response_between`]).
+    pub(crate) fn between(&self, g: &StepGrid, t_step: f64, tq: f64) -> ([f64; 4], Response) {
+        let zg = (self.road)(tq);
+        let r = self.response_between(g, (tq - t_step) / (0.25 * self.h), &zg);
+        (zg, r)
+    }
 }
 
 impl<R> QuarterGrid<'_, R> {

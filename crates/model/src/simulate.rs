@@ -852,6 +852,23 @@ where
     )
 }
 
+/// The inputs and the road response at `tq` \[s\], off the grid points of step `g`
+/// (starting at `t_step` \[s\]): for the sub-steps to steer breakpoints and the Adams
+/// loop's RK4 restarts, a few per run.
+fn off_grid<R>(
+    grid: &QuarterGrid<'_, R>,
+    g: &StepGrid,
+    steer: &Steer,
+    t_step: f64,
+    tq: f64,
+) -> (Inputs, Response)
+where
+    R: Fn(f64) -> [f64; 4],
+{
+    let (zg, r) = grid.between(g, t_step, tq);
+    (Inputs::new(steer.road_wheel(tq), zg), r)
+}
+
 /// RK4 of the deviation from `(ta, ya, fa)` (time \[s\], deviation, its rate) to the
 /// steer breakpoint `tc` \[s\], with the inputs and road response off the grid points
 /// from `at`: the deviation and its rate at `tc` and the breakpoint's sample, or how
@@ -983,11 +1000,7 @@ where
         breaks.clear();
         // Sub-steps up to each breakpoint inside the step, sampled there.
         // Inputs and road response off the grid points (at breakpoints only).
-        let at = |tq: f64| {
-            let zg = road(tq);
-            let r = grid.response_between(&g, (tq - t) / d, &zg);
-            (Inputs::new(steer.road_wheel(tq), zg), r)
-        };
+        let at = |tq: f64| off_grid(&grid, &g, steer, t, tq);
         let (mut ya, mut fa, mut ta) = (y, ky, t);
         while let Some(tc) = breakpoints.first_inside(ta, te) {
             let (yc, fc, sample) =
@@ -1098,11 +1111,7 @@ where
             // The end's inputs only for an RK4 (re)start: AB4 needs none.
             let end = || Inputs::new(steer.road_wheel(te), g.zg[m + 1]);
             // Inputs and road response off the grid points (restarts only).
-            let at = |tq: f64| {
-                let zg = road(tq);
-                let r = grid.response_between(&g, (tq - t_step) / d, &zg);
-                (Inputs::new(steer.road_wheel(tq), zg), r)
-            };
+            let at = |tq: f64| off_grid(&grid, &g, steer, t_step, tq);
             let y_next = if let Some(first) = breakpoints.first_inside(t, te) {
                 // Sub-steps up to each breakpoint inside the quarter step (a short
                 // phase can put two in one), each sampled; the history restarts.
