@@ -225,7 +225,7 @@ impl Inputs {
     pub fn new(delta: f64, zg: [f64; 4]) -> Self {
         Self {
             delta,
-            cos_delta: crate::math::sin_cos(delta).1,
+            cos_delta: crate::math::cos(delta),
             zg,
         }
     }

@@ -195,6 +195,28 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     }
 }
 
+/// Below this `|x|` \[rad\], `x 2/pi` rounds to 0 (with room for its rounding error),
+/// so [`sin_cos`] reduces nothing.
+const NO_REDUCTION: f64 = 0.78;
+
+/// `cos x`, bit for bit the cosine of [`sin_cos`], without its reduction and sine
+/// where `|x| < 0.78` (the steer angle, evaluated at every sample, always is).
+#[inline(always)]
+pub fn cos(x: f64) -> f64 {
+    if x.abs() < NO_REDUCTION {
+        // sin_cos at k = 0: r = x exactly, and quadrant 0 returns this c.
+        let z = x * x;
+        let pc = z
+            * (KCOS[0]
+                + z * (KCOS[1] + z * (KCOS[2] + z * (KCOS[3] + z * (KCOS[4] + z * KCOS[5])))));
+        let hz = 0.5 * z;
+        let w = 1.0 - hz;
+        w + (((1.0 - w) - hz) + z * pc)
+    } else {
+        sin_cos(x).1
+    }
+}
+
 /// The cubic Hermite basis at fraction `s` of an interval: `[h00, h10, h01, h11]`, so
 /// that `h00 y0 + h10 T y0' + h01 y1 + h11 T y1'` interpolates over an interval of
 /// length `T`.
@@ -321,6 +343,22 @@ mod tests {
             worst.1
         );
         assert_eq!(sin_cos(0.0), (0.0, 1.0));
+    }
+
+    /// The shortcut is the cosine of sin_cos to the bit, on both sides of its bound.
+    #[test]
+    fn cos_is_the_cosine_of_sin_cos() {
+        for x in points(-4.0, 4.0, 200_000).into_iter().chain([
+            NO_REDUCTION,
+            -NO_REDUCTION,
+            std::f64::consts::FRAC_PI_4,
+            0.0,
+            -0.0,
+        ]) {
+            assert_eq!(cos(x).to_bits(), sin_cos(x).1.to_bits(), "{x}");
+        }
+        // At the bound x 2/pi is well below the rounding point 0.5.
+        assert!(NO_REDUCTION * std::f64::consts::FRAC_2_PI < 0.4999);
     }
 
     #[test]
