@@ -895,6 +895,33 @@ where
     Ok((yc, minus_response_rate(&fc, &r_c), sample))
 }
 
+/// Sub-steps from `(t, y, f)` (time \[s\], deviation, its rate) to each steer breakpoint
+/// strictly inside `(t, te)` (a short phase can put several in one step), each sampled
+/// and handed to `at_breakpoint` with the deviation and its rate there: the last
+/// breakpoint's `(time, deviation, rate)`, `(t, y, f)` itself when none lies inside, or
+/// how the run ended if the state left the model.
+#[inline(always)]
+fn to_breakpoints<A>(
+    model: &Model,
+    steer: &Steer,
+    at: &A,
+    breakpoints: &mut Breakpoints,
+    (t, y, f): (f64, State, State),
+    te: f64,
+    mut at_breakpoint: impl FnMut(&State, &State, Sample),
+) -> Result<(f64, State, State), Status>
+where
+    A: Fn(f64) -> (Inputs, Response),
+{
+    let (mut ta, mut ya, mut fa) = (t, y, f);
+    while let Some(tc) = breakpoints.first_inside(ta, te) {
+        let (yc, fc, sample) = deviation_to_breakpoint(model, steer, at, (ta, &ya, &fa), tc)?;
+        at_breakpoint(&yc, &fc, sample);
+        (ta, ya, fa) = (tc, yc, fc);
+    }
+    Ok((ta, ya, fa))
+}
+
 /// A point of the dense output inside a step split at steer breakpoints: time \[s\],
 /// the deviation `y` and its rate `y'`.
 #[derive(Debug, Clone, Copy)]
@@ -1001,24 +1028,22 @@ where
         // Sub-steps up to each breakpoint inside the step, sampled there.
         // Inputs and road response off the grid points (at breakpoints only).
         let at = |tq: f64| off_grid(&grid, &g, steer, t, tq);
-        let (mut ya, mut fa, mut ta) = (y, ky, t);
-        while let Some(tc) = breakpoints.first_inside(ta, te) {
-            let (yc, fc, sample) =
-                match deviation_to_breakpoint(model, steer, &at, (ta, &ya, &fa), tc) {
-                    Ok(c) => c,
-                    Err(s) => {
-                        status = s;
-                        break 'steps;
-                    }
-                };
-            breaks.push(sample);
-            (ya, fa, ta) = (yc, fc, tc);
+        let keep = |yc: &State, fc: &State, sample: Sample| {
             knots.push(Knot {
-                t: ta,
-                y: ya,
-                f: fa,
+                t: sample.t,
+                y: *yc,
+                f: *fc,
             });
-        }
+            breaks.push(sample);
+        };
+        let (ta, ya, fa) =
+            match to_breakpoints(model, steer, &at, &mut breakpoints, (t, y, ky), te, keep) {
+                Ok(last) => last,
+                Err(s) => {
+                    status = s;
+                    break 'steps;
+                }
+            };
         let y_next = if knots.is_empty() {
             let mid = Inputs::new(steer.road_wheel(time(k, 2)), g.zg[2]);
             deviation_step(model, &y, &ky, h, (&g.r[2], &mid), (&g.r[4], &end))
@@ -1112,24 +1137,25 @@ where
             let end = || Inputs::new(steer.road_wheel(te), g.zg[m + 1]);
             // Inputs and road response off the grid points (restarts only).
             let at = |tq: f64| off_grid(&grid, &g, steer, t_step, tq);
-            let y_next = if let Some(first) = breakpoints.first_inside(t, te) {
-                // Sub-steps up to each breakpoint inside the quarter step (a short
-                // phase can put two in one), each sampled; the history restarts.
-                let (mut ya, mut fa, mut ta) = (y, fy, t);
-                let mut next = Some(first);
-                while let Some(tc) = next {
-                    let (yc, fc, sample) =
-                        match deviation_to_breakpoint(model, steer, &at, (ta, &ya, &fa), tc) {
-                            Ok(c) => c,
-                            Err(s) => {
-                                status = s;
-                                break 'steps;
-                            }
-                        };
-                    reduction.observe(&sample);
-                    (ya, fa, ta) = (yc, fc, tc);
-                    next = breakpoints.first_inside(ta, te);
+            let observe = |_: &State, _: &State, sample: Sample| reduction.observe(&sample);
+            let (ta, ya, fa) = match to_breakpoints(
+                model,
+                steer,
+                &at,
+                &mut breakpoints,
+                (t, y, fy),
+                te,
+                observe,
+            ) {
+                Ok(last) => last,
+                Err(s) => {
+                    status = s;
+                    break 'steps;
                 }
+            };
+            let y_next = if ta != t {
+                // A breakpoint (or several) inside the quarter step: the history
+                // restarts from the last one.
                 let (mid, r_mid) = at(ta + 0.5 * (te - ta));
                 smooth = 0;
                 deviation_step(
