@@ -181,11 +181,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     let z = r * r;
     let ps = KSIN[0] + z * (KSIN[1] + z * (KSIN[2] + z * (KSIN[3] + z * (KSIN[4] + z * KSIN[5]))));
     let s = r + r * z * ps;
-    let pc =
-        z * (KCOS[0] + z * (KCOS[1] + z * (KCOS[2] + z * (KCOS[3] + z * (KCOS[4] + z * KCOS[5])))));
-    let hz = 0.5 * z;
-    let w = 1.0 - hz;
-    let c = w + (((1.0 - w) - hz) + z * pc);
+    let c = cos_kernel(z);
     // Quadrant k mod 4 (two's complement keeps negative k right).
     match (k as i64) & 3 {
         0 => (s, c),
@@ -193,6 +189,16 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
         2 => (-s, -c),
         _ => (-c, s),
     }
+}
+
+/// fdlibm's `__kernel_cos` at `z = r^2`, `|r| <= pi/4`.
+#[inline(always)]
+fn cos_kernel(z: f64) -> f64 {
+    let pc =
+        z * (KCOS[0] + z * (KCOS[1] + z * (KCOS[2] + z * (KCOS[3] + z * (KCOS[4] + z * KCOS[5])))));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    w + (((1.0 - w) - hz) + z * pc)
 }
 
 /// Below this `|x|` \[rad\], `x 2/pi` rounds to 0 (with room for its rounding error),
@@ -204,14 +210,8 @@ const NO_REDUCTION: f64 = 0.78;
 #[inline(always)]
 pub fn cos(x: f64) -> f64 {
     if x.abs() < NO_REDUCTION {
-        // sin_cos at k = 0: r = x exactly, and quadrant 0 returns this c.
-        let z = x * x;
-        let pc = z
-            * (KCOS[0]
-                + z * (KCOS[1] + z * (KCOS[2] + z * (KCOS[3] + z * (KCOS[4] + z * KCOS[5])))));
-        let hz = 0.5 * z;
-        let w = 1.0 - hz;
-        w + (((1.0 - w) - hz) + z * pc)
+        // sin_cos at k = 0: r = x exactly, and quadrant 0 returns its cosine kernel.
+        cos_kernel(x * x)
     } else {
         sin_cos(x).1
     }

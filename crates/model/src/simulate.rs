@@ -898,28 +898,31 @@ where
 /// Sub-steps from `(t, y, f)` (time \[s\], deviation, its rate) to each steer breakpoint
 /// strictly inside `(t, te)` (a short phase can put several in one step), each sampled
 /// and handed to `at_breakpoint` with the deviation and its rate there: the last
-/// breakpoint's `(time, deviation, rate)`, `(t, y, f)` itself when none lies inside, or
-/// how the run ended if the state left the model.
+/// breakpoint's `(time, deviation, rate)`, `None` when none lies inside (the common
+/// case: nothing is copied), or how the run ended if the state left the model.
 #[inline(always)]
 fn to_breakpoints<A>(
     model: &Model,
     steer: &Steer,
     at: &A,
     breakpoints: &mut Breakpoints,
-    (t, y, f): (f64, State, State),
+    (t, y, f): (f64, &State, &State),
     te: f64,
     mut at_breakpoint: impl FnMut(&State, &State, Sample),
-) -> Result<(f64, State, State), Status>
+) -> Result<Option<(f64, State, State)>, Status>
 where
     A: Fn(f64) -> (Inputs, Response),
 {
-    let (mut ta, mut ya, mut fa) = (t, y, f);
+    let mut last: Option<(f64, State, State)> = None;
+    let mut ta = t;
     while let Some(tc) = breakpoints.first_inside(ta, te) {
-        let (yc, fc, sample) = deviation_to_breakpoint(model, steer, at, (ta, &ya, &fa), tc)?;
+        let (ya, fa) = last.as_ref().map_or((y, f), |(_, ya, fa)| (ya, fa));
+        let (yc, fc, sample) = deviation_to_breakpoint(model, steer, at, (ta, ya, fa), tc)?;
         at_breakpoint(&yc, &fc, sample);
-        (ta, ya, fa) = (tc, yc, fc);
+        ta = tc;
+        last = Some((tc, yc, fc));
     }
-    Ok((ta, ya, fa))
+    Ok(last)
 }
 
 /// A point of the dense output inside a step split at steer breakpoints: time \[s\],
@@ -1036,20 +1039,20 @@ where
             });
             breaks.push(sample);
         };
-        let (ta, ya, fa) =
-            match to_breakpoints(model, steer, &at, &mut breakpoints, (t, y, ky), te, keep) {
-                Ok(last) => last,
-                Err(s) => {
-                    status = s;
-                    break 'steps;
-                }
-            };
-        let y_next = if knots.is_empty() {
-            let mid = Inputs::new(steer.road_wheel(time(k, 2)), g.zg[2]);
-            deviation_step(model, &y, &ky, h, (&g.r[2], &mid), (&g.r[4], &end))
-        } else {
+        let last = match to_breakpoints(model, steer, &at, &mut breakpoints, (t, &y, &ky), te, keep)
+        {
+            Ok(last) => last,
+            Err(s) => {
+                status = s;
+                break 'steps;
+            }
+        };
+        let y_next = if let Some((ta, ya, fa)) = last {
             let (mid, r_mid) = at(ta + 0.5 * (te - ta));
             deviation_step(model, &ya, &fa, te - ta, (&r_mid, &mid), (&g.r[4], &end))
+        } else {
+            let mid = Inputs::new(steer.road_wheel(time(k, 2)), g.zg[2]);
+            deviation_step(model, &y, &ky, h, (&g.r[2], &mid), (&g.r[4], &end))
         };
         let x_next = shift(&y_next, &g.r[4], 1.0);
         if let Some(s) = divergence(&x_next, te) {
@@ -1138,12 +1141,12 @@ where
             // Inputs and road response off the grid points (restarts only).
             let at = |tq: f64| off_grid(&grid, &g, steer, t_step, tq);
             let observe = |_: &State, _: &State, sample: Sample| reduction.observe(&sample);
-            let (ta, ya, fa) = match to_breakpoints(
+            let last = match to_breakpoints(
                 model,
                 steer,
                 &at,
                 &mut breakpoints,
-                (t, y, fy),
+                (t, &y, &fy),
                 te,
                 observe,
             ) {
@@ -1153,7 +1156,7 @@ where
                     break 'steps;
                 }
             };
-            let y_next = if ta != t {
+            let y_next = if let Some((ta, ya, fa)) = last {
                 // A breakpoint (or several) inside the quarter step: the history
                 // restarts from the last one.
                 let (mid, r_mid) = at(ta + 0.5 * (te - ta));
