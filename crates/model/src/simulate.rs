@@ -327,6 +327,10 @@ impl Summary {
     #[inline(always)]
     fn update_lift_off(&mut self, s: &Sample) {
         let off = s.out.fz.map(|f| f <= 0.0);
+        // All four on the ground, nearly always: one test instead of six.
+        if !(off[0] | off[1] | off[2] | off[3]) {
+            return;
+        }
         for (i, &o) in off.iter().enumerate() {
             if o && self.t_lift_off_s[i].is_none() {
                 self.t_lift_off_s[i] = Some(s.t);
@@ -467,17 +471,23 @@ impl PeakTracker {
         if self.seen >= 2 && self.cuts.first_inside(t_older, t).is_none() {
             // Through (-1, a), (0, b), (1, c) with b the largest and curvature
             // k = a - 2b + c < 0, the vertex is b - (c - a)^2 / (8k) <= b - k/8: only a
-            // signal whose bound beats the best so far can propose one. The test runs
-            // over all signals at once (a branch-free reduction); hits are rare.
+            // signal whose bound beats the best so far can propose one. The bound's test
+            // alone runs over all signals at once (a branch-free reduction; hits are
+            // rare), and the full test only on a hit.
+            let bound_beats =
+                |a: &[f64; N_PEAKS], b: &[f64; N_PEAKS], best: &[f64; N_PEAKS], q: usize| {
+                    let k = a[q] - 2.0 * b[q] + c[q];
+                    b[q] - 0.125 * k > best[q]
+                };
             let can_beat =
                 |a: &[f64; N_PEAKS], b: &[f64; N_PEAKS], best: &[f64; N_PEAKS], q: usize| {
                     let k = a[q] - 2.0 * b[q] + c[q];
-                    (b[q] > a[q]) & (b[q] >= c[q]) & (k < 0.0) & (b[q] - 0.125 * k > best[q])
+                    (b[q] > a[q]) & (b[q] >= c[q]) & (k < 0.0) & bound_beats(a, b, best, q)
                 };
             let (a, b) = (&self.prev[1 - self.newer], &self.prev[self.newer]);
             let mut any = false;
             for q in 0..N_PEAKS {
-                any |= can_beat(a, b, &self.best, q);
+                any |= bound_beats(a, b, &self.best, q);
             }
             if any {
                 let (a, b) = (self.prev[1 - self.newer], self.prev[self.newer]);
