@@ -221,7 +221,7 @@ pub struct Inputs {
 
 impl Inputs {
     /// Inputs at steer `delta` \[rad\] and road heights `zg` \[m\].
-    #[inline]
+    #[inline(always)]
     pub fn new(delta: f64, zg: [f64; 4]) -> Self {
         Self {
             delta,

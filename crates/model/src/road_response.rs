@@ -43,10 +43,12 @@ use crate::vehicle::Vehicle;
 /// Exact one-sample propagator of the four corners' road-response filters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct WheelFilter {
-    /// `e^{A_i d}` per corner, row-major `[p, p']`.
+    /// `e^{A_i d}`, row-major `[p, p']`: `phi[e][i]` is element `e` of corner `i`'s
+    /// (corners innermost, so that the four corners are one vector).
     phi: [[f64; 4]; 4],
-    /// Input gains per corner: row 0 (`p`) and row 1 (`p'`) for `u_{j-1} .. u_{j+2}`.
-    gain: [[[f64; 4]; 2]; 4],
+    /// Input gains: `gain[r][c][i]`, row `r` (0: `p`, 1: `p'`) and input `c`
+    /// (`u_{j-1} .. u_{j+2}`) of corner `i`.
+    gain: [[[f64; 4]; 4]; 2],
     /// `kt / mu` [1/s^2], `ks / mu` [1/s^2] and `cs / mu` [1/s] per corner, for `p''`.
     kt_mu: [f64; 4],
     ks_mu: [f64; 4],
@@ -65,7 +67,7 @@ impl WheelFilter {
             v.suspension_damping_ns_per_m.0,
         );
         let mut phi = [[0.0; 4]; 4];
-        let mut gain = [[[0.0; 4]; 2]; 4];
+        let mut gain = [[[0.0; 4]; 4]; 2];
         // Taylor coefficients (u, d u', d^2 u'', d^3 u''') at the interval start of the
         // cubic through u_{-1}, u_0, u_1, u_2 at -d, 0, d, 2d.
         let taylor = SMatrix::<f64, 4, 4>::from_row_slice(&[
@@ -107,10 +109,12 @@ impl WheelFilter {
                 }
             }
             let g = by_taylor * taylor;
-            phi[i] = [e[(0, 0)], e[(0, 1)], e[(1, 0)], e[(1, 1)]];
+            for (el, (r, c)) in [(0, 0), (0, 1), (1, 0), (1, 1)].into_iter().enumerate() {
+                phi[el][i] = e[(r, c)];
+            }
             for r in 0..2 {
                 for c in 0..4 {
-                    gain[i][r][c] = g[(r, c)];
+                    gain[r][c][i] = g[(r, c)];
                 }
             }
         }
@@ -133,13 +137,19 @@ impl WheelFilter {
     /// `u = [u_{j-1}, u_j, u_{j+1}, u_{j+2}]` (each the four wheels).
     #[inline(always)]
     pub(crate) fn advance(&self, p: &mut [f64; 4], pv: &mut [f64; 4], u: &[[f64; 4]; 4]) {
+        let (f, g) = (&self.phi, &self.gain);
         for i in 0..4 {
-            let (f, g) = (&self.phi[i], &self.gain[i]);
             let (z, w) = (p[i], pv[i]);
-            let gz = g[0][0] * u[0][i] + g[0][1] * u[1][i] + g[0][2] * u[2][i] + g[0][3] * u[3][i];
-            let gw = g[1][0] * u[0][i] + g[1][1] * u[1][i] + g[1][2] * u[2][i] + g[1][3] * u[3][i];
-            p[i] = f[0] * z + f[1] * w + gz;
-            pv[i] = f[2] * z + f[3] * w + gw;
+            let gz = g[0][0][i] * u[0][i]
+                + g[0][1][i] * u[1][i]
+                + g[0][2][i] * u[2][i]
+                + g[0][3][i] * u[3][i];
+            let gw = g[1][0][i] * u[0][i]
+                + g[1][1][i] * u[1][i]
+                + g[1][2][i] * u[2][i]
+                + g[1][3][i] * u[3][i];
+            p[i] = f[0][i] * z + f[1][i] * w + gz;
+            pv[i] = f[2][i] * z + f[3][i] * w + gw;
         }
     }
 

@@ -104,7 +104,7 @@ fn pair<T: Copy>(v: &[T], i: usize) -> [T; 2] {
 /// at fractional index `u`, held constant beyond the ends (a NaN index gives NaN).
 /// `v` has at least two points. Exact for the enveloped road (a C^2 cubic spline with
 /// these knots, see [`crate::envelope`]).
-#[inline]
+#[inline(always)]
 fn hermite(v: &[[f64; 4]], u: f64) -> [f64; 2] {
     let (i, f) = cell(v.len(), u);
     let [a, b] = pair(v, i);
@@ -119,7 +119,7 @@ fn hermite(v: &[[f64; 4]], u: f64) -> [f64; 2] {
 }
 
 impl PairTrack {
-    #[inline]
+    #[inline(always)]
     fn at(&self, u: f64) -> [f64; 2] {
         match self {
             PairTrack::Linear(v) => lerp(v, u),
@@ -138,7 +138,7 @@ fn lerp(v: &[[f64; 2]], u: f64) -> [f64; 2] {
 }
 
 impl GridRoad {
-    #[inline]
+    #[inline(always)]
     fn at_index(&self, u: f64) -> [f64; 4] {
         let f = self.front.at(u);
         let r = match &self.rear {
@@ -218,7 +218,7 @@ impl Road {
     /// positions `-L ..= vx duration + dx`, and beyond its ends every track holds its end
     /// value (so the front tracks are constant for `t < -L/vx`, and all tracks for
     /// `t > duration + dx/vx`). A NaN time gives NaN heights.
-    #[inline]
+    #[inline(always)]
     pub fn heights(&self, t_s: f64) -> [f64; 4] {
         match &self.profile {
             Profile::Flat => [0.0; 4],
