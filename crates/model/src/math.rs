@@ -204,6 +204,8 @@ fn cos_kernel(z: f64) -> f64 {
 /// Below this `|x|` \[rad\], `x 2/pi` rounds to 0 (with room for its rounding error),
 /// so [`sin_cos`] reduces nothing.
 const NO_REDUCTION: f64 = 0.78;
+// At the bound x 2/pi is well below sin_cos's rounding point 0.5 (quadrant 0).
+const _: () = assert!(NO_REDUCTION * std::f64::consts::FRAC_2_PI < 0.4999);
 
 /// `cos x`, bit for bit the cosine of [`sin_cos`], without its reduction and sine
 /// where `|x| < 0.78` (the steer angle, evaluated at every sample, always is).
@@ -357,8 +359,6 @@ mod tests {
         ]) {
             assert_eq!(cos(x).to_bits(), sin_cos(x).1.to_bits(), "{x}");
         }
-        // At the bound x 2/pi is well below the rounding point 0.5.
-        assert!(NO_REDUCTION * std::f64::consts::FRAC_2_PI < 0.4999);
     }
 
     #[test]
