@@ -17,7 +17,7 @@
 
 #![allow(clippy::unwrap_used)] // tests: a panic is the failure report
 
-use rollsweep_model::{Case, Integration, ResolvedCase, Scheme, Summary};
+use rollsweep_model::{Case, Integration, ResolvedCase, Sample, Scheme, Summary};
 
 const TOL: f64 = 1e-3;
 use rollsweep_road::{CoherenceSpec, IsoClass, IsoSpec, PeriodicSpec, Road, RoadSpec};
@@ -125,6 +125,148 @@ fn survey() {
             println!(
                 "{name:9} dt {dt:.4}: worst {w:.2e} ({which}); rcf1n {:.6} vs {:.6}",
                 a.peak_rcf1n, b.peak_rcf1n
+            );
+        }
+    }
+}
+
+/// The Summary's peak signals of one sample in [`Summary::peaks`]'s order, each as a
+/// maximum (a minimum negated; angles in degrees), and the signs that turn the maxima
+/// back into the peaks.
+fn peak_signals(s: &Sample) -> (Vec<f64>, Vec<f64>) {
+    let (x, o, r) = (&s.state, &s.out, &s.rcf);
+    let mut v = vec![
+        r.rcf1n,
+        -r.rcf1,
+        r.rcf2,
+        r.rcf3,
+        o.alpha_front.abs().to_degrees(),
+        o.alpha_rear.abs().to_degrees(),
+        x.phi.abs().to_degrees(),
+        x.phi_dot.abs().to_degrees(),
+        o.ay.abs(),
+    ];
+    let mut sign = vec![1.0, -1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0];
+    for i in 0..4 {
+        v.extend([-o.fz[i], o.fz[i], -o.fy[i], o.fy[i]]);
+        sign.extend([-1.0, 1.0, -1.0, 1.0]);
+    }
+    (v, sign)
+}
+
+/// The largest of the cubic Hermite through `(0, y0)`, `(1, y1)` with slopes `d0`, `d1`
+/// (per unit of the interval) on `[0, 1]`, where it has an interior maximum.
+fn hermite_max(y0: f64, y1: f64, d0: f64, d1: f64) -> Option<f64> {
+    if !(d0 > 0.0 && d1 < 0.0) {
+        return None;
+    }
+    let dy = y1 - y0;
+    let (c2, c3) = (3.0 * dy - 2.0 * d0 - d1, d0 + d1 - 2.0 * dy);
+    let p = |s: f64| y0 + s * (d0 + s * (c2 + s * c3));
+    // p'(s) = d0 + 2 c2 s + 3 c3 s^2 changes sign on (0, 1): bisect it.
+    let dp = |s: f64| d0 + s * (2.0 * c2 + 3.0 * c3 * s);
+    let (mut a, mut b) = (0.0, 1.0);
+    for _ in 0..60 {
+        let m = 0.5 * (a + b);
+        if dp(m) > 0.0 { a = m } else { b = m }
+    }
+    Some(p(0.5 * (a + b)))
+}
+
+/// Survey: on an ISO road the peaks' error is set by the spacing of the peak samples,
+/// not by the integration step; and samples that carry their exact slopes would find
+/// the peaks about three times better than the parabola through three values. Prints
+/// (release: `cargo test --release -p rollsweep-model --test convergence --
+/// --ignored sampling_survey --nocapture`):
+///
+/// 1. the loops (RK4 with dense samples, and the Adams default) at steps h with
+///    `peak_samples` p, i.e. a sample every h/p, against a run at 0.3125 ms;
+/// 2. offline, from that run's trace: samples every d, their peaks refined by the
+///    parabola through three values (what the loops do) or by the cubic Hermite through
+///    two values and their slopes (slopes from the trace by fourth-order differences).
+#[test]
+#[ignore]
+fn sampling_survey() {
+    let fine = 0.3125e-3;
+    let reference = rough_case_at(Some(fine));
+    let vehicle = reference.model.vehicle;
+    let scales = Summary::peak_scales(&vehicle);
+    for seed in 1..=3 {
+        let road = iso_road(seed);
+        let mut trace: Vec<Sample> = Vec::new();
+        let truth = reference.run_on(|t| road.heights(t), &mut trace).summary;
+        for (scheme, h, p) in [
+            (Scheme::Adams4, 12.5e-3, 4),
+            (Scheme::Rk4, 3.125e-3, 1),
+            (Scheme::Rk4, 6.25e-3, 2),
+            (Scheme::Rk4, 12.5e-3, 4),
+            (Scheme::Rk4, 6.25e-3, 1),
+            (Scheme::Rk4, 12.5e-3, 2),
+        ] {
+            let case = Case {
+                scheme: Some(scheme),
+                peak_samples: Some(p),
+                ..rough_case(54.0, Some(h))
+            };
+            let s = run(&case.resolve_on(true).unwrap(), &road);
+            let (w, which) = s.worst_scaled_difference(&truth, &vehicle);
+            println!(
+                "road {seed} {scheme:?} step {:5.3} ms, a sample every {:5.3} ms: worst {w:.2e} ({which})",
+                h * 1e3,
+                h / p as f64 * 1e3
+            );
+        }
+        let (signals, sign): (Vec<Vec<f64>>, Vec<f64>) = {
+            let all: Vec<_> = trace.iter().map(peak_signals).collect();
+            let sign = all[0].1.clone();
+            (all.into_iter().map(|(v, _)| v).collect(), sign)
+        };
+        let n = signals.len();
+        let slope = |k: usize, q: usize| {
+            let y = |j: usize| signals[j][q];
+            if k < 2 || k + 2 >= n {
+                0.0
+            } else {
+                (8.0 * (y(k + 1) - y(k - 1)) - (y(k + 2) - y(k - 2))) / (12.0 * fine)
+            }
+        };
+        let truth: Vec<f64> = truth.peaks().into_iter().map(|(_, v)| v).collect();
+        for stride in [10, 16, 20] {
+            let d = stride as f64 * fine;
+            let at: Vec<usize> = (0..n).step_by(stride).collect();
+            let (mut parabola, mut hermite) =
+                (vec![f64::MIN; sign.len()], vec![f64::MIN; sign.len()]);
+            for j in 0..at.len() {
+                for q in 0..sign.len() {
+                    let b = signals[at[j]][q];
+                    parabola[q] = parabola[q].max(b);
+                    hermite[q] = hermite[q].max(b);
+                    if j == 0 || j + 1 == at.len() {
+                        continue;
+                    }
+                    let (a, c) = (signals[at[j - 1]][q], signals[at[j + 1]][q]);
+                    let k = a - 2.0 * b + c;
+                    if b > a && b >= c && k < 0.0 {
+                        parabola[q] = parabola[q].max(b - (c - a) * (c - a) / (8.0 * k));
+                    }
+                    let (d0, d1) = (slope(at[j], q) * d, slope(at[j + 1], q) * d);
+                    if let Some(m) = hermite_max(b, c, d0, d1) {
+                        hermite[q] = hermite[q].max(m);
+                    }
+                }
+            }
+            // Slip-angle peaks sit on steer breakpoints, which the loops sample: left out.
+            let worst = |best: &[f64]| {
+                (0..sign.len())
+                    .filter(|&q| !(4..6).contains(&q))
+                    .map(|q| (sign[q] * best[q] - truth[q]).abs() / truth[q].abs().max(scales[q]))
+                    .fold(0.0, f64::max)
+            };
+            println!(
+                "road {seed} offline, a sample every {:5.3} ms: parabola {:.2e}, Hermite with slopes {:.2e}",
+                d * 1e3,
+                worst(&parabola),
+                worst(&hermite)
             );
         }
     }
