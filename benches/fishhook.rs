@@ -7,7 +7,7 @@
 //! Run: `cargo bench -p rollsweep-model --bench fishhook`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use rollsweep_model::Case;
+use rollsweep_model::{Case, Surface};
 use rollsweep_road::{CoherenceSpec, IsoClass, IsoSpec, Road, RoadSpec};
 use std::hint::black_box;
 
@@ -34,7 +34,9 @@ fn fishhook(c: &mut Criterion) {
         ..IsoSpec::default()
     });
     let road = Road::generate(&iso, 15.0, 2.642, 10.0, 1).expect("ISO road");
-    let rough = Case::default().resolve_on(true).expect("reference case");
+    let rough = Case::default()
+        .resolve_on(Surface::CLASS_C)
+        .expect("reference case");
     c.bench_function("fishhook_10s_iso_c_coh3_road", |b| {
         b.iter(|| {
             black_box(rough.run_on(|t| road.heights(t), &mut ()))

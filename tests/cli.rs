@@ -154,9 +154,9 @@ fn iso_roads_take_the_rough_road_settings() {
 }
 
 /// The scheme and the step a case resolved to are reported: Adams at the rough-road
-/// default step on an ISO road (12.5 ms at 54 km/h, shorter faster), RK4 at 10 ms on a
-/// flat one, and `scheme`/`dt_s` set by name win; an Adams step outside its stability
-/// region exits 2 naming `dt_s`.
+/// default step on an ISO road (12.5 ms at 54 km/h on class C, shorter faster or
+/// rougher), RK4 at 10 ms on a flat one, and `scheme`/`dt_s` set by name win; an Adams
+/// step outside its stability region exits 2 naming `dt_s`.
 #[test]
 fn the_resolved_scheme_and_step_are_reported() {
     let json = short_simulate_json;
@@ -177,6 +177,11 @@ fn the_resolved_scheme_and_step_are_reported() {
         (fast - 0.0125 * (54.0f64 / 90.0).powf(1.5)).abs() < 1e-15,
         "{fast}"
     );
+    // Rougher: class D half the step, class E (and rougher) a quarter.
+    for (class, dt) in [("D", 0.00625), ("E", 0.003125), ("G", 0.003125)] {
+        let (_, rough) = scheme_dt(&json(&["--road", "iso", "--class", class]));
+        assert_eq!(rough, dt, "class {class}");
+    }
     let chosen = scheme_dt(&json(&[
         "--road",
         "iso",

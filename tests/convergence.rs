@@ -8,7 +8,8 @@
 //! below). The rough-road settings (`Integration::for_rough_road`, the default for ISO
 //! roads in studies) integrate the deviation from the wheels' exact road response with
 //! Adams-Bashforth 4 at a quarter step, every quarter step a refined peak sample, at the
-//! rough-road default step (`rough_road_step_s`: 12.5 ms up to 54 km/h, shorter above).
+//! rough-road default step (`rough_road_step_s`: 12.5 ms up to 54 km/h and class C,
+//! shorter faster or rougher).
 //! Every peak is then within 0.1 % of the ten times finer run measured on its natural
 //! scale (`Summary::worst_scaled_difference`: a tyre's static load for its forces,
 //! RCF1's rest value for min RCF1, the value itself otherwise), at 36-120 km/h. Relative
@@ -17,7 +18,9 @@
 
 #![allow(clippy::unwrap_used)] // tests: a panic is the failure report
 
-use rollsweep_model::{Case, Integration, ResolvedCase, Sample, Scheme, Summary};
+use rollsweep_model::{
+    Case, Integration, ManoeuvreKind, ResolvedCase, Sample, Scheme, Summary, Surface,
+};
 
 const TOL: f64 = 1e-3;
 use rollsweep_road::{CoherenceSpec, IsoClass, IsoSpec, PeriodicSpec, Road, RoadSpec};
@@ -77,15 +80,17 @@ fn rough_case(speed_kmh: f64, dt_s: Option<f64>) -> Case {
 
 /// [`rough_case`] at 54 km/h, resolved.
 fn rough_case_at(dt_s: Option<f64>) -> ResolvedCase {
-    rough_case(54.0, dt_s).resolve_on(true).unwrap()
+    rough_case(54.0, dt_s).resolve_on(Surface::CLASS_C).unwrap()
 }
 
 /// The rough-road default step and its tenth, resolved, at `speed_kmh`.
 fn rough_pair(speed_kmh: f64) -> (ResolvedCase, ResolvedCase) {
-    let coarse = rough_case(speed_kmh, None).resolve_on(true).unwrap();
+    let coarse = rough_case(speed_kmh, None)
+        .resolve_on(Surface::CLASS_C)
+        .unwrap();
     let dt = coarse.integration.dt_s;
     let fine = rough_case(speed_kmh, Some(dt / 10.0))
-        .resolve_on(true)
+        .resolve_on(Surface::CLASS_C)
         .unwrap();
     assert_eq!(coarse.integration.scheme, Scheme::Adams4);
     (coarse, fine)
@@ -208,7 +213,7 @@ fn sampling_survey() {
                 peak_samples: Some(p),
                 ..rough_case(54.0, Some(h))
             };
-            let s = run(&case.resolve_on(true).unwrap(), &road);
+            let s = run(&case.resolve_on(Surface::CLASS_C).unwrap(), &road);
             let (w, which) = s.worst_scaled_difference(&truth, &vehicle);
             println!(
                 "road {seed} {scheme:?} step {:5.3} ms, a sample every {:5.3} ms: worst {w:.2e} ({which})",
@@ -330,6 +335,100 @@ fn iso_roads_converge_at_the_default_step_at_every_speed() {
     }
 }
 
+/// Rougher roads take a shorter default step (`Gd^-1/2`: class D half, class E a
+/// quarter of class C's 12.5 ms) and hold the 0.1 %, turning or not (the fishhook, and
+/// straight ahead as in Table 8, whose road-only peaks are all road). At 12.5 ms class
+/// D was 1.8e-3 (fishhook) and 3.3e-3 (straight) off, class E up to 3.5e-2 (worst of
+/// eight seeds, [`roughness_survey`]).
+#[test]
+fn rougher_roads_converge_at_their_shorter_default_step() {
+    let vehicle = Case::default().vehicle;
+    for (class, steps) in [(IsoClass::D, 6.25e-3), (IsoClass::E, 3.125e-3)] {
+        let spec = RoadSpec::Iso(IsoSpec {
+            class,
+            ..iso_spec()
+        });
+        let surface = Surface::Rough {
+            gd_n0_m3: class.gd_n0_m3(),
+        };
+        for kind in [ManoeuvreKind::Fishhook, ManoeuvreKind::Straight] {
+            let mut case = Case::default();
+            case.manoeuvre.kind = kind;
+            let coarse = case.resolve_on(surface).unwrap();
+            assert_eq!(coarse.integration.dt_s, steps, "{class:?}");
+            let fine = Case {
+                dt_s: Some(steps / 10.0),
+                ..case.clone()
+            }
+            .resolve_on(surface)
+            .unwrap();
+            for seed in 1..=3 {
+                let road = Road::generate(&spec, 15.0, 2.642, 10.0, seed).unwrap();
+                let (w, which) =
+                    run(&coarse, &road).worst_scaled_difference(&run(&fine, &road), &vehicle);
+                println!("class {class:?} {kind:?} seed {seed}: worst scaled {w:.2e} ({which})");
+                assert!(
+                    w < TOL,
+                    "class {class:?} {kind:?} seed {seed}: {which} off by {w:.2e}"
+                );
+            }
+        }
+    }
+}
+
+/// Survey behind the roughness rule of `rough_road_step_s`: the worst scaled error over
+/// eight seeds against a ten times smaller step, by class, step and manoeuvre, at 54
+/// km/h (release: `cargo test --release -p rollsweep-model --test convergence --
+/// --ignored roughness_survey --nocapture`). Measured: class C fishhook 7.9e-4 at 12.5
+/// ms (straight: 2.5e-3; 6.6e-4 at 10 ms); class D 1.8e-3 / 3.3e-3 at 12.5 ms, 7.0e-4
+/// / 1.1e-3 at 8.33 ms, 3.3e-4 / 7.1e-4 at 6.25 ms; class E 6.2e-3 / 5.8e-3 at 8.33 ms,
+/// 7.7e-4 / 7.1e-4 at 5 ms, 6.5e-4 / 4.9e-4 at 3.125 ms. Above class E (and class E
+/// above 54 km/h) the linear tyre springs can carry the whole car in tension: the sum
+/// of the loads crosses zero and RCF3 and RCF1n, ratios over it, have no finite peak to
+/// converge to.
+#[test]
+#[ignore]
+fn roughness_survey() {
+    let vehicle = Case::default().vehicle;
+    for (class, steps) in [
+        (IsoClass::C, vec![12.5e-3, 10e-3]),
+        (IsoClass::D, vec![12.5e-3, 8.333e-3, 6.25e-3]),
+        (IsoClass::E, vec![8.333e-3, 5e-3, 3.125e-3]),
+    ] {
+        let spec = RoadSpec::Iso(IsoSpec {
+            class,
+            ..iso_spec()
+        });
+        let roads: Vec<Road> = (1..=8)
+            .map(|seed| Road::generate(&spec, 15.0, 2.642, 10.0, seed).unwrap())
+            .collect();
+        for h in steps {
+            for kind in [ManoeuvreKind::Fishhook, ManoeuvreKind::Straight] {
+                let mut case = rough_case(54.0, Some(h));
+                case.manoeuvre.kind = kind;
+                let fine = Case {
+                    dt_s: Some(h / 10.0),
+                    ..case.clone()
+                };
+                let (coarse, fine) = (
+                    case.resolve_on(Surface::CLASS_C).unwrap(),
+                    fine.resolve_on(Surface::CLASS_C).unwrap(),
+                );
+                let (w, which) = roads
+                    .iter()
+                    .map(|road| {
+                        run(&coarse, road).worst_scaled_difference(&run(&fine, road), &vehicle)
+                    })
+                    .fold((0.0, String::new()), |w, p| if p.0 > w.0 { p } else { w });
+                println!(
+                    "class {class:?} step {:6.3} ms {kind:?}: worst of 8 seeds {w:.2e} ({which})",
+                    h * 1e3
+                );
+            }
+        }
+    }
+}
+
 /// The two schemes on the quarter grid, Adams-Bashforth 4 and RK4 with dense samples,
 /// agree closely at a fine step on an ISO road: an independent check of each.
 #[test]
@@ -342,7 +441,7 @@ fn adams_and_rk4_agree_on_an_iso_road() {
             scheme: Some(scheme),
             ..Case::default()
         }
-        .resolve_on(true)
+        .resolve_on(Surface::CLASS_C)
         .unwrap()
     };
     let (ab, rk) = (
@@ -362,7 +461,12 @@ fn case_with_amplitude(amplitude_deg: f64, dt_s: f64, rough: bool) -> ResolvedCa
         ..Case::default()
     };
     case.manoeuvre.amplitude_deg = Some(amplitude_deg);
-    case.resolve_on(rough).unwrap()
+    let surface = if rough {
+        Surface::CLASS_C
+    } else {
+        Surface::Smooth
+    };
+    case.resolve_on(surface).unwrap()
 }
 
 /// Wherever the steer's breakpoints fall inside a step, the peaks converge: the loops
@@ -406,7 +510,7 @@ fn two_breakpoints_in_one_quarter_step_both_count() {
         let mut c = rough_case(54.0, dt_s);
         c.manoeuvre.amplitude_deg = Some(150.0);
         c.manoeuvre.dwell_s = Some(1e-3);
-        c.resolve_on(true).unwrap()
+        c.resolve_on(Surface::CLASS_C).unwrap()
     };
     let coarse = case(None);
     let d = 0.25 * coarse.integration.dt_s;

@@ -2,6 +2,7 @@
 
 #![allow(clippy::unwrap_used)] // tests: a panic is the failure report
 
+use rollsweep_model::Surface;
 use rollsweep_model::dynamics::{Model, ModelOptions, State};
 use rollsweep_model::manoeuvre::{Manoeuvre, ManoeuvreKind};
 use rollsweep_model::*;
@@ -407,7 +408,7 @@ fn lift_off_is_recorded_and_can_stop_the_run() {
         .flatten()
         .fold(f64::INFINITY, |a, &b| a.min(b));
     // (RK4's inner stages of the step that ends at `first` may already see Fz < 0.)
-    let dt = case.step_on(false);
+    let dt = case.step_on(Surface::Smooth);
     let before = tl.iter().zip(&tu).take_while(|(a, _)| a.t + dt < first);
     for (a, b) in before {
         assert_eq!(a.state, b.state);

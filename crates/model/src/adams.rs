@@ -229,7 +229,7 @@ mod tests {
                 scheme,
                 ..Case::default()
             }
-            .resolve_on(true)
+            .resolve_on(crate::Surface::CLASS_C)
         };
         assert_eq!(
             rough(54.0, None).unwrap().integration.scheme,

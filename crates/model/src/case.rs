@@ -150,20 +150,22 @@ impl Case {
 
     /// Integration settings of this case on a smooth road (flat or periodic).
     pub fn integration(&self) -> Integration {
-        self.integration_on(false)
+        self.integration_on(Surface::Smooth)
     }
 
-    /// Integration settings of this case on a road that is `rough` (ISO: content up to
-    /// the tyre envelope's cut-off) or not: unset options take the road's defaults
-    /// ([`Integration::for_rough_road`]).
-    pub fn integration_on(&self, rough: bool) -> Integration {
+    /// Integration settings of this case on `surface`: unset options take the road's
+    /// defaults (on a rough road [`Integration::for_rough_road`]).
+    pub fn integration_on(&self, surface: Surface) -> Integration {
         let base = Integration {
-            dt_s: self.step_on(rough),
+            dt_s: self.step_on(surface),
             duration_s: self.duration_s,
             stop_at_two_wheel_lift: self.stop_at_two_wheel_lift,
             ..Integration::default()
         };
-        let road_default = if rough { base.for_rough_road() } else { base };
+        let road_default = match surface {
+            Surface::Rough { .. } => base.for_rough_road(),
+            Surface::Smooth => base,
+        };
         Integration {
             peak_samples: self.peak_samples.unwrap_or(road_default.peak_samples),
             road_response: self.road_response.unwrap_or(road_default.road_response),
@@ -172,15 +174,12 @@ impl Case {
         }
     }
 
-    /// The step \[s\] on a `rough` road or a smooth one: `dt_s` if set, else the road's
-    /// default.
-    pub fn step_on(&self, rough: bool) -> f64 {
-        self.dt_s.unwrap_or_else(|| {
-            if rough {
-                rough_road_step_s(self.speed_kmh)
-            } else {
-                Integration::default().dt_s
-            }
+    /// The step \[s\] on `surface`: `dt_s` if set, else the road's default
+    /// ([`rough_road_step_s`] on a rough road).
+    pub fn step_on(&self, surface: Surface) -> f64 {
+        self.dt_s.unwrap_or_else(|| match surface {
+            Surface::Rough { gd_n0_m3 } => rough_road_step_s(self.speed_kmh, gd_n0_m3),
+            Surface::Smooth => Integration::default().dt_s,
         })
     }
 
@@ -200,11 +199,11 @@ impl Case {
     /// Validates everything and fixes the steering amplitude (running the SIS test if
     /// the amplitude is not given), for a smooth road.
     pub fn resolve(&self) -> Result<ResolvedCase, ModelError> {
-        self.resolve_on(false)
+        self.resolve_on(Surface::Smooth)
     }
 
-    /// [`Case::resolve`] for a road that is `rough` or not (see [`Case::integration_on`]).
-    pub fn resolve_on(&self, rough: bool) -> Result<ResolvedCase, ModelError> {
+    /// [`Case::resolve`] for a road of `surface` (see [`Case::integration_on`]).
+    pub fn resolve_on(&self, surface: Surface) -> Result<ResolvedCase, ModelError> {
         if !(self.speed_kmh.is_finite() && self.speed_kmh > 0.0) {
             return Err(ModelError::invalid(
                 "speed_kmh",
@@ -212,7 +211,7 @@ impl Case {
                 "must be > 0",
             ));
         }
-        let mut integration = self.integration_on(rough);
+        let mut integration = self.integration_on(surface);
         integration.validate()?;
         self.manoeuvre.validate()?;
         let (tyre_name, tyre) = self.tyre_coefficients()?;
@@ -237,7 +236,7 @@ impl Case {
                     &sis_model,
                     m.sis.ay_g,
                     m.sis.rate_dps / m.steering_ratio,
-                    self.step_on(false),
+                    self.step_on(Surface::Smooth),
                 )?;
                 let hw = rw * m.steering_ratio;
                 let multiplier = m.sis_multiplier();
@@ -280,23 +279,94 @@ impl ResolvedCase {
     }
 }
 
+/// What a case's default integration settings depend on in its road.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Surface {
+    /// Flat or periodic: content at a few frequencies, well inside the default step.
+    Smooth,
+    /// An ISO 8608 road with displacement PSD `Gd(n0)` \[m^3\] at n0 = 0.1 cycles/m:
+    /// content up to the tyre envelope's cut-off, growing with the roughness.
+    Rough {
+        /// Gd(n0) \[m^3\].
+        gd_n0_m3: f64,
+    },
+}
+
+impl Surface {
+    /// An ISO road of class C's geometric-mean roughness (the reference case's road).
+    pub const CLASS_C: Surface = Surface::Rough {
+        gd_n0_m3: ROUGH_STEP_GD_N0_M3,
+    };
+}
+
 /// Speed [km/h] up to which a rough road's default step is [`ROUGH_STEP_MAX_S`].
 pub const ROUGH_STEP_SPEED_KMH: f64 = 54.0;
+
+/// Roughness Gd(n0) \[m^3\] up to which a rough road's default step is
+/// [`ROUGH_STEP_MAX_S`]: ISO class C's geometric mean.
+pub const ROUGH_STEP_GD_N0_M3: f64 = 256e-6;
 
 /// The longest default step on a rough road \[s\] (Adams-Bashforth at 3.1 ms, inside
 /// its stability region at wheel hop with the margin of [`crate::adams::MARGIN`]).
 pub const ROUGH_STEP_MAX_S: f64 = 0.0125;
 
-/// The default step \[s\] on a rough (ISO) road at `speed_kmh`: [`ROUGH_STEP_MAX_S`] up
-/// to [`ROUGH_STEP_SPEED_KMH`], then falling as `speed^-1.5` (72 km/h: 8.1 ms, 90
-/// km/h: 5.8 ms, 120 km/h: 3.8 ms). The tyre-load and force peaks on a rough road are
+/// The default step \[s\] on a rough (ISO) road at `speed_kmh` with roughness
+/// `gd_n0_m3` \[m^3\]: [`ROUGH_STEP_MAX_S`] up to [`ROUGH_STEP_SPEED_KMH`] and
+/// [`ROUGH_STEP_GD_N0_M3`], falling as `speed^-1.5` above that speed (72 km/h: 8.1 ms,
+/// 90 km/h: 5.8 ms, 120 km/h: 3.8 ms) and as `Gd^-1/2`, i.e. inversely with the road's
+/// amplitude, above that roughness (class D: half, class E: a quarter; rougher roads
+/// keep class E's quarter). The tyre-load and force peaks on a rough road are
 /// sampling-limited, and the road's content sweeps up in frequency and grows in
-/// amplitude with the speed; with this rule every peak of the reference fishhook stays
-/// within 0.1 % of a run at a ten times smaller step at 36-120 km/h
-/// (tests/convergence.rs).
-pub fn rough_road_step_s(speed_kmh: f64) -> f64 {
+/// amplitude with the speed, and grows in amplitude with the roughness; with this rule
+/// every peak of the reference fishhook stays within 0.1 % of a run at a ten times
+/// smaller step at 36-120 km/h on class C, and on classes D and E at 54 km/h, fishhook
+/// and straight ahead (tests/convergence.rs; at 12.5 ms class D was up to 0.33 % off and
+/// class E 3.5 %). Smoother roads keep the longest step, so classes A-C run as before.
+/// Above class E (and on class E above 54 km/h) the linear tyre springs can carry the
+/// whole car in tension: the sum of the loads crosses zero, and RCF3 and RCF1n, ratios
+/// over it, have no finite peak that a shorter step would converge to.
+pub fn rough_road_step_s(speed_kmh: f64, gd_n0_m3: f64) -> f64 {
     // x^1.5 as x sqrt(x): sqrt is correctly rounded everywhere, libm's pow is not (the
-    // step, and so every result, must be the same bits on every platform).
+    // step, and so every result, must be the same bits on every platform). At or below
+    // the reference roughness r = 1 and sqrt(1) = 1: the factor changes no bit there.
     let x = (ROUGH_STEP_SPEED_KMH / speed_kmh).min(1.0);
-    ROUGH_STEP_MAX_S * (x * x.sqrt())
+    let r = (ROUGH_STEP_GD_N0_M3 / gd_n0_m3).clamp(1.0 / 16.0, 1.0);
+    ROUGH_STEP_MAX_S * (x * x.sqrt()) * r.sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Up to class C's roughness the rule changes no bit of the step (so those roads
+    /// run as before it depended on roughness); above, the step falls with the road's
+    /// amplitude, class D half and class E a quarter, and no further (classes F-H).
+    #[test]
+    fn the_rough_step_falls_with_the_roughness_above_class_c() {
+        for gd in [16e-6, 64e-6, 200e-6, ROUGH_STEP_GD_N0_M3] {
+            assert_eq!(
+                rough_road_step_s(54.0, gd).to_bits(),
+                ROUGH_STEP_MAX_S.to_bits()
+            );
+            assert_eq!(
+                rough_road_step_s(90.0, gd).to_bits(),
+                rough_road_step_s(90.0, ROUGH_STEP_GD_N0_M3).to_bits()
+            );
+        }
+        assert_eq!(
+            rough_road_step_s(54.0, 4.0 * ROUGH_STEP_GD_N0_M3),
+            0.5 * ROUGH_STEP_MAX_S
+        );
+        for classes_above_c in [2, 3, 4] {
+            let gd = 4f64.powi(classes_above_c) * ROUGH_STEP_GD_N0_M3;
+            assert_eq!(rough_road_step_s(54.0, gd), 0.25 * ROUGH_STEP_MAX_S);
+        }
+        let at_90 = rough_road_step_s(90.0, ROUGH_STEP_GD_N0_M3);
+        assert!((rough_road_step_s(90.0, 4.0 * ROUGH_STEP_GD_N0_M3) / at_90 - 0.5).abs() < 1e-15);
+        assert_eq!(
+            Case::default().step_on(Surface::Rough { gd_n0_m3: 1024e-6 }),
+            0.00625
+        );
+        assert_eq!(Case::default().step_on(Surface::Smooth), 0.01);
+    }
 }

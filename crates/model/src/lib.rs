@@ -32,7 +32,7 @@ pub mod simulate;
 pub mod tyre;
 pub mod vehicle;
 
-pub use case::{AmplitudeSource, Case, ResolvedCase, TyreSpec};
+pub use case::{AmplitudeSource, Case, ResolvedCase, Surface, TyreSpec};
 pub use dynamics::{
     Contact, Inputs, Model, ModelOptions, Outputs, Rcf, RollEquation, SlipAngle, State,
 };

@@ -80,6 +80,15 @@ impl RoadSpec {
         matches!(self, RoadSpec::Iso(_))
     }
 
+    /// The roughness Gd(n0) \[m^3\] of an ISO road (its class's or the given value);
+    /// `None` for smooth roads.
+    pub fn gd_n0_m3(&self) -> Option<f64> {
+        match self {
+            RoadSpec::Iso(iso) => Some(iso.gd_n0()),
+            _ => None,
+        }
+    }
+
     /// The TOML `kind` of this road.
     pub fn kind(&self) -> &'static str {
         match self {

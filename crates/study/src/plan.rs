@@ -286,10 +286,9 @@ impl Plan {
         self.cells
             .par_iter()
             .map(|c| {
-                let rough = c.scenario.road.is_rough();
                 c.scenario
                     .case
-                    .resolve_on(rough)
+                    .resolve_on(c.scenario.surface())
                     .map_err(|e| StudyError::Invalid {
                         origin: self.origin.clone(),
                         key: format!("cell {}", c.key),

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use rollsweep_model::{Case, ModelError, Recorder, ResolvedCase, Run, Status, Summary};
+use rollsweep_model::{Case, ModelError, Recorder, ResolvedCase, Run, Status, Summary, Surface};
 use rollsweep_road::{Road, RoadError, RoadSpec};
 
 use crate::StudyError;
@@ -78,10 +78,19 @@ impl Scenario {
     pub fn resolve(&self) -> Result<ResolvedScenario, StudyError> {
         let case = self
             .case
-            .resolve_on(self.road.is_rough())
+            .resolve_on(self.surface())
             .map_err(StudyError::Model)?;
         let road = self.generate_road()?;
         Ok(ResolvedScenario { case, road })
+    }
+
+    /// The road as the case's default integration settings see it (smooth, or rough
+    /// with its roughness).
+    pub fn surface(&self) -> Surface {
+        match self.road.gd_n0_m3() {
+            Some(gd_n0_m3) => Surface::Rough { gd_n0_m3 },
+            None => Surface::Smooth,
+        }
     }
 
     /// Generates the road for this scenario's speed, wheelbase, duration and seed.

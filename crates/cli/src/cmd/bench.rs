@@ -107,7 +107,7 @@ pub fn run(args: &BenchArgs) -> CmdResult {
     }
     let mut results = Vec::new();
     for (name, road, scenario) in cases()? {
-        let case = scenario.case.resolve_on(scenario.road.is_rough())?;
+        let case = scenario.case.resolve_on(scenario.surface())?;
         for &threads in &args.threads {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -147,17 +147,17 @@ pub fn run(args: &BenchArgs) -> CmdResult {
     // Convergence of the default step: every peak against a run at a step ten times smaller.
     let mut convergence = Vec::new();
     for (name, _, scenario) in cases()? {
-        let rough = scenario.road.is_rough();
+        let surface = scenario.surface();
         let fine = Scenario {
             case: Case {
-                dt_s: Some(scenario.case.step_on(rough) / 10.0),
+                dt_s: Some(scenario.case.step_on(surface) / 10.0),
                 ..scenario.case.clone()
             },
             ..scenario.clone()
         };
         let (a, b) = (
-            job(&scenario, &scenario.case.resolve_on(rough)?, 1)?,
-            job(&fine, &fine.case.resolve_on(rough)?, 1)?,
+            job(&scenario, &scenario.case.resolve_on(surface)?, 1)?,
+            job(&fine, &fine.case.resolve_on(surface)?, 1)?,
         );
         let (worst_rel_err, peak) = a.worst_scaled_difference(&b, &scenario.case.vehicle);
         let (worst_unscaled_rel_err, unscaled_peak) = a.worst_relative_difference(&b);

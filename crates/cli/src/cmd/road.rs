@@ -78,9 +78,7 @@ pub fn run(args: &RoadArgs) -> CmdResult {
     let path = args.out.as_ref().ok_or_else(|| {
         Failure::Input("road: give --out FILE.parquet|FILE.csv, or --check".into())
     })?;
-    let dt = args
-        .sample_dt
-        .unwrap_or(c.step_on(scenario.road.is_rough()));
+    let dt = args.sample_dt.unwrap_or(c.step_on(scenario.surface()));
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(Failure::Input(format!("--sample-dt {dt}: must be > 0")));
     }
