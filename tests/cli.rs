@@ -468,3 +468,33 @@ fn bench_json_has_the_cases_and_the_convergence() {
     assert!(err > 0.0 && err < 1e-3, "{err}");
     assert!(v["convergence_max_unscaled_rel_err"].as_f64().unwrap() >= err);
 }
+
+/// `bench --repeat K` times K batches per row and reports their median inside their
+/// range; `--repeat 0` is refused with exit 2.
+#[test]
+fn bench_repeat_reports_the_median_and_the_range() {
+    let o = rollsweep(&[
+        "bench",
+        "--runs",
+        "2",
+        "--threads",
+        "1",
+        "--repeat",
+        "3",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    for c in v["cases"].as_array().unwrap() {
+        assert_eq!(c["repeats"].as_u64(), Some(3));
+        let f = |k: &str| c[k].as_f64().unwrap();
+        assert!(
+            f("runs_per_s_min") <= f("runs_per_s") && f("runs_per_s") <= f("runs_per_s_max"),
+            "{c}"
+        );
+        assert!((f("seconds") * f("runs_per_s") - 2.0).abs() < 1e-9, "{c}");
+    }
+    let o = rollsweep(&["bench", "--runs", "2", "--repeat", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--repeat"), "{}", stderr(&o));
+}

@@ -23,6 +23,10 @@ pub struct BenchArgs {
     /// Thread counts to measure.
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     pub threads: Vec<usize>,
+    /// Timed batches per row, taken in rounds over all rows (so that a slow stretch of
+    /// a shared host hits every row alike); each row reports the median and the range.
+    #[arg(long, default_value_t = 1)]
+    pub repeat: usize,
     /// JSON output.
     #[arg(long)]
     pub json: bool,
@@ -34,9 +38,14 @@ struct CaseResult {
     road: &'static str,
     threads: usize,
     runs: usize,
+    /// Timed batches; `runs_per_s` is their median, `seconds` the median batch's time.
+    repeats: usize,
     seconds: f64,
     runs_per_s: f64,
     runs_per_s_per_core: f64,
+    /// The slowest and the fastest batch.
+    runs_per_s_min: f64,
+    runs_per_s_max: f64,
     /// The integration settings the case resolved to (the rough-road ones on ISO).
     dt_s: f64,
     scheme: Scheme,
@@ -99,13 +108,52 @@ fn job(s: &Scenario, case: &rollsweep_model::ResolvedCase, seed: u64) -> Result<
     Ok(case.run_on(|t| road.heights(t), &mut ()).summary)
 }
 
+/// The median of `v` (not empty).
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// One row of the table: a case at a thread count, with its pool and its timed rates.
+struct Row {
+    name: &'static str,
+    road: &'static str,
+    scenario: Scenario,
+    case: rollsweep_model::ResolvedCase,
+    threads: usize,
+    pool: rayon::ThreadPool,
+    rates: Vec<f64>,
+}
+
+impl Row {
+    /// Times one batch of `runs` jobs [runs/s].
+    fn time(&self, runs: usize) -> Result<f64, Failure> {
+        let start = Instant::now();
+        let sink: f64 = self.pool.install(|| {
+            (0..runs as u64)
+                .into_par_iter()
+                .map(|i| job(&self.scenario, &self.case, i).map(|s| s.peak_rcf1n))
+                .sum::<Result<f64, Failure>>()
+        })?;
+        let seconds = start.elapsed().as_secs_f64();
+        std::hint::black_box(sink);
+        Ok(runs as f64 / seconds)
+    }
+}
+
 pub fn run(args: &BenchArgs) -> CmdResult {
-    if args.runs == 0 || args.threads.contains(&0) {
+    if args.runs == 0 || args.repeat == 0 || args.threads.contains(&0) {
         return Err(Failure::Input(
-            "bench: --runs and --threads must be >= 1".into(),
+            "bench: --runs, --repeat and --threads must be >= 1".into(),
         ));
     }
-    let mut results = Vec::new();
+    let mut rows = Vec::new();
     for (name, road, scenario) in cases()? {
         let case = scenario.case.resolve_on(scenario.surface())?;
         for &threads in &args.threads {
@@ -113,37 +161,52 @@ pub fn run(args: &BenchArgs) -> CmdResult {
                 .num_threads(threads)
                 .build()
                 .map_err(|e| Failure::Other(e.to_string()))?;
-            // Warm-up, then the timed batch.
+            // Warm-up.
             pool.install(|| {
                 (0..threads.max(4) as u64)
                     .into_par_iter()
                     .try_for_each(|i| job(&scenario, &case, i).map(drop))
             })?;
-            let start = Instant::now();
-            let sink: f64 = pool.install(|| {
-                (0..args.runs as u64)
-                    .into_par_iter()
-                    .map(|i| job(&scenario, &case, i).map(|s| s.peak_rcf1n))
-                    .sum::<Result<f64, Failure>>()
-            })?;
-            let seconds = start.elapsed().as_secs_f64();
-            std::hint::black_box(sink);
-            let runs_per_s = args.runs as f64 / seconds;
-            results.push(CaseResult {
+            rows.push(Row {
                 name,
                 road,
+                scenario: scenario.clone(),
+                case: case.clone(),
                 threads,
-                runs: args.runs,
-                seconds,
-                runs_per_s,
-                runs_per_s_per_core: runs_per_s / threads as f64,
-                dt_s: case.integration.dt_s,
-                scheme: case.integration.scheme,
-                peak_samples: case.integration.peak_samples,
-                road_response: case.integration.road_response,
+                pool,
+                rates: Vec::with_capacity(args.repeat),
             });
         }
     }
+    for _ in 0..args.repeat {
+        for row in &mut rows {
+            let rate = row.time(args.runs)?;
+            row.rates.push(rate);
+        }
+    }
+    let results: Vec<CaseResult> = rows
+        .iter()
+        .map(|r| {
+            let runs_per_s = median(&r.rates);
+            let i = &r.case.integration;
+            CaseResult {
+                name: r.name,
+                road: r.road,
+                threads: r.threads,
+                runs: args.runs,
+                repeats: args.repeat,
+                seconds: args.runs as f64 / runs_per_s,
+                runs_per_s,
+                runs_per_s_per_core: runs_per_s / r.threads as f64,
+                runs_per_s_min: r.rates.iter().copied().fold(f64::INFINITY, f64::min),
+                runs_per_s_max: r.rates.iter().copied().fold(0.0, f64::max),
+                dt_s: i.dt_s,
+                scheme: i.scheme,
+                peak_samples: i.peak_samples,
+                road_response: i.road_response,
+            }
+        })
+        .collect();
     // Convergence of the default step: every peak against a run at a step ten times smaller.
     let mut convergence = Vec::new();
     for (name, _, scenario) in cases()? {
@@ -177,12 +240,18 @@ pub fn run(args: &BenchArgs) -> CmdResult {
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(ExitCode::SUCCESS);
     }
+    let batches = if args.repeat > 1 {
+        format!("; the median of {} batches, and their range", args.repeat)
+    } else {
+        String::new()
+    };
     println!(
-        "rollsweep bench: 10 s fishhook 1a, tyre A, 54 km/h, summaries only ({} runs per row)",
+        "rollsweep bench: 10 s fishhook 1a, tyre A, 54 km/h, summaries only ({} runs per batch{batches})",
         args.runs
     );
+    let range_header = if args.repeat > 1 { "range runs/s" } else { "" };
     println!(
-        "{:<22} {:>9} {:>8} {:>12} {:>16}  integration",
+        "{:<22} {:>9} {:>8} {:>12} {:>16} {range_header:>13}  integration",
         "case", "road", "threads", "runs/s", "runs/s per core"
     );
     for r in &results {
@@ -203,8 +272,13 @@ pub fn run(args: &BenchArgs) -> CmdResult {
                 r.peak_samples
             )
         };
+        let range = if args.repeat > 1 {
+            format!("{:.0}-{:.0}", r.runs_per_s_min, r.runs_per_s_max)
+        } else {
+            String::new()
+        };
         println!(
-            "{:<22} {:>9} {:>8} {:>12.0} {:>16.0}  {settings}",
+            "{:<22} {:>9} {:>8} {:>12.0} {:>16.0} {range:>13}  {settings}",
             r.name, r.road, r.threads, r.runs_per_s, r.runs_per_s_per_core
         );
     }
