@@ -20,13 +20,18 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// The JSON that `rollsweep args` prints; the command must succeed.
+fn json_of(args: &[&str]) -> serde_json::Value {
+    let o = rollsweep(args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_str(&stdout(&o)).unwrap()
+}
+
 /// `simulate --json` of a 2 s run with the `extra` flags, which must succeed.
 fn short_simulate_json(extra: &[&str]) -> serde_json::Value {
     let mut args = vec!["simulate", "--json", "--duration", "2"];
     args.extend_from_slice(extra);
-    let o = rollsweep(&args);
-    assert!(o.status.success(), "{}", stderr(&o));
-    serde_json::from_str(&stdout(&o)).unwrap()
+    json_of(&args)
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -77,7 +82,7 @@ fn simulate_json_carries_every_key() {
 
 #[test]
 fn flags_reach_the_case() {
-    let o = rollsweep(&[
+    let v = json_of(&[
         "simulate",
         "--json",
         "--tyre",
@@ -97,8 +102,6 @@ fn flags_reach_the_case() {
         "--set",
         "vehicle.cg_height_m=0.55",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(v["tyre"], "B");
     assert_eq!(v["speed_kmh"], 72.0);
     assert_eq!(v["amplitude_deg"], 180.0);
@@ -334,7 +337,7 @@ fn simulate_is_deterministic() {
 fn case_file_and_flags_compose() {
     let path = tmp("case.toml");
     std::fs::write(&path, "tyre = \"B\"\nspeed_kmh = 40.0\n[road]\nkind = \"periodic\"\namplitude_m = 0.02\nwavelength_m = 13.0\nphase_deg = 90.0\n").unwrap();
-    let o = rollsweep(&[
+    let v = json_of(&[
         "simulate",
         "--json",
         "--case",
@@ -342,8 +345,6 @@ fn case_file_and_flags_compose() {
         "--speed-kmh",
         "45",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(v["tyre"], "B");
     assert_eq!(v["speed_kmh"], 45.0);
     assert_eq!(v["road"]["kind"], "periodic");
@@ -359,9 +360,7 @@ fn case_file_and_flags_compose() {
 
 #[test]
 fn modal_json_sorted_with_energy_shares() {
-    let o = rollsweep(&["modal", "--json"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let v = json_of(&["modal", "--json"]);
     let modes = v["modes"].as_array().unwrap();
     assert_eq!(modes.len(), 7);
     let f: Vec<f64> = modes
@@ -382,9 +381,7 @@ fn modal_json_sorted_with_energy_shares() {
 
 #[test]
 fn freq_response_json_names_peaks() {
-    let o = rollsweep(&["freq-response", "--json"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let v = json_of(&["freq-response", "--json"]);
     let rs = v["responses"].as_array().unwrap();
     assert_eq!(rs.len(), 4);
     for r in rs {
@@ -424,7 +421,7 @@ fn road_profile_and_check() {
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&csv).unwrap();
     assert!(text.starts_with("t_s,distance_m,zg1_m,zg2_m,zg3_m,zg4_m"));
-    let o = rollsweep(&[
+    let v = json_of(&[
         "road",
         "--road",
         "iso",
@@ -437,8 +434,6 @@ fn road_profile_and_check() {
         "40",
         "--json",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert!(v["worst_psd_deviation_pct"].as_f64().unwrap().is_finite());
     assert!(v["worst_coherence_deviation"].as_f64().unwrap() < 0.2);
     assert!(!v["psd_bands"].as_array().unwrap().is_empty());
@@ -450,9 +445,7 @@ fn road_profile_and_check() {
 /// convergence error inside the 0.1 % target.
 #[test]
 fn bench_json_has_the_cases_and_the_convergence() {
-    let o = rollsweep(&["bench", "--runs", "2", "--threads", "1", "--json"]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let v = json_of(&["bench", "--runs", "2", "--threads", "1", "--json"]);
     let cases = v["cases"].as_array().unwrap();
     let roads: Vec<&str> = cases.iter().map(|c| c["road"].as_str().unwrap()).collect();
     assert_eq!(roads, ["none", "iso", "periodic"]);
@@ -473,7 +466,7 @@ fn bench_json_has_the_cases_and_the_convergence() {
 /// range; `--repeat 0` is refused with exit 2.
 #[test]
 fn bench_repeat_reports_the_median_and_the_range() {
-    let o = rollsweep(&[
+    let v = json_of(&[
         "bench",
         "--runs",
         "2",
@@ -483,8 +476,6 @@ fn bench_repeat_reports_the_median_and_the_range() {
         "3",
         "--json",
     ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     for c in v["cases"].as_array().unwrap() {
         assert_eq!(c["repeats"].as_u64(), Some(3));
         let f = |k: &str| c[k].as_f64().unwrap();
