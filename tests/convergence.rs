@@ -49,7 +49,16 @@ fn iso_spec() -> IsoSpec {
 }
 
 fn iso_road(seed: u64) -> Road {
-    Road::generate(&RoadSpec::Iso(iso_spec()), 15.0, 2.642, 10.0, seed).unwrap()
+    class_road(IsoClass::C, seed)
+}
+
+/// Road `seed` of `class` at 54 km/h, otherwise as [`iso_spec`].
+fn class_road(class: IsoClass, seed: u64) -> Road {
+    let spec = RoadSpec::Iso(IsoSpec {
+        class,
+        ..iso_spec()
+    });
+    Road::generate(&spec, 15.0, 2.642, 10.0, seed).unwrap()
 }
 
 fn periodic_road() -> Road {
@@ -344,10 +353,7 @@ fn iso_roads_converge_at_the_default_step_at_every_speed() {
 fn rougher_roads_converge_at_their_shorter_default_step() {
     let vehicle = Case::default().vehicle;
     for (class, steps) in [(IsoClass::D, 6.25e-3), (IsoClass::E, 3.125e-3)] {
-        let spec = RoadSpec::Iso(IsoSpec {
-            class,
-            ..iso_spec()
-        });
+        let roads: Vec<Road> = (1..=3).map(|seed| class_road(class, seed)).collect();
         let surface = Surface::Rough {
             gd_n0_m3: class.gd_n0_m3(),
         };
@@ -362,10 +368,9 @@ fn rougher_roads_converge_at_their_shorter_default_step() {
             }
             .resolve_on(surface)
             .unwrap();
-            for seed in 1..=3 {
-                let road = Road::generate(&spec, 15.0, 2.642, 10.0, seed).unwrap();
+            for (road, seed) in roads.iter().zip(1..) {
                 let (w, which) =
-                    run(&coarse, &road).worst_scaled_difference(&run(&fine, &road), &vehicle);
+                    run(&coarse, road).worst_scaled_difference(&run(&fine, road), &vehicle);
                 println!("class {class:?} {kind:?} seed {seed}: worst scaled {w:.2e} ({which})");
                 assert!(
                     w < TOL,
@@ -395,13 +400,7 @@ fn roughness_survey() {
         (IsoClass::D, vec![12.5e-3, 8.333e-3, 6.25e-3]),
         (IsoClass::E, vec![8.333e-3, 5e-3, 3.125e-3]),
     ] {
-        let spec = RoadSpec::Iso(IsoSpec {
-            class,
-            ..iso_spec()
-        });
-        let roads: Vec<Road> = (1..=8)
-            .map(|seed| Road::generate(&spec, 15.0, 2.642, 10.0, seed).unwrap())
-            .collect();
+        let roads: Vec<Road> = (1..=8).map(|seed| class_road(class, seed)).collect();
         for h in steps {
             for kind in [ManoeuvreKind::Fishhook, ManoeuvreKind::Straight] {
                 let mut case = rough_case(54.0, Some(h));

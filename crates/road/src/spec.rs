@@ -77,7 +77,7 @@ impl RoadSpec {
     /// integrator then needs its rough-road settings (the model's
     /// `Integration::for_rough_road`). Flat and periodic roads are smooth.
     pub fn is_rough(&self) -> bool {
-        matches!(self, RoadSpec::Iso(_))
+        self.gd_n0_m3().is_some()
     }
 
     /// The roughness Gd(n0) \[m^3\] of an ISO road (its class's or the given value);
