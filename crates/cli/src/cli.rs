@@ -129,7 +129,10 @@ pub struct ScenarioArgs {
     /// First steer direction: left (default) or right.
     #[arg(long)]
     pub direction: Option<String>,
-    /// RK4 step [s] (default 0.001).
+    /// Integration step [s]. Default: 0.01 (RK4) without a road or on a periodic road;
+    /// on an ISO road the rough-road rule (Adams-Bashforth at a quarter of the step):
+    /// 0.0125 up to 54 km/h on classes A-C, falling as speed^-1.5 above, half on
+    /// class D, a quarter on E-H.
     #[arg(long, allow_hyphen_values = true)]
     pub dt: Option<f64>,
     /// Simulated time [s] (default 10).

@@ -2,7 +2,7 @@
 
 use std::process::ExitCode;
 
-use rollsweep_model::Case;
+use rollsweep_model::{Case, Surface};
 use rollsweep_model::calibrate::{
     TABLE6_REFERENCE_PEAK_RCF1N, build_presets, calibrate_grip, presets_toml, shipped_grip_scale,
 };
@@ -21,8 +21,10 @@ pub fn run(args: &CalibrateArgs) -> CmdResult {
             )?
         );
     } else {
+        let step = Case::default().step_on(Surface::Smooth);
         println!(
-            "Reference case: tyre A, 54 km/h, fishhook 1a (NHTSA SIS amplitude), no road, dt 1 ms"
+            "Reference case: tyre A, 54 km/h, fishhook 1a (NHTSA SIS amplitude), no road, dt {} ms",
+            step * 1e3
         );
         println!("  target peak RCF1n (Table 6)        {:.4}", cal.target);
         println!(
