@@ -134,7 +134,9 @@ pub struct ResolvedCase {
     pub amplitude_deg: f64,
     /// How the amplitude was obtained.
     pub amplitude_source: AmplitudeSource,
-    /// Step, duration, stop rule.
+    /// Step, duration, stop rule, peak samples, road response and scheme, as resolved
+    /// for the road (Adams-Bashforth may have fallen back to RK4, see
+    /// [`Case::resolve_on`]).
     pub integration: Integration,
 }
 
@@ -306,7 +308,7 @@ pub const ROUGH_STEP_SPEED_KMH: f64 = 54.0;
 /// [`ROUGH_STEP_MAX_S`]: ISO class C's geometric mean.
 pub const ROUGH_STEP_GD_N0_M3: f64 = 256e-6;
 
-/// The longest default step on a rough road \[s\] (Adams-Bashforth at 3.1 ms, inside
+/// The longest default step on a rough road \[s\] (Adams-Bashforth at 3.125 ms, inside
 /// its stability region at wheel hop with the margin of [`crate::adams::MARGIN`]).
 pub const ROUGH_STEP_MAX_S: f64 = 0.0125;
 

@@ -18,6 +18,7 @@
 //! - [`calibrate`]: the grip calibration that makes the reference case hit Table 6.
 //! - [`math`]: platform-stable, branch-free `atan` and `sin` for the tyre hot loop.
 //! - [`road_response`]: the wheels' exact road response, for rough roads at a long step.
+//! - [`adams`]: the Adams-Bashforth 4 scheme of rough roads and its stability check.
 
 pub mod adams;
 pub mod calibrate;

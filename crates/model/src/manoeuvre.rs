@@ -126,7 +126,7 @@ impl Default for SisRule {
 ///
 /// ```toml
 /// [manoeuvre]
-/// kind = "fishhook"        # fishhook | sis | j_turn | sine_with_dwell | step_steer | slalom
+/// kind = "fishhook"        # fishhook | sis | j_turn | sine_with_dwell | step_steer | slalom | straight
 /// # amplitude_deg = 220.0  # handwheel; omit to derive it by the NHTSA SIS rule
 /// steering_ratio = 16.0
 /// start_s = 1.0
@@ -364,19 +364,21 @@ pub enum SteerShape {
     },
     /// Unbounded ramp at `rate` [rad/s].
     Ramp { rate: f64 },
-    /// Ramp to `amplitude`, hold for `hold` \[s\], ramp back to zero.
+    /// Ramp to `amplitude` \[rad\] at `rate` [rad/s], hold for `hold` \[s\], ramp back
+    /// to zero.
     RampHold {
         amplitude: f64,
         rate: f64,
         hold: f64,
     },
-    /// A sin(omega t) up to the second peak (t = 3/4 period), dwell, then the last quarter.
+    /// A sin(omega t) up to the second peak (t = 3/4 period), dwell for `dwell` \[s\],
+    /// then the last quarter; `amplitude` A \[rad\], `omega` [rad/s].
     SineWithDwell {
         amplitude: f64,
         omega: f64,
         dwell: f64,
     },
-    /// A sin(omega t) until `end` \[s\].
+    /// A sin(omega t) until `end` \[s\]; `amplitude` A \[rad\], `omega` [rad/s].
     Sine {
         amplitude: f64,
         omega: f64,

@@ -3,9 +3,10 @@
 //! # Why
 //!
 //! The tyre spring of (12) passes the road straight into the unsprung equations. An ISO
-//! road (even enveloped) has content up to ~75 Hz at 54 km/h; RK4 at 10 ms samples that
-//! forcing every 5 ms, and the wheel-hop response (hence every tyre load, lateral force
-//! and RCF) comes out 0.1-1 % off a run at 1 ms, however finely the result is sampled.
+//! road (even enveloped) has content up to ~75 Hz at 54 km/h; an integrator at a long
+//! step sees that forcing only at its stages (RK4 at 10 ms: every 5 ms), and the
+//! wheel-hop response (hence every tyre load, lateral force and RCF) comes out 0.1-1 %
+//! off a run at 1 ms, however finely the result is sampled.
 //!
 //! # Change of variables
 //!
@@ -33,8 +34,9 @@
 //! u_{j+1}, u_{j+2}]` with `Phi = e^{A d}` and `G` read from the exponential of the
 //! system augmented by the input's Taylor coefficients (Van Loan's block method), `d =
 //! h/4`. Before the first and after the last sample the road is extrapolated
-//! quadratically. The road is thus seen through a cubic interpolant of 2.5 ms samples
-//! (at the default step): error `~ (w d)^4 / 384` of a component at `w`, 5e-5 at 24 Hz.
+//! quadratically. The road is thus seen through a cubic interpolant of samples every
+//! `d` (3.125 ms at the longest default rough-road step, 12.5 ms): error
+//! `~ (w d)^4 / 384` of a component at `w`, 1.3e-4 at 24 Hz.
 
 use nalgebra::{Matrix2, SMatrix, Vector2};
 

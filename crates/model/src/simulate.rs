@@ -15,7 +15,7 @@ use crate::road_response::{QuarterGrid, Response, StepGrid, WheelFilter, grid_ti
 pub struct Integration {
     /// Fixed step \[s\]. Default 10 ms: on the reference fishhook every Summary peak
     /// is then within 0.1 % of a run at 1 ms, flat and on a periodic road (worst
-    /// 3.0e-5 and 7.0e-5; tests/convergence.rs). Wheel hop (12 Hz, |lambda| h = 0.77) is
+    /// 3.0e-5 and 7.0e-5; tests/convergence.rs). Wheel hop (12 Hz, |lambda| h = 0.75) is
     /// well inside RK4's stability limit (2.8); the Adams scheme of rough roads steps
     /// at h/4 and is checked when a case is resolved ([`crate::adams`]). A step that
     /// holds a steer breakpoint ([`Steer::breakpoints`]) is split there.
@@ -26,9 +26,10 @@ pub struct Integration {
     /// false: record and continue, since the paper reports RCF values above 1.
     pub stop_at_two_wheel_lift: bool,
     /// Samples per step folded into the [`Summary`]'s peaks: 1, 2 or 4, plus one at
-    /// each steer breakpoint. With 2 or 4 the points inside each step are read off the
-    /// RK4 dense output (the cubic Hermite of the state through both ends and their
-    /// derivatives). Each peak is refined to the vertex of the parabola through it and
+    /// each steer breakpoint. With 2 or 4 the points inside each step are, under RK4,
+    /// read off its dense output (the cubic Hermite of the state through both ends and
+    /// their derivatives); under Adams-Bashforth they are the scheme's own quarter-step
+    /// points, each evaluated in full. Each peak is refined to the vertex of the parabola through it and
     /// its two neighbours (unless they straddle a breakpoint). Default 1; rough (ISO)
     /// roads need 4, see [`Integration::for_rough_road`].
     pub peak_samples: u32,
@@ -172,7 +173,7 @@ pub enum Status {
 
 /// Peak figures of one run (the `simulate --json` keys). Tyre arrays in order 1..4.
 ///
-/// The peaks are taken over the step points, the dense samples
+/// The peaks are taken over the step points, the samples inside the steps
 /// ([`Integration::peak_samples`]) and the steer breakpoints, and refined between them,
 /// so a peak can lie between, and beyond, the step samples a [`Recorder`] sees.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -8,8 +8,8 @@
 //! E  = b5 Fz + b6
 //! ```
 //! This is MODEL.md's form with D in newtons instead of kilonewtons (b1, b2 are the
-//! same numbers; the paper divides by 1000 to get kN). `b3` is the asymptotic cornering
-//! stiffness in N/rad, `b4` the load in kN at which the stiffness peaks, so
+//! same numbers; the paper divides by 1000 to get kN). `b3` is the peak cornering
+//! stiffness in N/rad, `b4` the load in kN at which it is reached, so
 //! `BCD = b3 sin(2 atan(Fz/b4))` is the cornering stiffness. `sin(2 atan x) = 2x/(1+x^2)`
 //! is evaluated algebraically.
 
@@ -28,7 +28,7 @@ pub struct MagicFormula {
     pub b1: f64,
     /// Linear peak term [N/kN]; b2/1000 is the peak coefficient at vanishing load.
     pub b2: f64,
-    /// Asymptotic cornering stiffness [N/rad].
+    /// Peak cornering stiffness [N/rad], reached at the load `b4` (it falls on either side).
     pub b3: f64,
     /// Load at which the cornering stiffness peaks \[kN\].
     pub b4: f64,
@@ -111,7 +111,8 @@ impl MagicFormula {
         }
     }
 
-    /// Checks the set gives a single-peaked, physical curve over 0..3 times `fz_ref`.
+    /// Checks the set gives a single-peaked, physical curve at loads up to 12 kN:
+    /// 1 < C < 2, `b3`, `b4` > 0, and D > 0 and E < 1 at 0.5, 2, 4, 8 and 12 kN.
     pub fn validate(&self, key: &str) -> Result<(), ModelError> {
         if !(self.b0 > 1.0 && self.b0 < 2.0) {
             return Err(ModelError::invalid(

@@ -10,8 +10,8 @@
 //!   `exp(-s td) ~ (1 - s td/2 + s^2 td^2/12) / (1 + s td/2 + s^2 td^2/12)`, an all-pass
 //!   filter run on the road's time grid after the bilinear transform (which keeps it
 //!   all-pass, see [`crate::filter`]). Its phase is `-2 atan((w td/2) / (1 - (w td)^2/12))`:
-//!   within 1.4e-3 rad of `-w td` for `w td <= 1`, but wrong by about a radian at
-//!   `w td = 4` (at 15 m/s and L = 2.642 m, `w td = 1` is at 0.9 Hz). It is offered to
+//!   within 1.4e-3 rad of `-w td` for `w td <= 1`, but 0.53 rad off (-3.47 rad for -4)
+//!   at `w td = 4` (at 15 m/s and L = 2.642 m, `w td = 1` is at 0.9 Hz). It is offered to
 //!   reproduce the paper; it is started from its stationary state (no transient).
 
 use crate::filter::Tf2;

@@ -13,7 +13,7 @@
 //! - stability, minimum phase and all-pass (the Pade delay) are preserved;
 //! - the warping error is small on the road grid: `f'/f - 1 ~ (pi f dt)^2 / 3`, i.e.
 //!   `5.8e-4` at 20 Hz with the default `dx = 0.01 m` at 15 m/s (`dt = 0.67 ms`), and
-//!   `1.7e-3` at 20 Hz and 5 m/s with `dx = 0.02 m`.
+//!   `2.1e-2` at 20 Hz and 5 m/s with `dx = 0.02 m` (`dt = 4 ms`).
 //!
 //! Prewarping is not used because the filters are broadband: there is no single frequency
 //! to make exact, and the warping is already negligible below 50 Hz.
