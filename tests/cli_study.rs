@@ -73,6 +73,23 @@ fn plan_prints_counts_and_an_estimate() {
     );
 }
 
+/// The README's study example (the first TOML block of its "Studies" section) plans:
+/// a user copying it gets a valid study, with the cells it describes.
+#[test]
+fn the_readme_study_example_plans() {
+    let readme = include_str!("../README.md");
+    let section = &readme[readme.find("## Studies").unwrap()..];
+    let start = section.find("```toml\n").unwrap() + "```toml\n".len();
+    let text = &section[start..start + section[start..].find("```").unwrap()];
+    let f = study_file("readme", text);
+    let o = rollsweep(&["plan", s(&f), "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    // 2 explicit cells x 3 speeds x 2 coherence profiles, 500 replicates each.
+    assert_eq!(v["plan"]["cells"], 12);
+    assert_eq!(v["plan"]["jobs"], 6000);
+}
+
 #[test]
 fn threads_do_not_change_the_bytes() {
     let f = study_file("threads", STUDY);

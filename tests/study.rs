@@ -201,6 +201,25 @@ fn every_validation_error_names_file_key_and_value() {
             &["bad.toml", "label", "duplicate"],
         ),
         ("name = \"\"", &["bad.toml", "name"]),
+        // A wrong type in [base] names the key, also inside a nested table.
+        (
+            "name = \"x\"\n[base]\nspeed_kmh = \"fast\"",
+            &["bad.toml", "speed_kmh", "fast"],
+        ),
+        (
+            "name = \"x\"\n[base.vehicle]\ncg_height_m = \"high\"",
+            &["bad.toml", "vehicle.cg_height_m", "high"],
+        ),
+        // A refused base is blamed on [base], not on whichever cell failed first.
+        (
+            "name = \"x\"\n[base]\nspeed_kmh = -54.0\n[[axis]]\npath = \"tyre\"\nvalues = [\"A\", \"B\"]",
+            &["bad.toml", "[base]", "speed_kmh", "-54"],
+        ),
+        // A cell that alone is refused is named.
+        (
+            "name = \"x\"\n[[cell]]\nlabel = \"ok\"\n[[cell]]\nlabel = \"slow\"\nset = { speed_kmh = -5.0 }",
+            &["bad.toml", "cell label=slow", "speed_kmh", "-5"],
+        ),
     ];
     for (text, needles) in cases {
         let e = err(text);

@@ -114,7 +114,7 @@ pub struct ScenarioArgs {
     /// Forward speed [km/h] (default 54).
     #[arg(long, allow_hyphen_values = true)]
     pub speed_kmh: Option<f64>,
-    /// Manoeuvre: fishhook (default), sis, j_turn, sine_with_dwell, step_steer, slalom.
+    /// Manoeuvre: fishhook (default), sis, j_turn, sine_with_dwell, step_steer, slalom, straight.
     #[arg(long)]
     pub manoeuvre: Option<String>,
     /// Handwheel amplitude [deg]; default: NHTSA rule from a simulated SIS test.

@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
-use rollsweep_model::ResolvedCase;
+use rollsweep_model::{ModelError, ResolvedCase};
 use rollsweep_road::RoadSpec;
 
 use crate::StudyError;
@@ -281,22 +281,31 @@ impl Plan {
     }
 
     /// Resolves every cell's case (NHTSA amplitude by SIS), in parallel, in cell order.
-    /// Any error names the cell.
+    /// An error names `[base]` when the base scenario itself is refused, else the first
+    /// refused cell in cell order (the same one whatever the thread count).
     pub fn resolve_cells(&self) -> Result<Vec<ResolvedCase>, StudyError> {
-        self.cells
+        let resolved: Vec<Result<ResolvedCase, ModelError>> = self
+            .cells
             .par_iter()
-            .map(|c| {
-                c.scenario
-                    .case
-                    .resolve_on(c.scenario.surface())
-                    .map_err(|e| StudyError::Invalid {
-                        origin: self.origin.clone(),
-                        key: format!("cell {}", c.key),
-                        value: "case".into(),
-                        reason: e.to_string(),
-                    })
-            })
-            .collect()
+            .map(|c| c.scenario.case.resolve_on(c.scenario.surface()))
+            .collect();
+        let mut cases = Vec::with_capacity(resolved.len());
+        let (i, e) = match resolved.into_iter().enumerate().try_for_each(|(i, r)| {
+            cases.push(r.map_err(|e| (i, e))?);
+            Ok(())
+        }) {
+            Ok(()) => return Ok(cases),
+            Err(first) => first,
+        };
+        let base = &self.study.base;
+        let (at, e) = match base.case.resolve_on(base.surface()) {
+            Err(base_error) => ("[base]".to_string(), base_error),
+            Ok(_) => (format!("cell {}", self.cells[i].key), e),
+        };
+        Err(StudyError::Parse {
+            origin: self.origin.clone(),
+            message: format!("{at}: {e}"),
+        })
     }
 
     /// The job with index `j` (< total_jobs).

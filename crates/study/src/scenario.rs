@@ -43,9 +43,7 @@ impl<'de> Deserialize<'de> for Scenario {
         use serde::de::Error;
         let mut table = toml::Table::deserialize(d)?;
         let road = match table.remove("road") {
-            Some(v) => v
-                .try_into()
-                .map_err(|e: toml::de::Error| D::Error::custom(format!("road: {}", e.message())))?,
+            Some(v) => from_value(v, "road").map_err(D::Error::custom)?,
             None => RoadSpec::default(),
         };
         let seed = match table.remove("seed") {
@@ -57,11 +55,30 @@ impl<'de> Deserialize<'de> for Scenario {
             }
             None => 0,
         };
-        let case = toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| D::Error::custom(e.message()))?;
+        let case = from_value(toml::Value::Table(table), "").map_err(|e| {
+            // An unknown key: the case's own keys are listed; `road` and `seed` are
+            // taken before the case is read, so name them too.
+            let e = if e.contains("unknown field") { e + ", `road`, `seed`" } else { e };
+            D::Error::custom(e)
+        })?;
         Ok(Self { case, road, seed })
     }
+}
+
+/// Reads `T` from a detached TOML value (which has lost its positions) found at key
+/// `at` ("" for the top level), naming the key path of an error:
+/// `vehicle.cg_height_m: invalid type: ..`.
+fn from_value<T: serde::de::DeserializeOwned>(v: toml::Value, at: &str) -> Result<T, String> {
+    serde_path_to_error::deserialize(v).map_err(|e| {
+        let inner = e.path().to_string();
+        let message = e.into_inner().message().trim_end().to_string();
+        let path = match (at, inner.as_str()) {
+            (at, ".") => at.to_string(),
+            ("", inner) => inner.to_string(),
+            (at, inner) => format!("{at}.{inner}"),
+        };
+        if path.is_empty() { message } else { format!("{path}: {message}") }
+    })
 }
 
 /// A scenario with its model resolved and its road generated.
@@ -117,7 +134,7 @@ impl Scenario {
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, StudyError> {
         toml::from_str(text).map_err(|e| StudyError::Parse {
             origin: origin.into(),
-            message: e.to_string(),
+            message: e.to_string().trim_end().to_string(),
         })
     }
 
@@ -262,6 +279,22 @@ mod tests {
             let e = Scenario::from_toml(text, "f.toml").unwrap_err().to_string();
             assert!(e.contains("f.toml") && e.contains("unknown"), "{text}: {e}");
         }
+    }
+
+    #[test]
+    fn wrong_types_name_the_key_path() {
+        for (text, path) in [
+            ("speed_kmh = \"fast\"", "speed_kmh:"),
+            ("[vehicle]\ncg_height_m = \"x\"", "vehicle.cg_height_m:"),
+            ("[road]\nkind = \"iso\"\nenvelope_m = \"wide\"", "road"),
+            ("[manoeuvre]\nstart_s = true", "manoeuvre.start_s:"),
+        ] {
+            let e = Scenario::from_toml(text, "f.toml").unwrap_err().to_string();
+            assert!(e.contains("f.toml") && e.contains(path), "{text}: {e}");
+        }
+        // An unknown key's list of valid keys includes the two read beside the case.
+        let e = Scenario::from_toml("sped_kmh = 5", "f.toml").unwrap_err().to_string();
+        assert!(e.contains("`road`, `seed`"), "{e}");
     }
 
     #[test]

@@ -61,7 +61,7 @@ pub fn plan(args: &PlanArgs) -> CmdResult {
     }
     println!("study {} (id {})", s.name, s.study_id);
     println!(
-        "  cells {} ({} on stochastic roads), jobs {}, chunks {} of {}",
+        "  cells {} ({} on stochastic roads), jobs {}, {} chunks of {} jobs",
         s.cells, s.stochastic_cells, s.jobs, s.chunks, plan.study.chunk_size
     );
     if !s.labels.is_empty() {
