@@ -210,6 +210,19 @@ fn every_validation_error_names_file_key_and_value() {
             "name = \"x\"\n[base.vehicle]\ncg_height_m = \"high\"",
             &["bad.toml", "vehicle.cg_height_m", "high"],
         ),
+        // [report] is checked when the study is read, not only by `rollsweep report`.
+        (
+            "name = \"x\"\n[report]\nplots = [\"rcf1n\", \"bogus\"]",
+            &["bad.toml", "report.plots[1]", "bogus"],
+        ),
+        (
+            "name = \"x\"\n[[report.table]]\nmetric = \"peak_bogus\"",
+            &["bad.toml", "report.table[0].metric", "peak_bogus"],
+        ),
+        (
+            "name = \"x\"\n[[axis]]\npath = \"speed_kmh\"\nvalues = [40.0]\n[[report.sweep]]\nmetric = \"peak_rcf1n\"\nx = \"road.phase_deg\"",
+            &["bad.toml", "report.sweep[0].x", "road.phase_deg"],
+        ),
         // A refused base is blamed on [base], not on whichever cell failed first.
         (
             "name = \"x\"\n[base]\nspeed_kmh = -54.0\n[[axis]]\npath = \"tyre\"\nvalues = [\"A\", \"B\"]",

@@ -113,6 +113,12 @@ impl std::fmt::Debug for Metric {
     }
 }
 
+/// Whether `name` is a numeric jobs.parquet column: a [`metrics`] figure or the
+/// handwheel amplitude.
+pub fn is_job_metric(name: &str) -> bool {
+    name == "amplitude_deg" || metrics().iter().any(|m| m.name == name)
+}
+
 /// Every numeric per-job figure, in column order.
 pub fn metrics() -> Vec<Metric> {
     fn m(name: &str, get: impl Fn(&Summary) -> Option<f64> + Send + Sync + 'static) -> Metric {

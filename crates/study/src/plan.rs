@@ -253,6 +253,23 @@ impl Plan {
         let canonical =
             serde_json::to_string(&study).map_err(|e| StudyError::Output(e.to_string()))?;
         let study_id = hex(&Sha256::digest(canonical.as_bytes()))[..16].to_string();
+        let report = crate::report::ReportSpec::parse(&study.report, origin)?;
+        for (i, s) in report.sweep.iter().enumerate() {
+            let axes = [("x", Some(&s.x)), ("over", s.over.as_ref())];
+            for (key, path) in axes.into_iter().filter_map(|(k, p)| Some((k, p?))) {
+                if !param_paths.contains(path) {
+                    return Err(StudyError::Invalid {
+                        origin: origin.into(),
+                        key: format!("report.sweep[{i}].{key}"),
+                        value: path.clone(),
+                        reason: format!(
+                            "is not an axis or cell parameter of the study ({})",
+                            param_paths.join(", ")
+                        ),
+                    });
+                }
+            }
+        }
         let batches = adaptive.as_ref().map(|a| {
             let mut starts = Vec::new();
             let mut cell_first = Vec::with_capacity(cells.len() + 1);

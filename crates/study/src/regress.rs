@@ -129,9 +129,7 @@ pub struct MetricTol {
     pub rel: Option<f64>,
 }
 
-fn known_metric(name: &str) -> bool {
-    name == "amplitude_deg" || crate::jobs::metrics().iter().any(|m| m.name == name)
-}
+use crate::jobs::is_job_metric as known_metric;
 
 fn check_tol(origin: &str, key: &str, v: Option<f64>) -> Result<(), StudyError> {
     match v {

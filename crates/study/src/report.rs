@@ -141,6 +141,50 @@ pub struct ReportSpec {
     pub sweep: Vec<SweepSpec>,
 }
 
+impl ReportSpec {
+    /// Reads and checks a study's `[report]` table: its keys and plot names, and that
+    /// every table and sweep names a jobs.parquet metric. Run when the study is read,
+    /// so that `plan` and `run` refuse a report that `report` would refuse later.
+    pub fn parse(table: &toml::Table, origin: &str) -> Result<Self, StudyError> {
+        let spec: ReportSpec = serde_path_to_error::deserialize(toml::Value::Table(table.clone()))
+            .map_err(|e| {
+                let path = e.path().to_string();
+                StudyError::Parse {
+                    origin: origin.into(),
+                    message: format!("report.{path}: {}", e.into_inner().message().trim_end()),
+                }
+            })?;
+        let metrics = spec
+            .table
+            .iter()
+            .enumerate()
+            .map(|(i, t)| (format!("report.table[{i}].metric"), &t.metric));
+        let sweeps = spec
+            .sweep
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (format!("report.sweep[{i}].metric"), &s.metric));
+        for (key, m) in metrics.chain(sweeps) {
+            if !crate::jobs::is_job_metric(m) {
+                return Err(StudyError::Invalid {
+                    origin: origin.into(),
+                    key,
+                    value: m.clone(),
+                    reason: format!(
+                        "not a jobs.parquet metric; those are amplitude_deg, {}",
+                        crate::jobs::metrics()
+                            .iter()
+                            .map(|m| m.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                });
+            }
+        }
+        Ok(spec)
+    }
+}
+
 /// A finished study, loaded for reporting.
 #[derive(Debug)]
 pub struct Finished {
@@ -177,12 +221,7 @@ impl Finished {
             ));
         }
         let study = crate::StudyFile::from_toml(&lock.study_toml, &lock.origin)?;
-        let spec: ReportSpec = toml::Value::Table(study.report.clone())
-            .try_into()
-            .map_err(|e: toml::de::Error| StudyError::Parse {
-                origin: format!("{} [report]", lock.origin),
-                message: e.to_string(),
-            })?;
+        let spec = ReportSpec::parse(&study.report, &lock.origin)?;
         let plan = Plan::new(study, &lock.origin, None)?;
         let mut columns: BTreeMap<String, Vec<Option<f64>>> = BTreeMap::new();
         let (mut cell, mut replicate, mut ok) = (Vec::new(), Vec::new(), Vec::new());

@@ -58,7 +58,11 @@ impl<'de> Deserialize<'de> for Scenario {
         let case = from_value(toml::Value::Table(table), "").map_err(|e| {
             // An unknown key: the case's own keys are listed; `road` and `seed` are
             // taken before the case is read, so name them too.
-            let e = if e.contains("unknown field") { e + ", `road`, `seed`" } else { e };
+            let e = if e.contains("unknown field") {
+                e + ", `road`, `seed`"
+            } else {
+                e
+            };
             D::Error::custom(e)
         })?;
         Ok(Self { case, road, seed })
@@ -77,7 +81,11 @@ fn from_value<T: serde::de::DeserializeOwned>(v: toml::Value, at: &str) -> Resul
             ("", inner) => inner.to_string(),
             (at, inner) => format!("{at}.{inner}"),
         };
-        if path.is_empty() { message } else { format!("{path}: {message}") }
+        if path.is_empty() {
+            message
+        } else {
+            format!("{path}: {message}")
+        }
     })
 }
 
@@ -293,7 +301,9 @@ mod tests {
             assert!(e.contains("f.toml") && e.contains(path), "{text}: {e}");
         }
         // An unknown key's list of valid keys includes the two read beside the case.
-        let e = Scenario::from_toml("sped_kmh = 5", "f.toml").unwrap_err().to_string();
+        let e = Scenario::from_toml("sped_kmh = 5", "f.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("`road`, `seed`"), "{e}");
     }
 

@@ -2,10 +2,10 @@
 
 use std::process::ExitCode;
 
-use rollsweep_model::{Case, Surface};
 use rollsweep_model::calibrate::{
     TABLE6_REFERENCE_PEAK_RCF1N, build_presets, calibrate_grip, presets_toml, shipped_grip_scale,
 };
+use rollsweep_model::{Case, Surface};
 
 use crate::cli::CalibrateArgs;
 use crate::exit::CmdResult;
