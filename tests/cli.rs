@@ -241,6 +241,36 @@ fn bad_flags_exit_2_naming_flag_and_value() {
             vec!["--class", "Z"],
         ),
         (vec!["simulate", "--bogus"], vec!["--bogus"]),
+        (vec!["simulate", "--seed", "-1"], vec!["--seed", "-1"]),
+        (
+            vec![
+                "road",
+                "--road",
+                "iso",
+                "--out",
+                "r.csv",
+                "--sample-dt",
+                "-1",
+            ],
+            vec!["--sample-dt", "-1"],
+        ),
+        // Output names are checked before the run, as input errors.
+        (
+            vec!["simulate", "--trace", "t.txt"],
+            vec!["--trace", "t.txt", ".parquet"],
+        ),
+        (
+            vec!["simulate", "--trace", "/no/such/folder/t.csv"],
+            vec!["--trace", "/no/such/folder", "folder"],
+        ),
+        (
+            vec!["road", "--road", "iso", "--out", "r.txt"],
+            vec!["--out", "r.txt"],
+        ),
+        (
+            vec!["plot", "--kind", "rcf1n", "--out", "p.svg", "Cargo.toml"],
+            vec!["Cargo.toml", "Parquet"],
+        ),
     ] {
         let o = rollsweep(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));

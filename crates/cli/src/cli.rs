@@ -175,7 +175,7 @@ pub struct ScenarioArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub amplitude_m: Option<f64>,
     /// Road seed (ISO roads), 0 .. 2^63-1.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub seed: Option<u64>,
     /// Any other scenario key, e.g. `vehicle.cg_height_m=0.55`, `road.rear_delay="pade"`
     /// (TOML value syntax; a bare word is taken as a string). Repeatable.
@@ -260,7 +260,7 @@ pub struct RoadArgs {
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
     /// Sampling step of the written profile [s] (default: the scenario's dt).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub sample_dt: Option<f64>,
     /// Estimate PSD and coherence over many seeds and compare with ISO 8608 and |G31|.
     #[arg(long)]

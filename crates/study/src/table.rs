@@ -128,15 +128,13 @@ impl Table {
         RecordBatch::try_new(self.schema(), arrays).map_err(|e| StudyError::Output(e.to_string()))
     }
 
-    /// Writes by extension: `.parquet` or `.csv`.
+    /// Writes by extension: `.parquet` or `.csv` (else an input error, see
+    /// [`check_table_path`]).
     pub fn write(&self, path: &Path) -> Result<(), StudyError> {
+        check_table_path(path, "output file")?;
         match path.extension().and_then(|e| e.to_str()) {
-            Some("parquet") => self.write_parquet(path),
             Some("csv") => self.write_csv(path),
-            _ => Err(StudyError::Output(format!(
-                "{}: the file name must end in .parquet or .csv",
-                path.display()
-            ))),
+            _ => self.write_parquet(path),
         }
     }
 
@@ -164,6 +162,30 @@ impl Table {
             w.flush().map_err(out)?;
             Ok(())
         })
+    }
+}
+
+/// Checks that `path` (given as `flag`) names a table file [`Table::write`] can write:
+/// `.parquet` or `.csv`, in a folder that exists. Callers check before the work that
+/// fills the table, so a typo costs no run.
+pub fn check_table_path(path: &Path, flag: &str) -> Result<(), StudyError> {
+    let bad = |reason: &str| StudyError::Invalid {
+        origin: flag.into(),
+        key: "file".into(),
+        value: path.display().to_string(),
+        reason: reason.into(),
+    };
+    if !matches!(
+        path.extension().and_then(|e| e.to_str()),
+        Some("parquet" | "csv")
+    ) {
+        return Err(bad("the file name must end in .parquet or .csv"));
+    }
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => {
+            Err(bad("its folder does not exist"))
+        }
+        _ => Ok(()),
     }
 }
 

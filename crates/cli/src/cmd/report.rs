@@ -115,6 +115,12 @@ pub fn plot(args: &PlotArgs) -> CmdResult {
                 p.display()
             )));
         }
+        if p.extension().and_then(|e| e.to_str()) != Some("parquet") {
+            return Err(Failure::Input(format!(
+                "{}: plot reads Parquet traces (simulate --trace FILE.parquet, or a study's traces/)",
+                p.display()
+            )));
+        }
     }
     let chart = trace_chart(kind, &traces, "")?;
     std::fs::write(&args.out, chart.render())?;

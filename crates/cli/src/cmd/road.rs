@@ -74,10 +74,11 @@ pub fn run(args: &RoadArgs) -> CmdResult {
         }
         return Ok(ExitCode::SUCCESS);
     }
-    let road = scenario.generate_road()?;
     let path = args.out.as_ref().ok_or_else(|| {
         Failure::Input("road: give --out FILE.parquet|FILE.csv, or --check".into())
     })?;
+    rollsweep_study::table::check_table_path(path, "--out")?;
+    let road = scenario.generate_road()?;
     let dt = args.sample_dt.unwrap_or(c.step_on(scenario.surface()));
     if !(dt > 0.0 && dt.is_finite()) {
         return Err(Failure::Input(format!("--sample-dt {dt}: must be > 0")));

@@ -50,6 +50,9 @@ pub fn resolve(args: &crate::cli::ScenarioArgs) -> Result<(Scenario, ResolvedSce
 }
 
 pub fn run(args: &SimulateArgs) -> CmdResult {
+    if let Some(path) = &args.trace {
+        rollsweep_study::table::check_table_path(path, "--trace")?;
+    }
     let (scenario, resolved) = resolve(&args.scenario)?;
     let mut trace = TraceRecorder::default();
     let run = if args.trace.is_some() {
