@@ -519,3 +519,20 @@ fn bench_repeat_reports_the_median_and_the_range() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--repeat"), "{}", stderr(&o));
 }
+
+/// `rollsweep ... | head` closes the pipe early: the run ends quietly with the SIGPIPE
+/// status 141, not with a panic and a backtrace.
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rollsweep"))
+        .args(["freq-response", "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(141), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+}
