@@ -536,3 +536,23 @@ fn a_closed_stdout_ends_quietly() {
     assert_eq!(o.status.code(), Some(141), "{}", stderr(&o));
     assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
 }
+
+/// `--road periodic` fills in the paper's wavelength only when no frequency is set.
+#[test]
+fn a_periodic_road_takes_a_frequency_instead_of_the_default_wavelength() {
+    let v = short_simulate_json(&["--road", "periodic", "--set", "road.frequency_hz=1.5"]);
+    assert_eq!(v["road"]["frequency_hz"], 1.5);
+    assert!(v["road"].get("wavelength_m").is_none(), "{}", v["road"]);
+    let o = rollsweep(&[
+        "simulate",
+        "--road",
+        "periodic",
+        "--wavelength-m",
+        "10",
+        "--set",
+        "road.frequency_hz=1.5",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("wavelength_m = 10, frequency_hz = 1.5"), "{e}");
+}

@@ -16,8 +16,8 @@ pub enum RoadError {
     },
     /// A periodic road needs exactly one of `wavelength_m` and `frequency_hz`.
     #[error(
-        "periodic road needs exactly one of wavelength_m and frequency_hz \
-         (got wavelength_m = {wavelength_m:?}, frequency_hz = {frequency_hz:?})"
+        "periodic road needs exactly one of wavelength_m and frequency_hz (got {})",
+        given(&[("wavelength_m", *.wavelength_m), ("frequency_hz", *.frequency_hz)])
     )]
     PeriodicFrequency {
         /// `wavelength_m` as given.
@@ -157,5 +157,18 @@ pub(crate) fn finite(field: &'static str, value: f64) -> Result<f64, RoadError> 
             value,
             requirement: "finite",
         })
+    }
+}
+
+/// `a = 1, b = 2` of the given fields, or `neither`.
+fn given(fields: &[(&str, Option<f64>)]) -> String {
+    let set: Vec<String> = fields
+        .iter()
+        .filter_map(|(name, v)| v.map(|v| format!("{name} = {v}")))
+        .collect();
+    if set.is_empty() {
+        "neither".into()
+    } else {
+        set.join(", ")
     }
 }

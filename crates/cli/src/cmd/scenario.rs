@@ -56,9 +56,16 @@ pub fn build(args: &ScenarioArgs) -> Result<Scenario, Failure> {
         let mut road = toml::Table::new();
         road.insert("kind".into(), toml::Value::String(kind.clone()));
         if kind == "periodic" {
-            // A periodic road needs an amplitude and a wavelength: the paper's section 4.1.
+            // A periodic road needs an amplitude and a wavelength (or a frequency, given
+            // by --set): the paper's section 4.1.
             road.insert("amplitude_m".into(), toml::Value::Float(0.02));
-            road.insert("wavelength_m".into(), toml::Value::Float(13.0));
+            let sets_frequency = args
+                .set
+                .iter()
+                .any(|s| s.split('=').next().map(str::trim) == Some("road.frequency_hz"));
+            if !sets_frequency {
+                road.insert("wavelength_m".into(), toml::Value::Float(13.0));
+            }
         }
         scenario = apply(&scenario, "--road", "road", toml::Value::Table(road))?;
     }
