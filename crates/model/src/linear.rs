@@ -188,6 +188,11 @@ pub fn response(mats: &Matrices, v: &Vehicle, input: Input, f_hz: f64) -> [Compl
     std::array::from_fn(|i| q[i])
 }
 
+/// Magnitudes at or below this (in SI units, see [`FrequencyResponse::magnitude_unit`])
+/// are the round-off of a response that is zero: the responses the model does give
+/// are above 1e-4 in these units over 0.1-100 Hz.
+pub const ROUND_OFF_MAGNITUDE: f64 = 1e-12;
+
 /// A frequency response curve.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FrequencyResponse {
@@ -197,9 +202,13 @@ pub struct FrequencyResponse {
     pub output: Output,
     /// Frequency of the largest magnitude \[Hz\].
     pub peak_hz: f64,
-    /// Largest magnitude (rad per m/s^2, rad/m, m per m/s^2 or m/m).
+    /// Largest magnitude, in [`FrequencyResponse::magnitude_unit`].
     pub peak_magnitude: f64,
-    /// Every local maximum of the magnitude \[Hz\], ascending.
+    /// SI unit of the magnitudes: `rad/(m/s^2)`, `rad/m`, `m/(m/s^2)` or `m/m`.
+    pub magnitude_unit: &'static str,
+    /// Every local maximum of the magnitude above round-off
+    /// ([`ROUND_OFF_MAGNITUDE`]) \[Hz\], ascending: none for an output the input
+    /// does not excite (roll on an in-phase road).
     pub resonances_hz: Vec<f64>,
     /// Frequencies \[Hz\], log-spaced.
     pub frequency_hz: Vec<f64>,
@@ -238,13 +247,21 @@ pub fn frequency_responses(
                 .unwrap_or((0, &0.0));
             let resonances_hz = (1..magnitude.len().saturating_sub(1))
                 .filter(|&i| magnitude[i] > magnitude[i - 1] && magnitude[i] >= magnitude[i + 1])
+                .filter(|&i| magnitude[i] > ROUND_OFF_MAGNITUDE)
                 .map(|i| freqs[i])
                 .collect();
+            let magnitude_unit = match (input, output) {
+                (Input::LateralAcceleration, Output::Roll) => "rad/(m/s^2)",
+                (Input::LateralAcceleration, Output::WheelBounce) => "m/(m/s^2)",
+                (Input::Road { .. }, Output::Roll) => "rad/m",
+                (Input::Road { .. }, Output::WheelBounce) => "m/m",
+            };
             FrequencyResponse {
                 input,
                 output,
                 peak_hz: freqs[ipk],
                 peak_magnitude,
+                magnitude_unit,
                 resonances_hz,
                 frequency_hz: freqs.clone(),
                 magnitude,
@@ -364,9 +381,12 @@ mod tests {
         );
         let road = frequency_responses(&v, Input::Road { phase_deg: 0.0 }, 0.2, 20.0, 200);
         assert!(
-            road[0].peak_magnitude < 1e-9,
-            "in-phase road excites no roll"
+            road[0].peak_magnitude < ROUND_OFF_MAGNITUDE && road[0].resonances_hz.is_empty(),
+            "in-phase road excites no roll: {} {:?}",
+            road[0].peak_magnitude,
+            road[0].resonances_hz
         );
+        assert!(road[1].peak_magnitude > 1e3 * ROUND_OFF_MAGNITUDE);
         let hop = frequency_responses(&v, Input::Road { phase_deg: 180.0 }, 0.2, 20.0, 400);
         assert!(
             (10.0..14.0).contains(&hop[1].peak_hz),

@@ -162,9 +162,16 @@ pub fn freq_response(args: &FreqArgs) -> CmdResult {
         };
         let res: Vec<String> = r.resonances_hz.iter().map(|f| format!("{f:.2}")).collect();
         println!();
+        if r.peak_magnitude <= rollsweep_model::linear::ROUND_OFF_MAGNITUDE {
+            println!(
+                "{} <- {input}: no response (this input does not excite it; magnitudes are round-off)",
+                super::input_name(&r.output)
+            );
+            continue;
+        }
         println!(
-            "{:?} <- {input}: peak {:.4} {unit} at {:.2} Hz; resonances [Hz]: {}",
-            r.output,
+            "{} <- {input}: peak {:.4} {unit} at {:.2} Hz; resonances [Hz]: {}",
+            super::input_name(&r.output),
             r.peak_magnitude * scale,
             r.peak_hz,
             if res.is_empty() {

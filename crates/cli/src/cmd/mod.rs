@@ -34,3 +34,14 @@ pub fn dispatch(cli: Cli) -> CmdResult {
         Command::Status(a) => slurm::status(&a),
     }
 }
+
+/// The name a value has in study files and on flags (its serde name, e.g. `left`,
+/// `adams4`), for the summaries: printing Rust's `Left` would show a word the flags
+/// refuse.
+pub fn input_name<T: serde::Serialize>(value: &T) -> String {
+    match serde_json::to_value(value) {
+        Ok(serde_json::Value::String(s)) => s,
+        Ok(other) => other.to_string(),
+        Err(e) => format!("({e})"),
+    }
+}

@@ -54,8 +54,8 @@ pub fn run(args: &RoadArgs) -> CmdResult {
                 );
             }
             println!(
-                "Left/right ({:?}) per octave band",
-                report.coherence_quantity
+                "Left/right ({}) per octave band",
+                super::input_name(&report.coherence_quantity)
             );
             println!(
                 "  {:>8} {:>8} {:>10} {:>10} {:>10}",

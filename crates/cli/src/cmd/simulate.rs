@@ -117,22 +117,22 @@ fn print_summary(s: &Scenario, r: &ResolvedScenario, report: &RunReport) {
     };
     println!("rollsweep simulate");
     println!(
-        "  tyre {}  speed {} km/h  manoeuvre {}  direction {:?}",
+        "  tyre {}  speed {} km/h  manoeuvre {}  direction {}",
         c.tyre_name,
         s.case.speed_kmh,
         m.kind.name(),
-        m.direction
+        super::input_name(&m.direction)
     );
     println!(
         "  handwheel amplitude {:.2} deg ({source}), steering ratio {}",
         c.amplitude_deg, m.steering_ratio
     );
     println!(
-        "  road {}  seed {}  contact {:?}  {:?} dt {} s  duration {} s  peak samples/step {}{}",
+        "  road {}  seed {}  contact {}  {} dt {} s  duration {} s  peak samples/step {}{}",
         s.road.kind(),
         s.seed,
-        s.case.contact,
-        c.integration.scheme,
+        super::input_name(&s.case.contact),
+        super::input_name(&c.integration.scheme),
         c.integration.dt_s,
         c.integration.duration_s,
         c.integration.peak_samples,
