@@ -48,7 +48,7 @@ impl From<rollsweep_model::ModelError> for Failure {
 
 impl From<rollsweep_road::RoadError> for Failure {
     fn from(e: rollsweep_road::RoadError) -> Self {
-        Self::Input(format!("road: {e}"))
+        Self::Input(e.to_string())
     }
 }
 

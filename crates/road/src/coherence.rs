@@ -225,7 +225,7 @@ impl CoherenceSpec {
 
     /// Checks the transfer function (custom coefficients; the built-ins are valid).
     pub fn validate(&self) -> Result<(), RoadError> {
-        self.coefficients().validate("iso.coherence.custom")
+        self.coefficients().validate("road.coherence.custom")
     }
 
     /// `G31` as a validated continuous filter.
@@ -334,9 +334,9 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(
-            unstable.validate("iso.coherence.custom"),
+            unstable.validate("road.coherence.custom"),
             Err(RoadError::UnstableDenominator {
-                field: "iso.coherence.custom",
+                field: "road.coherence.custom",
                 b0: 1.0,
                 b1: -0.1,
                 b2: 0.01
@@ -361,13 +361,13 @@ mod tests {
             b2: 0.01,
             ..Default::default()
         };
-        match peaky.validate("iso.coherence.custom") {
+        match peaky.validate("road.coherence.custom") {
             Err(RoadError::CoherenceAboveOne {
                 field,
                 max_gain,
                 at_hz,
             }) => {
-                assert_eq!(field, "iso.coherence.custom");
+                assert_eq!(field, "road.coherence.custom");
                 assert!((max_gain - 5.0).abs() < 0.05, "{max_gain}");
                 assert!((at_hz - 1.59).abs() < 0.02, "{at_hz}");
             }

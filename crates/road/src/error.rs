@@ -1,5 +1,5 @@
 //! Errors of road specification, generation and analysis. Every variant names the field
-//! (as its TOML path, e.g. `iso.grid_dx_m`) and carries the offending numbers.
+//! (as its TOML path, e.g. `road.grid_dx_m`) and carries the offending numbers.
 
 /// What went wrong, with the field and the numbers.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -7,7 +7,7 @@ pub enum RoadError {
     /// A scalar outside its domain.
     #[error("{field} = {value} is invalid: it must be {requirement}")]
     InvalidValue {
-        /// The field, e.g. `periodic.amplitude_m` or `speed_mps`.
+        /// The field, e.g. `road.amplitude_m` or `speed_mps`.
         field: &'static str,
         /// The value given.
         value: f64,
@@ -27,8 +27,8 @@ pub enum RoadError {
     },
     /// An explicit Gd(n0) outside ISO 8608 classes A..H.
     #[error(
-        "iso.gd_n0_m3 = {value:e} m^3 is outside the ISO 8608 class A..H range \
-         (0, {max:e}] m^3; set iso.allow_out_of_range = true to use it anyway"
+        "road.gd_n0_m3 = {value:e} m^3 is outside the ISO 8608 class A..H range \
+         (0, {max:e}] m^3; set road.allow_out_of_range = true to use it anyway"
     )]
     RoughnessOutOfRange {
         /// The value given [m^3].
@@ -43,7 +43,7 @@ pub enum RoadError {
          and all must have one sign"
     )]
     UnstableDenominator {
-        /// The field, e.g. `iso.coherence.custom`.
+        /// The field, e.g. `road.coherence.custom`.
         field: &'static str,
         /// Constant coefficient.
         b0: f64,
@@ -58,7 +58,7 @@ pub enum RoadError {
          at any frequency"
     )]
     CoherenceAboveOne {
-        /// The field, e.g. `iso.coherence.custom`.
+        /// The field, e.g. `road.coherence.custom`.
         field: &'static str,
         /// The largest gain found (infinite for an improper transfer function).
         max_gain: f64,
@@ -71,7 +71,7 @@ pub enum RoadError {
          increase the grid step or shorten the road"
     )]
     GridTooLarge {
-        /// The field that sets the step (`iso.grid_dx_m` or `dt_s`).
+        /// The field that sets the step (`road.grid_dx_m` or `dt_s`).
         field: &'static str,
         /// Samples needed.
         samples: u64,

@@ -172,7 +172,7 @@ pub(crate) fn generate_tracks(
     // sqrt(1 - rho^2) without cancellation: 1 - rho^2 = -expm1(-2 alpha dx).
     let q = sigma * (-(-4.0 * std::f64::consts::PI * n00 * dx).exp_m1()).sqrt();
 
-    let g31 = spec.coherence.tf("iso.coherence")?.bilinear(dt);
+    let g31 = spec.coherence.tf("road.coherence")?.bilinear(dt);
     let pade: Option<Biquad> = match spec.rear_delay {
         RearDelay::Exact => None,
         RearDelay::Pade => Some(crate::delay::pade_tf(td).bilinear(dt)),
@@ -206,7 +206,7 @@ pub(crate) fn generate_tracks(
     if spec.mode == CoherenceMode::PsdPreserving {
         let h = spec
             .coherence
-            .complementary_tf("iso.coherence")?
+            .complementary_tf("road.coherence")?
             .bilinear(dt);
         let mut nodes_b = vec![node(Input::Source, h)];
         if let Some(p) = pade {

@@ -184,7 +184,7 @@ impl Road {
                 let n = k0 + ahead + 1.0;
                 if n > MAX_SAMPLES as f64 {
                     return Err(RoadError::GridTooLarge {
-                        field: "iso.grid_dx_m",
+                        field: "road.grid_dx_m",
                         samples: n as u64,
                         limit: MAX_SAMPLES,
                     });

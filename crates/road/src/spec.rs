@@ -148,13 +148,13 @@ pub struct PeriodicSpec {
 impl PeriodicSpec {
     /// Checks the fields.
     pub fn validate(&self) -> Result<(), RoadError> {
-        non_negative("periodic.amplitude_m", self.amplitude_m)?;
+        non_negative("road.amplitude_m", self.amplitude_m)?;
         match (self.wavelength_m, self.frequency_hz) {
             (Some(l), None) => {
-                positive("periodic.wavelength_m", l)?;
+                positive("road.wavelength_m", l)?;
             }
             (None, Some(f)) => {
-                positive("periodic.frequency_hz", f)?;
+                positive("road.frequency_hz", f)?;
             }
             (wavelength_m, frequency_hz) => {
                 return Err(RoadError::PeriodicFrequency {
@@ -163,8 +163,8 @@ impl PeriodicSpec {
                 });
             }
         }
-        finite("periodic.phase_deg", self.phase_deg)?;
-        finite("periodic.road_phase_deg", self.road_phase_deg)?;
+        finite("road.phase_deg", self.phase_deg)?;
+        finite("road.road_phase_deg", self.road_phase_deg)?;
         Ok(())
     }
 
@@ -207,8 +207,8 @@ impl Cutoff {
 
     fn validate(&self) -> Result<(), RoadError> {
         match *self {
-            Cutoff::TemporalHz(f) => positive("iso.cutoff.temporal_hz", f).map(|_| ()),
-            Cutoff::SpatialCpm(n) => positive("iso.cutoff.spatial_cpm", n).map(|_| ()),
+            Cutoff::TemporalHz(f) => positive("road.cutoff.temporal_hz", f).map(|_| ()),
+            Cutoff::SpatialCpm(n) => positive("road.cutoff.spatial_cpm", n).map(|_| ()),
         }
     }
 }
@@ -380,7 +380,7 @@ impl IsoSpec {
     /// Checks the fields.
     pub fn validate(&self) -> Result<(), RoadError> {
         if let Some(gd) = self.gd_n0_m3 {
-            positive("iso.gd_n0_m3", gd)?;
+            positive("road.gd_n0_m3", gd)?;
             if gd > GD_MAX_M3 && !self.allow_out_of_range {
                 return Err(RoadError::RoughnessOutOfRange {
                     value: gd,
@@ -390,18 +390,18 @@ impl IsoSpec {
         }
         self.cutoff.validate()?;
         self.coherence.validate()?;
-        let dx = positive("iso.grid_dx_m", self.grid_dx_m)?;
+        let dx = positive("road.grid_dx_m", self.grid_dx_m)?;
         if dx > MAX_GRID_DX_M {
             return Err(RoadError::InvalidValue {
-                field: "iso.grid_dx_m",
+                field: "road.grid_dx_m",
                 value: dx,
                 requirement: "<= 1 m",
             });
         }
-        let a = non_negative("iso.envelope_m", self.envelope_m)?;
+        let a = non_negative("road.envelope_m", self.envelope_m)?;
         if a > MAX_ENVELOPE_M {
             return Err(RoadError::InvalidValue {
-                field: "iso.envelope_m",
+                field: "road.envelope_m",
                 value: a,
                 requirement: "<= 5 m",
             });

@@ -167,19 +167,16 @@ fn validation_errors_name_the_field_and_value() {
     let e = per(-0.01, Some(5.0), None)
         .validate()
         .expect_err("negative amplitude");
-    assert!(invalid("periodic.amplitude_m", -0.01)(&e), "{e}");
-    assert!(
-        e.to_string().contains("periodic.amplitude_m = -0.01"),
-        "{e}"
-    );
+    assert!(invalid("road.amplitude_m", -0.01)(&e), "{e}");
+    assert!(e.to_string().contains("road.amplitude_m = -0.01"), "{e}");
     let e = per(0.01, Some(-5.0), None)
         .validate()
         .expect_err("negative wavelength");
-    assert!(invalid("periodic.wavelength_m", -5.0)(&e), "{e}");
+    assert!(invalid("road.wavelength_m", -5.0)(&e), "{e}");
     let e = per(0.01, None, Some(0.0))
         .validate()
         .expect_err("zero frequency");
-    assert!(invalid("periodic.frequency_hz", 0.0)(&e), "{e}");
+    assert!(invalid("road.frequency_hz", 0.0)(&e), "{e}");
     assert_eq!(
         per(0.01, Some(5.0), Some(1.0)).validate(),
         Err(RoadError::PeriodicFrequency {
@@ -199,7 +196,7 @@ fn validation_errors_name_the_field_and_value() {
         road_phase_deg: 0.0,
         rear: PeriodicRear::InPhase,
     };
-    assert!(invalid("periodic.phase_deg", f64::NAN)(
+    assert!(invalid("road.phase_deg", f64::NAN)(
         &p.validate().expect_err("nan")
     ));
     p.phase_deg = 0.0;
@@ -221,7 +218,9 @@ fn validation_errors_name_the_field_and_value() {
             max: 524_288e-6
         }
     );
-    assert!(e.to_string().contains("iso.gd_n0_m3") && e.to_string().contains("allow_out_of_range"));
+    assert!(
+        e.to_string().contains("road.gd_n0_m3") && e.to_string().contains("allow_out_of_range")
+    );
     iso(&|s| {
         s.gd_n0_m3 = Some(0.6);
         s.allow_out_of_range = true;
@@ -239,25 +238,25 @@ fn validation_errors_name_the_field_and_value() {
         })
         .validate()
         .expect_err("non-positive");
-        assert!(invalid("iso.gd_n0_m3", bad)(&e), "{e}");
+        assert!(invalid("road.gd_n0_m3", bad)(&e), "{e}");
     }
     let e = iso(&|s| s.cutoff = Cutoff::TemporalHz(-0.01))
         .validate()
         .expect_err("cut-off");
-    assert!(invalid("iso.cutoff.temporal_hz", -0.01)(&e), "{e}");
+    assert!(invalid("road.cutoff.temporal_hz", -0.01)(&e), "{e}");
     let e = iso(&|s| s.cutoff = Cutoff::SpatialCpm(0.0))
         .validate()
         .expect_err("cut-off");
-    assert!(invalid("iso.cutoff.spatial_cpm", 0.0)(&e), "{e}");
+    assert!(invalid("road.cutoff.spatial_cpm", 0.0)(&e), "{e}");
     let e = iso(&|s| s.grid_dx_m = 0.0).validate().expect_err("dx");
-    assert!(invalid("iso.grid_dx_m", 0.0)(&e), "{e}");
+    assert!(invalid("road.grid_dx_m", 0.0)(&e), "{e}");
     let e = iso(&|s| s.grid_dx_m = 2.0).validate().expect_err("dx");
-    assert!(invalid("iso.grid_dx_m", 2.0)(&e), "{e}");
+    assert!(invalid("road.grid_dx_m", 2.0)(&e), "{e}");
     for bad in [-0.1, 6.0, f64::NAN] {
         let e = iso(&|s| s.envelope_m = bad)
             .validate()
             .expect_err("envelope");
-        assert!(invalid("iso.envelope_m", bad)(&e), "{e}");
+        assert!(invalid("road.envelope_m", bad)(&e), "{e}");
     }
     iso(&|s| s.envelope_m = 0.0).validate().expect("raw road");
     // Unstable custom TF and |G31| > 1.
@@ -274,7 +273,7 @@ fn validation_errors_name_the_field_and_value() {
     assert_eq!(
         e,
         RoadError::UnstableDenominator {
-            field: "iso.coherence.custom",
+            field: "road.coherence.custom",
             b0: 1.0,
             b1: -0.2,
             b2: 0.0
@@ -284,7 +283,7 @@ fn validation_errors_name_the_field_and_value() {
         .validate()
         .expect_err("gain");
     assert!(
-        matches!(e, RoadError::CoherenceAboveOne { field: "iso.coherence.custom", max_gain, at_hz } if (max_gain - 1.5).abs() < 1e-12 && at_hz == 0.0),
+        matches!(e, RoadError::CoherenceAboveOne { field: "road.coherence.custom", max_gain, at_hz } if (max_gain - 1.5).abs() < 1e-12 && at_hz == 0.0),
         "{e}"
     );
     let e = iso(&|s| {
@@ -310,7 +309,7 @@ fn validation_errors_name_the_field_and_value() {
         matches!(
             e,
             RoadError::GridTooLarge {
-                field: "iso.grid_dx_m",
+                field: "road.grid_dx_m",
                 ..
             }
         ),

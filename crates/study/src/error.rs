@@ -30,7 +30,7 @@ pub enum StudyError {
     #[error("{0}")]
     Model(ModelError),
     /// The road rejected its spec.
-    #[error("road: {0}")]
+    #[error("{0}")]
     Road(RoadError),
     /// Writing or reading results failed.
     #[error("output: {0}")]

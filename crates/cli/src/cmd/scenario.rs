@@ -144,9 +144,9 @@ pub fn name_flag(message: String) -> String {
         ("manoeuvre.amplitude_deg", "--amplitude-deg"),
         ("manoeuvre.steering_ratio", "--steering-ratio"),
         ("manoeuvre.start_s", "--start-s"),
-        ("periodic.amplitude_m", "--amplitude-m"),
-        ("periodic.wavelength_m", "--wavelength-m"),
-        ("periodic.phase_deg", "--phase-deg"),
+        ("road.amplitude_m", "--amplitude-m"),
+        ("road.wavelength_m", "--wavelength-m"),
+        ("road.phase_deg", "--phase-deg"),
         ("tyre", "--tyre"),
     ];
     for (key, flag) in KEYS {
