@@ -3,11 +3,12 @@
 //! case (the SIS amplitude is resolved once, outside; the ISO road is generated once,
 //! outside, and its generation is benched separately). The ISO road runs with the
 //! rough-road settings studies use there (road response, four peak samples per step)
-//! and, for comparison, with plain steps.
+//! and, for comparison, with plain steps. `iso_value_sampling_floor` is the cost of the
+//! ISO run's peak samples alone, without the integrator (see its comment).
 //! Run: `cargo bench -p rollsweep-model --bench fishhook`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use rollsweep_model::{Case, Surface};
+use rollsweep_model::{Case, Inputs, Sample, Surface};
 use rollsweep_road::{CoherenceSpec, IsoClass, IsoSpec, Road, RoadSpec};
 use std::hint::black_box;
 
@@ -49,6 +50,43 @@ fn fishhook(c: &mut Criterion) {
             black_box(case.run_on(|t| road.heights(t), &mut ()))
                 .summary
                 .peak_rcf1n
+        })
+    });
+    // The floor of value sampling: what every 3.125 ms peak sample of the ISO run needs
+    // (the model evaluated with the Magic Formula, the RCFs, the 25 running maxima),
+    // with no integration, road lookup or wheel filter. The states are the run's own,
+    // each recorded one (every 12.5 ms) standing for its step's four samples. Compare
+    // with fishhook_10s_iso_c_coh3_road: the run's loop is compiled for AVX2 + FMA, so
+    // build this one alike for a fair floor: RUSTFLAGS="-C target-cpu=x86-64-v3".
+    let mut trace: Vec<Sample> = Vec::new();
+    rough.run_on(|t| road.heights(t), &mut trace);
+    let samples: Vec<&Sample> = trace.iter().flat_map(|s| [s; 4]).collect();
+    c.bench_function("iso_value_sampling_floor", |b| {
+        b.iter(|| {
+            let mut best = [f64::NEG_INFINITY; 25];
+            for s in &samples {
+                let (_, out) = rough
+                    .model
+                    .derivative_at(&s.state, &Inputs::new(s.delta, s.zg));
+                let r = rough.model.rcf(&s.state, &out);
+                let x = &s.state;
+                let v: [f64; 9] = [
+                    r.rcf1n,
+                    -r.rcf1,
+                    r.rcf2,
+                    r.rcf3,
+                    out.alpha_front.abs(),
+                    out.alpha_rear.abs(),
+                    x.phi.abs(),
+                    x.phi_dot.abs(),
+                    out.ay.abs(),
+                ];
+                let tyres = (0..4).flat_map(|i| [out.fz[i], -out.fz[i], out.fy[i], -out.fy[i]]);
+                for (b, v) in best.iter_mut().zip(v.into_iter().chain(tyres)) {
+                    *b = b.max(v);
+                }
+            }
+            black_box(best)
         })
     });
     c.bench_function("generate_iso_c_coh3_road_10s", |b| {
