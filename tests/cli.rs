@@ -110,6 +110,9 @@ fn flags_reach_the_case() {
     assert_eq!(v["dt_s"], 0.002);
     assert_eq!(v["duration_s"], 6.0);
     assert_eq!(v["vehicle"]["cg_height_m"], 0.55);
+    // A road class in lower case, as the tyre preset may be.
+    let v = short_simulate_json(&["--road", "iso", "--class", "d", "--tyre", "a"]);
+    assert_eq!((&v["road"]["class"], &v["tyre"]), (&"D".into(), &"A".into()));
 }
 
 /// ISO roads resolve to the rough-road settings; a case can override them, and a bad
