@@ -112,7 +112,10 @@ fn flags_reach_the_case() {
     assert_eq!(v["vehicle"]["cg_height_m"], 0.55);
     // A road class in lower case, as the tyre preset may be.
     let v = short_simulate_json(&["--road", "iso", "--class", "d", "--tyre", "a"]);
-    assert_eq!((&v["road"]["class"], &v["tyre"]), (&"D".into(), &"A".into()));
+    assert_eq!(
+        (&v["road"]["class"], &v["tyre"]),
+        (&"D".into(), &"A".into())
+    );
 }
 
 /// ISO roads resolve to the rough-road settings; a case can override them, and a bad
@@ -410,6 +413,12 @@ fn modal_json_sorted_with_energy_shares() {
             .sum();
         assert!((sum - 100.0).abs() < 1e-6);
     }
+    // The symmetric wheel-hop modes name every wheel that shares their energy alike.
+    let text = stdout(&rollsweep(&["modal"]));
+    assert!(
+        text.contains("zu1+zu3") && text.contains("zu2+zu4") && text.contains("zu1+zu2+zu3+zu4"),
+        "{text}"
+    );
 }
 
 #[test]

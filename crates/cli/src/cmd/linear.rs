@@ -63,12 +63,16 @@ pub fn modal(args: &ModalArgs) -> CmdResult {
         for e in m.energy_pct {
             print!(" {e:>7.2}");
         }
-        let (k, _) = m
-            .energy_pct
+        // Every DOF within 1 point of the largest share: the wheel-hop modes share
+        // their energy between two or four wheels alike.
+        let top = m.energy_pct.iter().copied().fold(0.0, f64::max);
+        let dominant: Vec<&str> = DOF_NAMES
             .iter()
-            .enumerate()
-            .fold((0, 0.0), |b, (k, &e)| if e > b.1 { (k, e) } else { b });
-        println!("  {}", DOF_NAMES[k]);
+            .zip(m.energy_pct)
+            .filter(|&(_, e)| e >= top - 1.0)
+            .map(|(n, _)| *n)
+            .collect();
+        println!("  {}", dominant.join("+"));
     }
     Ok(ExitCode::SUCCESS)
 }

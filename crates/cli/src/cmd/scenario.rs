@@ -91,7 +91,11 @@ pub fn build(args: &ScenarioArgs) -> Result<Scenario, Failure> {
         string("--roll-equation", "roll_equation", &args.roll_equation),
         string("--slip-angle", "slip_angle", &args.slip_angle),
         // Classes are capitals in files; the flag takes `c` as `--tyre` takes `a`.
-        string("--class", "road.class", &args.class.as_deref().map(str::to_uppercase)),
+        string(
+            "--class",
+            "road.class",
+            &args.class.as_deref().map(str::to_uppercase),
+        ),
         string("--coherence", "road.coherence", &args.coherence),
         string("--mode", "road.mode", &args.mode),
         float("--phase-deg", "road.phase_deg", args.phase_deg),
