@@ -4,10 +4,13 @@
 //! outside, and its generation is benched separately). The ISO road runs with the
 //! rough-road settings studies use there (road response, four peak samples per step)
 //! and, for comparison, with plain steps. `iso_value_sampling_floor` is the cost of the
-//! ISO run's peak samples alone, without the integrator (see its comment).
+//! ISO run's peak samples alone, without the integrator, and `iso_model_evaluations`
+//! that of its model evaluations alone (see their comments).
 //! Run: `cargo bench -p rollsweep-model --bench fishhook`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use rollsweep_model::dynamics::N_STATES;
+use rollsweep_model::simulate::{N_PEAKS, peak_signals};
 use rollsweep_model::{Case, Inputs, Sample, Surface};
 use rollsweep_road::{CoherenceSpec, IsoClass, IsoSpec, Road, RoadSpec};
 use std::hint::black_box;
@@ -53,8 +56,9 @@ fn fishhook(c: &mut Criterion) {
         })
     });
     // The floor of value sampling: what every 3.125 ms peak sample of the ISO run needs
-    // (the model evaluated with the Magic Formula, the RCFs, the 25 running maxima),
-    // with no integration, road lookup or wheel filter. The states are the run's own,
+    // (the model's outputs with the Magic Formula, the RCFs, the 25 running maxima; the
+    // rates are not used, so the compiler drops them), with no integration, road lookup
+    // or wheel filter. The states are the run's own,
     // each recorded one (every 12.5 ms) standing for its step's four samples. Compare
     // with fishhook_10s_iso_c_coh3_road: the run's loop is compiled for AVX2 + FMA, so
     // build this one alike for a fair floor: RUSTFLAGS="-C target-cpu=x86-64-v3".
@@ -63,30 +67,36 @@ fn fishhook(c: &mut Criterion) {
     let samples: Vec<&Sample> = trace.iter().flat_map(|s| [s; 4]).collect();
     c.bench_function("iso_value_sampling_floor", |b| {
         b.iter(|| {
-            let mut best = [f64::NEG_INFINITY; 25];
+            let mut best = [f64::NEG_INFINITY; N_PEAKS];
             for s in &samples {
-                let (_, out) = rough
-                    .model
-                    .derivative_at(&s.state, &Inputs::new(s.delta, s.zg));
-                let r = rough.model.rcf(&s.state, &out);
-                let x = &s.state;
-                let v: [f64; 9] = [
-                    r.rcf1n,
-                    -r.rcf1,
-                    r.rcf2,
-                    r.rcf3,
-                    out.alpha_front.abs(),
-                    out.alpha_rear.abs(),
-                    x.phi.abs(),
-                    x.phi_dot.abs(),
-                    out.ay.abs(),
-                ];
-                let tyres = (0..4).flat_map(|i| [out.fz[i], -out.fz[i], out.fy[i], -out.fy[i]]);
-                for (b, v) in best.iter_mut().zip(v.into_iter().chain(tyres)) {
+                let inputs = Inputs::new(s.delta, s.zg);
+                let (_, out) = rough.model.derivative_at(&s.state, &inputs);
+                let sample = Sample {
+                    out,
+                    rcf: rough.model.rcf(&s.state, &out),
+                    ..**s
+                };
+                for (b, v) in best.iter_mut().zip(peak_signals(&sample)) {
                     *b = b.max(v);
                 }
             }
             black_box(best)
+        })
+    });
+    // The model's 3,204 evaluations of the same run, rates included (what the Adams
+    // scheme needs at every quarter step), with no outputs folded.
+    c.bench_function("iso_model_evaluations", |b| {
+        b.iter(|| {
+            let mut sum = [0.0; N_STATES];
+            for s in &samples {
+                let (f, _) = rough
+                    .model
+                    .derivative_at(&s.state, &Inputs::new(s.delta, s.zg));
+                for (a, v) in sum.iter_mut().zip(f.to_array()) {
+                    *a += v;
+                }
+            }
+            black_box(sum)
         })
     });
     c.bench_function("generate_iso_c_coh3_road_10s", |b| {

@@ -370,13 +370,13 @@ impl Summary {
 }
 
 /// Number of signals whose extremes a [`Summary`] reports.
-const N_PEAKS: usize = 25;
+pub const N_PEAKS: usize = 25;
 
 /// The signals of one sample whose maxima are the Summary's peaks (minima as maxima of
 /// the negated signal): RCF1n, -RCF1, RCF2, RCF3, |alpha1|, |alpha2|, |phi|, |phi'|,
 /// |ay|, Fz_i, -Fz_i, Fy_i, -Fy_i.
 #[inline(always)]
-fn peak_signals(s: &Sample) -> [f64; N_PEAKS] {
+pub fn peak_signals(s: &Sample) -> [f64; N_PEAKS] {
     let (x, o, r) = (&s.state, &s.out, &s.rcf);
     let mut v = [0.0; N_PEAKS];
     v[..9].copy_from_slice(&[
