@@ -437,11 +437,13 @@ fn freq_response_json_names_peaks() {
         .find(|r| r["input"] == "lateral_acceleration" && r["output"] == "roll")
         .unwrap();
     assert!((1.0..2.0).contains(&roll_ay["peak_hz"].as_f64().unwrap()));
+    assert_eq!(roll_ay["magnitude_unit"], "rad/(m/s^2)");
     let hop = rs
         .iter()
         .find(|r| r["input"] == "road" && r["output"] == "wheel_bounce")
         .unwrap();
     assert!((10.0..14.0).contains(&hop["peak_hz"].as_f64().unwrap()));
+    assert_eq!(hop["magnitude_unit"], "m/m");
 }
 
 #[test]

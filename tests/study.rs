@@ -228,6 +228,11 @@ fn every_validation_error_names_file_key_and_value() {
             "name = \"x\"\n[base]\nspeed_kmh = -54.0\n[[axis]]\npath = \"tyre\"\nvalues = [\"A\", \"B\"]",
             &["bad.toml", "[base]", "speed_kmh", "-54"],
         ),
+        // A cell with a fault of its own is named, though the base it overrides is faulty.
+        (
+            "name = \"x\"\n[base]\nspeed_kmh = -54.0\n[[cell]]\nlabel = \"bad step\"\nset = { speed_kmh = 40.0, dt_s = -1.0 }",
+            &["bad.toml", "cell label=bad step", "dt_s"],
+        ),
         // A cell that alone is refused is named.
         (
             "name = \"x\"\n[[cell]]\nlabel = \"ok\"\n[[cell]]\nlabel = \"slow\"\nset = { speed_kmh = -5.0 }",

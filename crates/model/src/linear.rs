@@ -189,8 +189,9 @@ pub fn response(mats: &Matrices, v: &Vehicle, input: Input, f_hz: f64) -> [Compl
 }
 
 /// Magnitudes at or below this (in SI units, see [`FrequencyResponse::magnitude_unit`])
-/// are the round-off of a response that is zero: the responses the model does give
-/// are above 1e-4 in these units over 0.1-100 Hz.
+/// are the round-off of a response that is zero (about 1e-17 for roll on an in-phase
+/// road); the smallest the model does give over 0.1-100 Hz are about 8e-8 (wheel bounce
+/// to lateral acceleration).
 pub const ROUND_OFF_MAGNITUDE: f64 = 1e-12;
 
 /// A frequency response curve.

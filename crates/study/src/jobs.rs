@@ -51,7 +51,7 @@ pub fn run_job(plan: &Plan, cases: &[ResolvedCase], job: Job, trace_dir: Option<
             c.duration_s,
             job.seed,
         )
-        .map_err(|e| format!("road: {e}"))?;
+        .map_err(|e| e.to_string())?;
         let run = match trace_dir {
             Some(dir) => {
                 let mut trace = TraceRecorder::default();

@@ -254,20 +254,23 @@ impl Plan {
             serde_json::to_string(&study).map_err(|e| StudyError::Output(e.to_string()))?;
         let study_id = hex(&Sha256::digest(canonical.as_bytes()))[..16].to_string();
         let report = crate::report::ReportSpec::parse(&study.report, origin)?;
+        // A sweep's x axis is looked up among the parameters (its `over` only labels
+        // the spread).
         for (i, s) in report.sweep.iter().enumerate() {
-            let axes = [("x", Some(&s.x)), ("over", s.over.as_ref())];
-            for (key, path) in axes.into_iter().filter_map(|(k, p)| Some((k, p?))) {
-                if !param_paths.contains(path) {
-                    return Err(StudyError::Invalid {
-                        origin: origin.into(),
-                        key: format!("report.sweep[{i}].{key}"),
-                        value: path.clone(),
-                        reason: format!(
-                            "is not an axis or cell parameter of the study ({})",
+            if !param_paths.contains(&s.x) {
+                return Err(StudyError::Invalid {
+                    origin: origin.into(),
+                    key: format!("report.sweep[{i}].x"),
+                    value: s.x.clone(),
+                    reason: if param_paths.is_empty() {
+                        "the study has no axes or cell parameters to plot against".into()
+                    } else {
+                        format!(
+                            "is not one of the study's parameters ({})",
                             param_paths.join(", ")
-                        ),
-                    });
-                }
+                        )
+                    },
+                });
             }
         }
         let batches = adaptive.as_ref().map(|a| {
@@ -298,26 +301,29 @@ impl Plan {
     }
 
     /// Resolves every cell's case (NHTSA amplitude by SIS), in parallel, in cell order.
-    /// An error names `[base]` when the base scenario itself is refused, else the first
-    /// refused cell in cell order (the same one whatever the thread count).
+    /// An error names the first refused cell in cell order (the same one whatever the
+    /// thread count), or `[base]` when the base scenario is refused for the same reason
+    /// (a cell that overrides the faulty key has a fault of its own).
     pub fn resolve_cells(&self) -> Result<Vec<ResolvedCase>, StudyError> {
-        let resolved: Vec<Result<ResolvedCase, ModelError>> = self
+        let resolved: Vec<Result<ResolvedCase, (usize, ModelError)>> = self
             .cells
             .par_iter()
-            .map(|c| c.scenario.case.resolve_on(c.scenario.surface()))
+            .enumerate()
+            .map(|(i, c)| {
+                c.scenario
+                    .case
+                    .resolve_on(c.scenario.surface())
+                    .map_err(|e| (i, e))
+            })
             .collect();
-        let mut cases = Vec::with_capacity(resolved.len());
-        let (i, e) = match resolved.into_iter().enumerate().try_for_each(|(i, r)| {
-            cases.push(r.map_err(|e| (i, e))?);
-            Ok(())
-        }) {
-            Ok(()) => return Ok(cases),
+        let (i, e) = match resolved.into_iter().collect() {
+            Ok(cases) => return Ok(cases),
             Err(first) => first,
         };
         let base = &self.study.base;
-        let (at, e) = match base.case.resolve_on(base.surface()) {
-            Err(base_error) => ("[base]".to_string(), base_error),
-            Ok(_) => (format!("cell {}", self.cells[i].key), e),
+        let at = match base.case.resolve_on(base.surface()) {
+            Err(base_error) if base_error.to_string() == e.to_string() => "[base]".to_string(),
+            _ => format!("cell {}", self.cells[i].key),
         };
         Err(StudyError::Parse {
             origin: self.origin.clone(),

@@ -129,8 +129,6 @@ pub struct MetricTol {
     pub rel: Option<f64>,
 }
 
-use crate::jobs::is_job_metric as known_metric;
-
 fn check_tol(origin: &str, key: &str, v: Option<f64>) -> Result<(), StudyError> {
     match v {
         Some(x) if !(x.is_finite() && x >= 0.0) => Err(StudyError::Invalid {
@@ -156,7 +154,7 @@ fn check_alpha(origin: &str, key: &str, a: Option<f64>) -> Result<(), StudyError
 }
 
 fn check_metric(origin: &str, key: &str, name: &str) -> Result<(), StudyError> {
-    if known_metric(name) {
+    if crate::jobs::is_job_metric(name) {
         return Ok(());
     }
     Err(StudyError::Invalid {

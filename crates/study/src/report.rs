@@ -146,14 +146,13 @@ impl ReportSpec {
     /// every table and sweep names a jobs.parquet metric. Run when the study is read,
     /// so that `plan` and `run` refuse a report that `report` would refuse later.
     pub fn parse(table: &toml::Table, origin: &str) -> Result<Self, StudyError> {
-        let spec: ReportSpec = serde_path_to_error::deserialize(toml::Value::Table(table.clone()))
-            .map_err(|e| {
-                let path = e.path().to_string();
-                StudyError::Parse {
+        let spec: ReportSpec =
+            crate::scenario::from_value(toml::Value::Table(table.clone()), "report").map_err(
+                |message| StudyError::Parse {
                     origin: origin.into(),
-                    message: format!("report.{path}: {}", e.into_inner().message().trim_end()),
-                }
-            })?;
+                    message,
+                },
+            )?;
         let metrics = spec
             .table
             .iter()

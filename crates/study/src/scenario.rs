@@ -43,7 +43,7 @@ impl<'de> Deserialize<'de> for Scenario {
         use serde::de::Error;
         let mut table = toml::Table::deserialize(d)?;
         let road = match table.remove("road") {
-            Some(v) => from_value(v, "road").map_err(D::Error::custom)?,
+            Some(v) => road_from_value(v).map_err(D::Error::custom)?,
             None => RoadSpec::default(),
         };
         let seed = match table.remove("seed") {
@@ -56,23 +56,50 @@ impl<'de> Deserialize<'de> for Scenario {
             None => 0,
         };
         let case = from_value(toml::Value::Table(table), "").map_err(|e| {
-            // An unknown key: the case's own keys are listed; `road` and `seed` are
-            // taken before the case is read, so name them too.
-            let e = if e.contains("unknown field") {
-                e + ", `road`, `seed`"
+            // An unknown top-level key: the case's own keys are listed; `road` and `seed`
+            // are taken before the case is read, so name them too.
+            let top_level = e.split(": ").next().is_some_and(|path| !path.contains('.'));
+            if top_level && e.contains("unknown field") {
+                D::Error::custom(e + ", `road`, `seed`")
             } else {
-                e
-            };
-            D::Error::custom(e)
+                D::Error::custom(e)
+            }
         })?;
         Ok(Self { case, road, seed })
+    }
+}
+
+/// Reads the `[road]` table. Read through its `kind` tag, serde buffers the table and
+/// loses the key paths of errors, so the variant's own struct (each denies unknown keys)
+/// is read directly.
+fn road_from_value(v: toml::Value) -> Result<RoadSpec, String> {
+    let toml::Value::Table(mut t) = v else {
+        return from_value(v, "road");
+    };
+    let kind = t
+        .get("kind")
+        .and_then(toml::Value::as_str)
+        .map(str::to_owned);
+    match kind.as_deref() {
+        Some("periodic") => {
+            t.remove("kind");
+            from_value(toml::Value::Table(t), "road").map(RoadSpec::Periodic)
+        }
+        Some("iso") => {
+            t.remove("kind");
+            from_value(toml::Value::Table(t), "road").map(RoadSpec::Iso)
+        }
+        _ => from_value(toml::Value::Table(t), "road"),
     }
 }
 
 /// Reads `T` from a detached TOML value (which has lost its positions) found at key
 /// `at` ("" for the top level), naming the key path of an error:
 /// `vehicle.cg_height_m: invalid type: ..`.
-fn from_value<T: serde::de::DeserializeOwned>(v: toml::Value, at: &str) -> Result<T, String> {
+pub(crate) fn from_value<T: serde::de::DeserializeOwned>(
+    v: toml::Value,
+    at: &str,
+) -> Result<T, String> {
     serde_path_to_error::deserialize(v).map_err(|e| {
         let inner = e.path().to_string();
         let message = e.into_inner().message().trim_end().to_string();
@@ -176,12 +203,19 @@ impl Scenario {
             reason,
         })?;
         Self::from_value(tree, origin).map_err(|e| match e {
-            StudyError::Parse { origin, message } => StudyError::Invalid {
-                origin,
-                key: path.into(),
-                value: value.to_string(),
-                reason: message.trim().replace('\n', " "),
-            },
+            StudyError::Parse { origin, message } => {
+                // The message names the key path too: say it once.
+                let message = message.trim().replace('\n', " ");
+                let reason = message
+                    .strip_prefix(&format!("{path}: "))
+                    .map_or(message.clone(), str::to_owned);
+                StudyError::Invalid {
+                    origin,
+                    key: path.into(),
+                    value: value.to_string(),
+                    reason,
+                }
+            }
             other => other,
         })
     }
@@ -294,7 +328,14 @@ mod tests {
         for (text, path) in [
             ("speed_kmh = \"fast\"", "speed_kmh:"),
             ("[vehicle]\ncg_height_m = \"x\"", "vehicle.cg_height_m:"),
-            ("[road]\nkind = \"iso\"\nenvelope_m = \"wide\"", "road"),
+            (
+                "[road]\nkind = \"iso\"\nenvelope_m = \"wide\"",
+                "road.envelope_m:",
+            ),
+            (
+                "[road]\nkind = \"periodic\"\namplitude_m = true",
+                "road.amplitude_m:",
+            ),
             ("[manoeuvre]\nstart_s = true", "manoeuvre.start_s:"),
         ] {
             let e = Scenario::from_toml(text, "f.toml").unwrap_err().to_string();
@@ -305,6 +346,10 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("`road`, `seed`"), "{e}");
+        let e = Scenario::from_toml("[vehicle]\nmass = 5", "f.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("vehicle.mass") && !e.contains("`seed`"), "{e}");
     }
 
     #[test]

@@ -169,17 +169,18 @@ impl Table {
 /// `.parquet` or `.csv`, in a folder that exists. Callers check before the work that
 /// fills the table, so a typo costs no run.
 pub fn check_table_path(path: &Path, flag: &str) -> Result<(), StudyError> {
-    let bad = |reason: &str| StudyError::Invalid {
-        origin: flag.into(),
-        key: "file".into(),
-        value: path.display().to_string(),
-        reason: reason.into(),
+    let bad = |reason: &str| StudyError::Parse {
+        origin: format!("{flag} {}", path.display()),
+        message: reason.into(),
     };
     if !matches!(
         path.extension().and_then(|e| e.to_str()),
         Some("parquet" | "csv")
     ) {
         return Err(bad("the file name must end in .parquet or .csv"));
+    }
+    if path.is_dir() || path.to_string_lossy().ends_with(std::path::MAIN_SEPARATOR) {
+        return Err(bad("is a folder; give a file name"));
     }
     match path.parent() {
         Some(dir) if !dir.as_os_str().is_empty() && !dir.is_dir() => {
@@ -218,11 +219,16 @@ where
     F: FnOnce(File) -> Result<(), StudyError>,
 {
     let tmp = temp_path(path);
-    let ctx = |e: std::io::Error| StudyError::Output(format!("{}: {e}", tmp.display()));
+    let ctx = |e: std::io::Error| StudyError::Output(format!("{}: {e}", path.display()));
     let file = File::create(&tmp).map_err(ctx)?;
-    body(file.try_clone().map_err(ctx)?)?;
-    file.sync_all().map_err(ctx)?;
-    std::fs::rename(&tmp, path).map_err(|e| StudyError::Output(format!("{}: {e}", path.display())))
+    let written = body(file.try_clone().map_err(ctx)?)
+        .and_then(|()| file.sync_all().map_err(ctx))
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(ctx));
+    if written.is_err() {
+        // Leave no half-written temporary beside the results.
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// Writes bytes atomically.
