@@ -79,6 +79,8 @@ pub struct Plan {
     /// Adaptive studies only: chunk k covers jobs `batch_starts[k]..batch_starts[k + 1]`,
     /// and the chunks of cell c are `cell_first_batch[c]..cell_first_batch[c + 1]`.
     pub batches: Option<Batches>,
+    /// The study's `[report]` table, read and checked (metrics, plots, sweep axes).
+    pub report: crate::report::ReportSpec,
 }
 
 /// The batch layout of an adaptive study (one chunk per batch of a cell).
@@ -297,6 +299,7 @@ impl Plan {
             baseline,
             study_id,
             batches,
+            report,
         })
     }
 

@@ -143,8 +143,9 @@ pub struct ReportSpec {
 
 impl ReportSpec {
     /// Reads and checks a study's `[report]` table: its keys and plot names, and that
-    /// every table and sweep names a jobs.parquet metric. Run when the study is read,
-    /// so that `plan` and `run` refuse a report that `report` would refuse later.
+    /// every table and sweep names a jobs.parquet metric. [`Plan::new`] runs it (and
+    /// checks the sweep axes), so that `plan` and `run` refuse a report that `report`
+    /// would refuse later.
     pub fn parse(table: &toml::Table, origin: &str) -> Result<Self, StudyError> {
         let spec: ReportSpec =
             crate::scenario::from_value(toml::Value::Table(table.clone()), "report").map_err(
@@ -220,8 +221,8 @@ impl Finished {
             ));
         }
         let study = crate::StudyFile::from_toml(&lock.study_toml, &lock.origin)?;
-        let spec = ReportSpec::parse(&study.report, &lock.origin)?;
         let plan = Plan::new(study, &lock.origin, None)?;
+        let spec = plan.report.clone();
         let mut columns: BTreeMap<String, Vec<Option<f64>>> = BTreeMap::new();
         let (mut cell, mut replicate, mut ok) = (Vec::new(), Vec::new(), Vec::new());
         // A set: a metric named twice must be read once, or its column would run

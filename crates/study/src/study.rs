@@ -183,7 +183,6 @@ impl StudyFile {
         if let Some(r) = &self.risk {
             r.validate(origin)?;
         }
-        crate::report::ReportSpec::parse(&self.report, origin)?;
         let mut labels = std::collections::BTreeSet::new();
         for (i, c) in self.cells.iter().enumerate() {
             if !labels.insert(c.label.as_str()) {

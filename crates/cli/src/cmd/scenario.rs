@@ -62,7 +62,7 @@ pub fn build(args: &ScenarioArgs) -> Result<Scenario, Failure> {
             let sets_frequency = args
                 .set
                 .iter()
-                .any(|s| s.split('=').next().map(str::trim) == Some("road.frequency_hz"));
+                .any(|s| parse_set(s).is_ok_and(|(key, _)| key == "road.frequency_hz"));
             if !sets_frequency {
                 road.insert("wavelength_m".into(), toml::Value::Float(13.0));
             }
