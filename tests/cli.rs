@@ -164,7 +164,7 @@ fn iso_roads_take_the_rough_road_settings() {
 
 /// The scheme and the step a case resolved to are reported: Adams at the rough-road
 /// default step on an ISO road (12.5 ms at 54 km/h on class C, shorter faster or
-/// rougher), RK4 at 10 ms on a flat one, and `scheme`/`dt_s` set by name win; an Adams
+/// rougher, and fitted to the duration), RK4 at 10 ms on a flat one, and `scheme`/`dt_s` set by name win; an Adams
 /// step outside its stability region exits 2 naming `dt_s`.
 #[test]
 fn the_resolved_scheme_and_step_are_reported() {
@@ -182,10 +182,9 @@ fn the_resolved_scheme_and_step_are_reported() {
         "--speed-kmh",
         "90",
     ]));
-    assert!(
-        (fast - 0.0125 * (54.0f64 / 90.0).powf(1.5)).abs() < 1e-15,
-        "{fast}"
-    );
+    // The speed rule's step, shortened to a whole number of steps in the 2 s run.
+    let rule = 0.0125 * (54.0f64 / 90.0).powf(1.5);
+    assert!((fast - 2.0 / (2.0 / rule).ceil()).abs() < 1e-15, "{fast}");
     // Rougher: class D half the step, class E (and rougher) a quarter.
     for (class, dt) in [("D", 0.00625), ("E", 0.003125), ("G", 0.003125)] {
         let (_, rough) = scheme_dt(&json(&["--road", "iso", "--class", class]));

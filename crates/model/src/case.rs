@@ -177,10 +177,13 @@ impl Case {
     }
 
     /// The step \[s\] on `surface`: `dt_s` if set, else the road's default
-    /// ([`rough_road_step_s`] on a rough road).
+    /// ([`rough_road_step_s`] on a rough road, shortened to a whole number of steps in
+    /// `duration_s`, see [`whole_steps`]).
     pub fn step_on(&self, surface: Surface) -> f64 {
         self.dt_s.unwrap_or_else(|| match surface {
-            Surface::Rough { gd_n0_m3 } => rough_road_step_s(self.speed_kmh, gd_n0_m3),
+            Surface::Rough { gd_n0_m3 } => {
+                whole_steps(rough_road_step_s(self.speed_kmh, gd_n0_m3), self.duration_s)
+            }
             Surface::Smooth => Integration::default().dt_s,
         })
     }
@@ -336,9 +339,48 @@ pub fn rough_road_step_s(speed_kmh: f64, gd_n0_m3: f64) -> f64 {
     ROUGH_STEP_MAX_S * (x * x.sqrt()) * r.sqrt()
 }
 
+/// The longest step \[s\] not above `step_s` that fits a whole number of times into
+/// `duration_s` \[s\] (`step_s` itself when it already does, to the bit, or when the
+/// duration is not positive). A run takes `round(duration / dt)` steps, so a step that
+/// does not divide the duration ends the run up to half a step early or late: at 90
+/// km/h (5.8 ms) a run of 10 s ended at 9.9977 s while its ten times finer reference
+/// ended at 10.0000 s, and a peak still growing at the end differed by 0.25 %.
+pub fn whole_steps(step_s: f64, duration_s: f64) -> f64 {
+    if duration_s.is_nan() || duration_s <= 0.0 {
+        return step_s;
+    }
+    // The tolerance keeps 10 s / 12.5 ms at 800 steps when the quotient rounds up.
+    let steps = (duration_s / step_s * (1.0 - 1e-12)).ceil().max(1.0);
+    if (duration_s / steps - step_s).abs() <= 1e-12 * step_s {
+        step_s
+    } else {
+        duration_s / steps
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The default rough-road step divides the duration; steps that already do (12.5,
+    /// 6.25, 3.125 ms into 10 s) keep every bit.
+    #[test]
+    fn the_rough_step_fits_the_duration() {
+        for step in [0.0125, 0.00625, 0.003125] {
+            assert_eq!(whole_steps(step, 10.0).to_bits(), step.to_bits());
+        }
+        for (step, duration) in [(rough_road_step_s(90.0, 256e-6), 10.0), (0.0125, 3.33)] {
+            let dt = whole_steps(step, duration);
+            let n = (duration / dt).round();
+            assert!(dt <= step && dt > 0.99 * step, "{dt} from {step}");
+            assert!(
+                (n * dt - duration).abs() < 1e-12,
+                "{n} x {dt} != {duration}"
+            );
+        }
+        assert_eq!(whole_steps(0.0125, 0.0), 0.0125);
+        assert_eq!(whole_steps(0.0125, 0.001), 0.001);
+    }
 
     /// Up to class C's roughness the rule changes no bit of the step (so those roads
     /// run as before it depended on roughness); above, the step falls with the road's
