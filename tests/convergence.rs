@@ -323,6 +323,32 @@ fn converged_on_iso_class_c_coh3_roads() {
     }
 }
 
+/// The 0.1 % holds on every realisation, not only on a typical one. Of 100 class C
+/// roads at 54 km/h, 6 were 1.1-3.6e-3 off when a peak next to a steer breakpoint (the
+/// fishhook's 1.557 s and 2.171 s) was taken from the raw samples; and at 90 km/h a
+/// 5.8 ms step that did not divide 10 s ended the run 2.3 ms early, so a peak still
+/// growing at the end was 2.5e-3 off (seed 30). Now the worst of seeds 1-80 is
+/// 3.7e-4 at 54 km/h.
+#[test]
+fn iso_peaks_converge_on_every_realisation() {
+    let vehicle = Case::default().vehicle;
+    for (kmh, seeds) in [(54.0, 1..=80), (90.0, 25..=40)] {
+        let (coarse, fine) = rough_pair(kmh);
+        let mut worst = (0.0, 0, String::new());
+        for seed in seeds {
+            let road = iso_road_at(kmh, seed);
+            let (w, which) =
+                run(&coarse, &road).worst_scaled_difference(&run(&fine, &road), &vehicle);
+            if w > worst.0 {
+                worst = (w, seed, which);
+            }
+        }
+        let (w, seed, which) = worst;
+        println!("{kmh} km/h: worst scaled {w:.2e} (seed {seed}, {which})");
+        assert!(w < TOL, "{kmh} km/h, seed {seed}: {which} off by {w:.2e}");
+    }
+}
+
 /// The rough-road default step holds the 0.1 % at the paper's other speeds and beyond:
 /// faster, the road's content rises and the step shrinks (72 km/h: 8.1 ms, 90 km/h: 5.8
 /// ms, 120 km/h: 3.8 ms); slower, the 12.5 ms cap leaves margin.

@@ -291,13 +291,25 @@ impl<R> QuarterGrid<'_, R> {
     /// breakpoints, a few times per run; its error is of the order of the road's own
     /// cubic interpolation.
     pub(crate) fn response_between(&self, g: &StepGrid, u: f64, zg: &[f64; 4]) -> Response {
+        let m = (u.floor() as usize).min(3);
+        self.response_at(&g.r[m], &g.r[m + 1], 0.25 * self.h, u - m as f64, zg)
+    }
+
+    /// The road response at fraction `s` of the interval of `span` \[s\] from `a` to
+    /// `b` (two points of the grid), on road heights `zg` \[m\] there, as in
+    /// [`QuarterGrid::response_between`].
+    pub(crate) fn response_at(
+        &self,
+        a: &Response,
+        b: &Response,
+        span: f64,
+        s: f64,
+        zg: &[f64; 4],
+    ) -> Response {
         let Some(f) = &self.filter else {
             return Response::default();
         };
-        let d = 0.25 * self.h;
-        let m = (u.floor() as usize).min(3);
-        let s = u - m as f64;
-        let (a, b) = (&g.r[m], &g.r[m + 1]);
+        let d = span;
         let [h00, h10, h01, h11] = crate::math::hermite_basis(s);
         let s2 = s * s;
         // d/ds of the basis, divided by d for d/dt.

@@ -399,12 +399,16 @@ pub fn peak_signals(s: &Sample) -> [f64; N_PEAKS] {
     v
 }
 
-/// Running maxima of [`peak_signals`] over samples equally spaced by `spacing` \[s\], in
-/// time order. A sample that is a local maximum of three consecutive samples also
-/// proposes the vertex of the parabola through them: for a smooth signal
-/// the error of the peak falls from `|f''| d^2 / 8` to `O(d^3)`. Three samples that
-/// straddle a steer breakpoint are not smooth there and propose nothing. The times of
-/// the RCF1n and RCF3 peaks are kept (the Summary reports them).
+/// Running maxima of [`peak_signals`] over samples in time order: the equally spaced
+/// ones (`spacing` \[s\] apart) and, between them, the steer breakpoints. A sample
+/// that is a local maximum of three consecutive samples also proposes the peak of the
+/// parabola through them: for a smooth signal the error of the peak falls from
+/// `|f''| d^2 / 8` to `O(d^3)`, or, where the run loop can evaluate the model at the
+/// vertex (`refine`), to the error of the vertex's time, squared. The signals have a
+/// kink at a breakpoint (the handwheel rate jumps), so three samples with a breakpoint
+/// strictly between the outer two propose nothing; a breakpoint's own sample ends one
+/// smooth stretch and starts the next. The times of the RCF1n and RCF3 peaks are kept
+/// (the Summary reports them).
 #[derive(Debug, Clone)]
 struct PeakTracker {
     spacing: f64,
@@ -414,12 +418,17 @@ struct PeakTracker {
     /// Times of the RCF1n and RCF3 maxima \[s\].
     t_best: [f64; 2],
     /// The two previous samples, `prev[newer]` the newer one (a ring: each sample is
-    /// written once), the newer one's time, and how many samples have been seen.
+    /// written once), their times, and how many samples have been seen.
     prev: [[f64; N_PEAKS]; 2],
+    t_prev: [f64; 2],
     newer: usize,
-    t_newer: f64,
     seen: usize,
 }
+
+/// A parabola's vertex that lifts its sample by at most this fraction is taken as it
+/// is, not evaluated (its error is a fraction of the lift): about 140 evaluations in
+/// a 10 s ISO run instead of 165, at the same accuracy.
+const REFINE_BELOW: f64 = 1e-5;
 
 /// Signals of [`peak_signals`] whose peak time is kept: RCF1n and RCF3.
 const TIMED: [usize; 2] = [0, 3];
@@ -432,8 +441,8 @@ impl PeakTracker {
             best: [f64::NEG_INFINITY; N_PEAKS],
             t_best: [0.0; 2],
             prev: [[0.0; N_PEAKS]; 2],
+            t_prev: [0.0; 2],
             newer: 0,
-            t_newer: 0.0,
             seen: 0,
         }
     }
@@ -449,17 +458,44 @@ impl PeakTracker {
         self.best[q] = self.best[q].max(v);
     }
 
-    /// Folds the signals `c` of a sample at `t` off the equally spaced ones in (a steer
-    /// breakpoint): its values count, but it takes no part in the refinement.
-    fn observe(&mut self, t: f64, c: [f64; N_PEAKS]) {
-        for (q, v) in c.into_iter().enumerate() {
-            self.propose(q, v, t);
+    /// Proposes the parabola's peak of signal `q`, at `tv`, whose vertex value is
+    /// `vertex` and largest sample `sampled`: `refine(tv)`'s signals where the loop
+    /// evaluates them there and the vertex lifts the sample by more than
+    /// [`REFINE_BELOW`], else the vertex value.
+    #[inline(always)]
+    fn propose_peak(
+        &mut self,
+        q: usize,
+        sampled: f64,
+        vertex: f64,
+        tv: f64,
+        refine: &mut impl FnMut(f64) -> Option<[f64; N_PEAKS]>,
+    ) {
+        if vertex - sampled <= REFINE_BELOW * sampled.abs() {
+            self.propose(q, vertex, tv);
+            return;
+        }
+        match refine(tv) {
+            Some(at_tv) => {
+                for (p, v) in at_tv.into_iter().enumerate() {
+                    self.propose(p, v, tv);
+                }
+            }
+            None => self.propose(q, vertex, tv),
         }
     }
 
-    /// Folds the signals `c` of the sample at `t` in.
+    /// Folds the signals `c` of the sample at `t` in. A signal whose parabola vertex
+    /// (at `tv`) would beat its best asks `refine(tv)` for all signals at `tv`: a loop
+    /// that can evaluate the model between its samples returns them, and they count as
+    /// a sample; one that cannot returns `None`, and the vertex value counts instead.
     #[inline(always)]
-    fn fold(&mut self, t: f64, c: [f64; N_PEAKS]) {
+    fn fold(
+        &mut self,
+        t: f64,
+        c: [f64; N_PEAKS],
+        refine: &mut impl FnMut(f64) -> Option<[f64; N_PEAKS]>,
+    ) {
         for (k, &q) in TIMED.iter().enumerate() {
             if c[q] > self.best[q] {
                 self.t_best[k] = t;
@@ -468,45 +504,89 @@ impl PeakTracker {
         for (b, v) in self.best.iter_mut().zip(c) {
             *b = b.max(v);
         }
-        let t_older = self.t_newer - self.spacing;
+        let (t_older, t_newer) = (self.t_prev[1 - self.newer], self.t_prev[self.newer]);
         if self.seen >= 2 && self.cuts.first_inside(t_older, t).is_none() {
-            // Through (-1, a), (0, b), (1, c) with b the largest and curvature
-            // k = a - 2b + c < 0, the vertex is b - (c - a)^2 / (8k) <= b - k/8: only a
-            // signal whose bound beats the best so far can propose one. The bound's test
-            // alone runs over all signals at once (a branch-free reduction; hits are
-            // rare), and the full test only on a hit.
-            let bound_beats =
-                |a: &[f64; N_PEAKS], b: &[f64; N_PEAKS], best: &[f64; N_PEAKS], q: usize| {
-                    let k = a[q] - 2.0 * b[q] + c[q];
-                    b[q] - 0.125 * k > best[q]
-                };
-            let can_beat =
-                |a: &[f64; N_PEAKS], b: &[f64; N_PEAKS], best: &[f64; N_PEAKS], q: usize| {
-                    let k = a[q] - 2.0 * b[q] + c[q];
-                    (b[q] > a[q]) & (b[q] >= c[q]) & (k < 0.0) & bound_beats(a, b, best, q)
-                };
-            let (a, b) = (&self.prev[1 - self.newer], &self.prev[self.newer]);
-            let mut any = false;
-            for q in 0..N_PEAKS {
-                any |= bound_beats(a, b, &self.best, q);
-            }
-            if any {
-                let (a, b) = (self.prev[1 - self.newer], self.prev[self.newer]);
-                for q in 0..N_PEAKS {
-                    if can_beat(&a, &b, &self.best, q) {
-                        let k = a[q] - 2.0 * b[q] + c[q];
-                        let d = c[q] - a[q];
-                        let vertex = b[q] - d * d / (8.0 * k);
-                        let tv = self.t_newer - self.spacing * d / (2.0 * k);
-                        self.propose(q, vertex, tv);
-                    }
-                }
+            let uniform = ((t - t_newer) - self.spacing).abs() <= 1e-9 * self.spacing
+                && ((t_newer - t_older) - self.spacing).abs() <= 1e-9 * self.spacing;
+            if uniform {
+                self.fold_uniform(t_newer, c, refine);
+            } else {
+                self.fold_uneven([t_older, t_newer, t], c, refine);
             }
         }
         self.newer = 1 - self.newer;
         self.prev[self.newer] = c;
-        self.t_newer = t;
+        self.t_prev[self.newer] = t;
         self.seen += 1;
+    }
+
+    /// The parabolas of three equally spaced samples, the middle one at `t_newer`.
+    #[inline(always)]
+    fn fold_uniform(
+        &mut self,
+        t_newer: f64,
+        c: [f64; N_PEAKS],
+        refine: &mut impl FnMut(f64) -> Option<[f64; N_PEAKS]>,
+    ) {
+        // Through (-1, a), (0, b), (1, c) with b the largest and curvature
+        // k = a - 2b + c < 0, the vertex is b - (c - a)^2 / (8k) <= b - k/8: only a
+        // signal whose bound beats the best so far can propose one. The bound's test
+        // alone runs over all signals at once (a branch-free reduction; hits are
+        // rare), and the full test only on a hit.
+        let bound_beats =
+            |a: &[f64; N_PEAKS], b: &[f64; N_PEAKS], best: &[f64; N_PEAKS], q: usize| {
+                let k = a[q] - 2.0 * b[q] + c[q];
+                b[q] - 0.125 * k > best[q]
+            };
+        let can_beat = |a: &[f64; N_PEAKS], b: &[f64; N_PEAKS], best: &[f64; N_PEAKS], q: usize| {
+            let k = a[q] - 2.0 * b[q] + c[q];
+            (b[q] > a[q]) & (b[q] >= c[q]) & (k < 0.0) & bound_beats(a, b, best, q)
+        };
+        let (a, b) = (&self.prev[1 - self.newer], &self.prev[self.newer]);
+        let mut any = false;
+        for q in 0..N_PEAKS {
+            any |= bound_beats(a, b, &self.best, q);
+        }
+        if any {
+            let (a, b) = (self.prev[1 - self.newer], self.prev[self.newer]);
+            for q in 0..N_PEAKS {
+                if can_beat(&a, &b, &self.best, q) {
+                    let k = a[q] - 2.0 * b[q] + c[q];
+                    let d = c[q] - a[q];
+                    let tv = t_newer - self.spacing * d / (2.0 * k);
+                    self.propose_peak(q, b[q], b[q] - d * d / (8.0 * k), tv, refine);
+                }
+            }
+        }
+    }
+
+    /// The parabolas of three samples at times `ts` that are not equally spaced (next
+    /// to a breakpoint's sample; a few per run).
+    fn fold_uneven(
+        &mut self,
+        ts: [f64; 3],
+        c: [f64; N_PEAKS],
+        refine: &mut impl FnMut(f64) -> Option<[f64; N_PEAKS]>,
+    ) {
+        let (a, b) = (self.prev[1 - self.newer], self.prev[self.newer]);
+        let (h1, h2) = (ts[1] - ts[0], ts[2] - ts[1]);
+        for q in 0..N_PEAKS {
+            // Newton form through (ts0, a), (ts1, b), (ts2, c): slope s1 of the first
+            // pair, curvature w = (s2 - s1) / (h1 + h2). Any vertex of a maximum inside
+            // (ts0, ts2) counts, not only one next to the middle sample: the largest of
+            // the three can be a breakpoint's sample at an end, with the peak on this
+            // stretch just before or after it.
+            let (s1, s2) = ((b[q] - a[q]) / h1, (c[q] - b[q]) / h2);
+            let w = (s2 - s1) / (h1 + h2);
+            if w.is_nan() || w >= 0.0 {
+                continue;
+            }
+            let tv = 0.5 * (ts[0] + ts[1]) - s1 / (2.0 * w);
+            let vertex = a[q] + s1 * (tv - ts[0]) + w * (tv - ts[0]) * (tv - ts[1]);
+            if tv > ts[0] && tv < ts[2] && vertex > self.best[q] {
+                self.propose_peak(q, b[q].max(a[q]).max(c[q]), vertex, tv, refine);
+            }
+        }
     }
 }
 
@@ -525,16 +605,24 @@ impl Reduction {
         }
     }
 
-    /// Folds one sample in (step points and dense samples alike).
+    /// Folds one sample in (step points and dense samples alike), its peaks refined
+    /// by the parabola's vertex value.
     #[inline(always)]
     fn fold(&mut self, s: &Sample) {
-        self.peaks.fold(s.t, peak_signals(s));
-        self.summary.update_lift_off(s);
+        self.fold_refined(s, &mut |_| None);
     }
 
-    /// Folds a sample off the equally spaced ones in (see [`PeakTracker::observe`]).
-    fn observe(&mut self, s: &Sample) {
-        self.peaks.observe(s.t, peak_signals(s));
+    /// [`Reduction::fold`], with the samples that `refine` evaluates at the parabola's
+    /// vertices (see [`PeakTracker::fold`]).
+    #[inline(always)]
+    fn fold_refined(&mut self, s: &Sample, refine: &mut impl FnMut(f64) -> Option<Sample>) {
+        let mut signals = |tv: f64| {
+            refine(tv).map(|at| {
+                self.summary.update_lift_off(&at);
+                peak_signals(&at)
+            })
+        };
+        self.peaks.fold(s.t, peak_signals(s), &mut signals);
         self.summary.update_lift_off(s);
     }
 
@@ -758,7 +846,7 @@ where
                 break 'steps;
             }
             let (fc, oc) = model.derivative_at(&xc, &at_c);
-            reduction.observe(&sample_at(model, tc, hw_c, &at_c, &xc, &oc));
+            reduction.fold(&sample_at(model, tc, hw_c, &at_c, &xc, &oc));
             (xa, fa, ta) = (xc, fc, tc);
         }
         let hs = if ta == t { h } else { te - ta };
@@ -938,11 +1026,69 @@ where
 
 /// A point of the dense output inside a step split at steer breakpoints: time \[s\],
 /// the deviation `y` and its rate `y'`.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct Knot {
     t: f64,
     y: State,
     f: State,
+}
+
+/// The last three peak samples of the Adams loop (time, deviation, its rate, road
+/// response), a ring written once per sample: the three whose parabola
+/// [`PeakTracker::fold`] refines, the present one newest.
+#[derive(Debug, Clone, Copy, Default)]
+struct LastThree {
+    knots: [(Knot, Response); 3],
+    newest: usize,
+}
+
+impl LastThree {
+    /// Makes the sample at `t` the newest, dropping the oldest.
+    #[inline(always)]
+    fn put(&mut self, t: f64, y: &State, f: &State, r: &Response) {
+        self.newest = (self.newest + 1) % 3;
+        let slot = &mut self.knots[self.newest];
+        slot.0 = Knot { t, y: *y, f: *f };
+        slot.1 = *r;
+    }
+
+    /// The sample at `tv` \[s\], between two of the three samples (all on one smooth
+    /// stretch): the deviation from the cubic Hermite of its values and rates, the
+    /// road response from its own (see [`QuarterGrid::response_at`]), the road and the
+    /// steer exact, the model evaluated in full. Its error is that of the Hermite,
+    /// `O(d^4)` in the spacing `d`.
+    fn sample_at<R>(
+        &self,
+        model: &Model,
+        steer: &Steer,
+        road: &R,
+        grid: &QuarterGrid<'_, R>,
+        tv: f64,
+    ) -> Sample
+    where
+        R: Fn(f64) -> [f64; 4],
+    {
+        let (newest, middle, oldest) = (
+            &self.knots[self.newest],
+            &self.knots[(self.newest + 2) % 3],
+            &self.knots[(self.newest + 1) % 3],
+        );
+        let (a, b) = if tv < middle.0.t {
+            (oldest, middle)
+        } else {
+            (middle, newest)
+        };
+        let (ka, kb) = (&a.0, &b.0);
+        let span = kb.t - ka.t;
+        let s = (tv - ka.t) / span;
+        let yv = hermite(&ka.y, &ka.f, &kb.y, &kb.f, span, s);
+        let zg = road(tv);
+        let xv = shift(&yv, &grid.response_at(&a.1, &b.1, span, s, &zg), 1.0);
+        let hw = steer.handwheel(tv);
+        let inputs = Inputs::new(hw / steer.ratio, zg);
+        let (_, out) = model.derivative_at(&xv, &inputs);
+        sample_at(model, tv, hw, &inputs, &xv, &out)
+    }
 }
 
 /// RK4 on the quarter-step grid: optionally on the deviation `y = x - p(t)` from the
@@ -997,7 +1143,7 @@ where
             for m in (stride..4).step_by(stride) {
                 let tq = time(k - 1, m);
                 while let Some(b) = pending.next_if(|b| b.t < tq) {
-                    reduction.observe(b);
+                    reduction.fold(b);
                 }
                 let hw = steer.handwheel(tq);
                 let inputs = Inputs::new(hw / steer.ratio, gp.zg[m]);
@@ -1021,7 +1167,7 @@ where
                 reduction.fold(&sample_at(model, tq, hw, &inputs, &xq, &oq));
             }
             for b in pending {
-                reduction.observe(b);
+                reduction.fold(b);
             }
         }
         let sample = sample_at(model, t, handwheel, &now, &x, &out);
@@ -1121,6 +1267,8 @@ where
     // present smooth stretch (since the start or the last breakpoint).
     let mut history = crate::adams::History::new();
     let mut smooth = 0usize;
+    // The last three peak samples, for the peaks' refinement.
+    let mut sampled = LastThree::default();
     'steps: for k in 0..=n {
         if k > 0 {
             grid.next_step(&mut g);
@@ -1134,7 +1282,9 @@ where
             let fy = minus_response_rate(&f, &g.r[m]);
             if m % stride == 0 {
                 let sample = sample_at(model, t, hw, &inputs, &x, &out);
-                reduction.fold(&sample);
+                sampled.put(t, &y, &fy, &g.r[m]);
+                let mut refine = |tv: f64| Some(sampled.sample_at(model, steer, road, &grid, tv));
+                reduction.fold_refined(&sample, &mut refine);
                 if m == 0 {
                     recorder.record(&sample);
                 }
@@ -1151,7 +1301,11 @@ where
             let end = || Inputs::new(steer.road_wheel(te), g.zg[m + 1]);
             // Inputs and road response off the grid points (restarts only).
             let at = |tq: f64| off_grid(&grid, &g, steer, t_step, tq);
-            let observe = |_: &State, _: &State, sample: Sample| reduction.observe(&sample);
+            let observe = |yc: &State, fc: &State, sample: Sample| {
+                sampled.put(sample.t, yc, fc, &at(sample.t).1);
+                let mut refine = |tv: f64| Some(sampled.sample_at(model, steer, road, &grid, tv));
+                reduction.fold_refined(&sample, &mut refine);
+            };
             let last = match to_breakpoints(
                 model,
                 steer,
