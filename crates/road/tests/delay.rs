@@ -63,7 +63,8 @@ fn exact_rear_is_the_front_shifted_by_the_wheelbase() {
         // By hand from the grid: vehicle position s_k = k dx, rear at s_k - L.
         let g = road.grid().expect("iso");
         let dx = g.dx_m;
-        for k in [300usize, 1234, 9000, 14_000] {
+        let n = g.tracks_m[0].len();
+        for k in [300usize, 1234, 3 * n / 5, n - 100] {
             let s = k as f64 * dx - l;
             let j = (s / dx).floor() as usize;
             let f = s / dx - j as f64;
