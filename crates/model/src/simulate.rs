@@ -425,10 +425,9 @@ struct PeakTracker {
     seen: usize,
 }
 
-/// A parabola's vertex that lifts its sample by at most this fraction is taken as it
-/// is, not evaluated (its error is a fraction of the lift): about 140 evaluations in
-/// a 10 s ISO run instead of 165, at the same accuracy.
-const REFINE_BELOW: f64 = 1e-5;
+/// A parabola's vertex that beats the best so far by at most this fraction is taken
+/// as it is, not evaluated: its error is a fraction of that gain.
+const REFINE_BELOW: f64 = 1e-4;
 
 /// Signals of [`peak_signals`] whose peak time is kept: RCF1n and RCF3.
 const TIMED: [usize; 2] = [0, 3];
@@ -459,19 +458,18 @@ impl PeakTracker {
     }
 
     /// Proposes the parabola's peak of signal `q`, at `tv`, whose vertex value is
-    /// `vertex` and largest sample `sampled`: `refine(tv)`'s signals where the loop
-    /// evaluates them there and the vertex lifts the sample by more than
-    /// [`REFINE_BELOW`], else the vertex value.
+    /// `vertex`: `refine(tv)`'s signals where the loop evaluates them there and the
+    /// vertex beats the best so far by more than [`REFINE_BELOW`], else the vertex
+    /// value.
     #[inline(always)]
     fn propose_peak(
         &mut self,
         q: usize,
-        sampled: f64,
         vertex: f64,
         tv: f64,
         refine: &mut impl FnMut(f64) -> Option<[f64; N_PEAKS]>,
     ) {
-        if vertex - sampled <= REFINE_BELOW * sampled.abs() {
+        if vertex - self.best[q] <= REFINE_BELOW * self.best[q].abs() {
             self.propose(q, vertex, tv);
             return;
         }
@@ -554,7 +552,7 @@ impl PeakTracker {
                     let k = a[q] - 2.0 * b[q] + c[q];
                     let d = c[q] - a[q];
                     let tv = t_newer - self.spacing * d / (2.0 * k);
-                    self.propose_peak(q, b[q], b[q] - d * d / (8.0 * k), tv, refine);
+                    self.propose_peak(q, b[q] - d * d / (8.0 * k), tv, refine);
                 }
             }
         }
@@ -584,7 +582,7 @@ impl PeakTracker {
             let tv = 0.5 * (ts[0] + ts[1]) - s1 / (2.0 * w);
             let vertex = a[q] + s1 * (tv - ts[0]) + w * (tv - ts[0]) * (tv - ts[1]);
             if tv > ts[0] && tv < ts[2] && vertex > self.best[q] {
-                self.propose_peak(q, b[q].max(a[q]).max(c[q]), vertex, tv, refine);
+                self.propose_peak(q, vertex, tv, refine);
             }
         }
     }
