@@ -196,7 +196,8 @@ fn hermite_max(y0: f64, y1: f64, d0: f64, d1: f64) -> Option<f64> {
 /// 1. the loops (RK4 with dense samples, and the Adams default) at steps h with
 ///    `peak_samples` p, i.e. a sample every h/p, against a run at 0.3125 ms;
 /// 2. offline, from that run's trace: samples every d, their peaks refined by the
-///    parabola through three values (what the loops do) or by the cubic Hermite through
+///    parabola through three values (what the RK4 loops do; the Adams loop evaluates
+///    the model at the vertex instead) or by the cubic Hermite through
 ///    two values and their slopes (slopes from the trace by fourth-order differences).
 #[test]
 #[ignore]

@@ -29,9 +29,12 @@ pub struct Integration {
     /// each steer breakpoint. With 2 or 4 the points inside each step are, under RK4,
     /// read off its dense output (the cubic Hermite of the state through both ends and
     /// their derivatives); under Adams-Bashforth they are the scheme's own quarter-step
-    /// points, each evaluated in full. Each peak is refined to the vertex of the parabola through it and
-    /// its two neighbours (unless they straddle a breakpoint). Default 1; rough (ISO)
-    /// roads need 4, see [`Integration::for_rough_road`].
+    /// points, each evaluated in full. Each peak is refined at the vertex of the
+    /// parabola through it and its two neighbours (not across a steer breakpoint,
+    /// whose own sample ends one smooth stretch and starts the next): the Adams scheme
+    /// evaluates the model there (from the cubic Hermite of its samples), the RK4 loops
+    /// take the vertex's value. Default 1; rough (ISO) roads need 4, see
+    /// [`Integration::for_rough_road`].
     pub peak_samples: u32,
     /// Integrate the deviation from the wheels' road response (see
     /// [`crate::road_response`]) instead of the state itself. Default false.
@@ -1234,7 +1237,9 @@ where
 /// method's rate (1, 2 or 4 of every 4 points are folded into the peaks, by
 /// `peak_samples`). The first three points, and the three after each steer breakpoint,
 /// are advanced by RK4 over `d` (the history must be smooth); a quarter step that holds
-/// a breakpoint is split there by RK4, and the breakpoint is sampled.
+/// a breakpoint is split there by RK4, and the breakpoint is sampled. A candidate peak
+/// is evaluated at its parabola's vertex ([`LastThree::sample_at`]), about 75 extra
+/// evaluations in a 10 s run on class C.
 #[inline(always)]
 fn run_adams_steps<R, O>(
     model: &Model,
