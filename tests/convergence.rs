@@ -524,6 +524,39 @@ fn converged_wherever_the_steer_breakpoints_fall() {
     }
 }
 
+/// A breakpoint on a dense sample, to rounding: at 270 deg (720 deg/s from 1 s) the ramp
+/// ends at 1.375 s, which is the midpoint of a 10 ms RK4 step, so that step's dense
+/// sample and the breakpoint's own sample lie a few ulps apart. No parabola is taken
+/// between them (their slope would be rounding over nothing, and a peak could come out
+/// infinite), and the peaks converge as elsewhere.
+#[test]
+fn a_breakpoint_on_a_dense_sample_adds_no_false_peak() {
+    let vehicle = Case::default().vehicle;
+    let road = iso_road(1);
+    let at = |dt_s: f64| {
+        let mut case = Case {
+            dt_s: Some(dt_s),
+            scheme: Some(Scheme::Rk4),
+            peak_samples: Some(4),
+            road_response: Some(true),
+            ..Case::default()
+        };
+        case.manoeuvre.amplitude_deg = Some(270.0);
+        let case = case.resolve_on(Surface::CLASS_C).unwrap();
+        assert!(
+            case.steer.breakpoints().contains(&1.375),
+            "{:?}",
+            case.steer.breakpoints()
+        );
+        run(&case, &road)
+    };
+    let (a, b) = (at(0.01), at(0.001));
+    assert!(a.peaks().iter().all(|(_, v)| v.is_finite()), "{a:?}");
+    let (w, which) = a.worst_scaled_difference(&b, &vehicle);
+    println!("breakpoint on a dense sample: worst scaled {w:.2e} ({which})");
+    assert!(w < TOL, "{which} off by {w:.2e}");
+}
+
 /// A short phase that puts two breakpoints inside one quarter step converges like any
 /// other: a 1 ms fishhook dwell at 150 deg puts the ramp's end and the dwell's end 0.67
 /// and 0.99 of the way through the same 3.125 ms quarter step (both are stepped onto

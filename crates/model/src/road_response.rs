@@ -296,7 +296,8 @@ impl<R> QuarterGrid<'_, R> {
     }
 
     /// The road response at fraction `s` of the interval of `span` \[s\] from `a` to
-    /// `b` (two points of the grid), on road heights `zg` \[m\] there, as in
+    /// `b` (two samples of the response, on or off the grid), on road heights `zg` \[m\]
+    /// there, as in
     /// [`QuarterGrid::response_between`].
     pub(crate) fn response_at(
         &self,

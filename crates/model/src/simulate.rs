@@ -32,8 +32,9 @@ pub struct Integration {
     /// points, each evaluated in full. Each peak is refined at the vertex of the
     /// parabola through it and its two neighbours (not across a steer breakpoint,
     /// whose own sample ends one smooth stretch and starts the next): the Adams scheme
-    /// evaluates the model there (from the cubic Hermite of its samples), the RK4 loops
-    /// take the vertex's value. Default 1; rough (ISO) roads need 4, see
+    /// evaluates the model there (from the cubic Hermite of its samples) when the
+    /// vertex beats the best so far by more than 1e-4 of it, and otherwise, like the
+    /// RK4 loops, takes the vertex's value. Default 1; rough (ISO) roads need 4, see
     /// [`Integration::for_rough_road`].
     pub peak_samples: u32,
     /// Integrate the deviation from the wheels' road response (see
@@ -335,14 +336,17 @@ impl Summary {
         if !(off[0] | off[1] | off[2] | off[3]) {
             return;
         }
+        // The earliest time, not the first seen: a refined sample at a parabola's
+        // vertex can lie before the last sample folded.
+        let earliest = |t0: Option<f64>| Some(t0.map_or(s.t, |t0| t0.min(s.t)));
         for (i, &o) in off.iter().enumerate() {
-            if o && self.t_lift_off_s[i].is_none() {
-                self.t_lift_off_s[i] = Some(s.t);
+            if o {
+                self.t_lift_off_s[i] = earliest(self.t_lift_off_s[i]);
             }
         }
-        if !self.two_wheel_lift && ((off[0] && off[1]) || (off[2] && off[3])) {
+        if (off[0] && off[1]) || (off[2] && off[3]) {
             self.two_wheel_lift = true;
-            self.t_two_wheel_lift_s = Some(s.t);
+            self.t_two_wheel_lift_s = earliest(self.t_two_wheel_lift_s);
         }
     }
 
@@ -409,7 +413,8 @@ pub fn peak_signals(s: &Sample) -> [f64; N_PEAKS] {
 /// `|f''| d^2 / 8` to `O(d^3)`, or, where the run loop can evaluate the model at the
 /// vertex (`refine`), to the error of the vertex's time, squared. The signals have a
 /// kink at a breakpoint (the handwheel rate jumps), so three samples with a breakpoint
-/// strictly between the outer two propose nothing; a breakpoint's own sample ends one
+/// strictly between the outer two propose nothing (nor do three of which two lie within
+/// the breakpoints' tolerance of each other); a breakpoint's own sample ends one
 /// smooth stretch and starts the next. The times of the RCF1n and RCF3 peaks are kept
 /// (the Summary reports them).
 #[derive(Debug, Clone)]
@@ -571,6 +576,11 @@ impl PeakTracker {
     ) {
         let (a, b) = (self.prev[1 - self.newer], self.prev[self.newer]);
         let (h1, h2) = (ts[1] - ts[0], ts[2] - ts[1]);
+        // A breakpoint within a few ulps of a dense sample (the RK4 loop samples both)
+        // leaves two samples a rounding error apart: no slope to take between them.
+        if h1.min(h2) <= self.cuts.tol {
+            return;
+        }
         for q in 0..N_PEAKS {
             // Newton form through (ts0, a), (ts1, b), (ts2, c): slope s1 of the first
             // pair, curvature w = (s2 - s1) / (h1 + h2). Any vertex of a maximum inside
@@ -584,7 +594,7 @@ impl PeakTracker {
             }
             let tv = 0.5 * (ts[0] + ts[1]) - s1 / (2.0 * w);
             let vertex = a[q] + s1 * (tv - ts[0]) + w * (tv - ts[0]) * (tv - ts[1]);
-            if tv > ts[0] && tv < ts[2] && vertex > self.best[q] {
+            if tv > ts[0] && tv < ts[2] && vertex.is_finite() && vertex > self.best[q] {
                 self.propose_peak(q, vertex, tv, refine);
             }
         }
@@ -1057,7 +1067,7 @@ impl LastThree {
     /// stretch): the deviation from the cubic Hermite of its values and rates, the
     /// road response from its own (see [`QuarterGrid::response_at`]), the road and the
     /// steer exact, the model evaluated in full. Its error is that of the Hermite,
-    /// `O(d^4)` in the spacing `d`.
+    /// `O(d^4)` in the knots' spacing `d` (a quarter step with 4 peak samples).
     fn sample_at<R>(
         &self,
         model: &Model,
