@@ -246,7 +246,14 @@ fn bad_flags_exit_2_naming_flag_and_value() {
             vec!["--class", "Z"],
         ),
         (vec!["simulate", "--bogus"], vec!["--bogus"]),
-        (vec!["simulate", "--seed", "-1"], vec!["--seed", "-1"]),
+        (
+            vec!["simulate", "--seed", "-1"],
+            vec!["--seed", "-1", "2^63-1"],
+        ),
+        (
+            vec!["simulate", "--seed", "9223372036854775808"],
+            vec!["--seed", "9223372036854775808", "2^63-1"],
+        ),
         (
             vec![
                 "road",
@@ -480,8 +487,18 @@ fn road_profile_and_check() {
     assert!(v["worst_psd_deviation_pct"].as_f64().unwrap().is_finite());
     assert!(v["worst_coherence_deviation"].as_f64().unwrap() < 0.2);
     assert!(!v["psd_bands"].as_array().unwrap().is_empty());
-    let o = rollsweep(&["road", "--check"]);
-    assert_eq!(o.status.code(), Some(2), "a flat road has nothing to check");
+    // A flat road has nothing to check and no profile to write: both say how to name one
+    // (writing used to give a file of zeros).
+    let out = tmp("flat.csv");
+    for args in [
+        vec!["road", "--check"],
+        vec!["road", "--out", out.to_str().unwrap()],
+    ] {
+        let o = rollsweep(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("--road iso|periodic"), "{}", stderr(&o));
+    }
+    assert!(!out.exists(), "nothing written");
 }
 
 /// `bench --json` has the keys, the rough-road settings on the ISO case, and a

@@ -175,7 +175,7 @@ pub struct ScenarioArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub amplitude_m: Option<f64>,
     /// Road seed (ISO roads), 0 .. 2^63-1.
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_seed)]
     pub seed: Option<u64>,
     /// Any other scenario key, e.g. `vehicle.cg_height_m=0.55`, `road.rear_delay="pade"`
     /// (TOML value syntax; a bare word is taken as a string). Repeatable.
@@ -271,4 +271,13 @@ pub struct RoadArgs {
     /// JSON output (with --check).
     #[arg(long)]
     pub json: bool,
+}
+
+/// A `--seed`: a whole number in 0 ..= 2^63-1 (the range every seed of a study has), so
+/// that `-1` or `1.5` are refused with the range rather than a parse message.
+fn parse_seed(text: &str) -> Result<u64, String> {
+    text.parse::<u64>()
+        .ok()
+        .filter(|&s| s <= i64::MAX as u64)
+        .ok_or_else(|| "must be a whole number in 0 ..= 2^63-1 (9223372036854775807)".into())
 }

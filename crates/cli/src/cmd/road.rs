@@ -2,7 +2,7 @@
 
 use std::process::ExitCode;
 
-use rollsweep_road::{CheckOptions, check};
+use rollsweep_road::{CheckOptions, RoadSpec, check};
 use rollsweep_study::road_table;
 
 use super::scenario::build;
@@ -12,6 +12,14 @@ use crate::exit::{CmdResult, Failure};
 pub fn run(args: &RoadArgs) -> CmdResult {
     let scenario = build(&args.scenario)?;
     let c = &scenario.case;
+    if matches!(scenario.road, RoadSpec::None) {
+        // A flat road has no profile to write and no statistics to check.
+        return Err(Failure::Input(
+            "road: no road given (road = none); choose one with --road iso|periodic, or a \
+             case file or study cell with a [road] table"
+                .into(),
+        ));
+    }
     if args.check {
         let n_seeds = u32::try_from(args.seeds)
             .map_err(|_| Failure::Input(format!("--seeds {}: too many", args.seeds)))?;

@@ -113,12 +113,8 @@ pub fn build(args: &ScenarioArgs) -> Result<Scenario, Failure> {
     if args.stop_at_lift_off {
         scenario.case.stop_at_two_wheel_lift = true;
     }
+    // In range: `cli::parse_seed` checked it.
     if let Some(seed) = args.seed {
-        if seed > i64::MAX as u64 {
-            return Err(Failure::Input(format!(
-                "--seed {seed}: must be at most 2^63-1"
-            )));
-        }
         scenario.seed = seed;
     }
     for item in &args.set {
