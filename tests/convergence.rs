@@ -329,11 +329,11 @@ fn converged_on_iso_class_c_coh3_roads() {
 /// fishhook's 1.557 s and 2.171 s) was taken from the raw samples; and at 90 km/h a
 /// 5.8 ms step that did not divide 10 s ended the run 2.3 ms early, so a peak still
 /// growing at the end was 2.5e-3 off (seed 30). Now the worst of seeds 1-80 is
-/// 3.7e-4 at 54 km/h.
+/// 4.9e-4 at 54 km/h; 72 km/h has the thinnest margin (8.0e-4 on seed 59 of 60).
 #[test]
 fn iso_peaks_converge_on_every_realisation() {
     let vehicle = Case::default().vehicle;
-    for (kmh, seeds) in [(54.0, 1..=80), (90.0, 25..=40)] {
+    for (kmh, seeds) in [(54.0, 1..=80), (72.0, 50..=65), (90.0, 25..=40)] {
         let (coarse, fine) = rough_pair(kmh);
         let mut worst = (0.0, 0, String::new());
         for seed in seeds {
