@@ -1314,7 +1314,7 @@ where
             let end = || Inputs::new(steer.road_wheel(te), g.zg[m + 1]);
             // Inputs and road response off the grid points (restarts only).
             let at = |tq: f64| off_grid(&grid, &g, steer, t_step, tq);
-            let observe = |yc: &State, fc: &State, sample: Sample| {
+            let fold_breakpoint = |yc: &State, fc: &State, sample: Sample| {
                 sampled.put(sample.t, yc, fc, &at(sample.t).1);
                 let mut refine = |tv: f64| Some(sampled.sample_at(model, steer, road, &grid, tv));
                 reduction.fold_refined(&sample, &mut refine);
@@ -1326,7 +1326,7 @@ where
                 &mut breakpoints,
                 (t, &y, &fy),
                 te,
-                observe,
+                fold_breakpoint,
             ) {
                 Ok(last) => last,
                 Err(s) => {
