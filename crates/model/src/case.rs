@@ -341,10 +341,11 @@ pub fn rough_road_step_s(speed_kmh: f64, gd_n0_m3: f64) -> f64 {
 
 /// The longest step \[s\] not above `step_s` that fits a whole number of times into
 /// `duration_s` \[s\] (`step_s` itself when it already does, to the bit, or when the
-/// duration is not positive and finite). A run takes `round(duration / dt)` steps, so a step that
-/// does not divide the duration ends the run up to half a step early or late: at 90
-/// km/h (5.8 ms) a run of 10 s ended at 9.9977 s while its ten times finer reference
-/// ended at 10.0000 s, and a peak still growing at the end differed by 0.25 %.
+/// duration is not positive and finite). A run takes `round(duration / dt)` steps, so
+/// a step that does not divide the duration ends the run up to half a step early or
+/// late: at 90 km/h (5.8 ms) a run of 10 s ended at 9.9977 s while its ten times finer
+/// reference ended at 10.0000 s, and a peak still growing at the end differed by
+/// 0.25 %.
 pub fn whole_steps(step_s: f64, duration_s: f64) -> f64 {
     if !duration_s.is_finite() || duration_s <= 0.0 {
         return step_s;

@@ -295,22 +295,20 @@ impl<R> QuarterGrid<'_, R> {
         self.response_at(&g.r[m], &g.r[m + 1], 0.25 * self.h, u - m as f64, zg)
     }
 
-    /// The road response at fraction `s` of the interval of `span` \[s\] from `a` to
+    /// The road response at fraction `s` of the interval of `d` \[s\] from `a` to
     /// `b` (two samples of the response, on or off the grid), on road heights `zg` \[m\]
-    /// there, as in
-    /// [`QuarterGrid::response_between`].
+    /// there, as in [`QuarterGrid::response_between`].
     pub(crate) fn response_at(
         &self,
         a: &Response,
         b: &Response,
-        span: f64,
+        d: f64,
         s: f64,
         zg: &[f64; 4],
     ) -> Response {
         let Some(f) = &self.filter else {
             return Response::default();
         };
-        let d = span;
         let [h00, h10, h01, h11] = crate::math::hermite_basis(s);
         let s2 = s * s;
         // d/ds of the basis, divided by d for d/dt.

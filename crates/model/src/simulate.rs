@@ -981,7 +981,8 @@ where
 
 /// RK4 of the deviation from `(ta, ya, fa)` (time \[s\], deviation, its rate) to the
 /// steer breakpoint `tc` \[s\], with the inputs and road response off the grid points
-/// from `at`: the deviation and its rate at `tc` and the breakpoint's sample, or how
+/// from `at`: the deviation, its rate and the road response at `tc` and the
+/// breakpoint's sample, or how
 /// the run ended if the state left the model.
 #[inline(always)]
 fn deviation_to_breakpoint<A>(
@@ -990,7 +991,7 @@ fn deviation_to_breakpoint<A>(
     at: &A,
     (ta, ya, fa): (f64, &State, &State),
     tc: f64,
-) -> Result<(State, State, Sample), Status>
+) -> Result<(State, State, Response, Sample), Status>
 where
     A: Fn(f64) -> (Inputs, Response),
 {
@@ -1002,12 +1003,13 @@ where
     }
     let (fc, oc) = model.derivative_at(&xc, &at_c);
     let sample = sample_at(model, tc, steer.handwheel(tc), &at_c, &xc, &oc);
-    Ok((yc, minus_response_rate(&fc, &r_c), sample))
+    Ok((yc, minus_response_rate(&fc, &r_c), r_c, sample))
 }
 
 /// Sub-steps from `(t, y, f)` (time \[s\], deviation, its rate) to each steer breakpoint
 /// strictly inside `(t, te)` (a short phase can put several in one step), each sampled
-/// and handed to `at_breakpoint` with the deviation and its rate there: the last
+/// and handed to `at_breakpoint` with the deviation, its rate and the road response
+/// there: the last
 /// breakpoint's `(time, deviation, rate)`, `None` when none lies inside (the common
 /// case: nothing is copied), or how the run ended if the state left the model.
 #[inline(always)]
@@ -1018,7 +1020,7 @@ fn to_breakpoints<A>(
     breakpoints: &mut Breakpoints,
     (t, y, f): (f64, &State, &State),
     te: f64,
-    mut at_breakpoint: impl FnMut(&State, &State, Sample),
+    mut at_breakpoint: impl FnMut(&State, &State, &Response, Sample),
 ) -> Result<Option<(f64, State, State)>, Status>
 where
     A: Fn(f64) -> (Inputs, Response),
@@ -1027,8 +1029,8 @@ where
     let mut ta = t;
     while let Some(tc) = breakpoints.first_inside(ta, te) {
         let (ya, fa) = last.as_ref().map_or((y, f), |(_, ya, fa)| (ya, fa));
-        let (yc, fc, sample) = deviation_to_breakpoint(model, steer, at, (ta, ya, fa), tc)?;
-        at_breakpoint(&yc, &fc, sample);
+        let (yc, fc, rc, sample) = deviation_to_breakpoint(model, steer, at, (ta, ya, fa), tc)?;
+        at_breakpoint(&yc, &fc, &rc, sample);
         ta = tc;
         last = Some((tc, yc, fc));
     }
@@ -1199,7 +1201,7 @@ where
         // Sub-steps up to each breakpoint inside the step, sampled there.
         // Inputs and road response off the grid points (at breakpoints only).
         let at = |tq: f64| off_grid(&grid, &g, steer, t, tq);
-        let keep = |yc: &State, fc: &State, sample: Sample| {
+        let keep = |yc: &State, fc: &State, _: &Response, sample: Sample| {
             knots.push(Knot {
                 t: sample.t,
                 y: *yc,
@@ -1314,8 +1316,8 @@ where
             let end = || Inputs::new(steer.road_wheel(te), g.zg[m + 1]);
             // Inputs and road response off the grid points (restarts only).
             let at = |tq: f64| off_grid(&grid, &g, steer, t_step, tq);
-            let fold_breakpoint = |yc: &State, fc: &State, sample: Sample| {
-                sampled.put(sample.t, yc, fc, &at(sample.t).1);
+            let fold_breakpoint = |yc: &State, fc: &State, rc: &Response, sample: Sample| {
+                sampled.put(sample.t, yc, fc, rc);
                 let mut refine = |tv: f64| Some(sampled.sample_at(model, steer, road, &grid, tv));
                 reduction.fold_refined(&sample, &mut refine);
             };
