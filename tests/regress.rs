@@ -11,7 +11,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use rollsweep_study::regress::{Results, holm, ks_two_sample};
+use rollsweep_analysis::ks::{holm, ks_two_sample};
+use rollsweep_analysis::regress::Results;
 use rollsweep_study::seed::mix;
 
 /// Two cells, one flat (deterministic) and one on an ISO road; 3 s at 2 ms.

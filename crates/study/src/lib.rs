@@ -1,40 +1,47 @@
 //! # rollsweep-study
 //!
-//! The study engine, at the edge where the pure model and road meet files:
+//! The study engine, at the edge where the pure model and road meet files, and the only
+//! writer of study folders:
 //!
+//! - [`spec`]: the study file (TOML), the one owner of its schema — base scenario, axes,
+//!   explicit cells, replicates, and the `[risk]`, `[regress]`, `[report]` tables.
 //! - [`scenario`]: one case plus its road and seed (what `simulate` and every job run).
-//! - [`study`]: the study file (TOML) — base scenario, axes, explicit cells, replicates.
-//! - [`plan`]: expansion into cells and jobs, validation, job seeds ([`seed`]).
-//! - [`run`]: chunks of jobs on a rayon pool, written atomically; resume and shards.
+//! - [`plan`]: expansion into cells and jobs, validation, shards; job seeds ([`seed`]).
+//! - [`job`]: one job run, and the jobs.parquet row schema.
+//! - [`run`]: chunks of jobs on a rayon pool, written atomically; resume, shards, merge.
+//! - [`risk`]: the event counts and the adaptive stopping rule.
 //! - [`reduce`]: chunk files to `jobs.parquet`, `cells.parquet`, `study.json`.
-//! - [`regress`]: comparison of a finished study with a baseline (nightly drift check).
-//! - [`risk`]: exceedance probabilities and adaptive replicates (`[risk]`).
+//! - [`store`]: the output folder's layout, its lock, and the reader of a finished study.
 //! - [`stats`]: means, quantiles, t and Wilson intervals.
-//! - [`report`], [`svg`]: the study against the paper's values, Markdown + SVG plots.
 //! - [`table`], [`trace`]: Parquet/CSV tables and run traces.
+//! - [`progress`]: the reporter seam (the CLI draws the bar).
+//!
+//! The analyses of finished studies (report, regress) live in `rollsweep-analysis`,
+//! which reads what this crate writes and never runs a job.
+
+#![warn(missing_docs)]
 
 mod error;
-pub mod jobs;
+pub mod job;
 pub mod plan;
 pub mod progress;
 pub mod reduce;
-pub mod regress;
-pub mod report;
 pub mod risk;
 pub mod run;
 pub mod scenario;
 pub mod seed;
+pub mod spec;
 pub mod stats;
-pub mod study;
-pub mod svg;
+pub mod store;
 pub mod table;
 pub mod trace;
 
 pub use error::StudyError;
-pub use plan::{Cell, Job, Plan};
+pub use plan::{Cell, Job, Plan, Shard};
 pub use progress::{Progress, Silent};
-pub use run::{RunOptions, RunStats, Shard};
+pub use run::{RunOptions, RunStats};
 pub use scenario::{ResolvedScenario, RunReport, Scenario};
-pub use study::StudyFile;
+pub use spec::StudyFile;
+pub use store::{FinishedStudy, Layout, Lock};
 pub use table::{Table, Values};
 pub use trace::{TraceRecorder, road_table};

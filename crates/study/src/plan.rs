@@ -14,7 +14,7 @@
 //! cell that stops early leaves a gap in `job`.
 
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use rollsweep_model::{ModelError, ResolvedCase};
@@ -23,7 +23,42 @@ use rollsweep_road::RoadSpec;
 use crate::StudyError;
 use crate::scenario::Scenario;
 use crate::seed::{ROAD_STREAM, job_seed};
-use crate::study::{Baseline, StudyFile};
+use crate::spec::{Baseline, StudyFile};
+
+/// A deterministic 1/N of the chunks: chunk k belongs to shard k mod N (0-based K).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// This shard, 0..count.
+    pub index: u64,
+    /// Number of shards.
+    pub count: u64,
+}
+
+impl Shard {
+    /// Parses `K/N` (0 <= K < N).
+    pub fn parse(text: &str) -> Result<Self, StudyError> {
+        let bad = |reason: &str| StudyError::Invalid {
+            origin: "--shard".into(),
+            key: "shard".into(),
+            value: text.into(),
+            reason: reason.into(),
+        };
+        let (k, n) = text
+            .split_once('/')
+            .ok_or_else(|| bad("expected K/N, e.g. 0/4"))?;
+        let index: u64 = k.trim().parse().map_err(|_| bad("K is not a number"))?;
+        let count: u64 = n.trim().parse().map_err(|_| bad("N is not a number"))?;
+        if count == 0 || index >= count {
+            return Err(bad("need 0 <= K < N (shards are numbered from 0)"));
+        }
+        Ok(Self { index, count })
+    }
+
+    /// True when chunk `k` is this shard's.
+    pub fn owns(&self, k: u64) -> bool {
+        k % self.count == self.index
+    }
+}
 
 /// One cell of the plan.
 #[derive(Debug, Clone)]
@@ -80,7 +115,7 @@ pub struct Plan {
     /// and the chunks of cell c are `cell_first_batch[c]..cell_first_batch[c + 1]`.
     pub batches: Option<Batches>,
     /// The study's `[report]` table, read and checked (metrics, plots, sweep axes).
-    pub report: crate::report::ReportSpec,
+    pub report: crate::spec::report::ReportSpec,
 }
 
 /// The batch layout of an adaptive study (one chunk per batch of a cell).
@@ -158,7 +193,7 @@ impl Plan {
 
         let mut cells = Vec::with_capacity(n_cells as usize);
         let base = &study.base;
-        let explicit_cells: Vec<Option<&crate::study::CellSpec>> = if study.cells.is_empty() {
+        let explicit_cells: Vec<Option<&crate::spec::CellSpec>> = if study.cells.is_empty() {
             vec![None]
         } else {
             study.cells.iter().map(Some).collect()
@@ -253,9 +288,12 @@ impl Plan {
             })?),
         };
         let canonical =
-            serde_json::to_string(&study).map_err(|e| StudyError::Output(e.to_string()))?;
+            serde_json::to_string(&study).map_err(|source| StudyError::Json {
+                path: origin.into(),
+                source,
+            })?;
         let study_id = hex(&Sha256::digest(canonical.as_bytes()))[..16].to_string();
-        let report = crate::report::ReportSpec::parse(&study.report, origin)?;
+        let report = crate::spec::report::ReportSpec::parse(&study.report, origin)?;
         // A sweep's x axis is looked up among the parameters (its `over` only labels
         // the spread).
         for (i, s) in report.sweep.iter().enumerate() {
@@ -364,7 +402,7 @@ impl Plan {
     }
 
     /// The adaptive settings, when the study has them.
-    pub fn adaptive(&self) -> Option<&crate::risk::Adaptive> {
+    pub fn adaptive(&self) -> Option<&crate::spec::risk::Adaptive> {
         self.study.risk.as_ref().and_then(|r| r.adaptive.as_ref())
     }
 

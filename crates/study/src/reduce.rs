@@ -9,40 +9,18 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
+use rollsweep_model::figures::CELL_FIGURES;
+
 use crate::StudyError;
-use crate::jobs::param_values;
+use crate::job::param_values;
 use crate::plan::Plan;
-use crate::risk::{RiskSpec, event, half_width, probability_column, stopping_point};
+use crate::risk::{event, half_width, stopping_point};
+use crate::spec::risk::{RiskSpec, probability_column};
+use crate::store::Layout;
 use crate::stats::{Describe, Proportion, describe, quantile_sorted, wilson};
 use crate::table::{
     BatchExt, Table, Values, atomic_write, atomic_write_bytes, parquet_writer, read_parquet,
 };
-
-/// The per-job figures summarised per cell in `cells.parquet`.
-pub const CELL_METRICS: [&str; 22] = [
-    "peak_rcf1n",
-    "t_peak_rcf1n_s",
-    "peak_rcf2",
-    "peak_rcf3",
-    "max_abs_roll_deg",
-    "max_abs_ay_mps2",
-    "min_fz1_n",
-    "min_fz2_n",
-    "min_fz3_n",
-    "min_fz4_n",
-    "max_fz1_n",
-    "max_fz2_n",
-    "max_fz3_n",
-    "max_fz4_n",
-    "min_fy1_n",
-    "min_fy2_n",
-    "min_fy3_n",
-    "min_fy4_n",
-    "max_fy1_n",
-    "max_fy2_n",
-    "max_fy3_n",
-    "max_fy4_n",
-];
 
 /// Statistics of one cell.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -57,7 +35,7 @@ pub struct CellStats {
     pub n_failed: u64,
     /// Ok jobs with two-wheel lift-off.
     pub n_two_wheel_lift: u64,
-    /// Per metric of [`CELL_METRICS`].
+    /// Per metric of [`CELL_FIGURES`].
     pub describe: Vec<Describe>,
     /// Per metric: paired relative change against the baseline [%].
     pub rel_change_pct: Vec<Describe>,
@@ -99,7 +77,7 @@ impl CellValues {
     fn new(cell: usize) -> Self {
         Self {
             cell,
-            values: vec![Vec::new(); CELL_METRICS.len()],
+            values: vec![Vec::new(); CELL_FIGURES.len()],
             ..Self::default()
         }
     }
@@ -110,14 +88,20 @@ fn read_chunk_into(
     mut sink: impl FnMut(usize, &str, bool, Vec<Option<f64>>),
 ) -> Result<Vec<arrow_array::RecordBatch>, StudyError> {
     let batches = read_parquet(path)?;
-    for b in &batches {
-        let cells = b.u64_col("cell")?;
-        let status = b.str_col("status")?;
-        let lift = b.bool_col("two_wheel_lift")?;
-        let cols: Vec<Vec<Option<f64>>> = CELL_METRICS
+    let columns = |b: &arrow_array::RecordBatch| -> Result<_, StudyError> {
+        let cols: Vec<Vec<Option<f64>>> = CELL_FIGURES
             .iter()
             .map(|m| b.f64_col(m))
             .collect::<Result<_, _>>()?;
+        Ok((
+            b.u64_col("cell")?,
+            b.str_col("status")?,
+            b.bool_col("two_wheel_lift")?,
+            cols,
+        ))
+    };
+    for b in &batches {
+        let (cells, status, lift, cols) = columns(b).map_err(|e| e.in_file(path))?;
         for row in 0..b.num_rows() {
             let vals = cols.iter().map(|c| c[row]).collect();
             sink(
@@ -141,7 +125,7 @@ fn push(acc: &mut CellValues, status: &str, lift: bool, vals: Vec<Option<f64>>) 
 }
 
 fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
-    let m = CELL_METRICS
+    let m = CELL_FIGURES
         .iter()
         .position(|x| *x == risk.metric)
         .unwrap_or(0);
@@ -164,7 +148,7 @@ fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
     let tails = tail_metrics(risk)
         .into_iter()
         .map(|name| {
-            let i = CELL_METRICS.iter().position(|x| *x == name).unwrap_or(0);
+            let i = CELL_FIGURES.iter().position(|x| *x == name).unwrap_or(0);
             let mut v: Vec<f64> = acc.values[i]
                 .iter()
                 .flatten()
@@ -177,7 +161,7 @@ fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
         })
         .collect();
     let adaptive = plan.adaptive().map(|a| {
-        let target = risk.target().unwrap_or(crate::risk::Target::TwoWheelLift);
+        let target = risk.target().unwrap_or(crate::spec::risk::Target::TwoWheelLift);
         let events: Vec<Option<bool>> = (0..acc.status.len())
             .map(|r| {
                 event(
@@ -282,6 +266,10 @@ pub struct Manifest {
     pub jobs: u64,
     /// Jobs not ok (failed or diverged).
     pub jobs_not_ok: u64,
+    /// Failed jobs (the model or road refused the job, or it panicked).
+    pub jobs_failed: u64,
+    /// Diverged jobs (the run left the model's range; a result, not an error).
+    pub jobs_diverged: u64,
     /// Output files.
     pub outputs: Vec<OutputFile>,
     /// SHA-256 over the outputs' hashes: one number for "same results".
@@ -293,11 +281,10 @@ pub struct Manifest {
 /// Builds the final outputs in `out` from the chunk files (indexed by chunk).
 pub fn finalize(plan: &Plan, chunks: &[PathBuf], out: &Path) -> Result<Manifest, StudyError> {
     if chunks.len() as u64 != plan.chunks() {
-        return Err(StudyError::Output(format!(
-            "{} chunk files for {} chunks",
-            chunks.len(),
-            plan.chunks()
-        )));
+        return Err(StudyError::corrupt(
+            Layout::new(out).chunks_dir(),
+            format!("{} chunk files for {} chunks", chunks.len(), plan.chunks()),
+        ));
     }
     let indexed: Vec<(u64, PathBuf)> = chunks
         .iter()
@@ -338,7 +325,8 @@ pub fn finalize_chunks(
         }
     };
 
-    let jobs_path = out.join("jobs.parquet");
+    let layout = Layout::new(out);
+    let jobs_path = layout.jobs();
     let mut stats: Vec<CellStats> = Vec::with_capacity(plan.cells.len());
     let mut current = CellValues::new(0);
     let mut rows = 0u64;
@@ -354,10 +342,7 @@ pub fn finalize_chunks(
             })?;
             for acc in closed {
                 if acc.cell != stats.len() {
-                    return Err(StudyError::Output(format!(
-                        "chunk {}: cells out of order",
-                        path.display()
-                    )));
+                    return Err(StudyError::corrupt(path, "cells out of order"));
                 }
                 stats.push(finish(plan, &acc, baseline.as_ref()));
             }
@@ -366,32 +351,37 @@ pub fn finalize_chunks(
                 let w = match &mut writer {
                     Some(w) => w,
                     None => {
-                        writer.insert(parquet_writer(file.try_clone().map_err(io)?, b.schema())?)
+                        let file = file.try_clone().map_err(StudyError::io(&jobs_path))?;
+                        writer.insert(parquet_writer(file, b.schema(), &jobs_path)?)
                     }
                 };
-                w.write(b).map_err(io)?;
+                w.write(b).map_err(StudyError::parquet(&jobs_path))?;
             }
             if let Some(w) = &mut writer {
-                w.flush().map_err(io)?;
+                w.flush().map_err(StudyError::parquet(&jobs_path))?;
             }
         }
         if let Some(w) = writer {
-            w.close().map_err(io)?;
+            w.close().map_err(StudyError::parquet(&jobs_path))?;
         }
         Ok(())
     })?;
     stats.push(finish(plan, &current, baseline.as_ref()));
     if stats.len() != plan.cells.len() {
-        return Err(StudyError::Output(format!(
-            "{} cells in the chunks, {} in the plan",
-            stats.len(),
-            plan.cells.len()
-        )));
+        return Err(StudyError::corrupt(
+            layout.chunks_dir(),
+            format!(
+                "{} cells in the chunks, {} in the plan",
+                stats.len(),
+                plan.cells.len()
+            ),
+        ));
     }
 
-    let cells_path = out.join("cells.parquet");
+    let cells_path = layout.cells();
     cells_table(plan, &stats).write_parquet(&cells_path)?;
-    let jobs_not_ok = stats.iter().map(|s| s.n_diverged + s.n_failed).sum();
+    let jobs_failed = stats.iter().map(|s| s.n_failed).sum::<u64>();
+    let jobs_diverged = stats.iter().map(|s| s.n_diverged).sum::<u64>();
     let outputs = vec![
         output_file(&jobs_path, rows)?,
         output_file(&cells_path, plan.cells.len() as u64)?,
@@ -400,6 +390,10 @@ pub fn finalize_chunks(
     for o in &outputs {
         h.update(o.sha256.as_bytes());
     }
+    let json = |source| StudyError::Json {
+        path: layout.manifest(),
+        source,
+    };
     let manifest = Manifest {
         tool: "rollsweep",
         version: env!("CARGO_PKG_VERSION"),
@@ -407,19 +401,19 @@ pub fn finalize_chunks(
         study_id: plan.study_id.clone(),
         cells: plan.cells.len(),
         jobs: rows,
-        jobs_not_ok,
+        jobs_not_ok: jobs_failed + jobs_diverged,
+        jobs_failed,
+        jobs_diverged,
         content_hash: hex(&h.finalize()),
         outputs,
-        study: serde_json::to_value(&plan.study).map_err(io)?,
+        study: serde_json::to_value(&plan.study).map_err(json)?,
     };
-    let text = serde_json::to_string_pretty(&manifest).map_err(io)?;
-    atomic_write_bytes(&out.join("study.json"), text.as_bytes())?;
+    let text = serde_json::to_string_pretty(&manifest).map_err(json)?;
+    atomic_write_bytes(&layout.manifest(), text.as_bytes())?;
     Ok(manifest)
 }
 
-fn io(e: impl std::fmt::Display) -> StudyError {
-    StudyError::Output(e.to_string())
-}
+
 
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
@@ -427,10 +421,9 @@ fn hex(bytes: &[u8]) -> String {
 
 fn output_file(path: &Path, rows: u64) -> Result<OutputFile, StudyError> {
     // Streamed: jobs.parquet of a million-job study is hundreds of MB.
-    let ctx = |e: std::io::Error| StudyError::Output(format!("{}: {e}", path.display()));
-    let mut file = std::fs::File::open(path).map_err(ctx)?;
+    let mut file = std::fs::File::open(path).map_err(StudyError::io(path))?;
     let mut hasher = Sha256::new();
-    std::io::copy(&mut file, &mut hasher).map_err(ctx)?;
+    std::io::copy(&mut file, &mut hasher).map_err(StudyError::io(path))?;
     Ok(OutputFile {
         file: path
             .file_name()
@@ -487,7 +480,7 @@ pub fn cells_table(plan: &Plan, stats: &[CellStats]) -> Table {
         "p_two_wheel_lift_ci95_hi",
         Values::F64(lift.iter().map(|w| w.hi).collect()),
     );
-    for (m, name) in CELL_METRICS.iter().enumerate() {
+    for (m, name) in CELL_FIGURES.iter().enumerate() {
         let col = |f: fn(&Describe) -> Option<f64>| {
             Values::F64(stats.iter().map(|s| f(&s.describe[m])).collect())
         };

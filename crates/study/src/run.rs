@@ -11,81 +11,24 @@
 //! adaptive studies (which batches exist is not known in advance, so the chunks cannot
 //! be split up front); run them in one process with as many threads as you like.
 //!
-//! Output folder layout while running:
-//! ```text
-//! DIR/study.lock.json          study id, the study as TOML, shard
-//! DIR/chunks/chunk-00000042.parquet
-//! DIR/traces/cell-00003-rep-00000.parquet   (kept traces)
-//! ```
+//! The folder's files are named by [`crate::store::Layout`].
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 
-use crate::StudyError;
-use crate::jobs::{JobRow, jobs_table, metrics, run_job};
-use crate::plan::Plan;
-use crate::progress::Progress;
-use crate::table::atomic_write_bytes;
 use rollsweep_model::ResolvedCase;
 
-/// A deterministic 1/N of the chunks: chunk k belongs to shard k mod N (0-based K).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    /// This shard, 0..count.
-    pub index: u64,
-    /// Number of shards.
-    pub count: u64,
-}
-
-impl Shard {
-    /// Parses `K/N` (0 <= K < N).
-    pub fn parse(text: &str) -> Result<Self, StudyError> {
-        let bad = |reason: &str| StudyError::Invalid {
-            origin: "--shard".into(),
-            key: "shard".into(),
-            value: text.into(),
-            reason: reason.into(),
-        };
-        let (k, n) = text
-            .split_once('/')
-            .ok_or_else(|| bad("expected K/N, e.g. 0/4"))?;
-        let index: u64 = k.trim().parse().map_err(|_| bad("K is not a number"))?;
-        let count: u64 = n.trim().parse().map_err(|_| bad("N is not a number"))?;
-        if count == 0 || index >= count {
-            return Err(bad("need 0 <= K < N (shards are numbered from 0)"));
-        }
-        Ok(Self { index, count })
-    }
-
-    /// True when chunk `k` is this shard's.
-    pub fn owns(&self, k: u64) -> bool {
-        k % self.count == self.index
-    }
-}
-
-/// The lock file that ties an output folder to one study.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Lock {
-    /// Study id (hash of the resolved study).
-    pub study_id: String,
-    /// The resolved study as TOML (replicates override applied).
-    pub study_toml: String,
-    /// Where the study came from.
-    pub origin: String,
-    /// The shard this folder holds, if any.
-    pub shard: Option<Shard>,
-}
-
-/// Lock file name.
-pub const LOCK: &str = "study.lock.json";
-
-/// Path of chunk `k` under `dir`.
-pub fn chunk_path(dir: &Path, k: u64) -> PathBuf {
-    dir.join("chunks").join(format!("chunk-{k:08}.parquet"))
-}
+use crate::StudyError;
+use crate::job::{JobRow, jobs_table, run_job};
+use crate::plan::{Plan, Shard};
+use crate::progress::Progress;
+use crate::reduce::Manifest;
+use crate::spec::risk::Adaptive;
+use crate::store::{Layout, Lock};
+use crate::table::{BatchExt, atomic_write_bytes, read_parquet};
 
 /// Options of a run.
 #[derive(Debug, Clone, Default)]
@@ -105,33 +48,23 @@ pub struct RunStats {
     pub chunks_reused: u64,
     /// Jobs computed now.
     pub jobs_run: u64,
-    /// Jobs that failed or diverged among those computed now.
-    pub jobs_not_ok: u64,
-}
-
-/// Reads the lock of `dir`, if any.
-pub fn read_lock(dir: &Path) -> Result<Option<Lock>, StudyError> {
-    let path = dir.join(LOCK);
-    match std::fs::read_to_string(&path) {
-        Ok(text) => serde_json::from_str(&text)
-            .map(Some)
-            .map_err(|e| StudyError::Output(format!("{}: {e}", path.display()))),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(StudyError::Output(format!("{}: {e}", path.display()))),
-    }
+    /// Jobs that failed among those computed now.
+    pub jobs_failed: u64,
+    /// Jobs that diverged among those computed now.
+    pub jobs_diverged: u64,
 }
 
 /// Prepares `dir` for `plan`: creates it and its lock, or checks an existing one.
 /// Refuses a folder that holds another study, or results without `resume`.
 pub fn prepare(plan: &Plan, dir: &Path, options: &RunOptions) -> Result<(), StudyError> {
+    let layout = Layout::new(dir);
     let input = |reason: String| StudyError::Invalid {
         origin: dir.display().to_string(),
         key: "--out".into(),
         value: dir.display().to_string(),
         reason,
     };
-    let io = |e: std::io::Error| StudyError::Output(format!("{}: {e}", dir.display()));
-    if let Some(lock) = read_lock(dir)? {
+    if let Some(lock) = layout.read_lock()? {
         if lock.study_id != plan.study_id {
             return Err(input(format!(
                 "holds results of another study (id {}, this one is {}); use another --out",
@@ -151,20 +84,22 @@ pub fn prepare(plan: &Plan, dir: &Path, options: &RunOptions) -> Result<(), Stud
         }
         return Ok(());
     }
-    if dir.exists() && std::fs::read_dir(dir).map_err(io)?.next().is_some() {
+    if dir.exists()
+        && std::fs::read_dir(dir)
+            .map_err(StudyError::io(dir))?
+            .next()
+            .is_some()
+    {
         return Err(input("exists and is not empty; use a new folder".into()));
     }
-    std::fs::create_dir_all(dir.join("chunks")).map_err(io)?;
-    let study_toml = toml::to_string(&plan.study).map_err(|e| StudyError::Output(e.to_string()))?;
-    let lock = Lock {
-        study_id: plan.study_id.clone(),
-        study_toml,
-        origin: plan.origin.clone(),
-        shard: options.shard,
-    };
-    let text =
-        serde_json::to_string_pretty(&lock).map_err(|e| StudyError::Output(e.to_string()))?;
-    atomic_write_bytes(&dir.join(LOCK), text.as_bytes())
+    let chunks = layout.chunks_dir();
+    std::fs::create_dir_all(&chunks).map_err(StudyError::io(&chunks))?;
+    let lock = Lock::of(plan, options.shard)?;
+    let text = serde_json::to_string_pretty(&lock).map_err(|source| StudyError::Json {
+        path: layout.lock(),
+        source,
+    })?;
+    atomic_write_bytes(&layout.lock(), text.as_bytes())
 }
 
 /// Computes every missing chunk of `plan` (of the shard, if any) into `dir`.
@@ -176,34 +111,29 @@ pub fn run_chunks(
     progress: &dyn Progress,
 ) -> Result<RunStats, StudyError> {
     if plan.adaptive().is_some() {
-        return Err(StudyError::Output(
-            "run_chunks: an adaptive study runs through `execute` (rounds of batches)".into(),
-        ));
+        return Err(not_adaptive(plan, "runs through `execute` (rounds of batches)"));
     }
-    let trace_dir = (plan.study.keep.traces > 0).then(|| dir.join("traces"));
-    if let Some(t) = &trace_dir {
-        std::fs::create_dir_all(t)
-            .map_err(|e| StudyError::Output(format!("{}: {e}", t.display())))?;
-    }
+    let layout = Layout::new(dir);
+    let trace_dir = trace_dir(plan, &layout)?;
     let mine: Vec<u64> = (0..plan.chunks())
         .filter(|k| options.shard.is_none_or(|s| s.owns(*k)))
         .collect();
     let (done, todo): (Vec<u64>, Vec<u64>) =
-        mine.into_iter().partition(|&k| chunk_path(dir, k).exists());
+        mine.into_iter().partition(|&k| layout.chunk(k).exists());
     let jobs_in = |ks: &[u64]| {
         ks.iter()
             .map(|&k| plan.chunk_jobs(k).count() as u64)
             .sum::<u64>()
     };
     progress.start(jobs_in(&done) + jobs_in(&todo), jobs_in(&done));
-    let not_ok = AtomicU64::new(0);
+    let counts = Counts::default();
     let result = run_listed(
         plan,
         cases,
-        dir,
+        &layout,
         trace_dir.as_deref(),
         &todo,
-        &not_ok,
+        &counts,
         progress,
     );
     progress.finish();
@@ -212,21 +142,50 @@ pub fn run_chunks(
         chunks_run: todo.len() as u64,
         chunks_reused: done.len() as u64,
         jobs_run: jobs_in(&todo),
-        jobs_not_ok: not_ok.into_inner(),
+        jobs_failed: counts.failed.into_inner(),
+        jobs_diverged: counts.diverged.into_inner(),
     })
+}
+
+/// `DIR/traces`, created, when the study keeps traces.
+fn trace_dir(plan: &Plan, layout: &Layout) -> Result<Option<PathBuf>, StudyError> {
+    if plan.study.keep.traces == 0 {
+        return Ok(None);
+    }
+    let t = layout.traces_dir();
+    std::fs::create_dir_all(&t).map_err(StudyError::io(&t))?;
+    Ok(Some(t))
+}
+
+/// The refusal of an adaptive-only (or ordinary-only) step on the other kind of study.
+fn not_adaptive(plan: &Plan, reason: &str) -> StudyError {
+    StudyError::Invalid {
+        origin: plan.origin.clone(),
+        key: "risk.adaptive".into(),
+        value: plan
+            .adaptive()
+            .map_or("(absent)".into(), |a| a.target.clone()),
+        reason: reason.into(),
+    }
+}
+
+/// Failed and diverged jobs among those computed, counted across worker threads.
+#[derive(Debug, Default)]
+struct Counts {
+    failed: AtomicU64,
+    diverged: AtomicU64,
 }
 
 /// Computes and writes the chunks `todo`, in parallel.
 fn run_listed(
     plan: &Plan,
     cases: &[ResolvedCase],
-    dir: &Path,
+    layout: &Layout,
     trace_dir: Option<&Path>,
     todo: &[u64],
-    not_ok: &AtomicU64,
+    counts: &Counts,
     progress: &dyn Progress,
 ) -> Result<(), StudyError> {
-    let metrics = metrics();
     todo.par_iter().try_for_each(|&k| {
         let rows: Vec<JobRow> = plan
             .chunk_jobs(k)
@@ -237,13 +196,12 @@ fn run_listed(
                 run_job(plan, cases, job, keep)
             })
             .collect();
-        not_ok.fetch_add(
-            rows.iter()
-                .filter(|r| r.status == "failed" || r.status == "diverged")
-                .count() as u64,
-            Ordering::Relaxed,
-        );
-        jobs_table(plan, &rows, &metrics).write_parquet(&chunk_path(dir, k))?;
+        let count = |status: &str| rows.iter().filter(|r| r.status == status).count() as u64;
+        counts.failed.fetch_add(count("failed"), Ordering::Relaxed);
+        counts
+            .diverged
+            .fetch_add(count("diverged"), Ordering::Relaxed);
+        jobs_table(plan, &rows).write_parquet(&layout.chunk(k))?;
         progress.advance(rows.len() as u64);
         Ok::<(), StudyError>(())
     })
@@ -265,22 +223,31 @@ struct CellState {
 /// stopping rule at the chunk's end.
 fn absorb(
     plan: &Plan,
-    a: &crate::risk::Adaptive,
+    a: &Adaptive,
     cell_end: u64,
     st: &mut CellState,
     path: &Path,
 ) -> Result<(), StudyError> {
-    use crate::table::BatchExt;
     let risk = plan
         .study
         .risk
         .as_ref()
-        .ok_or_else(|| StudyError::Output("adaptive study without [risk]".into()))?;
-    let target = risk.target().map_err(StudyError::Output)?;
-    for b in crate::table::read_parquet(path)? {
-        let status = b.str_col("status")?;
-        let lift = b.bool_col("two_wheel_lift")?;
-        let metric = b.f64_col(&risk.metric)?;
+        .ok_or_else(|| not_adaptive(plan, "an adaptive study needs [risk]"))?;
+    let target = risk.target().map_err(|reason| StudyError::Invalid {
+        origin: plan.origin.clone(),
+        key: "risk.adaptive.target".into(),
+        value: a.target.clone(),
+        reason,
+    })?;
+    for b in read_parquet(path)? {
+        let columns = || -> Result<_, StudyError> {
+            Ok((
+                b.str_col("status")?,
+                b.bool_col("two_wheel_lift")?,
+                b.f64_col(&risk.metric)?,
+            ))
+        };
+        let (status, lift, metric) = columns().map_err(|e| e.in_file(path))?;
         for r in 0..b.num_rows() {
             let ok = matches!(status[r].as_deref(), Some("ok" | "stopped_at_lift_off"));
             if let Some(e) = crate::risk::event(
@@ -309,13 +276,10 @@ fn run_adaptive(
     progress: &dyn Progress,
 ) -> Result<(RunStats, Vec<u64>), StudyError> {
     let (Some(a), Some(batches)) = (plan.adaptive(), plan.batches.as_ref()) else {
-        return Err(StudyError::Output("not an adaptive study".into()));
+        return Err(not_adaptive(plan, "absent: not an adaptive study"));
     };
-    let trace_dir = (plan.study.keep.traces > 0).then(|| dir.join("traces"));
-    if let Some(t) = &trace_dir {
-        std::fs::create_dir_all(t)
-            .map_err(|e| StudyError::Output(format!("{}: {e}", t.display())))?;
-    }
+    let layout = Layout::new(dir);
+    let trace_dir = trace_dir(plan, &layout)?;
     let n_cells = plan.cells.len();
     let cell_end = |c: usize| batches.cell_first[c + 1];
     let mut state: Vec<CellState> = (0..n_cells)
@@ -330,9 +294,9 @@ fn run_adaptive(
     let mut stats = RunStats::default();
     let mut reused_jobs = 0;
     for (c, st) in state.iter_mut().enumerate() {
-        while !st.done && chunk_path(dir, st.next).exists() {
+        while !st.done && layout.chunk(st.next).exists() {
             let k = st.next;
-            let path = chunk_path(dir, k);
+            let path = layout.chunk(k);
             absorb(plan, a, cell_end(c), st, &path)?;
             stats.chunks_reused += 1;
             reused_jobs += plan.chunk_jobs(k).count() as u64;
@@ -340,7 +304,7 @@ fn run_adaptive(
     }
     // The bar counts towards the budget: most cells stop before it.
     progress.start(plan.total_jobs, reused_jobs);
-    let not_ok = AtomicU64::new(0);
+    let counts = Counts::default();
     let result = (|| -> Result<(), StudyError> {
         loop {
             let todo: Vec<u64> = state.iter().filter(|s| !s.done).map(|s| s.next).collect();
@@ -350,10 +314,10 @@ fn run_adaptive(
             run_listed(
                 plan,
                 cases,
-                dir,
+                &layout,
                 trace_dir.as_deref(),
                 &todo,
-                &not_ok,
+                &counts,
                 progress,
             )?;
             stats.chunks_run += todo.len() as u64;
@@ -367,7 +331,7 @@ fn run_adaptive(
                 .filter(|(_, s)| !s.done)
                 .map(|(c, s)| {
                     let mut s = *s;
-                    let path = chunk_path(dir, s.next);
+                    let path = layout.chunk(s.next);
                     absorb(plan, a, cell_end(c), &mut s, &path)?;
                     Ok((c, s))
                 })
@@ -379,7 +343,8 @@ fn run_adaptive(
     })();
     progress.finish();
     result?;
-    stats.jobs_not_ok = not_ok.into_inner();
+    stats.jobs_failed = counts.failed.into_inner();
+    stats.jobs_diverged = counts.diverged.into_inner();
     let used = (0..n_cells)
         .flat_map(|c| batches.cell_first[c]..state[c].next)
         .collect();
@@ -394,7 +359,7 @@ pub fn execute(
     dir: &Path,
     options: &RunOptions,
     progress: &dyn Progress,
-) -> Result<(RunStats, Option<crate::reduce::Manifest>), StudyError> {
+) -> Result<(RunStats, Option<Manifest>), StudyError> {
     // Every cell is validated (and its amplitude resolved) before anything is written.
     let cases = plan.resolve_cells()?;
     if plan.adaptive().is_some() && options.shard.is_some() {
@@ -406,34 +371,39 @@ pub fn execute(
         });
     }
     prepare(plan, dir, options)?;
-    if options.shard.is_none() && dir.join("study.json").exists() {
+    let layout = Layout::new(dir);
+    if options.shard.is_none() && layout.is_finished() {
         // A resumed run that had already finished: nothing to do.
         return Ok((RunStats::default(), None));
     }
     if plan.adaptive().is_some() {
         let (stats, used) = run_adaptive(plan, &cases, dir, progress)?;
         let chunks: Vec<(u64, PathBuf)> =
-            used.into_iter().map(|k| (k, chunk_path(dir, k))).collect();
+            used.into_iter().map(|k| (k, layout.chunk(k))).collect();
         let manifest = crate::reduce::finalize_chunks(plan, &chunks, dir)?;
-        std::fs::remove_dir_all(dir.join("chunks"))
-            .map_err(|e| StudyError::Output(format!("{}: {e}", dir.display())))?;
+        remove_chunks(&layout)?;
         return Ok((stats, Some(manifest)));
     }
     let stats = run_chunks(plan, &cases, dir, options, progress)?;
     if options.shard.is_some() {
         return Ok((stats, None));
     }
-    let chunks: Vec<PathBuf> = (0..plan.chunks()).map(|k| chunk_path(dir, k)).collect();
+    let chunks: Vec<PathBuf> = (0..plan.chunks()).map(|k| layout.chunk(k)).collect();
     let manifest = crate::reduce::finalize(plan, &chunks, dir)?;
-    std::fs::remove_dir_all(dir.join("chunks"))
-        .map_err(|e| StudyError::Output(format!("{}: {e}", dir.display())))?;
+    remove_chunks(&layout)?;
     Ok((stats, Some(manifest)))
+}
+
+/// Removes `chunks/` once the final outputs hold everything in it.
+fn remove_chunks(layout: &Layout) -> Result<(), StudyError> {
+    let chunks = layout.chunks_dir();
+    std::fs::remove_dir_all(&chunks).map_err(StudyError::io(&chunks))
 }
 
 /// Joins shard folders into the outputs a single run gives. Refuses folders of another
 /// study, duplicate chunks (a shard given twice) and missing chunks (a shard not given,
 /// or not finished), naming them.
-pub fn merge(shard_dirs: &[PathBuf], out: &Path) -> Result<crate::reduce::Manifest, StudyError> {
+pub fn merge(shard_dirs: &[PathBuf], out: &Path) -> Result<Manifest, StudyError> {
     let refuse = |what: &Path, reason: String| StudyError::Invalid {
         origin: "merge".into(),
         key: "shard".into(),
@@ -445,8 +415,12 @@ pub fn merge(shard_dirs: &[PathBuf], out: &Path) -> Result<crate::reduce::Manife
         .ok_or_else(|| refuse(Path::new("-"), "no shard folders given".into()))?;
     let mut lock0: Option<Lock> = None;
     for d in shard_dirs {
-        let lock = read_lock(d)?
-            .ok_or_else(|| refuse(d, format!("has no {LOCK}: not a rollsweep output folder")))?;
+        let lock = Layout::new(d).read_lock()?.ok_or_else(|| {
+            refuse(
+                d,
+                format!("has no {}: not a rollsweep output folder", Layout::LOCK),
+            )
+        })?;
         if lock.shard.is_none() {
             return Err(refuse(d, "is a full run, not a shard".into()));
         }
@@ -467,8 +441,7 @@ pub fn merge(shard_dirs: &[PathBuf], out: &Path) -> Result<crate::reduce::Manife
         }
     }
     let lock = lock0.ok_or_else(|| refuse(first, "no shard".into()))?;
-    let study = crate::StudyFile::from_toml(&lock.study_toml, &lock.origin)?;
-    let plan = Plan::new(study, &lock.origin, None)?;
+    let plan = lock.plan()?;
     if plan.adaptive().is_some() {
         return Err(refuse(
             first,
@@ -483,19 +456,16 @@ pub fn merge(shard_dirs: &[PathBuf], out: &Path) -> Result<crate::reduce::Manife
     }
     let mut found: Vec<Option<PathBuf>> = vec![None; plan.chunks() as usize];
     for d in shard_dirs {
+        let chunks = Layout::new(d).chunks_dir();
         let entries =
-            std::fs::read_dir(d.join("chunks")).map_err(|e| refuse(d, format!("chunks/: {e}")))?;
+            std::fs::read_dir(&chunks).map_err(|e| refuse(d, format!("chunks/: {e}")))?;
         for e in entries {
-            let path = e.map_err(|e| StudyError::Output(e.to_string()))?.path();
+            let path = e.map_err(StudyError::io(&chunks))?.path();
             let name = path
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            let Some(k) = name
-                .strip_prefix("chunk-")
-                .and_then(|n| n.strip_suffix(".parquet"))
-                .and_then(|n| n.parse::<usize>().ok())
-            else {
+            let Some(k) = Layout::chunk_index(&name).and_then(|k| usize::try_from(k).ok()) else {
                 continue;
             };
             let slot = found

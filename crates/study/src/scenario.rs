@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use rollsweep_model::{Case, ModelError, Recorder, ResolvedCase, Run, Status, Summary, Surface};
-use rollsweep_road::{Road, RoadError, RoadSpec};
+use rollsweep_road::{Road, RoadSpec};
 
 use crate::StudyError;
 
@@ -175,7 +175,7 @@ impl Scenario {
 
     /// Serialises to a TOML value tree (for path overrides).
     pub fn to_value(&self) -> Result<toml::Value, StudyError> {
-        toml::Value::try_from(self).map_err(|e| StudyError::Output(e.to_string()))
+        Ok(toml::Value::try_from(self)?)
     }
 
     /// Rebuilds from a value tree, rejecting unknown keys and wrong types.
@@ -285,12 +285,6 @@ impl RunReport {
             t_end_s,
             summary: run.summary.clone(),
         }
-    }
-}
-
-impl From<RoadError> for StudyError {
-    fn from(e: RoadError) -> Self {
-        StudyError::Road(e)
     }
 }
 

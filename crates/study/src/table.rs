@@ -125,7 +125,10 @@ impl Table {
     /// The table as one Arrow record batch.
     pub fn to_batch(&self) -> Result<RecordBatch, StudyError> {
         let arrays = self.columns.iter().map(|(_, v)| v.to_arrow()).collect();
-        RecordBatch::try_new(self.schema(), arrays).map_err(|e| StudyError::Output(e.to_string()))
+        RecordBatch::try_new(self.schema(), arrays).map_err(|source| StudyError::Arrow {
+            path: PathBuf::new(),
+            source,
+        })
     }
 
     /// Writes by extension: `.parquet` or `.csv` (else an input error, see
@@ -141,9 +144,11 @@ impl Table {
     /// Writes Parquet, atomically.
     pub fn write_parquet(&self, path: &Path) -> Result<(), StudyError> {
         atomic_write(path, |file| {
-            let mut writer = parquet_writer(file, self.schema())?;
-            writer.write(&self.to_batch()?).map_err(out)?;
-            writer.close().map_err(out)?;
+            let mut writer = parquet_writer(file, self.schema(), path)?;
+            writer
+                .write(&self.to_batch()?)
+                .map_err(StudyError::parquet(path))?;
+            writer.close().map_err(StudyError::parquet(path))?;
             Ok(())
         })
     }
@@ -153,13 +158,13 @@ impl Table {
         atomic_write(path, |file| {
             let mut w = BufWriter::new(file);
             let header: Vec<String> = self.columns.iter().map(|(n, _)| csv_quote(n)).collect();
-            writeln!(w, "{}", header.join(",")).map_err(out)?;
+            writeln!(w, "{}", header.join(",")).map_err(StudyError::io(path))?;
             for row in 0..self.rows() {
                 let cells: Vec<String> =
                     self.columns.iter().map(|(_, v)| v.csv_cell(row)).collect();
-                writeln!(w, "{}", cells.join(",")).map_err(out)?;
+                writeln!(w, "{}", cells.join(",")).map_err(StudyError::io(path))?;
             }
-            w.flush().map_err(out)?;
+            w.flush().map_err(StudyError::io(path))?;
             Ok(())
         })
     }
@@ -190,17 +195,20 @@ pub fn check_table_path(path: &Path, flag: &str) -> Result<(), StudyError> {
     }
 }
 
-fn out(e: impl std::fmt::Display) -> StudyError {
-    StudyError::Output(e.to_string())
-}
-
 /// A Parquet writer with the project's settings: Zstd level 3, no created-by version
-/// string variation (parquet-rs writes its own fixed one), statistics on.
-pub fn parquet_writer(file: File, schema: Arc<Schema>) -> Result<ArrowWriter<File>, StudyError> {
+/// string variation (parquet-rs writes its own fixed one), statistics on. `path` names
+/// the file in errors.
+pub fn parquet_writer(
+    file: File,
+    schema: Arc<Schema>,
+    path: &Path,
+) -> Result<ArrowWriter<File>, StudyError> {
     let props = WriterProperties::builder()
-        .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).map_err(out)?))
+        .set_compression(Compression::ZSTD(
+            ZstdLevel::try_new(3).map_err(StudyError::parquet(path))?,
+        ))
         .build();
-    ArrowWriter::try_new(file, schema, Some(props)).map_err(out)
+    ArrowWriter::try_new(file, schema, Some(props)).map_err(StudyError::parquet(path))
 }
 
 /// The temporary path used while `path` is being written.
@@ -219,11 +227,13 @@ where
     F: FnOnce(File) -> Result<(), StudyError>,
 {
     let tmp = temp_path(path);
-    let ctx = |e: std::io::Error| StudyError::Output(format!("{}: {e}", path.display()));
-    let file = File::create(&tmp).map_err(ctx)?;
-    let written = body(file.try_clone().map_err(ctx)?)
-        .and_then(|()| file.sync_all().map_err(ctx))
-        .and_then(|()| std::fs::rename(&tmp, path).map_err(ctx));
+    let file = File::create(&tmp).map_err(StudyError::io(&tmp))?;
+    let written = file
+        .try_clone()
+        .map_err(StudyError::io(&tmp))
+        .and_then(body)
+        .and_then(|()| file.sync_all().map_err(StudyError::io(&tmp)))
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(StudyError::io(path)));
     if written.is_err() {
         // Leave no half-written temporary beside the results.
         let _ = std::fs::remove_file(&tmp);
@@ -233,19 +243,23 @@ where
 
 /// Writes bytes atomically.
 pub fn atomic_write_bytes(path: &Path, bytes: &[u8]) -> Result<(), StudyError> {
-    atomic_write(path, |mut f| f.write_all(bytes).map_err(out))
+    atomic_write(path, |mut f| f.write_all(bytes).map_err(StudyError::io(path)))
 }
 
 /// Reads every record batch of a Parquet file.
 pub fn read_parquet(path: &Path) -> Result<Vec<RecordBatch>, StudyError> {
     use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-    let ctx = |e: &dyn std::fmt::Display| StudyError::Output(format!("{}: {e}", path.display()));
-    let file = File::open(path).map_err(|e| ctx(&e))?;
+    let file = File::open(path).map_err(StudyError::io(path))?;
     let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-        .map_err(|e| ctx(&e))?
+        .map_err(StudyError::parquet(path))?
         .build()
-        .map_err(|e| ctx(&e))?;
-    reader.collect::<Result<Vec<_>, _>>().map_err(|e| ctx(&e))
+        .map_err(StudyError::parquet(path))?;
+    reader
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|source| StudyError::Arrow {
+            path: path.to_path_buf(),
+            source,
+        })
 }
 
 /// Typed column access on a record batch.
@@ -263,7 +277,12 @@ pub trait BatchExt {
 fn column<'a, T: 'static>(b: &'a RecordBatch, name: &str) -> Result<&'a T, StudyError> {
     b.column_by_name(name)
         .and_then(|c| c.as_any().downcast_ref::<T>())
-        .ok_or_else(|| StudyError::Output(format!("column `{name}` missing or of the wrong type")))
+        .ok_or_else(|| {
+            StudyError::corrupt(
+                PathBuf::new(),
+                format!("column `{name}` missing or of the wrong type"),
+            )
+        })
 }
 
 impl BatchExt for RecordBatch {

@@ -1,11 +1,12 @@
 //! The paper studies in small: each runs, reports and plots; the report's numbers are
 //! the statistics of jobs.parquet; the no-road rows equal a single simulation.
 
-#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
 
 use std::path::{Path, PathBuf};
 
-use rollsweep_study::report::{Finished, TableKind, table_rows, write_report};
+use rollsweep_analysis::Finished;
+use rollsweep_analysis::report::{table_rows, write_report};
+use rollsweep_study::spec::report::TableKind;
 use rollsweep_study::run::execute;
 use rollsweep_study::table::{BatchExt, read_parquet};
 use rollsweep_study::{Plan, RunOptions, Scenario, Silent, StudyFile};
@@ -28,11 +29,7 @@ fn run_small(name: &str, replicates: u64) -> PathBuf {
     let plan = Plan::new(study, name, Some(replicates)).unwrap();
     static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let k = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let dir = std::env::temp_dir().join(format!(
-        "rollsweep-report-{}-{name}-{k}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
+    let dir = crate::common::fresh("report", &format!("{name}-{k}"));
     execute(&plan, &dir, &RunOptions::default(), &Silent).unwrap();
     dir
 }

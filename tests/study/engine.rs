@@ -1,16 +1,15 @@
 //! The study engine: plan expansion and validation, determinism across threads, resume
 //! and shards, common random numbers, and the aggregates.
 
-#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
 
 use std::path::{Path, PathBuf};
 
-use rollsweep_study::jobs::run_job;
-use rollsweep_study::reduce::CELL_METRICS;
-use rollsweep_study::run::{chunk_path, execute, merge, run_chunks};
+use rollsweep_model::figures::CELL_FIGURES;
+use rollsweep_study::job::run_job;
+use rollsweep_study::run::{execute, merge, run_chunks};
 use rollsweep_study::stats::describe;
 use rollsweep_study::table::{BatchExt, read_parquet};
-use rollsweep_study::{Plan, RunOptions, Shard, Silent, StudyError, StudyFile};
+use rollsweep_study::{Layout, Plan, RunOptions, Shard, Silent, StudyError, StudyFile};
 
 const SMALL: &str = r#"
 name = "small"
@@ -54,9 +53,7 @@ fn err(text: &str) -> String {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rollsweep-study-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    crate::common::fresh("study", name)
 }
 
 fn pool(n: usize) -> rayon::ThreadPool {
@@ -295,8 +292,8 @@ fn resume_after_a_crash_gives_the_same_bytes() {
         &Silent,
     )
     .unwrap();
-    std::fs::remove_file(chunk_path(&crashed, 1)).unwrap();
-    std::fs::remove_file(chunk_path(&crashed, 3)).unwrap();
+    std::fs::remove_file(Layout::new(&crashed).chunk(1)).unwrap();
+    std::fs::remove_file(Layout::new(&crashed).chunk(3)).unwrap();
     std::fs::write(
         crashed.join("chunks/chunk-00000001.parquet.tmp"),
         b"PAR1 truncated",
@@ -401,7 +398,7 @@ fn replicate_r_sees_the_same_road_in_every_cell() {
     let trace = |cell: usize, r: u64| {
         let job = p.job(p.cells[cell].first_job + r);
         run_job(&p, &cases, job, Some(&dir));
-        let b = &read_parquet(&dir.join(rollsweep_study::jobs::trace_name(cell, r))).unwrap()[0];
+        let b = &read_parquet(&dir.join(rollsweep_study::Layout::trace_name(cell, r))).unwrap()[0];
         (
             b.f64_col("zg1_m").unwrap(),
             b.f64_col("zg4_m").unwrap(),
@@ -441,12 +438,12 @@ fn cell_aggregates_equal_statistics_recomputed_from_jobs() {
     let mut by_cell: Vec<Vec<(u64, Vec<f64>)>> = vec![Vec::new(); 4];
     for b in jobs {
         let (c, r) = (b.u64_col("cell").unwrap(), b.u64_col("replicate").unwrap());
-        let cols: Vec<_> = CELL_METRICS.iter().map(|m| b.f64_col(m).unwrap()).collect();
+        let cols: Vec<_> = CELL_FIGURES.iter().map(|m| b.f64_col(m).unwrap()).collect();
         for i in 0..b.num_rows() {
             by_cell[c[i] as usize].push((r[i], cols.iter().map(|col| col[i].unwrap()).collect()));
         }
     }
-    for (m, name) in CELL_METRICS.iter().enumerate() {
+    for (m, name) in CELL_FIGURES.iter().enumerate() {
         let mean = cells.f64_col(&format!("{name}_mean")).unwrap();
         let p95 = cells.f64_col(&format!("{name}_p95")).unwrap();
         let lo = cells.f64_col(&format!("{name}_ci95_lo")).unwrap();

@@ -3,11 +3,13 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 
+use rollsweep_model::figures::FIGURES;
 use rollsweep_model::{ResolvedCase, Summary};
 use rollsweep_road::Road;
 
 use crate::plan::{Job, Plan, display_value};
 use crate::scenario::RunReport;
+use crate::store::Layout;
 use crate::table::{Table, Values};
 use crate::trace::TraceRecorder;
 
@@ -56,7 +58,7 @@ pub fn run_job(plan: &Plan, cases: &[ResolvedCase], job: Job, trace_dir: Option<
             Some(dir) => {
                 let mut trace = TraceRecorder::default();
                 let run = case.run_on(|t| road.heights(t), &mut trace);
-                let path = dir.join(trace_name(job.cell, job.replicate));
+                let path = dir.join(Layout::trace_name(job.cell, job.replicate));
                 trace
                     .table()
                     .write_parquet(&path)
@@ -91,83 +93,6 @@ pub fn run_job(plan: &Plan, cases: &[ResolvedCase], job: Job, trace_dir: Option<
     }
 }
 
-/// File name of a kept trace.
-pub fn trace_name(cell: usize, replicate: u64) -> String {
-    format!("cell-{cell:05}-rep-{replicate:05}.parquet")
-}
-
-/// A per-job figure: column name and how to read it from a summary.
-pub struct Metric {
-    /// Column name (unit suffix).
-    pub name: String,
-    /// Accessor.
-    pub get: MetricFn,
-}
-
-/// Reads one figure from a summary (None where the run did not produce it).
-pub type MetricFn = Box<dyn Fn(&Summary) -> Option<f64> + Send + Sync>;
-
-impl std::fmt::Debug for Metric {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.name)
-    }
-}
-
-/// Whether `name` is a numeric jobs.parquet column: a [`metrics`] figure or the
-/// handwheel amplitude.
-pub fn is_job_metric(name: &str) -> bool {
-    name == "amplitude_deg" || metrics().iter().any(|m| m.name == name)
-}
-
-/// Every numeric per-job figure, in column order.
-pub fn metrics() -> Vec<Metric> {
-    fn m(name: &str, get: impl Fn(&Summary) -> Option<f64> + Send + Sync + 'static) -> Metric {
-        Metric {
-            name: name.into(),
-            get: Box::new(get),
-        }
-    }
-    let mut v = vec![
-        m("peak_rcf1n", |s| Some(s.peak_rcf1n)),
-        m("t_peak_rcf1n_s", |s| Some(s.t_peak_rcf1n_s)),
-        m("min_rcf1_mps2", |s| Some(s.min_rcf1_mps2)),
-        m("peak_rcf2", |s| Some(s.peak_rcf2)),
-        m("peak_rcf3", |s| Some(s.peak_rcf3)),
-        m("t_peak_rcf3_s", |s| Some(s.t_peak_rcf3_s)),
-        m("max_abs_alpha_front_deg", |s| {
-            Some(s.max_abs_alpha_front_deg)
-        }),
-        m("max_abs_alpha_rear_deg", |s| Some(s.max_abs_alpha_rear_deg)),
-        m("max_abs_roll_deg", |s| Some(s.max_abs_roll_deg)),
-        m("max_abs_roll_rate_dps", |s| Some(s.max_abs_roll_rate_dps)),
-        m("max_abs_ay_mps2", |s| Some(s.max_abs_ay_mps2)),
-    ];
-    for i in 0..4 {
-        v.push(m(&format!("min_fz{}_n", i + 1), move |s| {
-            Some(s.min_fz_n[i])
-        }));
-        v.push(m(&format!("max_fz{}_n", i + 1), move |s| {
-            Some(s.max_fz_n[i])
-        }));
-        v.push(m(&format!("min_fy{}_n", i + 1), move |s| {
-            Some(s.min_fy_n[i])
-        }));
-        v.push(m(&format!("max_fy{}_n", i + 1), move |s| {
-            Some(s.max_fy_n[i])
-        }));
-    }
-    for i in 0..4 {
-        v.push(m(&format!("t_lift_off{}_s", i + 1), move |s| {
-            s.t_lift_off_s[i]
-        }));
-    }
-    v.push(m("t_two_wheel_lift_s", |s| s.t_two_wheel_lift_s));
-    v.push(m("final_heading_deg", |s| Some(s.final_heading_deg)));
-    v.push(m("final_x_m", |s| Some(s.final_x_m)));
-    v.push(m("final_y_m", |s| Some(s.final_y_m)));
-    v
-}
-
 /// Parameter columns of a set of cells: numbers as f64, booleans as bool, else strings.
 pub fn param_values(plan: &Plan, p: usize, cells: impl Iterator<Item = usize>) -> Values {
     let vals: Vec<&toml::Value> = cells.map(|c| &plan.cells[c].params[p]).collect();
@@ -193,7 +118,11 @@ pub fn param_values(plan: &Plan, p: usize, cells: impl Iterator<Item = usize>) -
 }
 
 /// The `jobs.parquet` table of `rows`.
-pub fn jobs_table(plan: &Plan, rows: &[JobRow], metrics: &[Metric]) -> Table {
+///
+/// Columns: job, cell, cell_key, label, the parameter columns, replicate, seed, status,
+/// reason, t_end_s, amplitude_deg, two_wheel_lift, then every figure of
+/// [`FIGURES`] in its order.
+pub fn jobs_table(plan: &Plan, rows: &[JobRow]) -> Table {
     let mut t = Table::default();
     t.push(
         "job",
@@ -257,12 +186,12 @@ pub fn jobs_table(plan: &Plan, rows: &[JobRow], metrics: &[Metric]) -> Table {
                 .collect(),
         ),
     );
-    for m in metrics {
+    for f in FIGURES {
         t.push(
-            m.name.clone(),
+            f.name,
             Values::F64(
                 rows.iter()
-                    .map(|r| r.summary.as_ref().and_then(|s| (m.get)(s)))
+                    .map(|r| r.summary.as_ref().and_then(|s| f.value(s)))
                     .collect(),
             ),
         );

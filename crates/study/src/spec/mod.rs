@@ -1,4 +1,7 @@
-//! The study file (TOML): a base scenario, axes, explicit cells, replicates, baseline.
+//! The study file (TOML), the one owner of its schema: a base scenario, axes, explicit
+//! cells, replicates, baseline, and the optional `[risk]` ([`risk`]), `[regress]`
+//! ([`regress`]) and `[report]` ([`report`]) tables. Everything here is checked when
+//! the file is read, before anything runs.
 //!
 //! ```toml
 //! name = "table6"                # required; names the output
@@ -23,8 +26,32 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+use rollsweep_model::figures::FIGURES;
+
 use crate::StudyError;
 use crate::scenario::Scenario;
+
+pub mod regress;
+pub mod report;
+pub mod risk;
+
+/// The jobs.parquet column of the handwheel amplitude \[deg\]: the one numeric per-job
+/// column that is not a figure of the run's summary.
+pub const AMPLITUDE_COLUMN: &str = "amplitude_deg";
+
+/// Whether `name` is a numeric jobs.parquet column a study may name (in `[report]`,
+/// `[regress]`): the handwheel amplitude or a figure of [`FIGURES`].
+pub fn is_job_metric(name: &str) -> bool {
+    name == AMPLITUDE_COLUMN || rollsweep_model::figures::is_figure(name)
+}
+
+/// Every numeric per-job column, in jobs.parquet order, for messages.
+pub fn job_metric_names() -> String {
+    std::iter::once(AMPLITUDE_COLUMN)
+        .chain(FIGURES.iter().map(|f| f.name))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
 
 /// Default job limit.
 pub const DEFAULT_MAX_JOBS: u64 = 5_000_000;
@@ -110,14 +137,14 @@ pub struct StudyFile {
     /// Report annotations (published values etc.), kept verbatim for `rollsweep report`.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub report: toml::Table,
-    /// Tolerances and test settings of `rollsweep regress` ([`crate::regress::RegressSpec`]).
+    /// Tolerances and test settings of `rollsweep regress` ([`regress::RegressSpec`]).
     /// Absent from the serialised study when not given, so existing study ids do not change.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub regress: Option<crate::regress::RegressSpec>,
-    /// Risk figures and adaptive replicates ([`crate::risk::RiskSpec`]). Absent from the
+    pub regress: Option<regress::RegressSpec>,
+    /// Risk figures and adaptive replicates ([`risk::RiskSpec`]). Absent from the
     /// serialised study when not given, so existing study ids do not change.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub risk: Option<crate::risk::RiskSpec>,
+    pub risk: Option<risk::RiskSpec>,
 }
 
 fn one() -> u64 {

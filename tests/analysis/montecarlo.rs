@@ -3,7 +3,6 @@
 //! adaptive replicates stop where the rule says, the same at 1 and 2 threads and across
 //! an interrupted run.
 
-#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -28,9 +27,7 @@ fn plan(text: &str) -> Plan {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rollsweep-mc-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    crate::common::fresh("mc", name)
 }
 
 fn run(p: &Plan, dir: &Path, threads: usize) {
@@ -146,7 +143,7 @@ fn a_certain_outcome_has_probability_0_or_1_and_the_exact_wilson_interval() {
             &cells,
             &format!(
                 "{}{s}",
-                rollsweep_study::risk::probability_column("peak_rcf1n", t)
+                rollsweep_study::spec::risk::probability_column("peak_rcf1n", t)
             ),
         )
     };
@@ -195,7 +192,7 @@ fn a_certain_outcome_has_probability_0_or_1_and_the_exact_wilson_interval() {
     );
     assert!(!plan(NO_ROAD).study_id.is_empty() && plan(NO_ROAD).study_id != p.study_id);
     // The report has its risk section.
-    let md = rollsweep_study::report::write_report(&dir).unwrap();
+    let md = rollsweep_analysis::report::write_report(&dir).unwrap();
     assert!(
         md.contains("### Rollover risk") && md.contains("Where the risk starts"),
         "{md}"
@@ -384,7 +381,7 @@ fn adaptive_replicates_stop_at_the_first_narrow_batch_and_are_deterministic() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("--shard") && e.contains("adaptive"), "{e}");
-    let md = rollsweep_study::report::write_report(&one).unwrap();
+    let md = rollsweep_analysis::report::write_report(&one).unwrap();
     assert!(
         md.contains("1 cell(s) hit the budget") && md.contains("label=rough"),
         "{md}"

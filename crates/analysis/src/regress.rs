@@ -20,7 +20,7 @@
 //!    seed or another replicate count): a two-sample Kolmogorov-Smirnov test per cell
 //!    and main metric ([`RegressSpec::ks_metrics`]) on the ok jobs' values, with exact
 //!    p-values (the permutation distribution given the pooled sample, ties included,
-//!    for n*m <= [`KS_EXACT_LIMIT`]; else the asymptotic Kolmogorov law), and the
+//!    for n*m <= [`crate::ks::KS_EXACT_LIMIT`]; else the asymptotic Kolmogorov law), and the
 //!    Holm-Bonferroni step-down procedure over all tests of the comparison: the chance
 //!    of flagging any cell when no distribution changed (family-wise false-alarm rate)
 //!    is at most `alpha` (default 0.01), whatever the dependence between metrics. With
@@ -39,152 +39,25 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::StudyError;
-use crate::reduce::CELL_METRICS;
-use crate::study::StudyFile;
-use crate::table::{BatchExt, read_parquet};
+use rollsweep_model::figures::CELL_FIGURES;
+use rollsweep_study::spec::regress::{
+    DEFAULT_ABS_TOL, DEFAULT_ALPHA, DEFAULT_KS_METRICS, DEFAULT_REL_TOL, RegressSpec, check_alpha,
+    check_metric, check_tol, key_metrics,
+};
+use rollsweep_study::stats::mean;
+use rollsweep_study::table::BatchExt;
+use rollsweep_study::{FinishedStudy, StudyError};
+
+use crate::ks::{Ks, holm, ks_two_sample};
 
 /// Format tag of the committed summary file.
 pub const FORMAT: &str = "rollsweep-regress-baseline/1";
 /// Statistics of a stochastic cell kept per metric (columns `{metric}_{stat}` of
 /// `cells.parquet`).
 pub const STATS: [&str; 7] = ["mean", "std", "min", "p05", "p50", "p95", "max"];
-/// Default absolute tolerance [unit of the metric].
-pub const DEFAULT_ABS_TOL: f64 = 0.0;
-/// Default relative tolerance [-].
-pub const DEFAULT_REL_TOL: f64 = 1e-9;
-/// Default family-wise false-alarm rate of the distribution tests.
-pub const DEFAULT_ALPHA: f64 = 0.01;
-/// Default metrics of the distribution test.
-pub const DEFAULT_KS_METRICS: [&str; 4] = [
-    "peak_rcf1n",
-    "peak_rcf3",
-    "max_abs_roll_deg",
-    "max_abs_ay_mps2",
-];
-/// Largest n*m for which the KS p-value is computed exactly (O(n m) time, O(m) memory).
-pub const KS_EXACT_LIMIT: u64 = 25_000_000;
-
-/// The per-job figures compared and kept in a summary: the handwheel amplitude (SIS
-/// rule), the figures of [`CELL_METRICS`], and the final heading and lateral position
-/// (integrals of the whole run, so they move with almost any change).
-pub fn key_metrics() -> Vec<String> {
-    std::iter::once("amplitude_deg")
-        .chain(CELL_METRICS)
-        .chain(["final_heading_deg", "final_y_m"])
-        .map(String::from)
-        .collect()
-}
-
 // ---------------------------------------------------------------------------------
 // Tolerances
 // ---------------------------------------------------------------------------------
-
-/// The study file's `[regress]` table: tolerances and distribution-test settings.
-///
-/// ```toml
-/// [regress]
-/// abs_tol = 0.0          # every metric without its own [unit of the metric]
-/// rel_tol = 1e-9         # every metric without its own [-]
-/// alpha = 0.01           # family-wise false-alarm rate of the distribution tests
-/// ks_metrics = ["peak_rcf1n", "max_abs_roll_deg"]
-/// [regress.tol]
-/// min_fz4_n = { abs = 1e-6 }             # the other half (rel) stays the default
-/// t_peak_rcf1n_s = { abs = 0.0, rel = 0.0 }
-/// ```
-/// Flags of `rollsweep regress` beat the file: `--tol M=..`, then `--abs-tol` /
-/// `--rel-tol`, then `[regress.tol.M]`, then `abs_tol` / `rel_tol`, then the defaults.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-pub struct RegressSpec {
-    /// Absolute tolerance of every metric without its own [unit of the metric].
-    /// Default [`DEFAULT_ABS_TOL`].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub abs_tol: Option<f64>,
-    /// Relative tolerance of every metric without its own [-]. Default
-    /// [`DEFAULT_REL_TOL`]; raise it for comparisons across platforms or compilers.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rel_tol: Option<f64>,
-    /// Family-wise false-alarm rate of the distribution tests, in (0, 1). Default
-    /// [`DEFAULT_ALPHA`]; lower it for fewer false alarms and less power.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub alpha: Option<f64>,
-    /// Metrics of the distribution test. Default [`DEFAULT_KS_METRICS`].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub ks_metrics: Option<Vec<String>>,
-    /// Per-metric tolerances.
-    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
-    pub tol: BTreeMap<String, MetricTol>,
-}
-
-/// One metric's tolerances; a missing half falls back to the global one.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-pub struct MetricTol {
-    /// Absolute tolerance [unit of the metric].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub abs: Option<f64>,
-    /// Relative tolerance [-].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rel: Option<f64>,
-}
-
-fn check_tol(origin: &str, key: &str, v: Option<f64>) -> Result<(), StudyError> {
-    match v {
-        Some(x) if !(x.is_finite() && x >= 0.0) => Err(StudyError::Invalid {
-            origin: origin.into(),
-            key: key.into(),
-            value: x.to_string(),
-            reason: "a tolerance must be finite and >= 0".into(),
-        }),
-        _ => Ok(()),
-    }
-}
-
-fn check_alpha(origin: &str, key: &str, a: Option<f64>) -> Result<(), StudyError> {
-    match a {
-        Some(a) if !(a > 0.0 && a < 1.0) => Err(StudyError::Invalid {
-            origin: origin.into(),
-            key: key.into(),
-            value: a.to_string(),
-            reason: "must lie in (0, 1)".into(),
-        }),
-        _ => Ok(()),
-    }
-}
-
-fn check_metric(origin: &str, key: &str, name: &str) -> Result<(), StudyError> {
-    if crate::jobs::is_job_metric(name) {
-        return Ok(());
-    }
-    Err(StudyError::Invalid {
-        origin: origin.into(),
-        key: key.into(),
-        value: name.into(),
-        reason: format!(
-            "not a per-job metric; the compared ones are {}",
-            key_metrics().join(", ")
-        ),
-    })
-}
-
-impl RegressSpec {
-    /// Checks values and metric names.
-    pub fn validate(&self, origin: &str) -> Result<(), StudyError> {
-        check_tol(origin, "regress.abs_tol", self.abs_tol)?;
-        check_tol(origin, "regress.rel_tol", self.rel_tol)?;
-        check_alpha(origin, "regress.alpha", self.alpha)?;
-        for m in self.ks_metrics.iter().flatten() {
-            check_metric(origin, "regress.ks_metrics", m)?;
-        }
-        for (m, t) in &self.tol {
-            check_metric(origin, &format!("regress.tol.{m}"), m)?;
-            check_tol(origin, &format!("regress.tol.{m}.abs"), t.abs)?;
-            check_tol(origin, &format!("regress.tol.{m}.rel"), t.rel)?;
-        }
-        Ok(())
-    }
-}
 
 /// An absolute and a relative tolerance: `|new - baseline| <= abs + rel * scale`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -426,48 +299,28 @@ impl Results {
 
     /// Reads a finished output folder.
     pub fn from_dir(dir: &Path) -> Result<Self, StudyError> {
-        let manifest_path = dir.join("study.json");
-        let text = std::fs::read_to_string(&manifest_path).map_err(|e| {
-            invalid(
-                dir,
-                "study.json",
-                manifest_path.display().to_string(),
-                format!("not a finished study folder: {e}"),
-            )
-        })?;
-        let manifest: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| invalid(&manifest_path, "study.json", "", e.to_string()))?;
+        let finished = FinishedStudy::open(dir)?;
+        let manifest_path = finished.layout.manifest();
+        let manifest = finished.manifest()?;
         let field = |k: &str| manifest.get(k).and_then(|v| v.as_str()).map(str::to_string);
         let name = field("name")
             .ok_or_else(|| invalid(&manifest_path, "name", "", "missing: schema mismatch"))?;
         let study_id = field("study_id")
             .ok_or_else(|| invalid(&manifest_path, "study_id", "", "missing: schema mismatch"))?;
         let content_hash = field("content_hash").unwrap_or_default();
-        let lock = crate::run::read_lock(dir)?.ok_or_else(|| {
-            invalid(
-                dir,
-                crate::run::LOCK,
-                "",
-                "missing: not a rollsweep output folder",
-            )
-        })?;
-        let study_file = StudyFile::from_toml(
-            &lock.study_toml,
-            &format!("{}/{}", dir.display(), crate::run::LOCK),
-        )?;
+        let lock = &finished.lock;
+        let study_file = lock.study()?;
         let study: toml::Table =
             toml::from_str(&lock.study_toml).map_err(|e| StudyError::Parse {
-                origin: dir.join(crate::run::LOCK).display().to_string(),
+                origin: finished.layout.lock().display().to_string(),
                 message: e.to_string(),
             })?;
 
         // cells.parquet: identity, counts and statistics.
-        let cells_path = dir.join("cells.parquet");
+        let cells_path = finished.layout.cells();
         let mut cells = Vec::new();
         let mut index = BTreeMap::new();
-        for b in &read_parquet(&cells_path)
-            .map_err(|e| invalid(dir, "cells.parquet", "", e.to_string()))?
-        {
+        for b in &finished.cells()? {
             need_columns(
                 &cells_path,
                 b,
@@ -489,7 +342,7 @@ impl Results {
                 b.u64_col("n_two_wheel_lift")?,
             );
             let mut stat_cols = Vec::new();
-            for m in CELL_METRICS {
+            for m in CELL_FIGURES {
                 let mut cols = Vec::new();
                 for s in STATS {
                     let name = format!("{m}_{s}");
@@ -530,9 +383,8 @@ impl Results {
         }
 
         // jobs.parquet: the key figures present in this schema.
-        let jobs_path = dir.join("jobs.parquet");
-        let batches = read_parquet(&jobs_path)
-            .map_err(|e| invalid(dir, "jobs.parquet", "", e.to_string()))?;
+        let jobs_path = finished.layout.jobs();
+        let batches = finished.jobs()?;
         let metrics: Vec<String> = match batches.first() {
             Some(b) => key_metrics()
                 .into_iter()
@@ -663,7 +515,7 @@ impl Results {
         }
         let mut root = toml::Table::new();
         root.insert("study".into(), toml::Value::Table(self.study.clone()));
-        let study = toml::to_string(&root).map_err(|e| StudyError::Output(e.to_string()))?;
+        let study = toml::to_string(&root)?;
         let _ = writeln!(
             w,
             "\n# The resolved study of the run (for naming what differs)."
@@ -829,156 +681,6 @@ struct JobFile {
     status: String,
     lift: bool,
     values: Vec<f64>,
-}
-
-// ---------------------------------------------------------------------------------
-// Two-sample Kolmogorov-Smirnov test and Holm's procedure
-// ---------------------------------------------------------------------------------
-
-/// Result of a two-sample Kolmogorov-Smirnov test.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Ks {
-    /// Size of the first sample (finite values).
-    pub n: usize,
-    /// Size of the second sample.
-    pub m: usize,
-    /// D = sup |F_n - G_m|.
-    pub d: f64,
-    /// P(D >= observed) when both samples come from one distribution.
-    pub p: f64,
-    /// True when `p` is exact (else asymptotic).
-    pub exact: bool,
-}
-
-/// Two-sided two-sample KS test of `x` against `y` (non-finite values ignored; `None`
-/// when a sample is empty).
-///
-/// Exact p-value: given the pooled sorted sample, under H0 every assignment of the
-/// n + m positions to the two samples is equally likely (a random lattice path from
-/// (0, 0) to (n, m)). D is read at the end of each block of tied values, so ties are
-/// handled exactly (a permutation test; Schröer & Trenkler 1995). The probability that
-/// the path stays inside |i m - j n| < D n m at every block end is a dynamic programme
-/// over (i, j), in integers for the boundary, so p is exact up to rounding.
-pub fn ks_two_sample(x: &[f64], y: &[f64]) -> Option<Ks> {
-    let mut pooled: Vec<(f64, bool)> = x
-        .iter()
-        .filter(|v| v.is_finite())
-        .map(|&v| (v, true))
-        .chain(y.iter().filter(|v| v.is_finite()).map(|&v| (v, false)))
-        .collect();
-    let n = pooled.iter().filter(|p| p.1).count();
-    let m = pooled.len() - n;
-    if n == 0 || m == 0 {
-        return None;
-    }
-    pooled.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let total = n + m;
-    // checkpoint[k]: the first k pooled values end a block of ties.
-    let mut checkpoint = vec![false; total + 1];
-    let (mut i, mut j, mut dmax) = (0i64, 0i64, 0i64);
-    for k in 0..total {
-        if pooled[k].1 {
-            i += 1;
-        } else {
-            j += 1;
-        }
-        if k + 1 == total || pooled[k + 1].0 != pooled[k].0 {
-            checkpoint[k + 1] = true;
-            dmax = dmax.max((i * m as i64 - j * n as i64).abs());
-        }
-    }
-    let nm = n as u64 * m as u64;
-    let d = dmax as f64 / nm as f64;
-    if nm <= KS_EXACT_LIMIT {
-        Some(Ks {
-            n,
-            m,
-            d,
-            p: ks_exact_p(n, m, &checkpoint, dmax),
-            exact: true,
-        })
-    } else {
-        Some(Ks {
-            n,
-            m,
-            d,
-            p: ks_asymptotic_p(n, m, d),
-            exact: false,
-        })
-    }
-}
-
-#[allow(clippy::needless_range_loop)] // i, j are the lattice coordinates of the maths
-fn ks_exact_p(n: usize, m: usize, checkpoint: &[bool], dmax: i64) -> f64 {
-    if dmax == 0 {
-        return 1.0;
-    }
-    let total = n + m;
-    let outside = |i: usize, j: usize| {
-        checkpoint[i + j] && (i as i64 * m as i64 - j as i64 * n as i64).abs() >= dmax
-    };
-    // row[j] = P(the path reaches (i, j) and stayed inside at every block end so far).
-    let mut row = vec![0.0f64; m + 1];
-    row[0] = 1.0;
-    for j in 1..=m {
-        row[j] = if outside(0, j) {
-            0.0
-        } else {
-            row[j - 1] * (m - j + 1) as f64 / (total - j + 1) as f64
-        };
-    }
-    for i in 1..=n {
-        let mut left = 0.0;
-        for j in 0..=m {
-            let rest = (total - i - j + 1) as f64; // values left at (i-1, j) and at (i, j-1)
-            let up = row[j] * (n - i + 1) as f64 / rest;
-            let from_left = if j > 0 {
-                left * (m - j + 1) as f64 / rest
-            } else {
-                0.0
-            };
-            let v = if outside(i, j) { 0.0 } else { up + from_left };
-            row[j] = v;
-            left = v;
-        }
-    }
-    (1.0 - row[m]).clamp(0.0, 1.0)
-}
-
-/// Kolmogorov's limit law with Stephens' small-sample correction (Numerical Recipes).
-fn ks_asymptotic_p(n: usize, m: usize, d: f64) -> f64 {
-    let en = ((n * m) as f64 / (n + m) as f64).sqrt();
-    let lambda = (en + 0.12 + 0.11 / en) * d;
-    if lambda < 0.2 {
-        return 1.0;
-    }
-    let mut sum = 0.0;
-    for k in 1..=100 {
-        let kf = k as f64;
-        let term = (-2.0 * kf * kf * lambda * lambda).exp();
-        sum += if k % 2 == 1 { term } else { -term };
-        if term < 1e-17 {
-            break;
-        }
-    }
-    (2.0 * sum).clamp(0.0, 1.0)
-}
-
-/// Holm's step-down procedure at family-wise level `alpha`: per p-value, its threshold
-/// `alpha / (K - rank)` (rank 0 = smallest p) and whether it is rejected (all smaller
-/// p-values rejected too). Controls the family-wise error rate under any dependence.
-pub fn holm(p: &[f64], alpha: f64) -> Vec<(f64, bool)> {
-    let k = p.len();
-    let mut order: Vec<usize> = (0..k).collect();
-    order.sort_by(|&a, &b| p[a].total_cmp(&p[b]).then(a.cmp(&b)));
-    let mut out = vec![(0.0, false); k];
-    let mut rejecting = true;
-    for (rank, &i) in order.iter().enumerate() {
-        let threshold = alpha / (k - rank) as f64;
-        rejecting = rejecting && p[i] <= threshold;
-        out[i] = (threshold, rejecting);
-    }
-    out
 }
 
 // ---------------------------------------------------------------------------------
@@ -1150,6 +852,52 @@ fn method(alpha: f64) -> String {
 }
 
 impl Report {
+    /// The findings, largest first: by |relative change|, findings without one (a
+    /// changed status or count, a baseline of zero, a distribution test) ahead of all,
+    /// ties in the comparison's order (cell, then metric).
+    pub fn findings_by_size(&self) -> Vec<&Finding> {
+        let size = |f: &Finding| match f.rel_change {
+            Some(r) if r.is_finite() => r.abs(),
+            _ => f64::INFINITY,
+        };
+        let mut v: Vec<&Finding> = self.drift.iter().collect();
+        v.sort_by(|a, b| size(b).total_cmp(&size(a)));
+        v
+    }
+
+    /// The cells with a finding, in the order first found.
+    pub fn cells_drifted(&self) -> Vec<&str> {
+        let mut v: Vec<&str> = Vec::new();
+        for f in &self.drift {
+            if !v.contains(&f.cell.as_str()) {
+                v.push(&f.cell);
+            }
+        }
+        v
+    }
+
+    /// The metrics with a finding, in the order first found.
+    pub fn metrics_drifted(&self) -> Vec<&str> {
+        let mut v: Vec<&str> = Vec::new();
+        for f in &self.drift {
+            if !v.contains(&f.metric.as_str()) {
+                v.push(&f.metric);
+            }
+        }
+        v
+    }
+
+    /// The finding with the largest finite relative change, if any has one.
+    pub fn largest_relative_drift(&self) -> Option<&Finding> {
+        self.drift
+            .iter()
+            .filter(|f| f.rel_change.is_some_and(f64::is_finite))
+            .max_by(|a, b| {
+                let r = |f: &Finding| f.rel_change.map_or(0.0, f64::abs);
+                r(a).total_cmp(&r(b))
+            })
+    }
+
     /// A report of inputs that could not be read.
     pub fn cannot_compare(problems: Vec<String>, tolerances: Tolerances) -> Self {
         Self {
@@ -1662,7 +1410,7 @@ pub fn compare(baseline: &Results, new: &Results, tol: &Tolerances) -> Report {
                             threshold: 0.0,
                             drift: false,
                         });
-                        test_means.push((crate::stats::mean(&x), crate::stats::mean(&y)));
+                        test_means.push((mean(&x), mean(&y)));
                     }
                     None => notes.push(format!(
                         "cell `{cell}`, {m}: no ok values on one side; distribution not tested"
@@ -1713,92 +1461,11 @@ mod tests {
     #![allow(clippy::unwrap_used)] // tests: a panic is the failure report
     use super::*;
 
-    /// P(D >= d_obs) by enumerating every assignment of the pooled values.
-    fn brute_p(x: &[f64], y: &[f64]) -> f64 {
-        let pooled: Vec<f64> = x.iter().chain(y).copied().collect();
-        let (n, total) = (x.len(), pooled.len());
-        let d_obs = ks_two_sample(x, y).unwrap().d;
-        let (mut hit, mut all) = (0u64, 0u64);
-        for mask in 0u32..(1 << total) {
-            if mask.count_ones() as usize != n {
-                continue;
-            }
-            let a: Vec<f64> = (0..total)
-                .filter(|i| mask >> i & 1 == 1)
-                .map(|i| pooled[i])
-                .collect();
-            let b: Vec<f64> = (0..total)
-                .filter(|i| mask >> i & 1 == 0)
-                .map(|i| pooled[i])
-                .collect();
-            all += 1;
-            if ks_two_sample(&a, &b).unwrap().d >= d_obs - 1e-12 {
-                hit += 1;
-            }
-        }
-        hit as f64 / all as f64
-    }
-
-    #[test]
-    fn exact_ks_matches_enumeration_with_and_without_ties() {
-        let cases: [(&[f64], &[f64]); 4] = [
-            (&[0.1, 0.5, 0.9, 1.3], &[0.2, 0.3, 1.1, 1.2, 1.4]),
-            (
-                &[1.0, 2.0, 3.0, 4.0, 5.0],
-                &[6.0, 7.0, 8.0, 9.0, 10.0, 11.0],
-            ),
-            (&[0.0, 0.0, 1.0, 2.0], &[0.0, 1.0, 1.0, 3.0, 3.0]),
-            (&[5.0, 5.0, 5.0], &[5.0, 5.0, 6.0, 6.0, 5.0]),
-        ];
-        for (x, y) in cases {
-            let ks = ks_two_sample(x, y).unwrap();
-            let b = brute_p(x, y);
-            assert!(
-                (ks.p - b).abs() < 1e-12,
-                "{x:?} {y:?}: dp {} brute {b}",
-                ks.p
-            );
-        }
-        // Disjoint samples of 5 and 6: p = 2 / C(11, 5).
-        let ks = ks_two_sample(
-            &[1.0, 2.0, 3.0, 4.0, 5.0],
-            &[6.0, 7.0, 8.0, 9.0, 10.0, 11.0],
-        )
-        .unwrap();
-        assert!((ks.p - 2.0 / 462.0).abs() < 1e-15 && ks.d == 1.0);
-        assert_eq!(ks_two_sample(&[1.0, 2.0], &[1.0, 2.0]).unwrap().p, 1.0);
-    }
-
-    #[test]
-    fn asymptotic_ks_is_close_to_exact_for_large_samples() {
-        // n = m = 400, D at the 1 % point: both within 20 % of each other.
-        let x: Vec<f64> = (0..400).map(|i| i as f64).collect();
-        let y: Vec<f64> = (0..400).map(|i| i as f64 + 46.5).collect();
-        let ks = ks_two_sample(&x, &y).unwrap();
-        let a = ks_asymptotic_p(400, 400, ks.d);
-        assert!(ks.p > 1e-3 && ks.p < 0.05, "{}", ks.p);
-        assert!(
-            (a / ks.p - 1.0).abs() < 0.2,
-            "asymptotic {a} exact {}",
-            ks.p
-        );
-    }
-
-    #[test]
-    fn holm_steps_down() {
-        let d = holm(&[0.004, 0.03, 0.012, 0.5], 0.05);
-        // thresholds 0.05/4, 0.05/2, 0.05/3, 0.05/1 by rank.
-        assert_eq!(d[0], (0.0125, true));
-        assert_eq!(d[2], (0.05 / 3.0, true));
-        assert_eq!(d[1], (0.025, false));
-        assert_eq!(d[3], (0.05, false));
-    }
-
     #[test]
     fn summary_floats_round_trip_bit_for_bit() {
         let mut x = 0x1234_5678_9abc_def0u64;
         for _ in 0..2000 {
-            x = crate::seed::mix(x);
+            x = rollsweep_study::seed::mix(x);
             let v = f64::from_bits(x);
             if !v.is_finite() {
                 continue;

@@ -1,0 +1,180 @@
+//! A finished study loaded for the analyses: its plan, its `[report]` table and the
+//! job columns the report reads, with the cell groupings its tables and plots use.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+use rollsweep_study::plan::{Plan, display_value};
+use rollsweep_study::spec::report::{ReportSpec, TableKind, TableSpec};
+use rollsweep_study::stats::{Describe, describe};
+use rollsweep_study::table::BatchExt;
+use rollsweep_study::{FinishedStudy, Layout, StudyError};
+
+/// A finished study, loaded for reporting.
+#[derive(Debug)]
+pub struct Finished {
+    /// The output folder's files.
+    pub layout: Layout,
+    /// The plan (rebuilt from the lock file).
+    pub plan: Plan,
+    /// Report spec.
+    pub spec: ReportSpec,
+    /// Per cell, per replicate: status ok and the metric columns, by column name.
+    pub columns: BTreeMap<String, Vec<Option<f64>>>,
+    /// Cell of each job row.
+    pub cell: Vec<usize>,
+    /// Replicate of each job row.
+    pub replicate: Vec<u64>,
+    /// Whether each job row is ok.
+    pub ok: Vec<bool>,
+}
+
+impl Finished {
+    /// Loads `dir` (a folder written by `rollsweep run` or `merge`).
+    pub fn load(dir: &Path) -> Result<Self, StudyError> {
+        let study = FinishedStudy::open(dir)?;
+        let plan = study.lock.plan()?;
+        let spec = plan.report.clone();
+        let mut columns: BTreeMap<String, Vec<Option<f64>>> = BTreeMap::new();
+        let (mut cell, mut replicate, mut ok) = (Vec::new(), Vec::new(), Vec::new());
+        // A set: a metric named twice must be read once, or its column would run
+        // ahead of the cell and replicate columns.
+        let wanted: BTreeSet<String> = spec
+            .table
+            .iter()
+            .map(|t| t.metric.clone())
+            .chain(spec.sweep.iter().map(|s| s.metric.clone()))
+            .chain(["peak_rcf1n".to_string(), "peak_rcf3".to_string()])
+            .collect();
+        for b in study.jobs()? {
+            cell.extend(b.u64_col("cell")?.into_iter().map(|c| c as usize));
+            replicate.extend(b.u64_col("replicate")?);
+            ok.extend(
+                b.str_col("status")?
+                    .into_iter()
+                    .map(|s| matches!(s.as_deref(), Some("ok" | "stopped_at_lift_off"))),
+            );
+            for m in &wanted {
+                columns.entry(m.clone()).or_default().extend(b.f64_col(m)?);
+            }
+        }
+        Ok(Self {
+            layout: study.layout,
+            plan,
+            spec,
+            columns,
+            cell,
+            replicate,
+            ok,
+        })
+    }
+
+    /// Values of `metric` in `cell` by replicate (None where not ok).
+    pub fn values(&self, metric: &str, cell: usize) -> Vec<Option<f64>> {
+        let col = &self.columns[metric];
+        let mut out = vec![None; self.plan.cells[cell].jobs as usize];
+        for i in 0..self.cell.len() {
+            if self.cell[i] == cell {
+                out[self.replicate[i] as usize] = if self.ok[i] { col[i] } else { None };
+            }
+        }
+        out
+    }
+
+    /// The figure of a table row by replicate: the metric, or 100 x metric / baseline.
+    pub fn figure(&self, t: &TableSpec, cell: usize) -> Vec<f64> {
+        let v = self.values(&t.metric, cell);
+        match t.kind {
+            TableKind::Value => v.into_iter().flatten().collect(),
+            TableKind::RatioToBaselinePct => {
+                let Some(b) = self.plan.baseline else {
+                    return Vec::new();
+                };
+                let base = self.values(&t.metric, b);
+                v.iter()
+                    .enumerate()
+                    .filter_map(|(r, x)| match (x, base[r % base.len().max(1)]) {
+                        (Some(x), Some(y)) if y != 0.0 => Some(100.0 * x / y),
+                        _ => None,
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    /// Paired relative change [%] of `metric` in `cell` against the baseline.
+    pub fn rel_change(&self, metric: &str, cell: usize) -> Option<Describe> {
+        let b = self.plan.baseline?;
+        let (v, base) = (self.values(metric, cell), self.values(metric, b));
+        let d: Vec<f64> = v
+            .iter()
+            .enumerate()
+            .filter_map(|(r, x)| match (x, base[r % base.len().max(1)]) {
+                (Some(x), Some(y)) if y != 0.0 => Some(100.0 * (x / y - 1.0)),
+                _ => None,
+            })
+            .collect();
+        Some(describe(&d))
+    }
+
+    pub(crate) fn row_label(&self, cell: usize) -> String {
+        let c = &self.plan.cells[cell];
+        c.label.clone().unwrap_or_else(|| c.key.clone())
+    }
+
+    pub(crate) fn published(&self, map: &BTreeMap<String, f64>, cell: usize) -> Option<f64> {
+        let c = &self.plan.cells[cell];
+        c.label
+            .as_ref()
+            .and_then(|l| map.get(l))
+            .or_else(|| map.get(&c.key))
+            .copied()
+    }
+}
+
+/// Categories of one parameter in first-appearance (axis) order, and each cell's index.
+pub(crate) fn categories(f: &Finished, path: Option<usize>) -> (Vec<String>, Vec<usize>) {
+    let mut names: Vec<String> = Vec::new();
+    let mut of = Vec::with_capacity(f.plan.cells.len());
+    for c in &f.plan.cells {
+        let v = path
+            .map(|p| display_value(&c.params[p]))
+            .unwrap_or_default();
+        let i = names.iter().position(|n| *n == v).unwrap_or_else(|| {
+            names.push(v);
+            names.len() - 1
+        });
+        of.push(i);
+    }
+    (names, of)
+}
+
+/// The panel a cell belongs to: its label and every parameter not in `skip`.
+pub(crate) fn panel_key(f: &Finished, c: usize, skip: &[Option<usize>]) -> String {
+    let cell = &f.plan.cells[c];
+    let mut parts: Vec<String> = cell.label.iter().cloned().collect();
+    for (p, path) in f.plan.param_paths.iter().enumerate() {
+        if !skip.contains(&Some(p)) {
+            parts.push(format!("{path} = {}", display_value(&cell.params[p])));
+        }
+    }
+    if parts.is_empty() {
+        "all cells".into()
+    } else {
+        parts.join(", ")
+    }
+}
+
+/// The cells grouped by [`panel_key`], panels in first-appearance order.
+pub(crate) fn group(f: &Finished, skip: &[Option<usize>]) -> Vec<(String, Vec<usize>)> {
+    let mut out: Vec<(String, Vec<usize>)> = Vec::new();
+    for c in 0..f.plan.cells.len() {
+        let k = panel_key(f, c, skip);
+        match out.iter_mut().find(|(n, _)| *n == k) {
+            Some((_, v)) => v.push(c),
+            None => out.push((k, vec![c])),
+        }
+    }
+    out
+}
+

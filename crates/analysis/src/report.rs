@@ -1,0 +1,419 @@
+//! `rollsweep report`: a finished study against the paper's published values, as
+//! Markdown with SVG plots next to it.
+//!
+//! What to compare comes from the study file's `[report]` table:
+//!
+//! ```toml
+//! [report]
+//! title = "Table 6: peak RCF1n with different road excitation"
+//! notes = ["One sentence per known reason the engine cannot match the paper."]
+//! plots = ["rcf1n", "road"]            # trace plots from kept traces (see `TracePlot`)
+//! [[report.table]]
+//! metric = "peak_rcf1n"                 # a jobs.parquet column
+//! kind = "value"                        # or "ratio_to_baseline_pct" (100 x / baseline)
+//! published = { "without road" = 0.7227 }            # by cell label (or cell key)
+//! published_rel_change_pct = { "coh3, class C" = 12.15 }
+//! [[report.sweep]]
+//! metric = "peak_rcf1n"
+//! x = "road.phase_deg"                  # parameter on the x axis
+//! over = "road.road_phase_deg"          # min / mean / max over this parameter
+//! ```
+//! Every number is computed from `jobs.parquet` with the functions of [`crate::stats`],
+//! the same ones that fill `cells.parquet`.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+
+use rollsweep_study::StudyError;
+use rollsweep_study::spec::report::{SweepSpec, TableKind, TableSpec, TracePlot};
+use rollsweep_study::stats::{Describe, describe, percentile_of};
+use rollsweep_study::store::Layout;
+use rollsweep_study::table::{BatchExt, atomic_write_bytes, read_parquet};
+
+use crate::finished::Finished;
+use crate::plots::Plots;
+use crate::risk::risk_section;
+use crate::svg::{Chart, Layer, histogram};
+use crate::text::{f4, slug};
+
+/// One row of a compared table (what the report prints, for tests and JSON).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Row {
+    /// Cell label or key.
+    pub row: String,
+    /// Published value.
+    pub paper: Option<f64>,
+    /// Deterministic value (cells off a stochastic road).
+    pub deterministic: Option<f64>,
+    /// Distribution over replicates.
+    pub stats: Describe,
+    /// Percentile of the paper's value in the distribution [%].
+    pub paper_percentile: Option<f64>,
+    /// Paired relative change [%].
+    pub rel_change: Option<Describe>,
+    /// Published relative change [%].
+    pub paper_rel_change: Option<f64>,
+    /// Plain verdict.
+    pub verdict: String,
+}
+
+/// The rows of table `t`.
+pub fn table_rows(f: &Finished, t: &TableSpec) -> Vec<Row> {
+    (0..f.plan.cells.len())
+        .map(|c| {
+            let v = f.figure(t, c);
+            let stats = describe(&v);
+            let stochastic = f.plan.cells[c].stochastic;
+            let paper = f.published(&t.published, c);
+            let deterministic = if stochastic { None } else { stats.mean };
+            let paper_percentile = paper
+                .filter(|_| stochastic)
+                .and_then(|p| percentile_of(&v, p));
+            let verdict = verdict(paper, deterministic, &stats, paper_percentile);
+            Row {
+                row: f.row_label(c),
+                paper,
+                deterministic,
+                stats,
+                paper_percentile,
+                rel_change: if t.kind == TableKind::Value {
+                    f.rel_change(&t.metric, c)
+                } else {
+                    None
+                },
+                paper_rel_change: f.published(&t.published_rel_change_pct, c),
+                verdict,
+            }
+        })
+        .collect()
+}
+
+fn verdict(paper: Option<f64>, det: Option<f64>, s: &Describe, pct: Option<f64>) -> String {
+    let Some(p) = paper else { return "-".into() };
+    if let Some(d) = det {
+        let rel = 100.0 * (d / p - 1.0);
+        return if rel.abs() <= 1.0 {
+            format!("matches ({rel:+.2} %)")
+        } else {
+            format!("differs by {rel:+.1} %")
+        };
+    }
+    match (s.p05, s.p95, pct) {
+        (Some(lo), Some(hi), Some(q)) if (lo..=hi).contains(&p) => {
+            format!("within the distribution (paper at p{q:.0})")
+        }
+        (Some(_), Some(hi), Some(q)) if p > hi => {
+            format!("outside: {:.3} above p95 (paper at p{q:.1})", p - hi)
+        }
+        (Some(lo), Some(_), Some(q)) => {
+            format!("outside: {:.3} below p05 (paper at p{q:.1})", lo - p)
+        }
+        _ => "no ok jobs".into(),
+    }
+}
+
+/// Writes the plots of `f` into `plots_dir` and returns the report's Markdown (plot
+/// links relative to `link_prefix`).
+pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<String, StudyError> {
+    let plots = Plots::create(plots_dir, link_prefix)?;
+    let name = &f.plan.study.name;
+    let mut md = String::new();
+    let title = if f.spec.title.is_empty() {
+        format!("Study {name}")
+    } else {
+        f.spec.title.clone()
+    };
+    let _ = writeln!(md, "## {title}\n");
+    let stoch = f.plan.cells.iter().filter(|c| c.stochastic).count();
+    let _ = writeln!(
+        md,
+        "Study `{name}` (id `{}`): {} cells ({stoch} on stochastic roads), {} jobs, {} road realisations per stochastic cell, study seed {}.{}\n",
+        f.plan.study_id,
+        f.plan.cells.len(),
+        f.cell.len(),
+        match f.plan.adaptive() {
+            Some(a) => format!(
+                "{} to {} (adaptive)",
+                f.plan.study.replicates, a.max_replicates
+            ),
+            None => f.plan.study.replicates.to_string(),
+        },
+        f.plan.study.seed,
+        f.plan
+            .baseline
+            .map(|b| format!(
+                " Relative changes are paired by replicate against `{}`.",
+                f.row_label(b)
+            ))
+            .unwrap_or_default()
+    );
+    let write_svg = |file: &str, chart: &Chart| plots.write(file, &chart.render());
+    for t in &f.spec.table {
+        let rows = table_rows(f, t);
+        let unit = if t.kind == TableKind::RatioToBaselinePct {
+            format!("{} [% of baseline]", t.metric)
+        } else {
+            t.metric.clone()
+        };
+        if !t.caption.is_empty() {
+            let _ = writeln!(md, "**{}** ({unit})\n", t.caption);
+        } else {
+            let _ = writeln!(md, "**{unit}**\n");
+        }
+        let _ = writeln!(
+            md,
+            "| row | paper | engine (deterministic) | mean | p05 | p50 | p95 | 95 % CI of mean | paper percentile | rel. change % (paired, 95 % CI) | paper rel. change % | verdict |"
+        );
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+        for r in &rows {
+            let s = &r.stats;
+            let stoch = r.deterministic.is_none();
+            let ci = match (s.ci95_lo, s.ci95_hi) {
+                (Some(a), Some(b)) => format!("[{a:.4}, {b:.4}]"),
+                _ => "-".into(),
+            };
+            let rel = r
+                .rel_change
+                .as_ref()
+                .and_then(|d| {
+                    d.mean.map(|m| match (d.ci95_lo, d.ci95_hi) {
+                        (Some(a), Some(b)) => format!("{m:+.2} [{a:+.2}, {b:+.2}]"),
+                        _ => format!("{m:+.2}"),
+                    })
+                })
+                .unwrap_or("-".into());
+            let dist = |x: Option<f64>| if stoch { f4(x) } else { "-".into() };
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} | {} | {} | {ci} | {} | {rel} | {} | {} |",
+                r.row,
+                f4(r.paper),
+                f4(r.deterministic),
+                dist(s.mean),
+                dist(s.p05),
+                dist(s.p50),
+                dist(s.p95),
+                r.paper_percentile.map_or("-".into(), |p| format!("{p:.1}")),
+                r.paper_rel_change
+                    .map_or("-".into(), |p| format!("{p:+.2}")),
+                r.verdict
+            );
+        }
+        md.push('\n');
+        for (c, r) in rows.iter().enumerate() {
+            if r.deterministic.is_some() || r.stats.n == 0 {
+                continue;
+            }
+            let v = f.figure(t, c);
+            let (edges, counts) = histogram(&v, 30);
+            let mut layers = vec![Layer::Histogram {
+                name: format!("{} realisations", v.len()),
+                edges,
+                counts,
+            }];
+            if let Some(p) = r.paper {
+                layers.push(Layer::VLine {
+                    name: format!("paper {p}"),
+                    x: p,
+                });
+            }
+            let chart = Chart {
+                title: format!("{name}: {} — {}", r.row, t.metric),
+                x_label: unit.clone(),
+                y_label: "realisations".into(),
+                layers,
+                ..Chart::default()
+            };
+            let link = write_svg(
+                &format!("{name}-{}-{}.svg", slug(&t.metric), slug(&r.row)),
+                &chart,
+            )?;
+            let _ = writeln!(md, "![{} distribution of {}]({link})", t.metric, r.row);
+        }
+        md.push('\n');
+    }
+    for s in &f.spec.sweep {
+        let link = write_svg(
+            &format!("{name}-sweep-{}-{}.svg", slug(&s.metric), slug(&s.x)),
+            &sweep_chart(f, s)?,
+        )?;
+        let _ = writeln!(md, "![{} against {}]({link})\n", s.metric, s.x);
+    }
+    if f.plan.study.risk.is_some() {
+        md.push_str(&risk_section(f, &plots)?);
+    }
+    let traces = kept_traces(f);
+    for p in &f.spec.plots {
+        if traces.is_empty() {
+            break;
+        }
+        let chart = trace_chart(*p, &traces, &format!("{name}: "))?;
+        let link = write_svg(&format!("{name}-{}.svg", p.name()), &chart)?;
+        let _ = writeln!(md, "![{}]({link})\n", p.name());
+    }
+    if !f.spec.notes.is_empty() {
+        let _ = writeln!(md, "Why the engine and the paper can differ here:\n");
+        for n in &f.spec.notes {
+            let _ = writeln!(md, "- {n}");
+        }
+        md.push('\n');
+    }
+    Ok(md)
+}
+
+fn sweep_chart(f: &Finished, s: &SweepSpec) -> Result<Chart, StudyError> {
+    let px = f
+        .plan
+        .param_paths
+        .iter()
+        .position(|p| *p == s.x)
+        .ok_or_else(|| StudyError::Invalid {
+            origin: f.plan.origin.clone(),
+            key: "report.sweep.x".into(),
+            value: s.x.clone(),
+            reason: "is not an axis or cell parameter of the study".into(),
+        })?;
+    let mut by_x: BTreeMap<i64, (f64, Vec<f64>)> = BTreeMap::new();
+    for c in 0..f.plan.cells.len() {
+        let xv = &f.plan.cells[c].params[px];
+        let x = xv
+            .as_float()
+            .or_else(|| xv.as_integer().map(|i| i as f64))
+            .unwrap_or(f64::NAN);
+        let vals: Vec<f64> = f.values(&s.metric, c).into_iter().flatten().collect();
+        by_x.entry((x * 1e6).round() as i64)
+            .or_insert((x, Vec::new()))
+            .1
+            .extend(vals);
+    }
+    let xs: Vec<f64> = by_x.values().map(|v| v.0).collect();
+    let stat = |g: fn(&Describe) -> Option<f64>| {
+        by_x.values()
+            .map(|v| g(&describe(&v.1)).unwrap_or(f64::NAN))
+            .collect::<Vec<f64>>()
+    };
+    let over = s.over.clone().unwrap_or_else(|| "replicates".into());
+    Ok(Chart {
+        title: format!("{}: {} against {}", f.plan.study.name, s.metric, s.x),
+        x_label: s.x.clone(),
+        y_label: s.metric.clone(),
+        layers: vec![
+            Layer::Band {
+                name: format!("min-max over {over}"),
+                x: xs.clone(),
+                lo: stat(|d| d.min),
+                hi: stat(|d| d.max),
+            },
+            Layer::Line {
+                name: format!("mean over {over}"),
+                x: xs.clone(),
+                y: stat(|d| d.mean),
+            },
+        ],
+        ..Chart::default()
+    })
+}
+
+/// Replicate-0 traces of every cell: (label, path).
+pub fn kept_traces(f: &Finished) -> Vec<(String, PathBuf)> {
+    (0..f.plan.cells.len())
+        .map(|c| {
+            (
+                f.row_label(c),
+                f.layout.trace(c, 0),
+            )
+        })
+        .filter(|(_, p)| p.exists())
+        .collect()
+}
+
+/// One of the paper's figures from one or more trace files, overlaid.
+pub fn trace_chart(
+    kind: TracePlot,
+    traces: &[(String, PathBuf)],
+    title_prefix: &str,
+) -> Result<Chart, StudyError> {
+    let mut layers = Vec::new();
+    for (label, path) in traces {
+        let b = read_parquet(path)?;
+        let col = |n: &str| -> Result<Vec<f64>, StudyError> {
+            Ok(b.iter()
+                .map(|x| x.f64_col(n))
+                .collect::<Result<Vec<_>, _>>()?
+                .into_iter()
+                .flatten()
+                .map(|v| v.unwrap_or(f64::NAN))
+                .collect())
+        };
+        let deg = |v: Vec<f64>| v.into_iter().map(f64::to_degrees).collect::<Vec<_>>();
+        let t = col("t_s")?;
+        let line = |name: String, x: Vec<f64>, y: Vec<f64>| Layer::Line { name, x, y };
+        match kind {
+            TracePlot::Rcf1n => layers.push(line(label.clone(), t, col("rcf1n")?)),
+            TracePlot::Slip => {
+                layers.push(line(
+                    format!("{label} front"),
+                    t.clone(),
+                    deg(col("alpha_front_rad")?),
+                ));
+                layers.push(line(
+                    format!("{label} rear"),
+                    t,
+                    deg(col("alpha_rear_rad")?),
+                ));
+            }
+            TracePlot::RollPhase => layers.push(line(
+                label.clone(),
+                deg(col("phi_rad")?),
+                deg(col("phi_rate_radps")?),
+            )),
+            TracePlot::Trajectory => layers.push(line(label.clone(), col("x_m")?, col("y_m")?)),
+            TracePlot::Road => {
+                layers.push(line(
+                    format!("{label} zg1 (left)"),
+                    t.clone(),
+                    col("zg1_m")?,
+                ));
+                layers.push(line(format!("{label} zg3 (right)"), t, col("zg3_m")?));
+            }
+            TracePlot::Tyre4 => {
+                layers.push(line(format!("{label} Fz4"), t.clone(), col("fz4_n")?));
+                layers.push(line(format!("{label} Fy4"), t, col("fy4_n")?));
+            }
+        }
+    }
+    let (title, x, y) = match kind {
+        TracePlot::Rcf1n => ("RCF1n time history", "t [s]", "RCF1n [-]"),
+        TracePlot::Slip => ("slip angles", "t [s]", "alpha [deg]"),
+        TracePlot::RollPhase => (
+            "roll phase portrait",
+            "roll angle [deg]",
+            "roll rate [deg/s]",
+        ),
+        TracePlot::Trajectory => ("trajectory", "X [m]", "Y [m]"),
+        TracePlot::Road => ("road heights", "t [s]", "zg [m]"),
+        TracePlot::Tyre4 => ("tyre 4 (right rear) forces", "t [s]", "force [N]"),
+    };
+    Ok(Chart {
+        title: format!("{title_prefix}{title}"),
+        x_label: x.into(),
+        y_label: y.into(),
+        layers,
+        equal_aspect: kind == TracePlot::Trajectory,
+        ..Chart::default()
+    })
+}
+
+/// Writes `DIR/report.md` and `DIR/plots/*.svg`; returns the Markdown.
+pub fn write_report(dir: &Path) -> Result<String, StudyError> {
+    let f = Finished::load(dir)?;
+    let layout = Layout::new(dir);
+    let md = format!(
+        "# rollsweep report\n\n{}",
+        render(&f, &layout.plots_dir(), "plots/")?
+    );
+    atomic_write_bytes(&layout.report(), md.as_bytes())?;
+    Ok(md)
+}
+

@@ -1,0 +1,365 @@
+//! The risk section of the report: exceedance probabilities with their Wilson
+//! intervals per cell, curves against road class, heat maps over class x speed, and
+//! where each probability first passes a level.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+use rollsweep_study::StudyError;
+use rollsweep_study::spec::risk::{RiskSpec, probability_column};
+use rollsweep_study::table::BatchExt;
+
+use crate::finished::{Finished, categories, group};
+use crate::plots::Plots;
+use crate::svg::{Chart, HeatMap, Layer};
+use crate::text::{f4, pct, slug};
+
+/// One probability of the risk section: its name and `cells.parquet` column stem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RiskColumn {
+    /// Reader-facing name, e.g. `peak_rcf1n > 0.9`.
+    pub name: String,
+    /// Column stem (with `_ci95_lo`, `_ci95_hi`).
+    pub column: String,
+}
+
+/// The probabilities a risk study reports: two-wheel lift, then each threshold.
+pub fn risk_columns(risk: &RiskSpec) -> Vec<RiskColumn> {
+    let mut v = vec![RiskColumn {
+        name: "two-wheel lift".into(),
+        column: "p_two_wheel_lift".into(),
+    }];
+    for &t in &risk.thresholds {
+        v.push(RiskColumn {
+            name: format!("{} > {t}", risk.metric),
+            column: probability_column(&risk.metric, t),
+        });
+    }
+    v
+}
+
+/// Where a probability first passes a level: the lowest value of `first` (in axis order)
+/// at which any cell passes, and at that value the lowest `second`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Passing {
+    /// Level (0.01 = 1 %).
+    pub level: f64,
+    /// (first, second) values, or None when no cell passes.
+    pub at: Option<(String, String)>,
+}
+
+/// The lowest (first, second) at which `p` (per cell, by the cells listed in order)
+/// exceeds each level; `order_first` / `order_second` give each cell's position on the
+/// two axes.
+pub fn first_passing(
+    cells: &[(usize, usize, Option<f64>)],
+    names_first: &[String],
+    names_second: &[String],
+    levels: &[f64],
+) -> Vec<Passing> {
+    levels
+        .iter()
+        .map(|&level| {
+            let best = cells
+                .iter()
+                .filter(|(_, _, p)| p.is_some_and(|p| p > level))
+                .map(|(a, b, _)| (*a, *b))
+                .min();
+            Passing {
+                level,
+                at: best.map(|(a, b)| (names_first[a].clone(), names_second[b].clone())),
+            }
+        })
+        .collect()
+}
+
+/// The risk section of the report (studies with `[risk]`): probabilities with Wilson
+/// intervals per cell, as tables grouped by the parameters other than road class and
+/// coherence, as curves against road class (one per coherence, with interval bands), as
+/// heat maps over class x speed, and where each probability first passes 1 %, 10 % and
+/// 50 %. The figures are read from `cells.parquet`, so the report and the table agree.
+pub(crate) fn risk_section(f: &Finished, plots: &Plots) -> Result<String, StudyError> {
+    let Some(risk) = &f.plan.study.risk else {
+        return Ok(String::new());
+    };
+    let name = &f.plan.study.name;
+    let probs = risk_columns(risk);
+    let mut col: BTreeMap<String, Vec<Option<f64>>> = BTreeMap::new();
+    let mut n_jobs: Vec<u64> = Vec::new();
+    let mut n_ok: Vec<u64> = Vec::new();
+    let mut hit: Vec<Option<bool>> = Vec::new();
+    let metric_cols: Vec<String> = ["_p50", "_p95", "_p99"]
+        .iter()
+        .map(|q| format!("{}{q}", risk.metric))
+        .collect();
+    let adaptive = f.plan.adaptive();
+    for b in rollsweep_study::table::read_parquet(&f.layout.cells())? {
+        n_jobs.extend(b.u64_col("n_jobs")?);
+        n_ok.extend(b.u64_col("n_ok")?);
+        if adaptive.is_some() {
+            hit.extend(b.bool_col("hit_budget")?);
+            col.entry("target_half_width".into())
+                .or_default()
+                .extend(b.f64_col("target_half_width")?);
+        }
+        for p in &probs {
+            for suffix in ["", "_ci95_lo", "_ci95_hi"] {
+                let c = format!("{}{suffix}", p.column);
+                col.entry(c.clone()).or_default().extend(b.f64_col(&c)?);
+            }
+        }
+        for c in &metric_cols {
+            col.entry(c.clone()).or_default().extend(b.f64_col(c)?);
+        }
+    }
+    let get = |c: &str, cell: usize| col.get(c).and_then(|v| v.get(cell).copied().flatten());
+    let idx = |path: &str| f.plan.param_paths.iter().position(|p| p == path);
+    let x_path = idx("road.class").or_else(|| f.plan.study.axes.last().and_then(|a| idx(&a.path)));
+    let series_path = idx("road.coherence").filter(|s| Some(*s) != x_path);
+    let speed_path = idx("speed_kmh").filter(|s| Some(*s) != x_path && Some(*s) != series_path);
+    let x_label = x_path
+        .map(|p| f.plan.param_paths[p].clone())
+        .unwrap_or_else(|| "cell".into());
+    let (x_names, x_of) = categories(f, x_path);
+    let (s_names, s_of) = categories(f, series_path);
+    let (v_names, v_of) = categories(f, speed_path);
+
+    let mut md = String::new();
+    let _ = writeln!(md, "### Rollover risk\n");
+    let _ = writeln!(
+        md,
+        "Probabilities per cell over its road realisations, in %, with the 95 % Wilson score interval in brackets (it stays meaningful at 0 of n and n of n: for 0 of n the upper end is z^2 / (n + z^2) = 3.84 / (n + 3.84)). Events: two-wheel lift, and `{}` strictly above each threshold; jobs that failed or diverged do not count. Quantiles are type 7 over the realisations. Common random numbers: replicate r sees the same road seed in every cell.\n",
+        risk.metric
+    );
+    let not_ok: Vec<(u64, usize)> = (0..n_jobs.len())
+        .map(|c| (n_jobs[c] - n_ok.get(c).copied().unwrap_or(0), c))
+        .filter(|x| x.0 > 0)
+        .collect();
+    if !not_ok.is_empty() {
+        let mut worst = not_ok.clone();
+        worst.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+        let list: Vec<String> = worst
+            .iter()
+            .take(5)
+            .map(|(k, c)| format!("`{}` ({k} of {})", f.plan.cells[*c].key, n_jobs[*c]))
+            .collect();
+        let _ = writeln!(
+            md,
+            "{} job(s) in {} cell(s) failed or diverged and are left out of n (see `status`, `reason` in jobs.parquet); most in {}.\n",
+            not_ok.iter().map(|x| x.0).sum::<u64>(),
+            not_ok.len(),
+            list.join(", ")
+        );
+    }
+    if let Some(a) = adaptive {
+        let hits: Vec<usize> = (0..f.plan.cells.len())
+            .filter(|&c| hit.get(c).copied().flatten() == Some(true))
+            .collect();
+        let _ = writeln!(
+            md,
+            "Adaptive replicates: each stochastic cell ran {} realisations, then batches of {} until the Wilson half-width of `{}` was below {} or {} realisations (the budget) were reached; `n` below is the count used.\n",
+            f.plan.study.replicates, a.batch, a.target, a.half_width, a.max_replicates
+        );
+        if hits.is_empty() {
+            let _ = writeln!(md, "No cell hit the budget.\n");
+        } else {
+            let _ = writeln!(
+                md,
+                "{} cell(s) hit the budget of {} realisations without reaching the half-width:\n",
+                hits.len(),
+                a.max_replicates
+            );
+            for c in hits {
+                let _ = writeln!(
+                    md,
+                    "- `{}` (half-width {} %)",
+                    f.plan.cells[c].key,
+                    pct(get("target_half_width", c))
+                );
+            }
+            md.push('\n');
+        }
+    }
+
+    // Where each probability first passes 1 %, 10 %, 50 %.
+    let levels = [0.01, 0.10, 0.50];
+    let heat_panels = group(f, &[x_path, speed_path]);
+    let _ = writeln!(
+        md,
+        "**Where the risk starts** (point estimates; the lowest {x_label} in axis order at which any {} passes the level, and at that {x_label} the lowest {}):\n",
+        speed_path.map_or("cell", |_| "speed"),
+        speed_path.map_or("-", |_| "speed_kmh")
+    );
+    let _ = writeln!(md, "| cells | probability | > 1 % | > 10 % | > 50 % |");
+    let _ = writeln!(md, "|---|---|---|---|---|");
+    for (panel, cells) in &heat_panels {
+        for p in &probs {
+            let pts: Vec<(usize, usize, Option<f64>)> = cells
+                .iter()
+                .map(|&c| (x_of[c], v_of[c], get(&p.column, c)))
+                .collect();
+            let passing = first_passing(&pts, &x_names, &v_names, &levels);
+            let cellstr: Vec<String> = passing
+                .iter()
+                .map(|q| match &q.at {
+                    Some((x, v)) if speed_path.is_some() => format!("{x} @ {v} km/h"),
+                    Some((x, _)) => x.clone(),
+                    None => "never".into(),
+                })
+                .collect();
+            let _ = writeln!(md, "| {panel} | {} | {} |", p.name, cellstr.join(" | "));
+        }
+    }
+    md.push('\n');
+
+    // Tables and curves per panel (all parameters but class and coherence).
+    for (panel, cells) in group(f, &[x_path, series_path]) {
+        let _ = writeln!(md, "#### {panel}\n");
+        let mut head = format!(
+            "| {x_label} | {} | n |",
+            series_path.map_or("-".into(), |p| f.plan.param_paths[p].clone())
+        );
+        let mut rule = "|---|---|---|".to_string();
+        for p in &probs {
+            let _ = write!(head, " P({}) % [95 % CI] |", p.name);
+            rule.push_str("---|");
+        }
+        let _ = writeln!(
+            md,
+            "{head} {m} p50 | p95 | p99 |\n{rule}---|---|---|",
+            m = risk.metric
+        );
+        for &c in &cells {
+            let (nj, no) = (
+                n_jobs.get(c).copied().unwrap_or(0),
+                n_ok.get(c).copied().unwrap_or(0),
+            );
+            let n_text = if nj == no {
+                nj.to_string()
+            } else {
+                format!("{no} of {nj}")
+            };
+            let mut row = format!(
+                "| {} | {} | {n_text}{} |",
+                x_names[x_of[c]],
+                s_names[s_of[c]],
+                if hit.get(c).copied().flatten() == Some(true) {
+                    " (budget)"
+                } else {
+                    ""
+                }
+            );
+            for p in &probs {
+                let lo = get(&format!("{}_ci95_lo", p.column), c);
+                let hi = get(&format!("{}_ci95_hi", p.column), c);
+                let _ = write!(
+                    row,
+                    " {} [{}, {}] |",
+                    pct(get(&p.column, c)),
+                    pct(lo),
+                    pct(hi)
+                );
+            }
+            for m in &metric_cols {
+                let _ = write!(row, " {} |", f4(get(m, c)));
+            }
+            let _ = writeln!(md, "{row}");
+        }
+        md.push('\n');
+        let ticks: Vec<(f64, String)> = x_names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (i as f64, n.clone()))
+            .collect();
+        let mut links = Vec::new();
+        for p in &probs {
+            let mut layers = Vec::new();
+            let mut colours = Vec::new();
+            for (si, sname) in s_names.iter().enumerate() {
+                let mut pts: Vec<(usize, f64, f64, f64)> = cells
+                    .iter()
+                    .filter(|&&c| s_of[c] == si)
+                    .filter_map(|&c| {
+                        Some((
+                            x_of[c],
+                            get(&p.column, c)?,
+                            get(&format!("{}_ci95_lo", p.column), c)?,
+                            get(&format!("{}_ci95_hi", p.column), c)?,
+                        ))
+                    })
+                    .collect();
+                if pts.is_empty() {
+                    continue;
+                }
+                pts.sort_by_key(|q| q.0);
+                let x: Vec<f64> = pts.iter().map(|q| q.0 as f64).collect();
+                layers.push(Layer::Band {
+                    name: String::new(),
+                    x: x.clone(),
+                    lo: pts.iter().map(|q| 100.0 * q.2).collect(),
+                    hi: pts.iter().map(|q| 100.0 * q.3).collect(),
+                });
+                layers.push(Layer::Line {
+                    name: if sname.is_empty() {
+                        p.name.clone()
+                    } else {
+                        sname.clone()
+                    },
+                    x,
+                    y: pts.iter().map(|q| 100.0 * q.1).collect(),
+                });
+                colours.extend([si, si]);
+            }
+            let chart = Chart {
+                title: format!("P({}) — {panel}", p.name),
+                x_label: x_label.clone(),
+                y_label: "probability [%] (95 % Wilson band)".into(),
+                layers,
+                x_tick_labels: ticks.clone(),
+                colours,
+                ..Chart::default()
+            };
+            let link = plots.write(
+                &format!("{name}-risk-{}-{}.svg", slug(&p.column), slug(&panel)),
+                &chart.render(),
+            )?;
+            links.push(format!("![P({}), {panel}]({link})", p.name));
+        }
+        let _ = writeln!(md, "{}\n", links.join(" "));
+    }
+
+    // Heat maps over class x speed, per remaining panel.
+    if speed_path.is_some() {
+        let _ = writeln!(
+            md,
+            "#### Heat maps: probability [%] over {x_label} x speed\n"
+        );
+        for (panel, cells) in &heat_panels {
+            let mut links = Vec::new();
+            for p in &probs {
+                let mut values = vec![vec![None; v_names.len()]; x_names.len()];
+                for &c in cells {
+                    values[x_of[c]][v_of[c]] = get(&p.column, c);
+                }
+                let h = HeatMap {
+                    title: format!("P({}) — {panel}", p.name),
+                    x_label: "speed_kmh".into(),
+                    y_label: x_label.clone(),
+                    columns: v_names.clone(),
+                    rows: x_names.clone(),
+                    values,
+                    lo: 0.0,
+                    hi: 1.0,
+                    percent: true,
+                };
+                let link = plots.write(
+                    &format!("{name}-heat-{}-{}.svg", slug(&p.column), slug(panel)),
+                    &h.render(),
+                )?;
+                links.push(format!("![P({}), {panel}]({link})", p.name));
+            }
+            let _ = writeln!(md, "{}\n", links.join(" "));
+        }
+    }
+    Ok(md)
+}

@@ -1,0 +1,243 @@
+//! The output folder of a study: the one owner of its layout, and the one reader of a
+//! finished study.
+//!
+//! ```text
+//! DIR/study.lock.json                       study id, the study as TOML, shard (while running and after)
+//! DIR/chunks/chunk-00000042.parquet         one chunk of jobs (removed once the outputs are written)
+//! DIR/traces/cell-00003-rep-00000.parquet   kept traces ([keep] traces = k)
+//! DIR/jobs.parquet                          one row per job, in job order
+//! DIR/cells.parquet                         one row per cell: counts, statistics, risk figures
+//! DIR/study.json                            the manifest: ids, counts, SHA-256 of the outputs
+//! DIR/report.md, DIR/plots/                 written by `rollsweep report`
+//! DIR/slurm/                                written by `rollsweep slurm` (scripts, job file)
+//! DIR/shard-K/                              one shard's folder under a Slurm study
+//! ```
+//!
+//! Every path above is built here and nowhere else; [`Lock::plan`] is the one way from
+//! a lock file back to its [`Plan`], and [`FinishedStudy::open`] the one way to open a
+//! finished folder for reading.
+
+use std::path::{Path, PathBuf};
+
+use arrow_array::RecordBatch;
+use serde::{Deserialize, Serialize};
+
+use crate::StudyError;
+use crate::plan::Plan;
+use crate::plan::Shard;
+use crate::spec::StudyFile;
+use crate::table::read_parquet;
+
+/// The files and folders of one study output folder.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Layout {
+    dir: PathBuf,
+}
+
+impl Layout {
+    /// Lock file name.
+    pub const LOCK: &'static str = "study.lock.json";
+    /// Manifest file name.
+    pub const MANIFEST: &'static str = "study.json";
+    /// Per-job results file name.
+    pub const JOBS: &'static str = "jobs.parquet";
+    /// Per-cell results file name.
+    pub const CELLS: &'static str = "cells.parquet";
+    /// Report file name.
+    pub const REPORT: &'static str = "report.md";
+
+    /// The layout of the folder `dir`.
+    pub fn new(dir: impl Into<PathBuf>) -> Self {
+        Self { dir: dir.into() }
+    }
+
+    /// The folder itself.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// `DIR/study.lock.json`.
+    pub fn lock(&self) -> PathBuf {
+        self.dir.join(Self::LOCK)
+    }
+
+    /// `DIR/chunks`.
+    pub fn chunks_dir(&self) -> PathBuf {
+        self.dir.join("chunks")
+    }
+
+    /// `DIR/chunks/chunk-KKKKKKKK.parquet`.
+    pub fn chunk(&self, k: u64) -> PathBuf {
+        self.chunks_dir().join(format!("chunk-{k:08}.parquet"))
+    }
+
+    /// The chunk index of a file name in `chunks/` (`chunk-00000042.parquet` -> 42).
+    pub fn chunk_index(file_name: &str) -> Option<u64> {
+        file_name
+            .strip_prefix("chunk-")
+            .and_then(|n| n.strip_suffix(".parquet"))
+            .and_then(|n| n.parse().ok())
+    }
+
+    /// `DIR/traces`.
+    pub fn traces_dir(&self) -> PathBuf {
+        self.dir.join("traces")
+    }
+
+    /// `DIR/traces/cell-CCCCC-rep-RRRRR.parquet`.
+    pub fn trace(&self, cell: usize, replicate: u64) -> PathBuf {
+        self.traces_dir().join(Self::trace_name(cell, replicate))
+    }
+
+    /// File name of a kept trace.
+    pub fn trace_name(cell: usize, replicate: u64) -> String {
+        format!("cell-{cell:05}-rep-{replicate:05}.parquet")
+    }
+
+    /// `DIR/jobs.parquet`.
+    pub fn jobs(&self) -> PathBuf {
+        self.dir.join(Self::JOBS)
+    }
+
+    /// `DIR/cells.parquet`.
+    pub fn cells(&self) -> PathBuf {
+        self.dir.join(Self::CELLS)
+    }
+
+    /// `DIR/study.json`.
+    pub fn manifest(&self) -> PathBuf {
+        self.dir.join(Self::MANIFEST)
+    }
+
+    /// `DIR/report.md`.
+    pub fn report(&self) -> PathBuf {
+        self.dir.join(Self::REPORT)
+    }
+
+    /// `DIR/plots`.
+    pub fn plots_dir(&self) -> PathBuf {
+        self.dir.join("plots")
+    }
+
+    /// `DIR/slurm`.
+    pub fn slurm_dir(&self) -> PathBuf {
+        self.dir.join("slurm")
+    }
+
+    /// `DIR/shard-K`: the folder of shard K of a study run on a cluster.
+    pub fn shard(&self, k: u64) -> Layout {
+        Layout::new(self.dir.join(format!("shard-{k}")))
+    }
+
+    /// True once the final outputs are written (the manifest is written last).
+    pub fn is_finished(&self) -> bool {
+        self.manifest().is_file()
+    }
+
+    /// Reads the lock, if the folder has one.
+    pub fn read_lock(&self) -> Result<Option<Lock>, StudyError> {
+        let path = self.lock();
+        match std::fs::read_to_string(&path) {
+            Ok(text) => serde_json::from_str(&text)
+                .map(Some)
+                .map_err(|source| StudyError::Json { path, source }),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(source) => Err(StudyError::Io { path, source }),
+        }
+    }
+}
+
+/// The lock file that ties an output folder to one study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Lock {
+    /// Study id (hash of the resolved study).
+    pub study_id: String,
+    /// The resolved study as TOML (replicates override applied).
+    pub study_toml: String,
+    /// Where the study came from.
+    pub origin: String,
+    /// The shard this folder holds, if any.
+    pub shard: Option<Shard>,
+}
+
+impl Lock {
+    /// The lock of a folder about to run `plan` (or shard `shard` of it).
+    pub fn of(plan: &Plan, shard: Option<Shard>) -> Result<Self, StudyError> {
+        Ok(Self {
+            study_id: plan.study_id.clone(),
+            study_toml: toml::to_string(&plan.study)?,
+            origin: plan.origin.clone(),
+            shard,
+        })
+    }
+
+    /// The study the lock holds, as parsed and checked.
+    pub fn study(&self) -> Result<StudyFile, StudyError> {
+        StudyFile::from_toml(&self.study_toml, &self.origin)
+    }
+
+    /// The plan of the study the lock holds, rebuilt (no `--replicates` override: the
+    /// lock's study has it applied already).
+    pub fn plan(&self) -> Result<Plan, StudyError> {
+        Plan::new(self.study()?, &self.origin, None)
+    }
+}
+
+/// A finished study folder, opened for reading (by `report`, `regress`, `status`).
+#[derive(Debug)]
+pub struct FinishedStudy {
+    /// Where it is.
+    pub layout: Layout,
+    /// Its lock.
+    pub lock: Lock,
+}
+
+impl FinishedStudy {
+    /// Opens `dir`: it must hold a lock and the final outputs.
+    pub fn open(dir: &Path) -> Result<Self, StudyError> {
+        let layout = Layout::new(dir);
+        let not_study = |reason: String| StudyError::Invalid {
+            origin: dir.display().to_string(),
+            key: "DIR".into(),
+            value: dir.display().to_string(),
+            reason,
+        };
+        let lock = layout.read_lock()?.ok_or_else(|| {
+            not_study(format!(
+                "has no {}: not a rollsweep output folder",
+                Layout::LOCK
+            ))
+        })?;
+        if !layout.is_finished() || !layout.jobs().is_file() {
+            return Err(not_study(format!(
+                "has no {}: the study has not finished (or is a shard; merge first)",
+                if layout.jobs().is_file() {
+                    Layout::MANIFEST
+                } else {
+                    Layout::JOBS
+                }
+            )));
+        }
+        Ok(Self { layout, lock })
+    }
+
+    /// The manifest (`study.json`) as a JSON tree.
+    pub fn manifest(&self) -> Result<serde_json::Value, StudyError> {
+        let path = self.layout.manifest();
+        let text = std::fs::read_to_string(&path).map_err(|source| StudyError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        serde_json::from_str(&text).map_err(|source| StudyError::Json { path, source })
+    }
+
+    /// The batches of `jobs.parquet`.
+    pub fn jobs(&self) -> Result<Vec<RecordBatch>, StudyError> {
+        read_parquet(&self.layout.jobs())
+    }
+
+    /// The batches of `cells.parquet`.
+    pub fn cells(&self) -> Result<Vec<RecordBatch>, StudyError> {
+        read_parquet(&self.layout.cells())
+    }
+}
