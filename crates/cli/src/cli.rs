@@ -1,52 +1,10 @@
-//! Command-line grammar (raw flags; validation happens when they become a scenario).
+//! Command-line grammar of the commands that share flags (raw flags; validation happens
+//! when they become a scenario). The subcommand enum is in `main.rs`; commands whose
+//! flags are their own keep them beside their code under `cmd/`.
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand};
-
-/// Parallel batch-study engine for untripped vehicle rollover (Li et al., VSD 51(8), 2013).
-#[derive(Debug, Parser)]
-#[command(name = "rollsweep", version, about, propagate_version = true)]
-pub struct Cli {
-    /// What to do.
-    #[command(subcommand)]
-    pub command: Command,
-}
-
-/// Subcommands.
-#[derive(Debug, Subcommand)]
-pub enum Command {
-    /// Simulate one case and print its rollover figures.
-    Simulate(SimulateArgs),
-    /// Undamped natural frequencies and modal energy shares of the ride/roll model.
-    Modal(ModalArgs),
-    /// Frequency responses of roll and wheel bounce to lateral acceleration and road.
-    FreqResponse(FreqArgs),
-    /// Re-derive tyre A's grip calibration (Table 6 reference case) and the tyre file.
-    Calibrate(CalibrateArgs),
-    /// Write a road profile (4 tracks), or check its PSD and coherence over many seeds.
-    Road(RoadArgs),
-    /// Validate a study file and print its cells, jobs and estimated run time.
-    Plan(PlanArgs),
-    /// Run a study into an output folder (jobs.parquet, cells.parquet, study.json).
-    Run(RunArgs),
-    /// Join shard folders of one study into the outputs a single run gives.
-    Merge(MergeArgs),
-    /// Write report.md and SVG plots for a finished study (paper values vs the engine's).
-    Report(crate::cmd::report::ReportArgs),
-    /// Draw one of the paper's figures from trace files (SVG).
-    Plot(crate::cmd::report::PlotArgs),
-    /// The main job: run every paper study (embedded) and write one combined report.
-    Reproduce(crate::cmd::report::ReproduceArgs),
-    /// Runs per second per core of the reference cases, and the step's convergence error.
-    Bench(crate::cmd::bench::BenchArgs),
-    /// Compare a finished study with a baseline; exit 1 on drift (nightly regression).
-    Regress(crate::cmd::regress::RegressArgs),
-    /// Write an sbatch array script (one task per shard) and a dependent merge job.
-    Slurm(crate::cmd::slurm::SlurmArgs),
-    /// Show which shards of a study folder are done, running, failed or missing.
-    Status(crate::cmd::slurm::StatusArgs),
-}
+use clap::Args;
 
 /// `plan`.
 #[derive(Debug, Args)]
@@ -87,6 +45,10 @@ pub struct RunArgs {
     /// No progress output.
     #[arg(long)]
     pub quiet: bool,
+    /// Exit 1 when a job diverged (left the model's range). Without it a diverged job
+    /// is a result like any other, counted in the summary line, and the exit code is 0.
+    #[arg(long)]
+    pub fail_on_diverged: bool,
 }
 
 /// `merge`.
@@ -98,6 +60,10 @@ pub struct MergeArgs {
     /// Shard folders, each from `run --shard K/N`.
     #[arg(required = true)]
     pub shards: Vec<PathBuf>,
+    /// Exit 1 when a job diverged (left the model's range). Without it a diverged job
+    /// is a result like any other, counted in the summary line, and the exit code is 0.
+    #[arg(long)]
+    pub fail_on_diverged: bool,
 }
 
 /// Flags that describe one scenario (case + road); each maps to a key of the scenario
@@ -195,6 +161,10 @@ pub struct SimulateArgs {
     /// Write the time history to FILE.parquet or FILE.csv.
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
+    /// Exit 1 when the run diverged (left the model's range); without it a diverged
+    /// run is a result and the exit code is 0.
+    #[arg(long)]
+    pub fail_on_diverged: bool,
 }
 
 /// `modal`.

@@ -1,17 +1,25 @@
-//! The binary's error: a message and an exit code.
+//! The binary's error and exit codes, as in ruff: 0 success; 1 the result is bad (a job
+//! failed, `--fail-on-diverged` and a job diverged, drift found); 2 the tool could not
+//! do its work (bad input, an I/O error, a missing outside program). A [`Failure`] is
+//! always the last kind; commands return the first two as `Ok(ExitCode)`.
 
 use std::process::ExitCode;
 
 use rollsweep_study::StudyError;
 
-/// A failure of a command.
+/// A command that could not do its work (exit 2).
 #[derive(Debug)]
 pub enum Failure {
-    /// Bad input (file, key, value): exit 2.
+    /// Bad input (file, key, value).
     Input(String),
-    /// Anything else (I/O): exit 1.
+    /// Anything else that stopped the work: I/O, the thread pool, an outside program.
     Other(String),
 }
+
+/// Exit code of a result that is bad: a job failed, drift was found.
+pub const BAD_RESULT: u8 = 1;
+/// Exit code of a command that could not do its work.
+pub const CANNOT: u8 = 2;
 
 impl Failure {
     /// The message printed after `error: `.
@@ -21,12 +29,9 @@ impl Failure {
         }
     }
 
-    /// Process exit code.
+    /// Process exit code: [`CANNOT`] for every failure.
     pub fn code(&self) -> ExitCode {
-        match self {
-            Self::Input(_) => ExitCode::from(2),
-            Self::Other(_) => ExitCode::from(1),
-        }
+        ExitCode::from(CANNOT)
     }
 }
 

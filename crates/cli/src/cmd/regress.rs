@@ -1,16 +1,16 @@
 //! `rollsweep regress`: a finished study against a baseline (folder or committed
 //! summary), or `--write-baseline` to write that summary. Exit 0 no drift, 1 drift,
-//! 2 cannot compare. The comparison itself is `rollsweep_study::regress`.
+//! 2 cannot compare. The comparison itself is `rollsweep_analysis::regress`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::Args;
 
-use rollsweep_study::StudyError;
-use rollsweep_study::regress::{
+use rollsweep_analysis::regress::{
     Finding, Overrides, Report, Results, Tolerances, Verdict, compare, parse_tol,
 };
+use rollsweep_study::StudyError;
 use rollsweep_study::table::atomic_write_bytes;
 
 use crate::exit::{CmdResult, Failure};
@@ -46,9 +46,13 @@ pub struct RegressArgs {
     /// Family-wise false-alarm rate of the distribution tests (default 0.01, or the study's).
     #[arg(long)]
     pub alpha: Option<f64>,
-    /// Print one JSON object (verdict, drift table, tests, notes) instead of the table.
+    /// Print one JSON object (verdict, drift table, tests, notes) instead of the text.
     #[arg(long)]
     pub json: bool,
+    /// Also print the tolerances, the test method and the full table of findings (every
+    /// column) after the summary.
+    #[arg(long, short)]
+    pub verbose: bool,
 }
 
 pub fn run(args: &RegressArgs) -> CmdResult {
@@ -78,7 +82,7 @@ pub fn run(args: &RegressArgs) -> CmdResult {
         if args.json {
             println!("{}", serde_json::to_string_pretty(&report)?);
         } else {
-            print_report(&report);
+            print_report(&report, args.verbose);
         }
         code = ExitCode::from(report.exit_code);
         if report.verdict == Verdict::CannotCompare {
@@ -150,8 +154,10 @@ fn tolerance(f: &Finding) -> String {
     }
 }
 
-fn print_report(r: &Report) {
-    let t = &r.tolerances;
+/// The comparison as text: the headline first (what drifted, the largest relative
+/// drift), then the findings largest first, then the notes; `verbose` adds the settings
+/// and the full table.
+fn print_report(r: &Report, verbose: bool) {
     println!(
         "regress `{}`: {} ({} cells, {} jobs) against baseline {} ({} cells, {} jobs)",
         r.new.name,
@@ -162,8 +168,81 @@ fn print_report(r: &Report) {
         r.baseline.cells,
         r.baseline.jobs
     );
+    if r.verdict == Verdict::CannotCompare {
+        for p in &r.problems {
+            println!("cannot compare: {p}");
+        }
+        print_notes(r);
+        println!("CANNOT COMPARE: {} problem(s) (exit 2)", r.problems.len());
+        return;
+    }
+    let c = &r.checked;
+    let counts = format!(
+        "{} cells x {} metrics: {} jobs paired ({} figures), {} cell statistics, {} distribution tests in {} cell(s)",
+        c.cells,
+        c.metrics,
+        c.jobs_paired,
+        c.values_compared,
+        c.cell_stats_compared,
+        c.distribution_tests,
+        c.cells_distribution_only
+    );
+    if r.verdict == Verdict::Drift {
+        let mut names = r.metrics_drifted();
+        let more = names.len().saturating_sub(6);
+        names.truncate(6);
+        let largest = r.largest_relative_drift().map_or(String::new(), |f| {
+            format!(
+                "; largest relative drift {:+.2e} ({}, {})",
+                f.rel_change.unwrap_or(f64::NAN),
+                f.cell,
+                f.metric
+            )
+        });
+        println!(
+            "DRIFT: {} finding(s) in {} cell(s), metric(s) {}{}{largest} ({counts}) (exit 1)",
+            r.drift.len(),
+            r.cells_drifted().len(),
+            names.join(", "),
+            if more > 0 {
+                format!(" and {more} more")
+            } else {
+                String::new()
+            }
+        );
+        println!("findings, largest first:");
+        for f in r.findings_by_size() {
+            println!(
+                "{}  {}  {}  {}",
+                f.cell,
+                f.metric,
+                f.check,
+                change(f)
+            );
+        }
+    } else {
+        println!("NO DRIFT: everything within tolerance ({counts})");
+    }
+    print_notes(r);
+    if verbose {
+        print_settings(r);
+        print_table(r);
+    } else if r.verdict == Verdict::Drift {
+        println!("(--verbose: tolerances, test method and the full table)");
+    }
+}
+
+fn print_notes(r: &Report) {
+    for n in &r.notes {
+        println!("note: {n}");
+    }
+}
+
+/// The tolerances and the distribution test of a comparison.
+fn print_settings(r: &Report) {
+    let t = &r.tolerances;
     if t.exact {
-        println!("  mode: exact (bit for bit)");
+        println!("mode: exact (bit for bit)");
     } else {
         // Metrics with the same tolerance on one entry.
         let mut groups: Vec<((String, String), Vec<&str>)> = Vec::new();
@@ -179,7 +258,7 @@ fn print_report(r: &Report) {
             .map(|((a, r), ms)| format!("{} abs {a} rel {r}", ms.join(" ")))
             .collect();
         println!(
-            "  tolerances: |change| <= abs + rel |baseline|, default abs {} rel {}{}",
+            "tolerances: |change| <= abs + rel |baseline|, default abs {} rel {}{}",
             g(t.default.abs),
             g(t.default.rel),
             if per.is_empty() {
@@ -189,97 +268,60 @@ fn print_report(r: &Report) {
             }
         );
     }
-    println!("  distribution test: {}", r.method);
-    for n in &r.notes {
-        println!("note: {n}");
-    }
-    if r.verdict == Verdict::CannotCompare {
-        for p in &r.problems {
-            println!("cannot compare: {p}");
-        }
-        println!("CANNOT COMPARE: {} problem(s) (exit 2)", r.problems.len());
+    println!("distribution test: {}", r.method);
+}
+
+/// Every finding with every column, largest first.
+fn print_table(r: &Report) {
+    if r.drift.is_empty() {
         return;
     }
-    if !r.drift.is_empty() {
-        let header = [
-            "cell",
-            "metric",
-            "check",
-            "baseline",
-            "new",
-            "change",
-            "tolerance",
-            "detail",
-        ];
-        let rows: Vec<[String; 8]> = r
-            .drift
-            .iter()
-            .map(|f| {
-                [
-                    f.cell.clone(),
-                    f.metric.clone(),
-                    f.check.to_string(),
-                    num(f.baseline),
-                    num(f.new),
-                    change(f),
-                    tolerance(f),
-                    f.detail.clone(),
-                ]
-            })
-            .collect();
-        let mut width = header.map(str::len);
-        for row in &rows {
-            for (w, c) in width.iter_mut().zip(row) {
-                *w = (*w).max(c.chars().count());
-            }
-        }
-        let line = |cells: &[String]| {
-            let mut s = String::new();
-            for (k, (c, w)) in cells.iter().zip(width).enumerate() {
-                if k + 1 == cells.len() {
-                    s.push_str(c);
-                } else {
-                    s.push_str(&format!("{c:<w$}  "));
-                }
-            }
-            println!("{}", s.trim_end());
-        };
-        line(&header.map(String::from));
-        for row in &rows {
-            line(row);
+    let header = [
+        "cell",
+        "metric",
+        "check",
+        "baseline",
+        "new",
+        "change",
+        "tolerance",
+        "detail",
+    ];
+    let rows: Vec<[String; 8]> = r
+        .findings_by_size()
+        .into_iter()
+        .map(|f| {
+            [
+                f.cell.clone(),
+                f.metric.clone(),
+                f.check.to_string(),
+                num(f.baseline),
+                num(f.new),
+                change(f),
+                tolerance(f),
+                f.detail.clone(),
+            ]
+        })
+        .collect();
+    let mut width = header.map(str::len);
+    for row in &rows {
+        for (w, c) in width.iter_mut().zip(row) {
+            *w = (*w).max(c.chars().count());
         }
     }
-    let c = &r.checked;
-    let counts = format!(
-        "{} cells x {} metrics: {} jobs paired ({} figures), {} cell statistics, {} distribution tests in {} cell(s)",
-        c.cells,
-        c.metrics,
-        c.jobs_paired,
-        c.values_compared,
-        c.cell_stats_compared,
-        c.distribution_tests,
-        c.cells_distribution_only
-    );
-    if r.verdict == Verdict::Drift {
-        let cells: std::collections::BTreeSet<&str> =
-            r.drift.iter().map(|f| f.cell.as_str()).collect();
-        let metrics: std::collections::BTreeSet<&str> =
-            r.drift.iter().map(|f| f.metric.as_str()).collect();
-        let mut names: Vec<&str> = metrics.into_iter().collect();
-        let more = names.len().saturating_sub(6);
-        names.truncate(6);
-        println!(
-            "DRIFT: {} finding(s) in {} cell(s), metric(s) {}{} ({counts}) (exit 1)",
-            r.drift.len(),
-            cells.len(),
-            names.join(", "),
-            if more > 0 {
-                format!(" and {more} more")
+    let line = |cells: &[String]| {
+        let mut s = String::new();
+        for (k, (c, w)) in cells.iter().zip(width).enumerate() {
+            if k + 1 == cells.len() {
+                s.push_str(c);
             } else {
-                String::new()
+                s.push_str(&format!("{c:<w$}  "));
             }
-        );
-    } else {
-        println!("NO DRIFT: everything within tolerance ({counts})");
+        }
+        println!("{}", s.trim_end());
+    };
+    println!();
+    line(&header.map(String::from));
+    for row in &rows {
+        line(row);
     }
 }

@@ -7,9 +7,11 @@ use std::time::Instant;
 
 use clap::Args;
 
-use rollsweep_study::report::{Finished, TracePlot, render, trace_chart, write_report};
-use rollsweep_study::run::{execute, read_lock};
-use rollsweep_study::{Plan, RunOptions, Silent, StudyFile};
+use rollsweep_analysis::Finished;
+use rollsweep_analysis::report::{render, trace_chart, write_report};
+use rollsweep_study::run::execute;
+use rollsweep_study::spec::report::TracePlot;
+use rollsweep_study::{Layout, Plan, RunOptions, Silent, StudyFile};
 
 use crate::exit::{CmdResult, Failure};
 
@@ -83,7 +85,7 @@ pub fn report(args: &ReportArgs) -> CmdResult {
     if !args.quiet {
         println!("{md}");
     }
-    eprintln!("wrote {}", args.dir.join("report.md").display());
+    eprintln!("wrote {}", Layout::new(&args.dir).report().display());
     Ok(ExitCode::SUCCESS)
 }
 
@@ -137,7 +139,7 @@ fn run_embedded(
 ) -> Result<(), Failure> {
     let origin = format!("studies/paper/{name}.toml (embedded)");
     let plan = Plan::new(StudyFile::from_toml(text, &origin)?, &origin, replicates)?;
-    if let Some(lock) = read_lock(dir)?
+    if let Some(lock) = Layout::new(dir).read_lock()?
         && lock.study_id != plan.study_id
     {
         return Err(Failure::Input(format!(

@@ -10,7 +10,7 @@ use rollsweep_study::{ResolvedScenario, RunReport, Scenario, TraceRecorder};
 
 use super::scenario::{build, name_flag};
 use crate::cli::SimulateArgs;
-use crate::exit::{CmdResult, Failure};
+use crate::exit::{BAD_RESULT, CmdResult, Failure};
 
 /// The JSON object of `simulate --json`: the figures at the top level, then the
 /// resolved inputs.
@@ -64,7 +64,7 @@ pub fn run(args: &SimulateArgs) -> CmdResult {
         trace.table().write(path)?;
     }
     let report = RunReport::new(&run);
-    let failed = report.status == "diverged";
+    let failed = args.fail_on_diverged && report.status == "diverged";
     let c = &resolved.case;
     if args.json {
         let json = SimulateJson {
@@ -93,7 +93,7 @@ pub fn run(args: &SimulateArgs) -> CmdResult {
         print_summary(&scenario, &resolved, &report);
     }
     Ok(if failed {
-        ExitCode::from(1)
+        ExitCode::from(BAD_RESULT)
     } else {
         ExitCode::SUCCESS
     })

@@ -5,12 +5,12 @@ use std::process::ExitCode;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use rollsweep_study::jobs::run_job;
+use rollsweep_study::job::run_job;
 use rollsweep_study::run::{execute, merge as merge_shards};
 use rollsweep_study::{Plan, Progress, RunOptions, Shard, Silent, StudyFile};
 
 use crate::cli::{MergeArgs, PlanArgs, RunArgs};
-use crate::exit::{CmdResult, Failure};
+use crate::exit::{BAD_RESULT, CmdResult, Failure};
 
 fn load(path: &std::path::Path, replicates: Option<u64>) -> Result<Plan, Failure> {
     let study = StudyFile::read(path)?;
@@ -85,10 +85,44 @@ pub fn plan(args: &PlanArgs) -> CmdResult {
     Ok(ExitCode::SUCCESS)
 }
 
-/// A progress bar on a terminal, a line every 10 s otherwise.
+/// A progress bar on a terminal; otherwise (Slurm logs, CI) a plain line every 10 s and
+/// at the end, each with jobs done/total, rate, elapsed time and ETA.
 struct Reporter {
     bar: Option<indicatif::ProgressBar>,
-    plain: Mutex<(Instant, u64, u64)>,
+    plain: Mutex<Plain>,
+}
+
+/// The state of the plain-line reporter.
+struct Plain {
+    /// When the run started, and when the last line was printed.
+    start: Instant,
+    last: Instant,
+    /// Jobs complete at the start (resume), complete now, and in all.
+    done_at_start: u64,
+    done: u64,
+    total: u64,
+}
+
+impl Plain {
+    /// `1200/5000 jobs (24.0 %), 410 jobs/s, elapsed 2.9 s, ETA 9.3 s`: the rate counts
+    /// only the jobs run since the start, so a resumed run does not look fast.
+    fn line(&self) -> String {
+        let elapsed = self.start.elapsed().as_secs_f64();
+        let run = self.done - self.done_at_start;
+        let rate = run as f64 / elapsed.max(1e-9);
+        let eta = if run == 0 {
+            "-".to_string()
+        } else {
+            human((self.total - self.done) as f64 / rate)
+        };
+        format!(
+            "{}/{} jobs ({:.1} %), {rate:.0} jobs/s, elapsed {}, ETA {eta}",
+            self.done,
+            self.total,
+            100.0 * self.done as f64 / self.total.max(1) as f64,
+            human(elapsed)
+        )
+    }
 }
 
 impl Reporter {
@@ -103,9 +137,16 @@ impl Reporter {
             );
             b
         });
+        let now = Instant::now();
         Self {
             bar,
-            plain: Mutex::new((Instant::now(), 0, 0)),
+            plain: Mutex::new(Plain {
+                start: now,
+                last: now,
+                done_at_start: 0,
+                done: 0,
+                total: 0,
+            }),
         }
     }
 }
@@ -117,7 +158,14 @@ impl Progress for Reporter {
             b.set_position(done);
             b.reset_eta();
         } else if let Ok(mut p) = self.plain.lock() {
-            *p = (Instant::now(), done, total);
+            let now = Instant::now();
+            *p = Plain {
+                start: now,
+                last: now,
+                done_at_start: done,
+                done,
+                total,
+            };
             eprintln!("{done}/{total} jobs done at start");
         }
     }
@@ -125,10 +173,10 @@ impl Progress for Reporter {
         if let Some(b) = &self.bar {
             b.inc(n);
         } else if let Ok(mut p) = self.plain.lock() {
-            p.1 += n;
-            if p.0.elapsed() >= Duration::from_secs(10) || p.1 == p.2 {
-                eprintln!("{}/{} jobs", p.1, p.2);
-                p.0 = Instant::now();
+            p.done += n;
+            if p.last.elapsed() >= Duration::from_secs(10) || p.done == p.total {
+                eprintln!("{}", p.line());
+                p.last = Instant::now();
             }
         }
     }
@@ -164,14 +212,14 @@ pub fn run(args: &RunArgs) -> CmdResult {
             stats.jobs_run as f64 / secs.max(1e-9)
         );
     }
-    let not_ok = match &manifest {
+    let (failed, diverged) = match &manifest {
         Some(m) => {
             println!(
                 "wrote {}/jobs.parquet, cells.parquet, study.json (content hash {})",
                 args.out.display(),
                 &m.content_hash[..16]
             );
-            m.jobs_not_ok
+            (m.jobs_failed, m.jobs_diverged)
         }
         None => {
             if let Some(s) = shard {
@@ -184,16 +232,35 @@ pub fn run(args: &RunArgs) -> CmdResult {
             } else {
                 println!("{} was already complete", args.out.display());
             }
-            stats.jobs_not_ok
+            (stats.jobs_failed, stats.jobs_diverged)
         }
     };
-    if not_ok > 0 {
+    Ok(outcome(failed, diverged, args.fail_on_diverged))
+}
+
+/// The exit code of a finished run or merge, after saying what was not ok: failed jobs
+/// are a bad result (exit 1); diverged ones are results, and exit 1 only when asked.
+fn outcome(failed: u64, diverged: u64, fail_on_diverged: bool) -> ExitCode {
+    if diverged > 0 {
         eprintln!(
-            "warning: {not_ok} job(s) failed or diverged; see the status and reason columns of jobs.parquet"
+            "{diverged} job(s) diverged (left the model's range): results, with status `diverged` and the reason in jobs.parquet{}",
+            if fail_on_diverged {
+                ""
+            } else {
+                "; --fail-on-diverged makes them exit 1"
+            }
         );
-        return Ok(ExitCode::from(1));
     }
-    Ok(ExitCode::SUCCESS)
+    if failed > 0 {
+        eprintln!(
+            "warning: {failed} job(s) failed; see the status and reason columns of jobs.parquet"
+        );
+    }
+    if failed > 0 || (fail_on_diverged && diverged > 0) {
+        ExitCode::from(BAD_RESULT)
+    } else {
+        ExitCode::SUCCESS
+    }
 }
 
 pub fn merge(args: &MergeArgs) -> CmdResult {
@@ -206,9 +273,5 @@ pub fn merge(args: &MergeArgs) -> CmdResult {
         m.cells,
         &m.content_hash[..16]
     );
-    Ok(if m.jobs_not_ok > 0 {
-        ExitCode::from(1)
-    } else {
-        ExitCode::SUCCESS
-    })
+    Ok(outcome(m.jobs_failed, m.jobs_diverged, args.fail_on_diverged))
 }
