@@ -1,0 +1,45 @@
+//! Where things live in a cluster study folder `DIR`, and the one place that touches the
+//! study crate's file layout (`LOCK`, `chunk_path`, `read_lock`): when those move (to a
+//! `rollsweep_study::store` layout type), this module is the only edit.
+
+use std::path::{Path, PathBuf};
+
+use rollsweep_study::StudyError;
+
+pub(crate) use rollsweep_study::run::Lock;
+
+/// The study engine's lock file name (`study.lock.json`).
+pub(crate) const LOCK: &str = rollsweep_study::run::LOCK;
+
+/// `DIR/slurm/job.json`.
+pub(crate) const JOB_FILE: &str = "job.json";
+
+/// Reads the lock of a shard folder, if any.
+pub(crate) fn read_lock(dir: &Path) -> Result<Option<Lock>, StudyError> {
+    rollsweep_study::run::read_lock(dir)
+}
+
+/// Path of chunk `k` under a shard folder.
+pub(crate) fn chunk_path(dir: &Path, k: u64) -> PathBuf {
+    rollsweep_study::run::chunk_path(dir, k)
+}
+
+/// `DIR/slurm`: scripts, study copy, job file, logs and state files.
+pub(crate) fn slurm_dir(out: &Path) -> PathBuf {
+    out.join("slurm")
+}
+
+/// `DIR/shard-K`.
+pub(crate) fn shard_dir(out: &Path, k: u64) -> PathBuf {
+    out.join(format!("shard-{k}"))
+}
+
+/// `DIR/merged`: the merged result.
+pub(crate) fn merged_dir(out: &Path) -> PathBuf {
+    out.join("merged")
+}
+
+/// `DIR/slurm/state/NAME.state`.
+pub(crate) fn state_file(out: &Path, name: &str) -> PathBuf {
+    slurm_dir(out).join("state").join(format!("{name}.state"))
+}
