@@ -309,10 +309,16 @@ fn a_cancelled_task_resubmitted_alone_gives_the_same_bytes() {
         .to_string();
     let (array_name, _) = job_names(&out);
 
-    // Cancel task 2 once it has written a couple of its 20 chunks.
+    // Cancel task 2 once it has written a couple of its 20 chunks. Only complete chunk
+    // files count: a task killed while writing leaves its `chunk-K.parquet.tmp` behind,
+    // which status (rightly) does not count.
     let chunks2 = || {
         std::fs::read_dir(out.join("shard-2/chunks"))
-            .map(|d| d.count())
+            .map(|d| {
+                d.flatten()
+                    .filter(|e| e.file_name().to_string_lossy().ends_with(".parquet"))
+                    .count()
+            })
             .unwrap_or(0)
     };
     let start = Instant::now();
