@@ -231,7 +231,8 @@ pub struct StatusReport {
     pub shard_status: Vec<ShardReport>,
     /// The merge.
     pub merge: MergeReport,
-    /// The suggested next step (only when every shard was reported and the scripts exist).
+    /// The suggested next step, when the scripts exist: resubmit (only when every shard
+    /// was reported) or merge now (when every reported shard is done).
     pub next: Option<NextStep>,
 }
 
