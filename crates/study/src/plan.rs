@@ -128,6 +128,16 @@ pub struct Batches {
 }
 
 impl Plan {
+    /// Reads the study file at `path` and plans it (`replicates` overrides the file's
+    /// count): what `plan`, `run` and a cluster's status start from.
+    pub fn read(path: &std::path::Path, replicates: Option<u64>) -> Result<Self, StudyError> {
+        Self::new(
+            StudyFile::read(path)?,
+            &path.display().to_string(),
+            replicates,
+        )
+    }
+
     /// Expands and validates `study`; `replicates` overrides the file's count.
     pub fn new(
         mut study: StudyFile,

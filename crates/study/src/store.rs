@@ -9,9 +9,9 @@
 //! DIR/cells.parquet                         one row per cell: counts, statistics, risk figures
 //! DIR/study.json                            the manifest: ids, counts, SHA-256 of the outputs
 //! DIR/report.md, DIR/plots/                 written by `rollsweep report`
-//! DIR/slurm/                                written by `rollsweep slurm` (scripts, job file)
-//! DIR/shard-K/                              one shard's folder under a Slurm study
 //! ```
+//! (A cluster study folder holds such folders as `shard-K/` and `merged/`; its own
+//! layout is `rollsweep-cluster`'s.)
 //!
 //! Every path above is built here and nowhere else; [`Lock::plan`] is the one way from
 //! a lock file back to its [`Plan`], and [`FinishedStudy::open`] the one way to open a
@@ -117,16 +117,6 @@ impl Layout {
     /// `DIR/plots`.
     pub fn plots_dir(&self) -> PathBuf {
         self.dir.join("plots")
-    }
-
-    /// `DIR/slurm`.
-    pub fn slurm_dir(&self) -> PathBuf {
-        self.dir.join("slurm")
-    }
-
-    /// `DIR/shard-K`: the folder of shard K of a study run on a cluster.
-    pub fn shard(&self, k: u64) -> Layout {
-        Layout::new(self.dir.join(format!("shard-{k}")))
     }
 
     /// True once the final outputs are written (the manifest is written last).

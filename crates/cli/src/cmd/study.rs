@@ -13,8 +13,7 @@ use crate::cli::{MergeArgs, PlanArgs, RunArgs};
 use crate::exit::{BAD_RESULT, CmdResult, Failure};
 
 fn load(path: &std::path::Path, replicates: Option<u64>) -> Result<Plan, Failure> {
-    let study = StudyFile::read(path)?;
-    Ok(Plan::new(study, &path.display().to_string(), replicates)?)
+    Ok(Plan::read(path, replicates)?)
 }
 
 fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
