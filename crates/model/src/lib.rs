@@ -13,6 +13,7 @@
 //! - [`manoeuvre`]: fishhook 1a, SIS, J-turn, sine with dwell, step steer, slalom.
 //! - [`dynamics`]: equations of motion (2)-(15), RK4 step, RCFs (17)-(21).
 //! - [`simulate`](mod@simulate): one run reduced to a [`Summary`]; the SIS test.
+//! - [`figures`]: the table of a Summary's per-job figures (names, units, peaks, cells).
 //! - [`case`]: a user-level case and its resolution (NHTSA amplitude rule).
 //! - [`linear`]: modal analysis (16) and frequency responses of the ride/roll model.
 //! - [`calibrate`]: the grip calibration that makes the reference case hit Table 6.
@@ -25,6 +26,7 @@ pub mod calibrate;
 pub mod case;
 pub mod dynamics;
 mod error;
+pub mod figures;
 pub mod linear;
 pub mod manoeuvre;
 pub mod math;
@@ -38,6 +40,7 @@ pub use dynamics::{
     Contact, Inputs, Model, ModelOptions, Outputs, Rcf, RollEquation, SlipAngle, State,
 };
 pub use error::ModelError;
+pub use figures::{CELL_FIGURES, FIGURES, Figure, PeakScale, figure, is_figure};
 pub use manoeuvre::{Direction, Manoeuvre, ManoeuvreKind, Steer};
 pub use simulate::{
     Integration, Recorder, Run, Sample, Scheme, Status, Summary, simulate, simulate_portable,

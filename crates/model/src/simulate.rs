@@ -227,29 +227,14 @@ pub struct Summary {
 }
 
 impl Summary {
-    /// Every reported peak, by name (the figures a convergence check compares).
+    /// Every reported peak, by name (the figures a convergence check compares): the
+    /// figures of [`crate::figures::FIGURES`] with a [`Figure::peak`](crate::figures::Figure::peak)
+    /// scale, in table order.
     pub fn peaks(&self) -> Vec<(String, f64)> {
-        let mut v = vec![
-            ("peak_rcf1n".to_string(), self.peak_rcf1n),
-            ("min_rcf1_mps2".into(), self.min_rcf1_mps2),
-            ("peak_rcf2".into(), self.peak_rcf2),
-            ("peak_rcf3".into(), self.peak_rcf3),
-            (
-                "max_abs_alpha_front_deg".into(),
-                self.max_abs_alpha_front_deg,
-            ),
-            ("max_abs_alpha_rear_deg".into(), self.max_abs_alpha_rear_deg),
-            ("max_abs_roll_deg".into(), self.max_abs_roll_deg),
-            ("max_abs_roll_rate_dps".into(), self.max_abs_roll_rate_dps),
-            ("max_abs_ay_mps2".into(), self.max_abs_ay_mps2),
-        ];
-        for i in 0..4 {
-            v.push((format!("min_fz{}_n", i + 1), self.min_fz_n[i]));
-            v.push((format!("max_fz{}_n", i + 1), self.max_fz_n[i]));
-            v.push((format!("min_fy{}_n", i + 1), self.min_fy_n[i]));
-            v.push((format!("max_fy{}_n", i + 1), self.max_fy_n[i]));
-        }
-        v
+        crate::figures::peak_figures()
+            // A peak figure is never None (tested in crate::figures).
+            .map(|f| (f.name.to_string(), f.value(self).unwrap_or(f64::NAN)))
+            .collect()
     }
 
     /// The largest relative difference |self / reference - 1| over [`Summary::peaks`],
@@ -267,22 +252,7 @@ impl Summary {
     /// rest value `g (m + n) / 4` for min RCF1; 0 (a purely relative comparison) for the
     /// RCFs, angles, rates and ay.
     pub fn peak_scales(vehicle: &crate::Vehicle) -> Vec<f64> {
-        let fzs = vehicle.static_loads_n();
-        let mut v = vec![
-            0.0,
-            vehicle.rcf1_reference(),
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-        ];
-        for f in fzs {
-            v.extend([f; 4]);
-        }
-        v
+        crate::figures::peak_scales(vehicle)
     }
 
     /// The largest `|self - reference| / max(|reference|, scale)` over
@@ -302,7 +272,7 @@ impl Summary {
             .fold((0.0, String::new()), |w, p| if p.0 > w.0 { p } else { w })
     }
 
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Self {
             peak_rcf1n: f64::NEG_INFINITY,
             t_peak_rcf1n_s: 0.0,
