@@ -1,0 +1,118 @@
+//! The deviation `y = x - p(t)` of the state from the wheels' road response `p`
+//! ([`crate::road_response`]): its rate and RK4 step, the cubic Hermite dense output,
+//! and the quarter-step grid of the rough-road loops.
+
+use super::Integration;
+use crate::dynamics::{Inputs, Model, State};
+use crate::manoeuvre::Steer;
+use crate::road_response::{QuarterGrid, Response, StepGrid, WheelFilter};
+
+/// `x` with the road response `r` added to (`sign` 1) or taken from (`sign` -1) its
+/// unsprung components.
+#[inline(always)]
+pub(super) fn shift(x: &State, r: &Response, sign: f64) -> State {
+    let mut s = *x;
+    for i in 0..4 {
+        s.zu[i] += sign * r.p[i];
+        s.zu_dot[i] += sign * r.pv[i];
+    }
+    s
+}
+
+/// A state derivative minus the road response's derivative (at the same instant as `r`).
+#[inline(always)]
+pub(super) fn minus_response_rate(f: &State, r: &Response) -> State {
+    let mut s = *f;
+    for i in 0..4 {
+        s.zu[i] -= r.pv[i];
+        s.zu_dot[i] -= r.pa[i];
+    }
+    s
+}
+
+/// `y'` of the deviation `y` where the road response is `r` (a function, not a closure,
+/// so that it is inlined into, and compiled for the instruction set of, the loop).
+#[inline(always)]
+pub(super) fn deviation_rate(model: &Model, y: &State, r: &Response, inputs: &Inputs) -> State {
+    let (f, _) = model.derivative_at(&shift(y, r, 1.0), inputs);
+    minus_response_rate(&f, r)
+}
+
+/// One RK4 step of the deviation `y`, whose rate `f` at the start is known, over `h`
+/// [s], with the road response and inputs at the midpoint and at the end.
+#[inline(always)]
+pub(super) fn deviation_step(
+    model: &Model,
+    y: &State,
+    f: &State,
+    h: f64,
+    (r_mid, mid): (&Response, &Inputs),
+    (r_end, end): (&Response, &Inputs),
+) -> State {
+    let k2 = deviation_rate(model, &y.add_scaled(f, 0.5 * h), r_mid, mid);
+    let k3 = deviation_rate(model, &y.add_scaled(&k2, 0.5 * h), r_mid, mid);
+    let k4 = deviation_rate(model, &y.add_scaled(&k3, h), r_end, end);
+    crate::dynamics::rk4_combine(y, h, [f, &k2, &k3, &k4])
+}
+
+/// The cubic Hermite dense output at fraction `s` of a step `h` from `(y0, f0)` to
+/// `(y1, f1)`.
+#[inline(always)]
+pub(super) fn hermite(y0: &State, f0: &State, y1: &State, f1: &State, h: f64, s: f64) -> State {
+    let [h00, h10, h01, h11] = crate::math::hermite_basis(s);
+    let (h10, h11) = (h10 * h, h11 * h);
+    let (a, b, c, d) = (y0.to_array(), f0.to_array(), y1.to_array(), f1.to_array());
+    let mut r = [0.0; crate::dynamics::N_STATES];
+    for i in 0..r.len() {
+        r[i] = h00 * a[i] + h10 * b[i] + h01 * c[i] + h11 * d[i];
+    }
+    State::from_array(&r)
+}
+
+/// A point of the dense output inside a step split at steer breakpoints: time \[s\],
+/// the deviation `y` and its rate `y'`.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Knot {
+    pub(super) t: f64,
+    pub(super) y: State,
+    pub(super) f: State,
+}
+
+/// The quarter-step grid of a run (its road samples and, with `road_response`, the
+/// wheels' road response) and the stride of its peak samples (4 / `peak_samples`).
+#[inline(always)]
+pub(super) fn quarter_grid<'a, R>(
+    model: &Model,
+    road: &'a R,
+    integration: &Integration,
+) -> (QuarterGrid<'a, R>, usize)
+where
+    R: Fn(f64) -> [f64; 4],
+{
+    let (h, d) = (integration.dt_s, 0.25 * integration.dt_s);
+    let filter = integration
+        .road_response
+        .then(|| WheelFilter::new(&model.vehicle, d));
+    let stride = (4 / integration.peak_samples.clamp(1, 4)) as usize;
+    (
+        QuarterGrid::new(road, h, integration.steps(), filter),
+        stride,
+    )
+}
+
+/// The inputs and the road response at `tq` \[s\], off the grid points of step `g`
+/// (starting at `t_step` \[s\]): for the sub-steps to steer breakpoints and the Adams
+/// loop's RK4 restarts, a few per run.
+pub(super) fn off_grid<R>(
+    grid: &QuarterGrid<'_, R>,
+    g: &StepGrid,
+    steer: &Steer,
+    t_step: f64,
+    tq: f64,
+) -> (Inputs, Response)
+where
+    R: Fn(f64) -> [f64; 4],
+{
+    let (zg, r) = grid.between(g, t_step, tq);
+    (Inputs::new(steer.road_wheel(tq), zg), r)
+}
