@@ -248,14 +248,121 @@ fn runs_are_bit_identical() {
     assert_eq!(t1, t2);
 }
 
-/// The AVX2 copy of the loop (taken by `simulate` on CPUs that have it) and the
-/// baseline copy give the same bits, sample by sample, with every model option and a
-/// rough road: no fused multiply-add, no reassociation, no libm in the tyre.
+/// Every field of a Summary as bits (`None` as a marker no f64 has; destructured
+/// without `..`, so a new field fails to compile until it is compared too).
+fn summary_bits(s: &Summary) -> Vec<u64> {
+    let Summary {
+        peak_rcf1n,
+        t_peak_rcf1n_s,
+        min_rcf1_mps2,
+        peak_rcf2,
+        peak_rcf3,
+        t_peak_rcf3_s,
+        max_abs_alpha_front_deg,
+        max_abs_alpha_rear_deg,
+        max_abs_roll_deg,
+        max_abs_roll_rate_dps,
+        max_abs_ay_mps2,
+        min_fz_n,
+        max_fz_n,
+        min_fy_n,
+        max_fy_n,
+        t_lift_off_s,
+        two_wheel_lift,
+        t_two_wheel_lift_s,
+        final_heading_deg,
+        final_x_m,
+        final_y_m,
+    } = s;
+    let opt = |t: &Option<f64>| t.map_or(u64::MAX, f64::to_bits);
+    let mut v: Vec<u64> = [
+        peak_rcf1n,
+        t_peak_rcf1n_s,
+        min_rcf1_mps2,
+        peak_rcf2,
+        peak_rcf3,
+        t_peak_rcf3_s,
+        max_abs_alpha_front_deg,
+        max_abs_alpha_rear_deg,
+        max_abs_roll_deg,
+        max_abs_roll_rate_dps,
+        max_abs_ay_mps2,
+        final_heading_deg,
+        final_x_m,
+        final_y_m,
+    ]
+    .iter()
+    .map(|f| f.to_bits())
+    .collect();
+    for a in [min_fz_n, max_fz_n, min_fy_n, max_fy_n] {
+        v.extend(a.iter().map(|f| f.to_bits()));
+    }
+    v.extend(t_lift_off_s.iter().map(opt));
+    v.extend([u64::from(*two_wheel_lift), opt(t_two_wheel_lift_s)]);
+    v
+}
+
+/// Every field of a recorded sample as bits (destructured without `..`, as above).
+fn sample_bits(s: &Sample) -> Vec<u64> {
+    let Sample {
+        t,
+        handwheel,
+        delta,
+        zg,
+        state,
+        out,
+        rcf,
+    } = s;
+    let Outputs {
+        ay,
+        alpha_front,
+        alpha_rear,
+        fz,
+        fy,
+        phi_ddot,
+    } = out;
+    let Rcf {
+        rcf1,
+        rcf1n,
+        rcf2,
+        rcf3,
+    } = rcf;
+    let mut v: Vec<u64> = [t, handwheel, delta, ay, alpha_front, alpha_rear, phi_ddot]
+        .iter()
+        .chain([rcf1, rcf1n, rcf2, rcf3].iter())
+        .map(|f| f.to_bits())
+        .collect();
+    v.extend(zg.iter().chain(fz).chain(fy).map(|f| f.to_bits()));
+    v.extend(state.to_array().iter().map(|f| f.to_bits()));
+    v
+}
+
+/// How a run ended, with its time as bits.
+fn status_bits(s: &Status) -> (u8, u64, String) {
+    match s {
+        Status::Ok => (0, 0, String::new()),
+        Status::StoppedAtLiftOff { t_s } => (1, t_s.to_bits(), String::new()),
+        Status::Diverged { t_s, reason } => (2, t_s.to_bits(), reason.clone()),
+    }
+}
+
+/// The AVX2 copy of the run loop (the one `simulate` takes on CPUs that have AVX2) and
+/// the baseline copy (`simulate_portable`), each called explicitly, give the same bits:
+/// every field of the Summary, the status and every field of every recorded sample,
+/// compared with `f64::to_bits`. For each of the three stepping loops, with the default
+/// model options and with the unilateral contact, full roll equation and atan slip:
+/// plain RK4 (flat road, and a smooth sinusoidal road), Adams-Bashforth 4 (the
+/// rough-road settings on an ISO class C, coh3 road) and RK4 on the quarter-step grid
+/// with the road response (the same road, `scheme = "rk4"`). No fused multiply-add, no
+/// reassociation, no libm in the tyre. Skipped, with a message, on a CPU without AVX2.
 #[test]
 fn every_instruction_set_gives_the_same_bits() {
+    use rollsweep_model::simulate::{SteppingLoop, simulate_avx2_if_supported, stepping_loop};
+    use rollsweep_road::{CoherenceSpec, IsoClass, IsoSpec, Road, RoadSpec};
+
     // A sum of incommensurate sinusoids, different per wheel, 2-4 cm: rough enough to
     // exercise lift-off, contact switching and large slips.
-    let road = |t: f64| -> [f64; 4] {
+    let sines = |t: f64| -> [f64; 4] {
         std::array::from_fn(|i| {
             let k = i as f64;
             0.02 * (7.3 * t + k).sin()
@@ -270,30 +377,61 @@ fn every_instruction_set_gives_the_same_bits() {
         speed_kmh: 80.0,
         ..Case::default()
     };
+    let mut compared = 0;
     for case in [Case::default(), full] {
         let options = (case.contact, case.roll_equation, case.slip_angle);
-        let case = case.resolve().unwrap();
-        let (mut fast, mut portable) = (Vec::new(), Vec::new());
-        let a = simulate(&case.model, &case.steer, road, &case.integration, &mut fast);
-        let b = simulate_portable(
-            &case.model,
-            &case.steer,
-            road,
-            &case.integration,
-            &mut portable,
+        // Class C coh3 at the case's speed, as tests/convergence.rs builds it.
+        let spec = RoadSpec::Iso(IsoSpec {
+            class: IsoClass::C,
+            coherence: CoherenceSpec::Coh3,
+            ..IsoSpec::default()
+        });
+        let iso = Road::generate(&spec, case.speed_kmh / 3.6, 2.642, 10.0, 1).unwrap();
+        let smooth = case.resolve().unwrap();
+        let rough = case.resolve_on(Surface::CLASS_C).unwrap();
+        let quarter = Integration {
+            scheme: Scheme::Rk4,
+            ..rough.integration
+        };
+        let runs: [(&str, &ResolvedCase, Integration, &dyn Fn(f64) -> [f64; 4]); 4] = [
+            ("plain RK4, flat", &smooth, smooth.integration, &|_| {
+                [0.0; 4]
+            }),
+            ("plain RK4, sines", &smooth, smooth.integration, &sines),
+            ("Adams 4, ISO C", &rough, rough.integration, &|t| {
+                iso.heights(t)
+            }),
+            ("quarter RK4, ISO C", &rough, quarter, &|t| iso.heights(t)),
+        ];
+        let loops = runs.map(|(_, _, i, _)| stepping_loop(&i));
+        use SteppingLoop::*;
+        assert_eq!(
+            loops,
+            [Rk4Plain, Rk4Plain, Adams4, Rk4Quarter],
+            "{options:?}"
         );
-        assert_eq!(a, b, "{options:?}");
-        assert_eq!(fast.len(), portable.len());
-        for (x, y) in fast.iter().zip(&portable) {
-            let bits = |s: &Sample| {
-                let mut v: Vec<u64> = s.state.to_array().iter().map(|f| f.to_bits()).collect();
-                v.extend(s.out.fy.iter().chain(&s.out.fz).map(|f| f.to_bits()));
-                v.extend([s.rcf.rcf1, s.rcf.rcf3, s.out.ay].map(f64::to_bits));
-                v
+        assert!(quarter.road_response && quarter.peak_samples == 4);
+        for (name, case, integration, road) in runs {
+            let (mut fast, mut portable) = (Vec::new(), Vec::new());
+            let Some(a) =
+                simulate_avx2_if_supported(&case.model, &case.steer, road, &integration, &mut fast)
+            else {
+                eprintln!("SKIPPED every_instruction_set_gives_the_same_bits: no AVX2 on this CPU");
+                return;
             };
-            assert_eq!(bits(x), bits(y), "{options:?} at t = {}", x.t);
+            let b = simulate_portable(&case.model, &case.steer, road, &integration, &mut portable);
+            let what = format!("{name}, {options:?}");
+            assert_eq!(status_bits(&a.status), status_bits(&b.status), "{what}");
+            assert_eq!(summary_bits(&a.summary), summary_bits(&b.summary), "{what}");
+            assert_eq!(fast.len(), portable.len(), "{what}");
+            assert!(fast.len() > 100, "{what}: {} samples", fast.len());
+            for (x, y) in fast.iter().zip(&portable) {
+                assert_eq!(sample_bits(x), sample_bits(y), "{what} at t = {}", x.t);
+            }
+            compared += 1;
         }
     }
+    assert_eq!(compared, 8);
 }
 
 #[test]

@@ -224,7 +224,8 @@ pub const MAX_ROLL_RAD: f64 = 1.0;
 ///
 /// On x86-64 CPUs with AVX2 the loop runs in a copy compiled for AVX2 (four tyres per
 /// vector instead of two); it gives the same bits as [`simulate_portable`], since both
-/// use only IEEE `+ - * /` and Rust never fuses a multiply and an add (tested).
+/// use only IEEE `+ - * /` and Rust never fuses a multiply and an add (tested for each
+/// of the three stepping loops, tests/physics.rs).
 pub fn simulate<R, O>(
     model: &Model,
     steer: &Steer,
@@ -237,13 +238,35 @@ where
     O: Recorder + ?Sized,
 {
     #[cfg(target_arch = "x86_64")]
+    let road = match try_avx2(model, steer, road, integration, recorder) {
+        Ok(run) => return run,
+        Err(road) => road,
+    };
+    simulate_portable(model, steer, road, integration, recorder)
+}
+
+/// [`simulate`]'s AVX2 copy where the CPU has AVX2 (`Ok`), else the road back (`Err`).
+/// Holds the crate's one `unsafe`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn try_avx2<R, O>(
+    model: &Model,
+    steer: &Steer,
+    road: R,
+    integration: &Integration,
+    recorder: &mut O,
+) -> Result<Run, R>
+where
+    R: Fn(f64) -> [f64; 4],
+    O: Recorder + ?Sized,
+{
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of
         // calling a `#[target_feature(enable = "avx2")]` function.
         #[allow(unsafe_code)]
-        return unsafe { simulate_avx2(model, steer, road, integration, recorder) };
+        return Ok(unsafe { simulate_avx2(model, steer, road, integration, recorder) });
     }
-    simulate_portable(model, steer, road, integration, recorder)
+    Err(road)
 }
 
 /// [`simulate`] compiled with AVX2 enabled.
@@ -263,6 +286,57 @@ where
     simulate_portable(model, steer, road, integration, recorder)
 }
 
+/// Test hook, not API: the run in [`simulate`]'s AVX2 copy, `None` where the CPU (or
+/// the target) has no AVX2, so a test can compare it with [`simulate_portable`]
+/// explicitly instead of through the dispatch.
+#[doc(hidden)]
+pub fn simulate_avx2_if_supported<R, O>(
+    model: &Model,
+    steer: &Steer,
+    road: R,
+    integration: &Integration,
+    recorder: &mut O,
+) -> Option<Run>
+where
+    R: Fn(f64) -> [f64; 4],
+    O: Recorder + ?Sized,
+{
+    #[cfg(target_arch = "x86_64")]
+    return try_avx2(model, steer, road, integration, recorder).ok();
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (model, steer, road, integration, recorder);
+        None
+    }
+}
+
+/// Which of the three stepping loops a run takes (see [`stepping_loop`]).
+#[doc(hidden)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SteppingLoop {
+    /// Plain RK4 on the state, one peak sample per step (smooth roads).
+    Rk4Plain,
+    /// RK4 on the quarter-step grid: `scheme = "rk4"` with `road_response` or
+    /// `peak_samples` > 1.
+    Rk4Quarter,
+    /// Adams-Bashforth 4 at a quarter step (`scheme = "adams4"`, rough roads).
+    Adams4,
+}
+
+/// Test hook, not API: the stepping loop `integration` selects, as
+/// [`simulate_portable`] dispatches.
+#[doc(hidden)]
+#[inline(always)]
+pub fn stepping_loop(integration: &Integration) -> SteppingLoop {
+    if integration.scheme == Scheme::Adams4 {
+        SteppingLoop::Adams4
+    } else if integration.road_response || integration.peak_samples > 1 {
+        SteppingLoop::Rk4Quarter
+    } else {
+        SteppingLoop::Rk4Plain
+    }
+}
+
 /// [`simulate`] on the target's baseline instruction set (no run-time dispatch). Always
 /// inlined, so that each instruction-set copy compiles the whole loop for itself.
 #[inline(always)]
@@ -277,12 +351,10 @@ where
     R: Fn(f64) -> [f64; 4],
     O: Recorder + ?Sized,
 {
-    if integration.scheme == Scheme::Adams4 {
-        run_adams_steps(model, steer, &road, integration, recorder)
-    } else if integration.road_response || integration.peak_samples > 1 {
-        run_quarter_steps(model, steer, &road, integration, recorder)
-    } else {
-        run_plain_steps(model, steer, &road, integration, recorder)
+    match stepping_loop(integration) {
+        SteppingLoop::Adams4 => run_adams_steps(model, steer, &road, integration, recorder),
+        SteppingLoop::Rk4Quarter => run_quarter_steps(model, steer, &road, integration, recorder),
+        SteppingLoop::Rk4Plain => run_plain_steps(model, steer, &road, integration, recorder),
     }
 }
 
