@@ -37,8 +37,6 @@
 //! window of [`crate::envelope`] (after the coherence filter, before the rear delay);
 //! the raw grid is generated longer by the window's half-length at each end.
 
-use serde::{Deserialize, Serialize};
-
 use crate::envelope::smooth_pairs;
 use crate::error::RoadError;
 use crate::filter::Biquad;
@@ -48,74 +46,9 @@ use crate::rng::{
 use crate::spec::{CoherenceMode, IsoSpec, RearDelay};
 use crate::stationary::{Chain, Input, Node};
 
-/// Reference spatial frequency n0 [cycles/m].
-pub const N0_CPM: f64 = 0.1;
-
-/// Upper bound of class H, Gd(n0) [m^3].
-pub const GD_MAX_M3: f64 = 524_288e-6;
-
-/// ISO 8608 road class (Table 5 of the paper).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
-pub enum IsoClass {
-    /// Gd(n0) = 16e-6 m^3 (range (0, 32e-6]).
-    A,
-    /// 64e-6 m^3 (32e-6, 128e-6].
-    B,
-    /// 256e-6 m^3 (128e-6, 512e-6]. The default.
-    #[default]
-    C,
-    /// 1024e-6 m^3 (512e-6, 2048e-6].
-    D,
-    /// 4096e-6 m^3 (2048e-6, 8192e-6].
-    E,
-    /// 16384e-6 m^3 (8192e-6, 32768e-6].
-    F,
-    /// 65536e-6 m^3 (32768e-6, 131072e-6].
-    G,
-    /// 262144e-6 m^3 (131072e-6, 524288e-6].
-    H,
-}
-
-impl IsoClass {
-    /// All classes, A to H.
-    pub const ALL: [IsoClass; 8] = [
-        IsoClass::A,
-        IsoClass::B,
-        IsoClass::C,
-        IsoClass::D,
-        IsoClass::E,
-        IsoClass::F,
-        IsoClass::G,
-        IsoClass::H,
-    ];
-
-    /// The class's geometric-mean Gd(n0) [m^3]: `16e-6 * 4^k` for class index k.
-    pub fn gd_n0_m3(self) -> f64 {
-        16e-6 * 4f64.powi(self as i32)
-    }
-
-    /// The class's range of Gd(n0) [m^3], `(lower, upper]`; class A's lower bound is 0.
-    pub fn range_m3(self) -> (f64, f64) {
-        let g = self.gd_n0_m3();
-        let lower = if self == IsoClass::A { 0.0 } else { g / 2.0 };
-        (lower, 2.0 * g)
-    }
-}
-
-/// The ISO line `Gd(n0) (n / n0)^-2` [m^3] at `n` [cycles/m].
-pub fn iso_line(gd_n0_m3: f64, n_cpm: f64) -> f64 {
-    gd_n0_m3 * (N0_CPM / n_cpm).powi(2)
-}
-
-/// The generated track's one-sided PSD `Gd(n0) n0^2 / (n^2 + n00^2)` [m^3].
-pub fn shaped_psd(gd_n0_m3: f64, n00_cpm: f64, n_cpm: f64) -> f64 {
-    gd_n0_m3 * N0_CPM * N0_CPM / (n_cpm * n_cpm + n00_cpm * n00_cpm)
-}
-
-/// Stationary standard deviation of a track, `sqrt(pi Gd(n0) n0^2 / (2 n00))` \[m\].
-pub fn track_sigma(gd_n0_m3: f64, n00_cpm: f64) -> f64 {
-    (std::f64::consts::PI * gd_n0_m3 * N0_CPM * N0_CPM / (2.0 * n00_cpm)).sqrt()
-}
+// The class table and PSD lines live below this module (spec needs them too); their
+// public path stays rollsweep_road::iso8608::*.
+pub use crate::iso_class::{GD_MAX_M3, IsoClass, N0_CPM, iso_line, shaped_psd, track_sigma};
 
 /// A `[left, right]` pair of tracks on the road grid.
 #[derive(Debug, Clone)]

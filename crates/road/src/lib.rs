@@ -42,6 +42,7 @@ pub mod envelope;
 mod error;
 pub mod filter;
 pub mod iso8608;
+mod iso_class;
 pub mod periodic;
 pub mod rng;
 pub mod road;

@@ -32,7 +32,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{RoadError, finite, non_negative, positive};
-use crate::iso8608::{GD_MAX_M3, IsoClass};
+use crate::iso_class::{GD_MAX_M3, IsoClass};
 
 /// A road: flat, periodic (22)-(25) or ISO 8608 random (26)-(30).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
