@@ -488,12 +488,56 @@ pub fn cell_figures() -> impl Iterator<Item = &'static Figure> {
 }
 
 /// The natural scale of each of [`peak_figures`] for `vehicle` (see [`PeakScale`]).
-pub(crate) fn peak_scales(vehicle: &Vehicle) -> Vec<f64> {
+fn peak_scales(vehicle: &Vehicle) -> Vec<f64> {
     let fzs = vehicle.static_loads_n();
     peak_figures()
         .filter_map(|f| f.peak)
         .map(|p| p.value(vehicle, &fzs))
         .collect()
+}
+
+/// The comparisons of two Summaries over their peaks. Defined here, with the table they
+/// read, so that the figures depend on the Summary and not the other way round.
+impl Summary {
+    /// Every reported peak, by name (the figures a convergence check compares): the
+    /// figures of [`FIGURES`] with a [`Figure::peak`] scale, in table order.
+    pub fn peaks(&self) -> Vec<(String, f64)> {
+        peak_figures()
+            // A peak figure is never None (tested below).
+            .map(|f| (f.name.to_string(), f.value(self).unwrap_or(f64::NAN)))
+            .collect()
+    }
+
+    /// The largest relative difference |self / reference - 1| over [`Summary::peaks`],
+    /// and the peak's name.
+    pub fn worst_relative_difference(&self, reference: &Summary) -> (f64, String) {
+        self.peaks()
+            .into_iter()
+            .zip(reference.peaks())
+            .map(|((name, x), (_, y))| ((x / y - 1.0).abs(), name))
+            .fold((0.0, String::new()), |w, p| if p.0 > w.0 { p } else { w })
+    }
+
+    /// The natural scale of each of [`Summary::peaks`] for `vehicle`, for peaks that
+    /// can sit near zero: a tyre's static load for its loads and lateral forces, RCF1's
+    /// rest value `g (m + n) / 4` for min RCF1; 0 (a purely relative comparison) for the
+    /// RCFs, angles, rates and ay.
+    pub fn peak_scales(vehicle: &Vehicle) -> Vec<f64> {
+        peak_scales(vehicle)
+    }
+
+    /// The largest `|self - reference| / max(|reference|, scale)` over
+    /// [`Summary::peaks`] with [`Summary::peak_scales`], and the peak's name: the
+    /// relative difference, except that a peak near zero (a tyre load of a few hundred
+    /// newtons, an RCF1 of 0.07 m/s^2 near rollover) is compared on its natural scale.
+    pub fn worst_scaled_difference(&self, reference: &Summary, vehicle: &Vehicle) -> (f64, String) {
+        self.peaks()
+            .into_iter()
+            .zip(reference.peaks())
+            .zip(Self::peak_scales(vehicle))
+            .map(|(((name, x), (_, y)), scale)| ((x - y).abs() / y.abs().max(scale), name))
+            .fold((0.0, String::new()), |w, p| if p.0 > w.0 { p } else { w })
+    }
 }
 
 #[cfg(test)]

@@ -3,8 +3,10 @@
 
 use super::breakpoints::{Breakpoints, to_breakpoints};
 use super::deviation::{deviation_step, minus_response_rate, off_grid, quarter_grid, shift};
-use super::peaks::{LastThree, Reduction};
-use super::{Integration, Recorder, Run, Sample, Status, divergence, sample_at};
+use super::integration::Integration;
+use super::peaks::LastThree;
+use super::run::{Recorder, Sample, Status, divergence, sample_at};
+use super::summary::{Reduction, Run};
 use crate::dynamics::{Inputs, Model, State};
 use crate::manoeuvre::Steer;
 use crate::road_response::{Response, StepGrid, grid_time};

@@ -2,7 +2,7 @@
 //! is split there and the breakpoint sampled.
 
 use super::deviation::{deviation_step, minus_response_rate, shift};
-use super::{Sample, Status, divergence, sample_at};
+use super::run::{Sample, Status, divergence, sample_at};
 use crate::dynamics::{Inputs, Model, State};
 use crate::manoeuvre::Steer;
 use crate::road_response::Response;

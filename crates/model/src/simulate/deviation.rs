@@ -2,7 +2,7 @@
 //! ([`crate::road_response`]): its rate and RK4 step, the cubic Hermite dense output,
 //! and the quarter-step grid of the rough-road loops.
 
-use super::Integration;
+use super::integration::Integration;
 use crate::dynamics::{Inputs, Model, State};
 use crate::manoeuvre::Steer;
 use crate::road_response::{QuarterGrid, Response, StepGrid, WheelFilter};

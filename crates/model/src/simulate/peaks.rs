@@ -5,7 +5,7 @@
 
 use super::breakpoints::Breakpoints;
 use super::deviation::{Knot, hermite, shift};
-use super::{Sample, Summary, sample_at};
+use super::run::{Sample, sample_at};
 use crate::dynamics::{Inputs, Model, State};
 use crate::manoeuvre::Steer;
 use crate::road_response::{QuarterGrid, Response};
@@ -75,7 +75,7 @@ pub(super) const REFINE_BELOW: f64 = 1e-4;
 pub(super) const TIMED: [usize; 2] = [0, 3];
 
 impl PeakTracker {
-    fn new(spacing: f64, breakpoints: Vec<f64>) -> Self {
+    pub(super) fn new(spacing: f64, breakpoints: Vec<f64>) -> Self {
         Self {
             spacing,
             cuts: Breakpoints::new(breakpoints, spacing),
@@ -130,7 +130,7 @@ impl PeakTracker {
     /// that can evaluate the model between its samples returns them, and they count as
     /// a sample; one that cannot returns `None`, and the vertex value counts instead.
     #[inline(always)]
-    fn fold(
+    pub(super) fn fold(
         &mut self,
         t: f64,
         c: [f64; N_PEAKS],
@@ -232,53 +232,6 @@ impl PeakTracker {
                 self.propose_peak(q, vertex, tv, refine);
             }
         }
-    }
-}
-
-/// What a run folds its samples into: the peaks and the lift-off state.
-#[derive(Debug, Clone)]
-pub(super) struct Reduction {
-    pub(super) summary: Summary,
-    peaks: PeakTracker,
-}
-
-impl Reduction {
-    pub(super) fn new(spacing: f64, breakpoints: Vec<f64>) -> Self {
-        Self {
-            summary: Summary::new(),
-            peaks: PeakTracker::new(spacing, breakpoints),
-        }
-    }
-
-    /// Folds one sample in (step points and dense samples alike), its peaks refined
-    /// by the parabola's vertex value.
-    #[inline(always)]
-    pub(super) fn fold(&mut self, s: &Sample) {
-        self.fold_refined(s, &mut |_| None);
-    }
-
-    /// [`Reduction::fold`], with the samples that `refine` evaluates at the parabola's
-    /// vertices (see [`PeakTracker::fold`]).
-    #[inline(always)]
-    pub(super) fn fold_refined(
-        &mut self,
-        s: &Sample,
-        refine: &mut impl FnMut(f64) -> Option<Sample>,
-    ) {
-        let mut signals = |tv: f64| {
-            refine(tv).map(|at| {
-                self.summary.update_lift_off(&at);
-                peak_signals(&at)
-            })
-        };
-        self.peaks.fold(s.t, peak_signals(s), &mut signals);
-        self.summary.update_lift_off(s);
-    }
-
-    /// The Summary of a run that ended in state `last`.
-    pub(super) fn finish(mut self, last: &State) -> Summary {
-        self.summary.finish(&self.peaks, last);
-        self.summary
     }
 }
 

@@ -1,8 +1,9 @@
 //! The smooth-road loop: plain RK4 on the state, one peak sample per step.
 
 use super::breakpoints::Breakpoints;
-use super::peaks::Reduction;
-use super::{Integration, Recorder, Run, Status, divergence, sample_at};
+use super::integration::Integration;
+use super::run::{Recorder, Status, divergence, sample_at};
+use super::summary::{Reduction, Run};
 use crate::dynamics::{Inputs, Model};
 use crate::manoeuvre::Steer;
 

@@ -6,8 +6,9 @@ use super::breakpoints::{Breakpoints, to_breakpoints};
 use super::deviation::{
     Knot, deviation_step, hermite, minus_response_rate, off_grid, quarter_grid, shift,
 };
-use super::peaks::Reduction;
-use super::{Integration, Recorder, Run, Sample, Status, divergence, sample_at};
+use super::integration::Integration;
+use super::run::{Recorder, Sample, Status, divergence, sample_at};
+use super::summary::{Reduction, Run};
 use crate::dynamics::{Inputs, Model, State};
 use crate::manoeuvre::Steer;
 use crate::road_response::{Response, StepGrid, grid_time};

@@ -2,8 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::Sample;
-use super::peaks::PeakTracker;
+use super::peaks::{PeakTracker, peak_signals};
+use super::run::{Sample, Status};
 use crate::dynamics::State;
 
 /// Peak figures of one run (the `simulate --json` keys). Tyre arrays in order 1..4.
@@ -59,51 +59,6 @@ pub struct Summary {
 }
 
 impl Summary {
-    /// Every reported peak, by name (the figures a convergence check compares): the
-    /// figures of [`crate::figures::FIGURES`] with a
-    /// [`Figure::peak`](crate::figures::Figure::peak) scale, in table order.
-    pub fn peaks(&self) -> Vec<(String, f64)> {
-        crate::figures::peak_figures()
-            // A peak figure is never None (tested in crate::figures).
-            .map(|f| (f.name.to_string(), f.value(self).unwrap_or(f64::NAN)))
-            .collect()
-    }
-
-    /// The largest relative difference |self / reference - 1| over [`Summary::peaks`],
-    /// and the peak's name.
-    pub fn worst_relative_difference(&self, reference: &Summary) -> (f64, String) {
-        self.peaks()
-            .into_iter()
-            .zip(reference.peaks())
-            .map(|((name, x), (_, y))| ((x / y - 1.0).abs(), name))
-            .fold((0.0, String::new()), |w, p| if p.0 > w.0 { p } else { w })
-    }
-
-    /// The natural scale of each of [`Summary::peaks`] for `vehicle`, for peaks that
-    /// can sit near zero: a tyre's static load for its loads and lateral forces, RCF1's
-    /// rest value `g (m + n) / 4` for min RCF1; 0 (a purely relative comparison) for the
-    /// RCFs, angles, rates and ay.
-    pub fn peak_scales(vehicle: &crate::Vehicle) -> Vec<f64> {
-        crate::figures::peak_scales(vehicle)
-    }
-
-    /// The largest `|self - reference| / max(|reference|, scale)` over
-    /// [`Summary::peaks`] with [`Summary::peak_scales`], and the peak's name: the
-    /// relative difference, except that a peak near zero (a tyre load of a few hundred
-    /// newtons, an RCF1 of 0.07 m/s^2 near rollover) is compared on its natural scale.
-    pub fn worst_scaled_difference(
-        &self,
-        reference: &Summary,
-        vehicle: &crate::Vehicle,
-    ) -> (f64, String) {
-        self.peaks()
-            .into_iter()
-            .zip(reference.peaks())
-            .zip(Self::peak_scales(vehicle))
-            .map(|(((name, x), (_, y)), scale)| ((x - y).abs() / y.abs().max(scale), name))
-            .fold((0.0, String::new()), |w, p| if p.0 > w.0 { p } else { w })
-    }
-
     pub(crate) fn new() -> Self {
         Self {
             peak_rcf1n: f64::NEG_INFINITY,
@@ -176,4 +131,60 @@ impl Summary {
         self.final_x_m = last.x;
         self.final_y_m = last.y;
     }
+}
+
+/// What a run folds its samples into: the peaks and the lift-off state.
+#[derive(Debug, Clone)]
+pub(super) struct Reduction {
+    pub(super) summary: Summary,
+    peaks: PeakTracker,
+}
+
+impl Reduction {
+    pub(super) fn new(spacing: f64, breakpoints: Vec<f64>) -> Self {
+        Self {
+            summary: Summary::new(),
+            peaks: PeakTracker::new(spacing, breakpoints),
+        }
+    }
+
+    /// Folds one sample in (step points and dense samples alike), its peaks refined
+    /// by the parabola's vertex value.
+    #[inline(always)]
+    pub(super) fn fold(&mut self, s: &Sample) {
+        self.fold_refined(s, &mut |_| None);
+    }
+
+    /// [`Reduction::fold`], with the samples that `refine` evaluates at the parabola's
+    /// vertices (see [`PeakTracker::fold`]).
+    #[inline(always)]
+    pub(super) fn fold_refined(
+        &mut self,
+        s: &Sample,
+        refine: &mut impl FnMut(f64) -> Option<Sample>,
+    ) {
+        let mut signals = |tv: f64| {
+            refine(tv).map(|at| {
+                self.summary.update_lift_off(&at);
+                peak_signals(&at)
+            })
+        };
+        self.peaks.fold(s.t, peak_signals(s), &mut signals);
+        self.summary.update_lift_off(s);
+    }
+
+    /// The Summary of a run that ended in state `last`.
+    pub(super) fn finish(mut self, last: &State) -> Summary {
+        self.summary.finish(&self.peaks, last);
+        self.summary
+    }
+}
+
+/// Result of one run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Run {
+    /// How it ended.
+    pub status: Status,
+    /// Peaks over the simulated part.
+    pub summary: Summary,
 }
