@@ -1,0 +1,186 @@
+//! One run: fixed steps (RK4, or Adams-Bashforth 4 on rough roads) over a manoeuvre
+//! and a road, reduced on the fly to a [`Summary`] of peaks, with an optional
+//! [`Recorder`] for the full time history.
+//!
+//! Here: [`simulate`], which picks one stepping loop and its instruction-set copy, and
+//! the re-exports of the public types. The parts, each depending only on those listed
+//! before it (this module uses them all, none uses it):
+//!
+//! - `integration`: the settings, [`Integration`] and [`Scheme`].
+//! - `deviation`: the deviation from the wheels' road response, its RK4 step, the cubic
+//!   Hermite dense output and the quarter-step grid.
+//! - `run`: the run's interface, [`Sample`], [`Recorder`], [`Status`] and [`Run`].
+//! - `breakpoints`: steer breakpoints in time order, and the deviation's sub-steps to
+//!   them.
+//! - `peaks`: the peak signals, their running maxima and the parabola-vertex
+//!   refinement (`PeakTracker`, the Adams loop's `LastThree`).
+//! - `summary`: [`Summary`], the figures of a run, `Reduction`, which folds the
+//!   samples into it, and [`Run`], a Summary with its [`Status`]. (The comparisons
+//!   over its peaks, [`Summary::peaks`] and the like, are in [`crate::figures`].)
+//! - One file per stepping loop: `rk4_plain` (smooth roads), `rk4_quarter` (RK4 on the
+//!   quarter-step grid, the alternative scheme on rough roads) and `adams4` (the
+//!   rough-road default).
+//! - `sis`: the slowly increasing steer test.
+
+use crate::dynamics::Model;
+use crate::manoeuvre::Steer;
+
+mod adams4;
+mod breakpoints;
+mod deviation;
+mod integration;
+mod peaks;
+mod rk4_plain;
+mod rk4_quarter;
+mod run;
+mod sis;
+mod summary;
+
+pub use integration::{Integration, Scheme};
+pub use peaks::{N_PEAKS, peak_signals};
+pub use run::{MAX_ROLL_RAD, Recorder, Sample, Status};
+pub use sis::{needs_amplitude, sis_road_wheel_deg};
+pub use summary::{Run, Summary};
+
+use adams4::run_adams_steps;
+use rk4_plain::run_plain_steps;
+use rk4_quarter::run_quarter_steps;
+
+/// Simulates one run from rest (static equilibrium on the road at t = 0) with steer
+/// `steer` and road heights `road(t)` \[m\], sampling every step into `recorder`.
+///
+/// On x86-64 CPUs with AVX2 the loop runs in a copy compiled for AVX2 (four tyres per
+/// vector instead of two); it gives the same bits as [`simulate_portable`], since both
+/// use only IEEE `+ - * /` and Rust never fuses a multiply and an add (tested for each
+/// of the three stepping loops, tests/physics.rs).
+pub fn simulate<R, O>(
+    model: &Model,
+    steer: &Steer,
+    road: R,
+    integration: &Integration,
+    recorder: &mut O,
+) -> Run
+where
+    R: Fn(f64) -> [f64; 4],
+    O: Recorder + ?Sized,
+{
+    #[cfg(target_arch = "x86_64")]
+    let road = match try_avx2(model, steer, road, integration, recorder) {
+        Ok(run) => return run,
+        Err(road) => road,
+    };
+    simulate_portable(model, steer, road, integration, recorder)
+}
+
+/// [`simulate`]'s AVX2 copy where the CPU has AVX2 (`Ok`), else the road back (`Err`).
+/// Holds the crate's one `unsafe`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn try_avx2<R, O>(
+    model: &Model,
+    steer: &Steer,
+    road: R,
+    integration: &Integration,
+    recorder: &mut O,
+) -> Result<Run, R>
+where
+    R: Fn(f64) -> [f64; 4],
+    O: Recorder + ?Sized,
+{
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of
+        // calling a `#[target_feature(enable = "avx2")]` function.
+        #[allow(unsafe_code)]
+        return Ok(unsafe { simulate_avx2(model, steer, road, integration, recorder) });
+    }
+    Err(road)
+}
+
+/// [`simulate`] compiled with AVX2 enabled.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn simulate_avx2<R, O>(
+    model: &Model,
+    steer: &Steer,
+    road: R,
+    integration: &Integration,
+    recorder: &mut O,
+) -> Run
+where
+    R: Fn(f64) -> [f64; 4],
+    O: Recorder + ?Sized,
+{
+    simulate_portable(model, steer, road, integration, recorder)
+}
+
+/// Test hook, not API: the run in [`simulate`]'s AVX2 copy, `None` where the CPU (or
+/// the target) has no AVX2, so a test can compare it with [`simulate_portable`]
+/// explicitly instead of through the dispatch.
+#[doc(hidden)]
+pub fn simulate_avx2_if_supported<R, O>(
+    model: &Model,
+    steer: &Steer,
+    road: R,
+    integration: &Integration,
+    recorder: &mut O,
+) -> Option<Run>
+where
+    R: Fn(f64) -> [f64; 4],
+    O: Recorder + ?Sized,
+{
+    #[cfg(target_arch = "x86_64")]
+    return try_avx2(model, steer, road, integration, recorder).ok();
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (model, steer, road, integration, recorder);
+        None
+    }
+}
+
+/// Which of the three stepping loops a run takes (see [`stepping_loop`]).
+#[doc(hidden)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SteppingLoop {
+    /// Plain RK4 on the state, one peak sample per step (smooth roads).
+    Rk4Plain,
+    /// RK4 on the quarter-step grid: `scheme = "rk4"` with `road_response` or
+    /// `peak_samples` > 1.
+    Rk4Quarter,
+    /// Adams-Bashforth 4 at a quarter step (`scheme = "adams4"`, rough roads).
+    Adams4,
+}
+
+/// Test hook, not API: the stepping loop `integration` selects, as
+/// [`simulate_portable`] dispatches.
+#[doc(hidden)]
+#[inline(always)]
+pub fn stepping_loop(integration: &Integration) -> SteppingLoop {
+    if integration.scheme == Scheme::Adams4 {
+        SteppingLoop::Adams4
+    } else if integration.road_response || integration.peak_samples > 1 {
+        SteppingLoop::Rk4Quarter
+    } else {
+        SteppingLoop::Rk4Plain
+    }
+}
+
+/// [`simulate`] on the target's baseline instruction set (no run-time dispatch). Always
+/// inlined, so that each instruction-set copy compiles the whole loop for itself.
+#[inline(always)]
+pub fn simulate_portable<R, O>(
+    model: &Model,
+    steer: &Steer,
+    road: R,
+    integration: &Integration,
+    recorder: &mut O,
+) -> Run
+where
+    R: Fn(f64) -> [f64; 4],
+    O: Recorder + ?Sized,
+{
+    match stepping_loop(integration) {
+        SteppingLoop::Adams4 => run_adams_steps(model, steer, &road, integration, recorder),
+        SteppingLoop::Rk4Quarter => run_quarter_steps(model, steer, &road, integration, recorder),
+        SteppingLoop::Rk4Plain => run_plain_steps(model, steer, &road, integration, recorder),
+    }
+}
