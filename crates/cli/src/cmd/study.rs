@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use rollsweep_study::job::run_job;
 use rollsweep_study::run::{execute, merge as merge_shards};
-use rollsweep_study::{Plan, Progress, RunOptions, Shard, Silent, StudyFile};
+use rollsweep_study::{Plan, Progress, RunOptions, Shard, Silent};
 
 use crate::cli::{MergeArgs, PlanArgs, RunArgs};
 use crate::exit::{BAD_RESULT, CmdResult, Failure};

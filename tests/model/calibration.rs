@@ -1,6 +1,5 @@
 //! The shipped tyre data re-derive from code: the Table 2 fit and the grip calibration.
 
-#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
 
 use rollsweep_model::Case;
 use rollsweep_model::calibrate::{

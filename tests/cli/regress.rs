@@ -6,14 +6,13 @@
 //! probability < 1e-4 for a correct test. The trials are seeded, so each check is
 //! deterministic; the argument says a seed that fails is a bug, not bad luck.
 
-#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::PathBuf;
 
 use rollsweep_analysis::ks::{holm, ks_two_sample};
 use rollsweep_analysis::regress::Results;
 use rollsweep_study::seed::mix;
+use crate::common::{rollsweep, s};
 
 /// Two cells, one flat (deterministic) and one on an ISO road; 3 s at 2 ms.
 const TINY: &str = r#"
@@ -35,21 +34,8 @@ label = "rough"
 set = { "road.class" = "D" }
 "#;
 
-fn rollsweep(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rollsweep"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rollsweep-regress-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
+    crate::common::fresh("regress", name)
 }
 
 /// Runs `text` as a study into a fresh folder.

@@ -1,24 +1,9 @@
 //! The `rollsweep` binary end to end: exit codes, JSON keys, trace files, messages.
 
-#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn rollsweep(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rollsweep"))
-        .args(args)
-        .output()
-        .expect("binary runs")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use std::process::Command;
+use crate::common::{rollsweep, stderr, stdout};
 
 /// The JSON that `rollsweep args` prints; the command must succeed.
 fn json_of(args: &[&str]) -> serde_json::Value {
@@ -35,9 +20,7 @@ fn short_simulate_json(extra: &[&str]) -> serde_json::Value {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("rollsweep-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    crate::common::tmp_file("cli", name)
 }
 
 #[test]

@@ -1,10 +1,9 @@
 //! `rollsweep plan / run / merge` end to end, including a real kill -9 and resume.
 
-#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 use std::time::Duration;
+use crate::common::{bin, rollsweep, s};
 
 const STUDY: &str = r#"
 name = "cli-small"
@@ -22,18 +21,8 @@ path = "speed_kmh"
 values = [45.0, 60.0]
 "#;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_rollsweep"))
-}
-
-fn rollsweep(args: &[&str]) -> Output {
-    bin().args(args).output().unwrap()
-}
-
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rollsweep-cli-study-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    crate::common::fresh("cli-study", name)
 }
 
 fn study_file(name: &str, text: &str) -> PathBuf {
@@ -49,10 +38,6 @@ fn outputs(d: &Path) -> Vec<Vec<u8>> {
         .iter()
         .map(|f| std::fs::read(d.join(f)).unwrap())
         .collect()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 #[test]
@@ -77,7 +62,7 @@ fn plan_prints_counts_and_an_estimate() {
 /// a user copying it gets a valid study, with the cells it describes.
 #[test]
 fn the_readme_study_example_plans() {
-    let readme = include_str!("../README.md");
+    let readme = include_str!("../../README.md");
     let section = &readme[readme.find("## Studies").unwrap()..];
     let start = section.find("```toml\n").unwrap() + "```toml\n".len();
     let text = &section[start..start + section[start..].find("```").unwrap()];

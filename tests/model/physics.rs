@@ -1,6 +1,5 @@
 //! Physics checks of the coupled model against analytic results and limits.
 
-#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
 
 use rollsweep_model::Surface;
 use rollsweep_model::dynamics::{Model, ModelOptions, State};

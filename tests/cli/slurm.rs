@@ -4,12 +4,12 @@
 //! Without Slurm (`sinfo` does not answer) the Slurm tests print "SKIPPED: no Slurm" and
 //! pass, unless ROLLSWEEP_REQUIRE_EXTERNAL=1 (CI), where that is a failure.
 
-#![allow(clippy::unwrap_used)] // tests: a panic is the failure report
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
+use crate::common::{bin, rollsweep, s};
 
 /// 2 cells x 20 replicates = 40 jobs in 14 chunks: 3 or 4 chunks per shard of 4.
 const SMALL: &str = r#"
@@ -31,14 +31,6 @@ values = [45.0, 60.0]
 /// The Slurm tests share one small cluster; one at a time keeps their timing honest.
 static SLURM: Mutex<()> = Mutex::new(());
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_rollsweep"))
-}
-
-fn rollsweep(args: &[&str]) -> Output {
-    bin().args(args).output().unwrap()
-}
-
 fn ok(o: &Output) -> String {
     assert!(
         o.status.success(),
@@ -51,9 +43,7 @@ fn ok(o: &Output) -> String {
 }
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("rollsweep-slurm-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+    crate::common::fresh("slurm", name)
 }
 
 fn study_file(name: &str, text: &str) -> PathBuf {
@@ -62,10 +52,6 @@ fn study_file(name: &str, text: &str) -> PathBuf {
     let p = d.join("study.toml");
     std::fs::write(&p, text).unwrap();
     p
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 fn outputs(d: &Path) -> Vec<Vec<u8>> {
