@@ -337,6 +337,9 @@ fn sample_bits(s: &Sample) -> Vec<u64> {
     v
 }
 
+/// A road as the run loops take it: heights `[zg1..zg4]` \[m\] at time t \[s\].
+type RoadFn<'a> = dyn Fn(f64) -> [f64; 4] + 'a;
+
 /// How a run ended, with its time as bits.
 fn status_bits(s: &Status) -> (u8, u64, String) {
     match s {
@@ -393,7 +396,7 @@ fn every_instruction_set_gives_the_same_bits() {
             scheme: Scheme::Rk4,
             ..rough.integration
         };
-        let runs: [(&str, &ResolvedCase, Integration, &dyn Fn(f64) -> [f64; 4]); 4] = [
+        let runs: [(&str, &ResolvedCase, Integration, &RoadFn<'_>); 4] = [
             ("plain RK4, flat", &smooth, smooth.integration, &|_| {
                 [0.0; 4]
             }),

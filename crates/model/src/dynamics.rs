@@ -7,7 +7,7 @@ use crate::ModelError;
 use crate::tyre::MagicFormula;
 use crate::vehicle::{LF, LR, RF, RR, Vehicle, is_front};
 
-/// Tyre/road vertical contact (MODEL.md section 4).
+/// Tyre/road vertical contact (docs/model.md section 4.4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Contact {

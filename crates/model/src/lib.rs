@@ -3,8 +3,9 @@
 //! Pure numerics of the coupled vehicle model of Li et al., "Effect of vertical and
 //! lateral coupling between tyre and road on vehicle rollover", Vehicle System Dynamics
 //! 51(8), 2013 ("the paper"); equation numbers (n) below are the paper's. Conventions
-//! (MODEL.md): x forward, y left, z up; tyres 1 LF, 2 LR, 3 RF, 4 RR (array index 0..3);
-//! roll phi > 0 lifts the left side; a left turn has ay > 0. SI units inside.
+//! (docs/model.md section 0): x forward, y left, z up; tyres 1 LF, 2 LR, 3 RF, 4 RR
+//! (array index 0..3); roll phi > 0 lifts the left side; a left turn has ay > 0. SI
+//! units inside.
 //!
 //! No I/O, clock, environment or global RNG here: roads come in as a function of time.
 //!
@@ -20,6 +21,8 @@
 //! - [`math`]: platform-stable, branch-free `atan` and `sin` for the tyre hot loop.
 //! - [`road_response`]: the wheels' exact road response, for rough roads at a long step.
 //! - [`adams`]: the Adams-Bashforth 4 scheme of rough roads and its stability check.
+
+#![warn(missing_docs)]
 
 pub mod adams;
 pub mod calibrate;

@@ -355,33 +355,49 @@ pub struct Steer {
 /// Handwheel time shapes, relative to the start time, for a left steer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SteerShape {
-    /// Fishhook 1a: amplitude \[rad\], rate [rad/s], dwell T1 \[s\], hold T2 \[s\].
+    /// Fishhook 1a: ramp to the amplitude, dwell, ramp through zero to minus the
+    /// amplitude, hold, return to zero.
     Fishhook {
+        /// Handwheel amplitude \[rad\].
         amplitude: f64,
+        /// Handwheel rate of the ramps [rad/s].
         rate: f64,
+        /// Dwell T1 at the first peak \[s\].
         dwell: f64,
+        /// Hold T2 at the reversed peak \[s\].
         hold: f64,
     },
-    /// Unbounded ramp at `rate` [rad/s].
-    Ramp { rate: f64 },
-    /// Ramp to `amplitude` \[rad\] at `rate` [rad/s], hold for `hold` \[s\], ramp back
-    /// to zero.
+    /// Unbounded ramp (the slowly increasing steer test).
+    Ramp {
+        /// Handwheel rate [rad/s].
+        rate: f64,
+    },
+    /// Ramp to the amplitude, hold, ramp back to zero.
     RampHold {
+        /// Handwheel amplitude \[rad\].
         amplitude: f64,
+        /// Handwheel rate of the ramps [rad/s].
         rate: f64,
+        /// Hold at the amplitude \[s\].
         hold: f64,
     },
-    /// A sin(omega t) up to the second peak (t = 3/4 period), dwell for `dwell` \[s\],
-    /// then the last quarter; `amplitude` A \[rad\], `omega` [rad/s].
+    /// A sin(omega t) up to the second peak (t = 3/4 period), a dwell, then the last
+    /// quarter.
     SineWithDwell {
+        /// Handwheel amplitude A \[rad\].
         amplitude: f64,
+        /// Angular frequency omega [rad/s].
         omega: f64,
+        /// Dwell at the second peak \[s\].
         dwell: f64,
     },
-    /// A sin(omega t) until `end` \[s\]; `amplitude` A \[rad\], `omega` [rad/s].
+    /// A sin(omega t) until `end`.
     Sine {
+        /// Handwheel amplitude A \[rad\].
         amplitude: f64,
+        /// Angular frequency omega [rad/s].
         omega: f64,
+        /// End time, relative to the start \[s\].
         end: f64,
     },
 }

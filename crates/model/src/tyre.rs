@@ -7,8 +7,8 @@
 //! B  = b3 sin(2 atan(Fz / b4)) / (C D) [1/rad]
 //! E  = b5 Fz + b6
 //! ```
-//! This is MODEL.md's form with D in newtons instead of kilonewtons (b1, b2 are the
-//! same numbers; the paper divides by 1000 to get kN). `b3` is the peak cornering
+//! This is the form of docs/model.md section 2 with D in newtons instead of kilonewtons
+//! (b1, b2 are the same numbers; the paper divides by 1000 to get kN). `b3` is the peak cornering
 //! stiffness in N/rad, `b4` the load in kN at which it is reached, so
 //! `BCD = b3 sin(2 atan(Fz/b4))` is the cornering stiffness. `sin(2 atan x) = 2x/(1+x^2)`
 //! is evaluated algebraically.

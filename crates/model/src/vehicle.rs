@@ -1,6 +1,6 @@
 //! Vehicle parameters (the paper's appendix) and the per-corner convention.
 //!
-//! Corner index i (MODEL.md): 0 = tyre 1 left front, 1 = tyre 2 left rear,
+//! Corner index i (docs/model.md section 0): 0 = tyre 1 left front, 1 = tyre 2 left rear,
 //! 2 = tyre 3 right front, 3 = tyre 4 right rear. Arrays `[f64; 4]` always use this
 //! order. Axes: x forward, y left, z up; roll `phi > 0` lifts the left side.
 
@@ -251,7 +251,7 @@ mod tests {
         let v = Vehicle::default();
         let sum: f64 = v.static_loads_n().iter().sum();
         assert!((sum - v.total_mass_kg * v.gravity_mps2).abs() < 1e-9);
-        // MODEL.md: static front wheel load 4.320 kN.
+        // docs/model.md: static front wheel load 4.320 kN.
         assert!((v.static_loads_n()[LF] - 4320.0).abs() < 1.0);
     }
 

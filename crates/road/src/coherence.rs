@@ -4,7 +4,7 @@
 //! `s` is the time-domain Laplace variable [rad/s] at the vehicle's speed, as in the
 //! paper. The four profiles (the paper describes them, eqs (31)-(34), but does not print
 //! their coefficients), designed against the roll mode (~1.4 Hz) and the wheel-hop mode
-//! (~12 Hz) of MODEL.md, all with `|G31(j w)| <= 1` at every `w`:
+//! (~12 Hz) of docs/model.md, all with `|G31(j w)| <= 1` at every `w`:
 //!
 //! | profile | `G31(s)` | shape |
 //! |---|---|---|
@@ -17,10 +17,10 @@
 //! 0.911, 0.965; coh3 1.000, 0.982, 0.379, 0.071, 0.026; coh4 0.95 throughout.
 //!
 //! coh2 is a wide notch rather than a plain high-pass so that it is "high elsewhere" on
-//! both sides of the roll band, MODEL.md's wording: with the paper's 0.01 Hz cut-off most
-//! of a track's variance lies below 0.1 Hz, and a high-pass coherence would make the two
-//! tracks' long-wavelength content (decimetres on class E) independent, i.e. a large
-//! random cross-slope. A high-pass variant is one custom TF away:
+//! both sides of the roll band, docs/model.md's wording: with the paper's 0.01 Hz
+//! cut-off most of a track's variance lies below 0.1 Hz, and a high-pass coherence
+//! would make the two tracks' long-wavelength content (decimetres on class E)
+//! independent, i.e. a large random cross-slope. A high-pass variant is one custom TF away:
 //! `{ a2 = 1/wc^2, b0 = 1, b1 = sqrt(2)/wc, b2 = 1/wc^2 }`.
 //!
 //! # Spectral factorisation

@@ -16,7 +16,7 @@
 //! **one-sided** PSD (`E[w(t) w(t')] = delta(t - t') / 2`); with a unit-intensity Wiener
 //! increment (`E[w w'] = delta`) the gain is `pi n0 sqrt(2 Gd(n0) vx)`. The paper prints the
 //! gain without the factor n0, which would make the PSD `1 / n0^2 = 100` times too large;
-//! MODEL.md restores it and we follow MODEL.md.
+//! docs/model.md (section 6.3) restores it, and so do we.
 //!
 //! # Exact discretisation
 //!

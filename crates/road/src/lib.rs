@@ -2,10 +2,11 @@
 //!
 //! Road excitation for the rollover model of Li et al., "Effect of vertical and lateral
 //! coupling between tyre and road on vehicle rollover", Vehicle System Dynamics 51(8),
-//! 2013 ("the paper"); equation numbers (n) are the paper's, MODEL.md section 6 is the spec.
+//! 2013 ("the paper"); equation numbers (n) are the paper's, docs/model.md section 6 is
+//! the spec.
 //!
 //! Conventions: heights in metres, z up; tracks in the order `[zg1, zg2, zg3, zg4]` =
-//! left front, left rear, right front, right rear (MODEL.md's tyre index 1..4, array
+//! left front, left rear, right front, right rear (docs/model.md's tyre index 1..4, array
 //! index 0..3); time in seconds from the start of the run, with the front axle at
 //! distance `vx t` and the rear axle at `vx t - L` (`L = a + b`, the wheelbase). Pure
 //! numerics: no file system, clock, environment or global RNG.
@@ -34,6 +35,8 @@
 //! let [zg1, zg2, zg3, zg4] = road.heights(1.234);
 //! assert!(zg1.is_finite() && zg2.is_finite() && zg3.is_finite() && zg4.is_finite());
 //! ```
+
+#![warn(missing_docs)]
 
 pub mod analysis;
 pub mod coherence;

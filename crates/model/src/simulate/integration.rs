@@ -13,16 +13,17 @@ pub struct Integration {
     /// 3.0e-5 and 7.0e-5; tests/convergence.rs). Wheel hop (12 Hz, |lambda| h = 0.75) is
     /// well inside RK4's stability limit (2.8); the Adams scheme of rough roads steps
     /// at h/4 and is checked when a case is resolved ([`crate::adams`]). A step that
-    /// holds a steer breakpoint ([`Steer::breakpoints`](crate::manoeuvre::Steer::breakpoints)) is split there.
+    /// holds a steer breakpoint
+    /// ([`Steer::breakpoints`](crate::manoeuvre::Steer::breakpoints)) is split there.
     pub dt_s: f64,
     /// Simulated time \[s\]. Default 10 s (the paper's figures).
     pub duration_s: f64,
     /// Stop at the first two-wheel lift-off (the paper's termination test). Default
     /// false: record and continue, since the paper reports RCF values above 1.
     pub stop_at_two_wheel_lift: bool,
-    /// Samples per step folded into the [`Summary`]'s peaks: 1, 2 or 4, plus one at
-    /// each steer breakpoint. With 2 or 4 the points inside each step are, under RK4,
-    /// read off its dense output (the cubic Hermite of the state through both ends and
+    /// Samples per step folded into the [`Summary`](super::Summary)'s peaks: 1, 2 or
+    /// 4, plus one at each steer breakpoint. With 2 or 4 the points inside each step
+    /// are, under RK4, read off its dense output (the cubic Hermite of the state through both ends and
     /// their derivatives); under Adams-Bashforth they are the scheme's own quarter-step
     /// points, each evaluated in full. Each peak is refined at the vertex of the
     /// parabola through it and its two neighbours (not across a steer breakpoint,

@@ -1,6 +1,6 @@
-//! The peaks of a run: the signals whose maxima a [`Summary`] reports, their running
-//! maxima over the samples, refined at the vertex of the parabola through three
-//! consecutive samples, and the Adams loop's last three samples it evaluates the model
+//! The peaks of a run: the signals whose maxima a [`Summary`](super::Summary)
+//! reports, their running maxima over the samples, refined at the vertex of the
+//! parabola through three consecutive samples, and the Adams loop's last three samples it evaluates the model
 //! between.
 
 use super::breakpoints::Breakpoints;
@@ -10,7 +10,7 @@ use crate::dynamics::{Inputs, Model, State};
 use crate::manoeuvre::Steer;
 use crate::road_response::{QuarterGrid, Response};
 
-/// Number of signals whose extremes a [`Summary`] reports.
+/// Number of signals whose extremes a [`Summary`](super::Summary) reports.
 pub const N_PEAKS: usize = 25;
 
 /// The signals of one sample whose maxima are the Summary's peaks (minima as maxima of
