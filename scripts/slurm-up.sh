@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Start a real single-node Slurm (slurmctld + slurmd + munge) on this machine, for the
-# Slurm tests (tests/slurm.rs) and for trying `rollsweep slurm --submit` by hand.
+# Slurm tests (tests/cli/slurm.rs) and for trying `rollsweep slurm --submit` by hand.
 #
 #   scripts/slurm-up.sh     # installs the Debian packages if missing, writes
 #                           # /etc/slurm/slurm.conf, starts the daemons, waits for `idle`

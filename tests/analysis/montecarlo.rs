@@ -3,7 +3,6 @@
 //! adaptive replicates stop where the rule says, the same at 1 and 2 threads and across
 //! an interrupted run.
 
-
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 

@@ -1,13 +1,12 @@
 //! The paper studies in small: each runs, reports and plots; the report's numbers are
 //! the statistics of jobs.parquet; the no-road rows equal a single simulation.
 
-
 use std::path::{Path, PathBuf};
 
 use rollsweep_analysis::Finished;
 use rollsweep_analysis::report::{table_rows, write_report};
-use rollsweep_study::spec::report::TableKind;
 use rollsweep_study::run::execute;
+use rollsweep_study::spec::report::TableKind;
 use rollsweep_study::table::{BatchExt, read_parquet};
 use rollsweep_study::{Plan, RunOptions, Scenario, Silent, StudyFile};
 

@@ -1,9 +1,8 @@
 //! The `rollsweep` binary end to end: exit codes, JSON keys, trace files, messages.
 
-
+use crate::common::{rollsweep, stderr, stdout};
 use std::path::PathBuf;
 use std::process::Command;
-use crate::common::{rollsweep, stderr, stdout};
 
 /// The JSON that `rollsweep args` prints; the command must succeed.
 fn json_of(args: &[&str]) -> serde_json::Value {

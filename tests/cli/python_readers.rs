@@ -5,7 +5,6 @@
 //! the test says so loudly and passes, unless ROLLSWEEP_REQUIRE_EXTERNAL=1 (set by
 //! .ci/run, which installs both), where a missing reader is a failure.
 
-
 use std::process::Command;
 
 #[test]

@@ -6,13 +6,12 @@
 //! probability < 1e-4 for a correct test. The trials are seeded, so each check is
 //! deterministic; the argument says a seed that fails is a bug, not bad luck.
 
-
 use std::path::PathBuf;
 
+use crate::common::{rollsweep, s};
 use rollsweep_analysis::ks::{holm, ks_two_sample};
 use rollsweep_analysis::regress::Results;
 use rollsweep_study::seed::mix;
-use crate::common::{rollsweep, s};
 
 /// Two cells, one flat (deterministic) and one on an ISO road; 3 s at 2 ms.
 const TINY: &str = r#"

@@ -4,12 +4,11 @@
 //! Without Slurm (`sinfo` does not answer) the Slurm tests print "SKIPPED: no Slurm" and
 //! pass, unless ROLLSWEEP_REQUIRE_EXTERNAL=1 (CI), where that is a failure.
 
-
+use crate::common::{bin, rollsweep, s};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
-use crate::common::{bin, rollsweep, s};
 
 /// 2 cells x 20 replicates = 40 jobs in 14 chunks: 3 or 4 chunks per shard of 4.
 const SMALL: &str = r#"

@@ -1,9 +1,8 @@
 //! `rollsweep plan / run / merge` end to end, including a real kill -9 and resume.
 
-
+use crate::common::{bin, rollsweep, s};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
-use crate::common::{bin, rollsweep, s};
 
 const STUDY: &str = r#"
 name = "cli-small"

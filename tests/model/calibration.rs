@@ -1,6 +1,5 @@
 //! The shipped tyre data re-derive from code: the Table 2 fit and the grip calibration.
 
-
 use rollsweep_model::Case;
 use rollsweep_model::calibrate::{
     TABLE6_REFERENCE_PEAK_RCF1N, build_presets, calibrate_grip, presets_toml, shipped_grip_scale,

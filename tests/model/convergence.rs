@@ -16,7 +16,6 @@
 //! to the value itself the few peaks near zero (a 750 N tyre-load minimum, a 0.07 m/s^2
 //! RCF1) are 0.3-0.8 % off (printed).
 
-
 use rollsweep_model::{
     Case, Integration, ManoeuvreKind, ResolvedCase, Sample, Scheme, Summary, Surface,
 };

@@ -1,6 +1,5 @@
 //! Physics checks of the coupled model against analytic results and limits.
 
-
 use rollsweep_model::Surface;
 use rollsweep_model::dynamics::{Model, ModelOptions, State};
 use rollsweep_model::manoeuvre::{Manoeuvre, ManoeuvreKind};
@@ -382,7 +381,7 @@ fn every_instruction_set_gives_the_same_bits() {
     let mut compared = 0;
     for case in [Case::default(), full] {
         let options = (case.contact, case.roll_equation, case.slip_angle);
-        // Class C coh3 at the case's speed, as tests/convergence.rs builds it.
+        // Class C coh3 at the case's speed, as tests/model/convergence.rs builds it.
         let spec = RoadSpec::Iso(IsoSpec {
             class: IsoClass::C,
             coherence: CoherenceSpec::Coh3,

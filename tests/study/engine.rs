@@ -1,7 +1,6 @@
 //! The study engine: plan expansion and validation, determinism across threads, resume
 //! and shards, common random numbers, and the aggregates.
 
-
 use std::path::{Path, PathBuf};
 
 use rollsweep_model::figures::CELL_FIGURES;

@@ -177,4 +177,3 @@ pub(crate) fn group(f: &Finished, skip: &[Option<usize>]) -> Vec<(String, Vec<us
     }
     out
 }
-

@@ -6,7 +6,6 @@ use serde::Serialize;
 /// Largest n*m for which the KS p-value is computed exactly (O(n m) time, O(m) memory).
 pub const KS_EXACT_LIMIT: u64 = 25_000_000;
 
-
 /// Result of a two-sample Kolmogorov-Smirnov test.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Ks {

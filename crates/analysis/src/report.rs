@@ -318,12 +318,7 @@ fn sweep_chart(f: &Finished, s: &SweepSpec) -> Result<Chart, StudyError> {
 /// Replicate-0 traces of every cell: (label, path).
 pub fn kept_traces(f: &Finished) -> Vec<(String, PathBuf)> {
     (0..f.plan.cells.len())
-        .map(|c| {
-            (
-                f.row_label(c),
-                f.layout.trace(c, 0),
-            )
-        })
+        .map(|c| (f.row_label(c), f.layout.trace(c, 0)))
         .filter(|(_, p)| p.exists())
         .collect()
 }
@@ -416,4 +411,3 @@ pub fn write_report(dir: &Path) -> Result<String, StudyError> {
     atomic_write_bytes(&layout.report(), md.as_bytes())?;
     Ok(md)
 }
-

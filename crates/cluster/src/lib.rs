@@ -38,11 +38,11 @@ mod script;
 mod status;
 
 pub use error::{ClusterError, ErrorKind};
-pub use prepare::{Note, Prepared, SlurmOptions, prepare};
+pub use prepare::{Note, Prepared, prepare};
 pub use scheduler::{
     FakeScheduler, QueueEntry, Scheduler, Slurm, Submission, parse_sbatch_parsable, parse_squeue,
 };
-pub use script::{JobFile, Submitted, job_name, merge_script, run_script};
+pub use script::{JobFile, SlurmOptions, Submitted, job_name, merge_script, run_script};
 pub use status::{
     MergeReport, MergeState, NextStep, ShardReport, ShardState, StatusOptions, StatusReport, status,
 };

@@ -9,35 +9,9 @@ use crate::error::ClusterError;
 use crate::layout::{merged_dir, slurm_dir};
 use crate::scheduler::Scheduler;
 use crate::script::{
-    JobFile, Submitted, check_option, job_name, merge_script, run_script, script_path, write_file,
+    JobFile, SlurmOptions, Submitted, check_option, job_name, merge_script, run_script,
+    script_path, write_file,
 };
-
-/// What `rollsweep slurm` was asked for (its flags).
-#[derive(Debug, Clone, Default)]
-pub struct SlurmOptions {
-    /// The study file (copied to `DIR/slurm/study.toml`).
-    pub study: PathBuf,
-    /// Output folder `DIR`.
-    pub out: PathBuf,
-    /// Number of shards = array tasks (1 ..= the study's chunk count).
-    pub shards: u64,
-    /// Slurm partition.
-    pub partition: Option<String>,
-    /// Time limit per task, in sbatch syntax.
-    pub time: Option<String>,
-    /// CPUs per array task (>= 1).
-    pub cpus_per_task: u32,
-    /// Replicates override.
-    pub replicates: Option<u64>,
-    /// At most this many array tasks at once (`--array=0-(N-1)%M`).
-    pub max_running: Option<u64>,
-    /// Extra `#SBATCH` options for both scripts, each starting with `-`.
-    pub sbatch_args: Vec<String>,
-    /// The rollsweep binary the jobs run (default: the running executable).
-    pub rollsweep: Option<PathBuf>,
-    /// Submit both scripts.
-    pub submit: bool,
-}
 
 /// Something worth telling about a prepared study (the CLI prints them as `note: `).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -13,7 +13,7 @@
 //!
 //! (local error `251/720 d^5 y^(5)`, against RK4's at `4d`). The road forcing is then
 //! seen every `d` instead of every `h/2`, so at the same `h` the peaks are as close or
-//! closer to a fine run (tests/convergence.rs), at 4 evaluations per step instead of 7.
+//! closer to a fine run (tests/model/convergence.rs), at 4 evaluations per step instead of 7.
 //!
 //! The history must be smooth: at the start and after each steer breakpoint (where the
 //! handwheel rate jumps) the run loop restarts with three RK4 steps of `d`.

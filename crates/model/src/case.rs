@@ -325,7 +325,7 @@ pub const ROUGH_STEP_MAX_S: f64 = 0.0125;
 /// amplitude with the speed, and grows in amplitude with the roughness; with this rule
 /// every peak of the reference fishhook stays within 0.1 % of a run at a ten times
 /// smaller step at 36-120 km/h on class C, and on classes D and E at 54 km/h, fishhook
-/// and straight ahead (tests/convergence.rs; at 12.5 ms class D was up to 0.33 % off and
+/// and straight ahead (tests/model/convergence.rs; at 12.5 ms class D was up to 0.33 % off and
 /// class E 3.5 %). Smoother roads keep the longest step, so classes A-C run as before.
 /// Above class E (and on class E above 54 km/h) the linear tyre springs can carry the
 /// whole car in tension: the sum of the loads crosses zero, and RCF3 and RCF1n, ratios

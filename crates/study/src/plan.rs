@@ -297,11 +297,10 @@ impl Plan {
                 )
             })?),
         };
-        let canonical =
-            serde_json::to_string(&study).map_err(|source| StudyError::Json {
-                path: origin.into(),
-                source,
-            })?;
+        let canonical = serde_json::to_string(&study).map_err(|source| StudyError::Json {
+            path: origin.into(),
+            source,
+        })?;
         let study_id = hex(&Sha256::digest(canonical.as_bytes()))[..16].to_string();
         let report = crate::spec::report::ReportSpec::parse(&study.report, origin)?;
         // A sweep's x axis is looked up among the parameters (its `over` only labels

@@ -16,8 +16,8 @@ use crate::job::param_values;
 use crate::plan::Plan;
 use crate::risk::{event, half_width, stopping_point};
 use crate::spec::risk::{RiskSpec, probability_column};
-use crate::store::Layout;
 use crate::stats::{Describe, Proportion, describe, quantile_sorted, wilson};
+use crate::store::Layout;
 use crate::table::{
     BatchExt, Table, Values, atomic_write, atomic_write_bytes, parquet_writer, read_parquet,
 };
@@ -161,7 +161,9 @@ fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
         })
         .collect();
     let adaptive = plan.adaptive().map(|a| {
-        let target = risk.target().unwrap_or(crate::spec::risk::Target::TwoWheelLift);
+        let target = risk
+            .target()
+            .unwrap_or(crate::spec::risk::Target::TwoWheelLift);
         let events: Vec<Option<bool>> = (0..acc.status.len())
             .map(|r| {
                 event(
@@ -412,8 +414,6 @@ pub fn finalize_chunks(
     atomic_write_bytes(&layout.manifest(), text.as_bytes())?;
     Ok(manifest)
 }
-
-
 
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()

@@ -111,7 +111,10 @@ pub fn run_chunks(
     progress: &dyn Progress,
 ) -> Result<RunStats, StudyError> {
     if plan.adaptive().is_some() {
-        return Err(not_adaptive(plan, "runs through `execute` (rounds of batches)"));
+        return Err(not_adaptive(
+            plan,
+            "runs through `execute` (rounds of batches)",
+        ));
     }
     let layout = Layout::new(dir);
     let trace_dir = trace_dir(plan, &layout)?;
@@ -378,8 +381,7 @@ pub fn execute(
     }
     if plan.adaptive().is_some() {
         let (stats, used) = run_adaptive(plan, &cases, dir, progress)?;
-        let chunks: Vec<(u64, PathBuf)> =
-            used.into_iter().map(|k| (k, layout.chunk(k))).collect();
+        let chunks: Vec<(u64, PathBuf)> = used.into_iter().map(|k| (k, layout.chunk(k))).collect();
         let manifest = crate::reduce::finalize_chunks(plan, &chunks, dir)?;
         remove_chunks(&layout)?;
         return Ok((stats, Some(manifest)));
@@ -457,8 +459,7 @@ pub fn merge(shard_dirs: &[PathBuf], out: &Path) -> Result<Manifest, StudyError>
     let mut found: Vec<Option<PathBuf>> = vec![None; plan.chunks() as usize];
     for d in shard_dirs {
         let chunks = Layout::new(d).chunks_dir();
-        let entries =
-            std::fs::read_dir(&chunks).map_err(|e| refuse(d, format!("chunks/: {e}")))?;
+        let entries = std::fs::read_dir(&chunks).map_err(|e| refuse(d, format!("chunks/: {e}")))?;
         for e in entries {
             let path = e.map_err(StudyError::io(&chunks))?.path();
             let name = path

@@ -243,7 +243,9 @@ where
 
 /// Writes bytes atomically.
 pub fn atomic_write_bytes(path: &Path, bytes: &[u8]) -> Result<(), StudyError> {
-    atomic_write(path, |mut f| f.write_all(bytes).map_err(StudyError::io(path)))
+    atomic_write(path, |mut f| {
+        f.write_all(bytes).map_err(StudyError::io(path))
+    })
 }
 
 /// Reads every record batch of a Parquet file.

@@ -155,8 +155,8 @@ fn tolerance(f: &Finding) -> String {
 }
 
 /// The comparison as text: the headline first (what drifted, the largest relative
-/// drift), then the findings largest first, then the notes; `verbose` adds the settings
-/// and the full table.
+/// drift), then the findings largest first (cell, metric, check, change, where), then
+/// the notes; `verbose` adds the settings and the full table with every column.
 fn print_report(r: &Report, verbose: bool) {
     println!(
         "regress `{}`: {} ({} cells, {} jobs) against baseline {} ({} cells, {} jobs)",
@@ -213,11 +213,12 @@ fn print_report(r: &Report, verbose: bool) {
         println!("findings, largest first:");
         for f in r.findings_by_size() {
             println!(
-                "{}  {}  {}  {}",
+                "{}  {}  {}  {}  {}",
                 f.cell,
                 f.metric,
                 f.check,
-                change(f)
+                change(f),
+                f.detail
             );
         }
     } else {

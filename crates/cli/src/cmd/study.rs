@@ -272,5 +272,9 @@ pub fn merge(args: &MergeArgs) -> CmdResult {
         m.cells,
         &m.content_hash[..16]
     );
-    Ok(outcome(m.jobs_failed, m.jobs_diverged, args.fail_on_diverged))
+    Ok(outcome(
+        m.jobs_failed,
+        m.jobs_diverged,
+        args.fail_on_diverged,
+    ))
 }

@@ -10,7 +10,7 @@ use crate::ModelError;
 pub struct Integration {
     /// Fixed step \[s\]. Default 10 ms: on the reference fishhook every Summary peak
     /// is then within 0.1 % of a run at 1 ms, flat and on a periodic road (worst
-    /// 3.0e-5 and 7.0e-5; tests/convergence.rs). Wheel hop (12 Hz, |lambda| h = 0.75) is
+    /// 3.0e-5 and 7.0e-5; tests/model/convergence.rs). Wheel hop (12 Hz, |lambda| h = 0.75) is
     /// well inside RK4's stability limit (2.8); the Adams scheme of rough roads steps
     /// at h/4 and is checked when a case is resolved ([`crate::adams`]). A step that
     /// holds a steer breakpoint
@@ -99,7 +99,7 @@ impl Integration {
     /// sample. On the reference fishhook over ISO class C (coh3)
     /// every peak is then within 0.1 % of a run at a ten times smaller step (measured
     /// against its magnitude, or the natural scale of a peak near zero; see
-    /// tests/convergence.rs), where the plain step misses tyre-load minima by up to 12 %.
+    /// tests/model/convergence.rs), where the plain step misses tyre-load minima by up to 12 %.
     pub fn for_rough_road(self) -> Self {
         Self {
             peak_samples: 4,

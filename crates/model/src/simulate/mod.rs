@@ -52,7 +52,7 @@ use rk4_quarter::run_quarter_steps;
 /// On x86-64 CPUs with AVX2 the loop runs in a copy compiled for AVX2 (four tyres per
 /// vector instead of two); it gives the same bits as [`simulate_portable`], since both
 /// use only IEEE `+ - * /` and Rust never fuses a multiply and an add (tested for each
-/// of the three stepping loops, tests/physics.rs).
+/// of the three stepping loops, tests/model/physics.rs).
 pub fn simulate<R, O>(
     model: &Model,
     steer: &Steer,

@@ -142,4 +142,3 @@ impl RegressSpec {
         Ok(())
     }
 }
-

@@ -76,10 +76,7 @@ impl RiskSpec {
             return Err(bad(
                 "metric",
                 self.metric.clone(),
-                &format!(
-                    "not a per-cell figure; one of {}",
-                    CELL_FIGURES.join(", ")
-                ),
+                &format!("not a per-cell figure; one of {}", CELL_FIGURES.join(", ")),
             ));
         }
         for (i, t) in self.thresholds.iter().enumerate() {
@@ -146,4 +143,3 @@ impl RiskSpec {
             .ok_or_else(|| format!("{t} is not one of risk.thresholds {:?}", self.thresholds))
     }
 }
-

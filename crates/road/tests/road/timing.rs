@@ -1,5 +1,5 @@
 //! Generation and evaluation cost (ignored by default; run with
-//! `cargo test -p rollsweep-road --release --test timing -- --ignored --nocapture`).
+//! `cargo test -p rollsweep-road --release --test road -- --ignored --nocapture timing`).
 
 use std::hint::black_box;
 use std::time::Instant;
