@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Nightly regression sweep: build release, run studies/nightly/nightly.toml into a temp
-# folder, and compare it with the committed baseline. Exit 0 no drift, 1 drift (the
-# table of every cell and metric outside tolerance is printed), 2 cannot compare (the
+# folder, and compare it with the committed baseline. Exit 0 no drift, 1 drift (every
+# cell and metric outside tolerance is printed, largest first, then the full table), 2 cannot compare (the
 # baseline is stale: cells added or removed, another study, another schema), anything
 # else a build or run failure.
 #
@@ -32,7 +32,7 @@ start=$(date +%s)
 echo "nightly: sweep ran in $(( $(date +%s) - start )) s"
 
 status=0
-"$bin" regress "$work/out" --baseline "$baseline" || status=$?
+"$bin" regress "$work/out" --baseline "$baseline" --verbose || status=$?
 if [[ -n "${NIGHTLY_JSON:-}" ]]; then
     "$bin" regress "$work/out" --baseline "$baseline" --json > "$NIGHTLY_JSON" || true
 fi

@@ -1,6 +1,6 @@
 //! The `rollsweep` binary end to end: exit codes, JSON keys, trace files, messages.
 
-use crate::common::{rollsweep, stderr, stdout};
+use crate::bin::{rollsweep, stderr, stdout};
 use std::path::PathBuf;
 use std::process::Command;
 

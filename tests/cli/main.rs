@@ -8,6 +8,7 @@
 mod common;
 
 mod architecture;
+mod bin;
 mod commands;
 mod python_readers;
 mod regress;

@@ -8,7 +8,8 @@
 
 use std::path::PathBuf;
 
-use crate::common::{rollsweep, s};
+use crate::bin::rollsweep;
+use crate::common::s;
 use rollsweep_analysis::ks::{holm, ks_two_sample};
 use rollsweep_analysis::regress::Results;
 use rollsweep_study::seed::mix;

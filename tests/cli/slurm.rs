@@ -4,7 +4,8 @@
 //! Without Slurm (`sinfo` does not answer) the Slurm tests print "SKIPPED: no Slurm" and
 //! pass, unless ROLLSWEEP_REQUIRE_EXTERNAL=1 (CI), where that is a failure.
 
-use crate::common::{bin, rollsweep, s};
+use crate::bin::{bin, rollsweep};
+use crate::common::s;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::{Mutex, OnceLock};

@@ -1,6 +1,7 @@
 //! `rollsweep plan / run / merge` end to end, including a real kill -9 and resume.
 
-use crate::common::{bin, rollsweep, s};
+use crate::bin::{bin, rollsweep};
+use crate::common::s;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -233,4 +234,65 @@ fn shards_merge_like_a_single_run_and_merge_refuses_gaps() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("missing"));
+}
+
+/// Exit codes as in ruff: a diverged job is a result (exit 0, counted on stderr) unless
+/// `--fail-on-diverged`; a damaged output file is an I/O failure of the tool (exit 2),
+/// not a bad result (1).
+#[test]
+fn diverged_jobs_are_results_and_a_damaged_file_exits_2() {
+    // Class G at 36 km/h, coh1: the fishhook rolls some realisations past the model's
+    // range (the Monte Carlo study's diverged cell), on a short run.
+    let f = study_file(
+        "diverged",
+        r#"
+name = "diverged"
+seed = 20240909
+replicates = 8
+chunk_size = 4
+[base]
+speed_kmh = 36.0
+[base.road]
+kind = "iso"
+class = "G"
+coherence = "coh1"
+"#,
+    );
+    let out = dir("diverged-out");
+    let o = rollsweep(&["run", s(&f), "--out", s(&out), "--quiet"]);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("study.json")).unwrap()).unwrap();
+    let diverged = manifest["jobs_diverged"].as_u64().unwrap();
+    assert!(diverged > 0, "no job diverged; pick a rougher cell: {err}");
+    assert_eq!(manifest["jobs_failed"], 0);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(
+        err.contains(&format!("{diverged} job(s) diverged")),
+        "{err}"
+    );
+
+    let strict = dir("diverged-strict");
+    let o = rollsweep(&[
+        "run",
+        s(&f),
+        "--out",
+        s(&strict),
+        "--quiet",
+        "--fail-on-diverged",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(outputs(&out), outputs(&strict));
+
+    // A jobs.parquet that is not Parquet: report cannot read it (exit 2, naming it).
+    std::fs::write(strict.join("jobs.parquet"), b"not parquet").unwrap();
+    let o = rollsweep(&["report", s(&strict)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("jobs.parquet"), "{err}");
 }

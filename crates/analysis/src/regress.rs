@@ -1478,6 +1478,56 @@ mod tests {
         }
     }
 
+    fn finding(cell: &str, metric: &str, rel_change: Option<f64>) -> Finding {
+        Finding {
+            cell: cell.into(),
+            metric: metric.into(),
+            check: "job",
+            baseline: Some(1.0),
+            new: rel_change.map(|r| 1.0 + r),
+            change: rel_change,
+            rel_change,
+            tolerance: Some(1e-9),
+            outside: 1,
+            compared: 1,
+            detail: String::new(),
+        }
+    }
+
+    #[test]
+    fn the_headline_names_what_drifted_and_the_largest_relative_drift() {
+        let tol = Tolerances::resolve(None, &Overrides::default()).unwrap();
+        let mut r = Report::cannot_compare(Vec::new(), tol);
+        r.drift = vec![
+            finding("a", "peak_rcf1n", Some(1e-3)),
+            finding("a", "min_fz1_n", Some(-0.2)),
+            finding("b", "status", None),
+            finding("b", "peak_rcf1n", Some(0.05)),
+        ];
+        let order: Vec<(&str, &str)> = r
+            .findings_by_size()
+            .iter()
+            .map(|f| (f.cell.as_str(), f.metric.as_str()))
+            .collect();
+        // No relative change (a changed status) first, then by |rel| descending.
+        assert_eq!(
+            order,
+            [
+                ("b", "status"),
+                ("a", "min_fz1_n"),
+                ("b", "peak_rcf1n"),
+                ("a", "peak_rcf1n")
+            ]
+        );
+        assert_eq!(r.cells_drifted(), ["a", "b"]);
+        assert_eq!(r.metrics_drifted(), ["peak_rcf1n", "min_fz1_n", "status"]);
+        let largest = r.largest_relative_drift().unwrap();
+        assert_eq!(
+            (largest.cell.as_str(), largest.metric.as_str()),
+            ("a", "min_fz1_n")
+        );
+    }
+
     #[test]
     fn tolerance_precedence() {
         let spec: RegressSpec =

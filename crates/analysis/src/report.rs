@@ -18,7 +18,7 @@
 //! x = "road.phase_deg"                  # parameter on the x axis
 //! over = "road.road_phase_deg"          # min / mean / max over this parameter
 //! ```
-//! Every number is computed from `jobs.parquet` with the functions of [`crate::stats`],
+//! Every number is computed from `jobs.parquet` with the functions of [`rollsweep_study::stats`],
 //! the same ones that fill `cells.parquet`.
 
 use std::collections::BTreeMap;

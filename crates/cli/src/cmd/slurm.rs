@@ -14,7 +14,7 @@ use rollsweep_cluster::{
     ClusterError, NextStep, Slurm, SlurmOptions, StatusOptions, prepare, status as cluster_status,
 };
 
-use crate::exit::{CmdResult, Failure};
+use crate::exit::{BAD_RESULT, CmdResult, Failure};
 
 /// `slurm`.
 #[derive(Debug, Args)]
@@ -160,10 +160,11 @@ pub fn status(args: &StatusArgs) -> CmdResult {
         no_queue: args.no_queue,
     };
     let r = cluster_status(&opts, &Slurm::new()).map_err(failure)?;
+    // Not done yet (or a shard failed): the result is not there, exit 1.
     let code = if r.all_done {
         ExitCode::SUCCESS
     } else {
-        ExitCode::from(1)
+        ExitCode::from(BAD_RESULT)
     };
 
     if args.json {

@@ -278,3 +278,30 @@ pub fn merge(args: &MergeArgs) -> CmdResult {
         args.fail_on_diverged,
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 500 jobs run in 10 s after a resume at 100 of 1100: 50 jobs/s, 10 s to go.
+    #[test]
+    fn a_plain_progress_line_has_done_total_rate_elapsed_and_eta() {
+        let ten_s_ago = Instant::now()
+            .checked_sub(Duration::from_secs(10))
+            .expect("the clock is past 10 s");
+        let p = Plain {
+            start: ten_s_ago,
+            last: ten_s_ago,
+            done_at_start: 100,
+            done: 600,
+            total: 1100,
+        };
+        let line = p.line();
+        assert!(
+            line.starts_with("600/1100 jobs (54.5 %), 50 jobs/s, elapsed 10.0 s, ETA 10.0 s"),
+            "{line}"
+        );
+        let fresh = Plain { done: 100, ..p };
+        assert!(fresh.line().ends_with("ETA -"), "{}", fresh.line());
+    }
+}

@@ -170,12 +170,8 @@ impl StudyFile {
 
     /// Reads a file.
     pub fn read(path: &std::path::Path) -> Result<Self, StudyError> {
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| StudyError::Parse {
-            origin: origin.clone(),
-            message: e.to_string(),
-        })?;
-        Self::from_toml(&text, &origin)
+        let text = std::fs::read_to_string(path).map_err(StudyError::io(path))?;
+        Self::from_toml(&text, &path.display().to_string())
     }
 
     fn validate(&self, origin: &str) -> Result<(), StudyError> {

@@ -116,7 +116,7 @@ pub struct ReportSpec {
 
 impl ReportSpec {
     /// Reads and checks a study's `[report]` table: its keys and plot names, and that
-    /// every table and sweep names a jobs.parquet metric. [`Plan::new`] runs it (and
+    /// every table and sweep names a jobs.parquet metric. [`crate::plan::Plan::new`] runs it (and
     /// checks the sweep axes), so that `plan` and `run` refuse a report that `report`
     /// would refuse later.
     pub fn parse(table: &toml::Table, origin: &str) -> Result<Self, StudyError> {
