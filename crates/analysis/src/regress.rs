@@ -1042,20 +1042,99 @@ fn count_finding(cell: &str, metric: &str, b: u64, n: u64, detail: String) -> Fi
 /// Compares `new` with `baseline` (module docs). Never fails: what cannot be compared
 /// is the report's `problems`, with verdict [`Verdict::CannotCompare`].
 pub fn compare(baseline: &Results, new: &Results, tol: &Tolerances) -> Report {
-    let mut problems = Vec::new();
     let mut notes = Vec::new();
+    let mut problems = comparability_problems(baseline, new, tol, &mut notes);
+    let pairing = pair_cells(baseline, new);
+    if tol.exact {
+        problems.extend(exact_problem(baseline, new, &pairing));
+    }
+    let mut report = Report {
+        verdict: Verdict::CannotCompare,
+        exit_code: Verdict::CannotCompare.exit_code(),
+        baseline: Side::of(baseline),
+        new: Side::of(new),
+        tolerances: tol.clone(),
+        method: method(tol.alpha),
+        problems: Vec::new(),
+        notes: Vec::new(),
+        checked: Checked::default(),
+        drift: Vec::new(),
+        distribution_tests: Vec::new(),
+    };
+    if !problems.is_empty() {
+        report.problems = problems;
+        report.notes = notes;
+        return report;
+    }
+    notes.extend(context_notes(baseline, new, &pairing, tol));
+
+    // The metrics both sides hold, as (baseline index, new index, name).
+    let metrics: Vec<(usize, usize, &str)> = baseline
+        .metrics
+        .iter()
+        .enumerate()
+        .filter_map(|(bi, m)| {
+            new.metrics
+                .iter()
+                .position(|x| x == m)
+                .map(|ni| (bi, ni, m.as_str()))
+        })
+        .collect();
+    let mut found = Found {
+        checked: Checked {
+            cells: pairing.len(),
+            metrics: metrics.len(),
+            ..Checked::default()
+        },
+        notes,
+        ..Found::default()
+    };
+    for pair in &pairing {
+        found.jobs(pair, &metrics, tol);
+        if !pair.new.stochastic {
+            continue;
+        }
+        if pair.full {
+            found.cell_stats(pair, &metrics, tol);
+        } else {
+            found.checked.cells_distribution_only += 1;
+            found.distributions(pair, baseline, new, tol);
+        }
+    }
+    found.decide_distributions(tol.alpha);
+    report.verdict = if found.drift.is_empty() {
+        Verdict::NoDrift
+    } else {
+        Verdict::Drift
+    };
+    report.exit_code = report.verdict.exit_code();
+    report.notes = found.notes;
+    report.checked = found.checked;
+    report.drift = found.drift;
+    report.distribution_tests = found.tests;
+    report
+}
+
+/// Why the two sides cannot be compared at all: another study, metrics or cells
+/// missing on one side, a cell whose road changed kind. Metrics only the new side has
+/// are a note.
+fn comparability_problems(
+    baseline: &Results,
+    new: &Results,
+    tol: &Tolerances,
+    notes: &mut Vec<String>,
+) -> Vec<String> {
+    let mut problems = Vec::new();
     if baseline.name != new.name {
         problems.push(format!(
             "different study: the baseline is study `{}` (id {}), {} is study `{}` (id {})",
             baseline.name, baseline.study_id, new.origin, new.name, new.study_id
         ));
     }
-    let missing_metrics: Vec<String> = baseline
-        .metrics
-        .iter()
-        .filter(|m| !new.metrics.contains(m))
-        .cloned()
-        .collect();
+    let not_in = |a: &[String], b: &[String]| -> Vec<String> {
+        a.iter().filter(|m| !b.contains(m)).cloned().collect()
+    };
+    let missing_metrics = not_in(&baseline.metrics, &new.metrics);
     if !missing_metrics.is_empty() {
         problems.push(format!(
             "schema mismatch: metric(s) of the baseline missing in {}: {}",
@@ -1063,24 +1142,14 @@ pub fn compare(baseline: &Results, new: &Results, tol: &Tolerances) -> Report {
             short_list(&missing_metrics)
         ));
     }
-    let extra_metrics: Vec<String> = new
-        .metrics
-        .iter()
-        .filter(|m| !baseline.metrics.contains(m))
-        .cloned()
-        .collect();
+    let extra_metrics = not_in(&new.metrics, &baseline.metrics);
     if !extra_metrics.is_empty() {
         notes.push(format!(
             "metric(s) not in the baseline, not compared: {}",
             short_list(&extra_metrics)
         ));
     }
-    let bad_ks: Vec<String> = tol
-        .ks_metrics
-        .iter()
-        .filter(|m| !baseline.metrics.contains(m))
-        .cloned()
-        .collect();
+    let bad_ks = not_in(&tol.ks_metrics, &baseline.metrics);
     if !bad_ks.is_empty() {
         problems.push(format!(
             "distribution-test metric(s) not held by the baseline: {}",
@@ -1118,6 +1187,13 @@ pub fn compare(baseline: &Results, new: &Results, tol: &Tolerances) -> Report {
             short_list(&extra)
         ));
     }
+    let kind = |stochastic: bool| {
+        if stochastic {
+            "stochastic"
+        } else {
+            "deterministic"
+        }
+    };
     for c in &new.cells {
         if let Some(b) = base_cells.get(c.key.as_str())
             && b.stochastic != c.stochastic
@@ -1125,77 +1201,82 @@ pub fn compare(baseline: &Results, new: &Results, tol: &Tolerances) -> Report {
             problems.push(format!(
                 "cell `{}` is {} in the baseline but {} here (its road changed)",
                 c.key,
-                if b.stochastic {
-                    "stochastic"
-                } else {
-                    "deterministic"
-                },
-                if c.stochastic {
-                    "stochastic"
-                } else {
-                    "deterministic"
-                }
+                kind(b.stochastic),
+                kind(c.stochastic)
             ));
         }
     }
+    problems
+}
 
-    // Pair the jobs.
-    type Pairs<'a> = Vec<(&'a JobResult, &'a JobResult)>;
-    let mut pairing: Vec<(&CellResults, &CellResults, Pairs, bool)> = Vec::new();
+/// One cell on both sides, with its jobs paired by replicate and road seed
+/// (deterministic cells by replicate alone: their seed drives nothing).
+struct CellPair<'a> {
+    base: &'a CellResults,
+    new: &'a CellResults,
+    jobs: Vec<(&'a JobResult, &'a JobResult)>,
+    /// Every job of both sides paired.
+    full: bool,
+}
+
+/// The cells of `new` that the baseline also has, in `new`'s order, jobs paired.
+fn pair_cells<'a>(baseline: &'a Results, new: &'a Results) -> Vec<CellPair<'a>> {
+    let base_cells: BTreeMap<&str, &CellResults> =
+        baseline.cells.iter().map(|c| (c.key.as_str(), c)).collect();
+    let mut pairing = Vec::new();
     for c in &new.cells {
         let Some(b) = base_cells.get(c.key.as_str()) else {
             continue;
         };
         let key = |j: &JobResult| (j.replicate, if c.stochastic { j.seed } else { 0 });
         let bj: BTreeMap<(u64, u64), &JobResult> = b.jobs.iter().map(|j| (key(j), j)).collect();
-        let pairs: Pairs = c
+        let jobs: Vec<_> = c
             .jobs
             .iter()
             .filter_map(|j| bj.get(&key(j)).map(|bj| (*bj, j)))
             .collect();
-        let full = pairs.len() == b.jobs.len() && pairs.len() == c.jobs.len();
-        pairing.push((b, c, pairs, full));
+        let full = jobs.len() == b.jobs.len() && jobs.len() == c.jobs.len();
+        pairing.push(CellPair {
+            base: b,
+            new: c,
+            jobs,
+            full,
+        });
     }
-    if tol.exact {
-        let unpaired: Vec<String> = pairing
-            .iter()
-            .filter(|p| !p.3)
-            .map(|p| p.1.key.clone())
-            .collect();
-        if !unpaired.is_empty() {
-            problems.push(format!(
-                "--exact needs the same jobs (study seed and replicates) on both sides: baseline seed {} x {} replicates, \
-                 {} seed {} x {}; {} cell(s) differ: {}",
-                baseline.seed,
-                baseline.replicates,
-                new.origin,
-                new.seed,
-                new.replicates,
-                unpaired.len(),
-                short_list(&unpaired)
-            ));
-        }
-    }
+    pairing
+}
 
-    let mut report = Report {
-        verdict: Verdict::CannotCompare,
-        exit_code: 2,
-        baseline: Side::of(baseline),
-        new: Side::of(new),
-        tolerances: tol.clone(),
-        method: method(tol.alpha),
-        problems: Vec::new(),
-        notes: Vec::new(),
-        checked: Checked::default(),
-        drift: Vec::new(),
-        distribution_tests: Vec::new(),
-    };
-    if !problems.is_empty() {
-        report.problems = problems;
-        report.notes = notes;
-        return report;
-    }
+/// `--exact` needs every job on both sides.
+fn exact_problem(baseline: &Results, new: &Results, pairing: &[CellPair]) -> Option<String> {
+    let unpaired: Vec<String> = pairing
+        .iter()
+        .filter(|p| !p.full)
+        .map(|p| p.new.key.clone())
+        .collect();
+    (!unpaired.is_empty()).then(|| {
+        format!(
+            "--exact needs the same jobs (study seed and replicates) on both sides: baseline seed {} x {} replicates, \
+             {} seed {} x {}; {} cell(s) differ: {}",
+            baseline.seed,
+            baseline.replicates,
+            new.origin,
+            new.seed,
+            new.replicates,
+            unpaired.len(),
+            short_list(&unpaired)
+        )
+    })
+}
 
+/// What explains a difference: changed study keys, identical outputs, and cells whose
+/// jobs do not all pair up (another seed or replicate count).
+fn context_notes(
+    baseline: &Results,
+    new: &Results,
+    pairing: &[CellPair],
+    tol: &Tolerances,
+) -> Vec<String> {
+    let mut notes = Vec::new();
     let mut defs = Vec::new();
     diff_tree(
         "",
@@ -1214,8 +1295,11 @@ pub fn compare(baseline: &Results, new: &Results, tol: &Tolerances) -> Report {
     if !baseline.content_hash.is_empty() && baseline.content_hash == new.content_hash {
         notes.push("identical outputs (same content hash)".into());
     }
-    let n_dist = pairing.iter().filter(|p| p.1.stochastic && !p.3).count();
-    if n_dist > 0 {
+    let partial: Vec<&CellPair> = pairing
+        .iter()
+        .filter(|p| p.new.stochastic && !p.full)
+        .collect();
+    if !partial.is_empty() {
         let why = match (
             baseline.seed != new.seed,
             baseline.replicates != new.replicates,
@@ -1230,14 +1314,11 @@ pub fn compare(baseline: &Results, new: &Results, tol: &Tolerances) -> Report {
             ),
             _ => "their jobs differ".to_string(),
         };
-        let paired: usize = pairing
-            .iter()
-            .filter(|p| p.1.stochastic && !p.3)
-            .map(|p| p.2.len())
-            .sum();
+        let paired: usize = partial.iter().map(|p| p.jobs.len()).sum();
         notes.push(format!(
-            "{why}: in {n_dist} stochastic cell(s) the jobs do not all pair up, so {} and the distribution test \
+            "{why}: in {} stochastic cell(s) the jobs do not all pair up, so {} and the distribution test \
              decides (KS on {}, Holm, family-wise alpha {})",
+            partial.len(),
             if paired == 0 {
                 "the per-job comparison is skipped there".to_string()
             } else {
@@ -1247,35 +1328,30 @@ pub fn compare(baseline: &Results, new: &Results, tol: &Tolerances) -> Report {
             tol.alpha
         ));
     }
+    notes
+}
 
-    let metrics: Vec<(usize, usize, &str)> = baseline
-        .metrics
-        .iter()
-        .enumerate()
-        .filter_map(|(bi, m)| {
-            new.metrics
-                .iter()
-                .position(|x| x == m)
-                .map(|ni| (bi, ni, m.as_str()))
-        })
-        .collect();
-    let mut checked = Checked {
-        cells: pairing.len(),
-        metrics: metrics.len(),
-        ..Checked::default()
-    };
-    let mut drift = Vec::new();
-    let mut tests: Vec<KsTest> = Vec::new();
-    let mut test_means: Vec<(f64, f64)> = Vec::new();
-    let exact = tol.exact;
-    for (b, c, pairs, full) in &pairing {
-        let cell = c.key.as_str();
-        checked.jobs_paired += pairs.len();
-        // Status and lift-off, job by job.
+/// What the checks found, cell by cell.
+#[derive(Default)]
+struct Found {
+    checked: Checked,
+    drift: Vec<Finding>,
+    notes: Vec<String>,
+    /// Distribution tests, their thresholds set by [`Found::decide_distributions`].
+    tests: Vec<KsTest>,
+    /// The sample means (baseline, new) of each test.
+    test_means: Vec<(f64, f64)>,
+}
+
+impl Found {
+    /// Check 1: status, lift-off and every figure, job by job.
+    fn jobs(&mut self, pair: &CellPair, metrics: &[(usize, usize, &str)], tol: &Tolerances) {
+        let (cell, exact) = (pair.new.key.as_str(), tol.exact);
+        self.checked.jobs_paired += pair.jobs.len();
         let mut status = Agg::default();
         let mut lift = Agg::default();
         let mut status_at = String::new();
-        for (bj, nj) in pairs {
+        for (bj, nj) in &pair.jobs {
             let same = bj.status == nj.status;
             if !same && status_at.is_empty() {
                 status_at = format!("replicate {}: {} -> {}", nj.replicate, bj.status, nj.status);
@@ -1292,7 +1368,7 @@ pub fn compare(baseline: &Results, new: &Results, tol: &Tolerances) -> Report {
             );
         }
         if status.outside > 0 {
-            drift.push(Finding {
+            self.drift.push(Finding {
                 cell: cell.into(),
                 metric: "status".into(),
                 check: "job",
@@ -1309,151 +1385,161 @@ pub fn compare(baseline: &Results, new: &Results, tol: &Tolerances) -> Report {
                 ),
             });
         }
-        drift.extend(lift.finding(cell, "two_wheel_lift", "job", true, "jobs"));
-        // Figures, job by job.
-        for &(bi, ni, m) in &metrics {
+        self.drift
+            .extend(lift.finding(cell, "two_wheel_lift", "job", true, "jobs"));
+        for &(bi, ni, m) in metrics {
             let t = tol.of(m);
             let mut agg = Agg::default();
-            for (bj, nj) in pairs {
+            for (bj, nj) in &pair.jobs {
                 let (x, y) = (bj.values[bi], nj.values[ni]);
                 let (ok, bad) = within(x, y, t, x, exact);
                 agg.add(ok, bad, x, y, t.width(x), || {
-                    if c.stochastic {
+                    if pair.new.stochastic {
                         format!("replicate {} (seed {})", nj.replicate, nj.seed)
                     } else {
                         "the cell's job".into()
                     }
                 });
             }
-            checked.values_compared += agg.compared;
-            drift.extend(agg.finding(cell, m, "job", exact, "jobs"));
-        }
-        if !c.stochastic {
-            continue;
-        }
-        if *full {
-            // Cell statistics and counts.
-            if b.n_ok != c.n_ok {
-                drift.push(count_finding(
-                    cell,
-                    "n_ok",
-                    b.n_ok,
-                    c.n_ok,
-                    "ok jobs in the cell".into(),
-                ));
-            }
-            if b.n_two_wheel_lift != c.n_two_wheel_lift {
-                drift.push(count_finding(
-                    cell,
-                    "n_two_wheel_lift",
-                    b.n_two_wheel_lift,
-                    c.n_two_wheel_lift,
-                    "jobs with two-wheel lift-off".into(),
-                ));
-            }
-            for &(_, _, m) in &metrics {
-                let (Some(bs), Some(ns)) = (b.stats.get(m), c.stats.get(m)) else {
-                    continue;
-                };
-                let t = tol.of(m);
-                let scale = [bs[0], bs[2], bs[6]]
-                    .iter()
-                    .filter(|x| x.is_finite())
-                    .fold(0.0f64, |a, x| a.max(x.abs()));
-                let mut agg = Agg::default();
-                for (k, s) in STATS.iter().enumerate() {
-                    let (ok, bad) = within(bs[k], ns[k], t, scale, exact);
-                    agg.add(ok, bad, bs[k], ns[k], t.width(scale), || s.to_string());
-                }
-                checked.cell_stats_compared += agg.compared;
-                drift.extend(agg.finding(cell, m, "cell_stats", exact, "statistics"));
-            }
-        } else {
-            checked.cells_distribution_only += 1;
-            let not_ok = |cr: &CellResults| cr.jobs.iter().filter(|j| !j.ok()).count();
-            let (bn, nn) = (not_ok(b), not_ok(c));
-            if nn > 0 && bn == 0 {
-                drift.push(count_finding(
-                    cell,
-                    "status",
-                    0,
-                    nn as u64,
-                    format!(
-                        "{nn} of {} jobs failed or diverged; none of the baseline's {} did",
-                        c.jobs.len(),
-                        b.jobs.len()
-                    ),
-                ));
-            }
-            for m in &tol.ks_metrics {
-                let (Some(bi), Some(ni)) = (
-                    baseline.metrics.iter().position(|x| x == m),
-                    new.metrics.iter().position(|x| x == m),
-                ) else {
-                    continue;
-                };
-                let sample = |cr: &CellResults, i: usize| -> Vec<f64> {
-                    cr.jobs
-                        .iter()
-                        .filter(|j| j.ok())
-                        .map(|j| j.values[i])
-                        .filter(|v| v.is_finite())
-                        .collect()
-                };
-                let (x, y) = (sample(b, bi), sample(c, ni));
-                match ks_two_sample(&x, &y) {
-                    Some(ks) => {
-                        tests.push(KsTest {
-                            cell: cell.into(),
-                            metric: m.clone(),
-                            ks,
-                            threshold: 0.0,
-                            drift: false,
-                        });
-                        test_means.push((mean(&x), mean(&y)));
-                    }
-                    None => notes.push(format!(
-                        "cell `{cell}`, {m}: no ok values on one side; distribution not tested"
-                    )),
-                }
-            }
+            self.checked.values_compared += agg.compared;
+            self.drift
+                .extend(agg.finding(cell, m, "job", exact, "jobs"));
         }
     }
-    let decisions = holm(&tests.iter().map(|t| t.ks.p).collect::<Vec<_>>(), tol.alpha);
-    for ((t, (threshold, reject)), (mb, mn)) in tests.iter_mut().zip(decisions).zip(&test_means) {
-        t.threshold = threshold;
-        t.drift = reject;
-        if reject {
-            drift.push(Finding {
-                cell: t.cell.clone(),
-                metric: t.metric.clone(),
-                check: "distribution",
-                baseline: Some(*mb),
-                new: Some(*mn),
-                change: Some(mn - mb),
-                rel_change: (*mb != 0.0).then(|| (mn - mb) / mb.abs()),
-                tolerance: None,
-                outside: 1,
-                compared: 1,
-                detail: format!(
-                    "KS D = {:.3}, p = {:.2e} <= Holm threshold {:.2e} (n = {} vs {}; baseline/new are sample means)",
-                    t.ks.d, t.ks.p, threshold, t.ks.n, t.ks.m
+
+    /// Check 2 (a stochastic cell whose jobs all pair up): its counts and statistics.
+    fn cell_stats(&mut self, pair: &CellPair, metrics: &[(usize, usize, &str)], tol: &Tolerances) {
+        let (b, c, cell) = (pair.base, pair.new, pair.new.key.as_str());
+        if b.n_ok != c.n_ok {
+            self.drift.push(count_finding(
+                cell,
+                "n_ok",
+                b.n_ok,
+                c.n_ok,
+                "ok jobs in the cell".into(),
+            ));
+        }
+        if b.n_two_wheel_lift != c.n_two_wheel_lift {
+            self.drift.push(count_finding(
+                cell,
+                "n_two_wheel_lift",
+                b.n_two_wheel_lift,
+                c.n_two_wheel_lift,
+                "jobs with two-wheel lift-off".into(),
+            ));
+        }
+        for &(_, _, m) in metrics {
+            let (Some(bs), Some(ns)) = (b.stats.get(m), c.stats.get(m)) else {
+                continue;
+            };
+            let t = tol.of(m);
+            let scale = [bs[0], bs[2], bs[6]]
+                .iter()
+                .filter(|x| x.is_finite())
+                .fold(0.0f64, |a, x| a.max(x.abs()));
+            let mut agg = Agg::default();
+            for (k, s) in STATS.iter().enumerate() {
+                let (ok, bad) = within(bs[k], ns[k], t, scale, tol.exact);
+                agg.add(ok, bad, bs[k], ns[k], t.width(scale), || s.to_string());
+            }
+            self.checked.cell_stats_compared += agg.compared;
+            self.drift
+                .extend(agg.finding(cell, m, "cell_stats", tol.exact, "statistics"));
+        }
+    }
+
+    /// Check 3 (a stochastic cell whose jobs do not all pair up): new failures, and a KS
+    /// test per distribution metric (decided over all cells by Holm afterwards).
+    fn distributions(
+        &mut self,
+        pair: &CellPair,
+        baseline: &Results,
+        new: &Results,
+        tol: &Tolerances,
+    ) {
+        let (b, c, cell) = (pair.base, pair.new, pair.new.key.as_str());
+        let not_ok = |cr: &CellResults| cr.jobs.iter().filter(|j| !j.ok()).count();
+        let (bn, nn) = (not_ok(b), not_ok(c));
+        if nn > 0 && bn == 0 {
+            self.drift.push(count_finding(
+                cell,
+                "status",
+                0,
+                nn as u64,
+                format!(
+                    "{nn} of {} jobs failed or diverged; none of the baseline's {} did",
+                    c.jobs.len(),
+                    b.jobs.len()
                 ),
-            });
+            ));
+        }
+        for m in &tol.ks_metrics {
+            let (Some(bi), Some(ni)) = (
+                baseline.metrics.iter().position(|x| x == m),
+                new.metrics.iter().position(|x| x == m),
+            ) else {
+                continue;
+            };
+            let sample = |cr: &CellResults, i: usize| -> Vec<f64> {
+                cr.jobs
+                    .iter()
+                    .filter(|j| j.ok())
+                    .map(|j| j.values[i])
+                    .filter(|v| v.is_finite())
+                    .collect()
+            };
+            let (x, y) = (sample(b, bi), sample(c, ni));
+            match ks_two_sample(&x, &y) {
+                Some(ks) => {
+                    self.tests.push(KsTest {
+                        cell: cell.into(),
+                        metric: m.clone(),
+                        ks,
+                        threshold: 0.0,
+                        drift: false,
+                    });
+                    self.test_means.push((mean(&x), mean(&y)));
+                }
+                None => self.notes.push(format!(
+                    "cell `{cell}`, {m}: no ok values on one side; distribution not tested"
+                )),
+            }
         }
     }
-    checked.distribution_tests = tests.len();
-    report.verdict = if drift.is_empty() {
-        Verdict::NoDrift
-    } else {
-        Verdict::Drift
-    };
-    report.exit_code = report.verdict.exit_code();
-    report.notes = notes;
-    report.checked = checked;
-    report.drift = drift;
-    report.distribution_tests = tests;
-    report
+
+    /// Holm's step-down procedure over every distribution test of the comparison:
+    /// the rejected ones are findings.
+    fn decide_distributions(&mut self, alpha: f64) {
+        let decisions = holm(
+            &self.tests.iter().map(|t| t.ks.p).collect::<Vec<_>>(),
+            alpha,
+        );
+        for ((t, (threshold, reject)), (mb, mn)) in
+            self.tests.iter_mut().zip(decisions).zip(&self.test_means)
+        {
+            t.threshold = threshold;
+            t.drift = reject;
+            if reject {
+                self.drift.push(Finding {
+                    cell: t.cell.clone(),
+                    metric: t.metric.clone(),
+                    check: "distribution",
+                    baseline: Some(*mb),
+                    new: Some(*mn),
+                    change: Some(mn - mb),
+                    rel_change: (*mb != 0.0).then(|| (mn - mb) / mb.abs()),
+                    tolerance: None,
+                    outside: 1,
+                    compared: 1,
+                    detail: format!(
+                        "KS D = {:.3}, p = {:.2e} <= Holm threshold {:.2e} (n = {} vs {}; baseline/new are sample means)",
+                        t.ks.d, t.ks.p, threshold, t.ks.n, t.ks.m
+                    ),
+                });
+            }
+        }
+        self.checked.distribution_tests = self.tests.len();
+    }
 }
 
 #[cfg(test)]

@@ -23,6 +23,7 @@ use rollsweep_road::RoadSpec;
 use crate::StudyError;
 use crate::scenario::Scenario;
 use crate::seed::{ROAD_STREAM, job_seed};
+use crate::spec::risk::Adaptive;
 use crate::spec::{Baseline, StudyFile};
 
 /// A deterministic 1/N of the chunks: chunk k belongs to shard k mod N (0-based K).
@@ -186,96 +187,10 @@ impl Plan {
                 ),
             ));
         }
-        let mut param_paths: Vec<String> = Vec::new();
-        for c in &study.cells {
-            for p in c.set.keys() {
-                if !param_paths.contains(p) {
-                    param_paths.push(p.clone());
-                }
-            }
-        }
-        param_paths.sort();
-        for a in &study.axes {
-            if !param_paths.contains(&a.path) {
-                param_paths.push(a.path.clone());
-            }
-        }
 
-        let mut cells = Vec::with_capacity(n_cells as usize);
-        let base = &study.base;
-        let explicit_cells: Vec<Option<&crate::spec::CellSpec>> = if study.cells.is_empty() {
-            vec![None]
-        } else {
-            study.cells.iter().map(Some).collect()
-        };
-        let mut first_job = 0u64;
-        for spec in explicit_cells {
-            let mut s0 = base.clone();
-            let mut key_parts = Vec::new();
-            if let Some(c) = spec {
-                for (path, value) in &c.set {
-                    s0 = s0.with_override(
-                        path,
-                        value.clone(),
-                        &format!("{origin}: cell {:?}", c.label),
-                    )?;
-                }
-                key_parts.push(format!("label={}", c.label));
-            }
-            for combo in 0..grid {
-                let mut s = s0.clone();
-                let mut parts = key_parts.clone();
-                let mut rest = combo;
-                let mut picks = vec![0usize; study.axes.len()];
-                for (i, a) in study.axes.iter().enumerate().rev() {
-                    picks[i] = (rest % a.values.len() as u64) as usize;
-                    rest /= a.values.len() as u64;
-                }
-                for (a, &k) in study.axes.iter().zip(&picks) {
-                    let v = &a.values[k];
-                    s =
-                        s.with_override(&a.path, v.clone(), &format!("{origin}: axis {}", a.path))?;
-                    parts.push(format!("{}={}", a.path, display_value(v)));
-                }
-                s.road.validate().map_err(|e| StudyError::Invalid {
-                    origin: origin.into(),
-                    key: format!("cell {}", parts.join("; ")),
-                    value: "road".into(),
-                    reason: e.to_string(),
-                })?;
-                let tree = s.to_value()?;
-                let params = param_paths
-                    .iter()
-                    .map(|p| {
-                        get_path(&tree, p)
-                            .cloned()
-                            .unwrap_or(toml::Value::String(String::new()))
-                    })
-                    .collect();
-                let stochastic = matches!(s.road, RoadSpec::Iso(_));
-                let jobs = match (&adaptive, stochastic) {
-                    (_, false) => 1,
-                    (None, true) => study.replicates,
-                    (Some(a), true) => a.max_replicates,
-                };
-                cells.push(Cell {
-                    index: cells.len(),
-                    key: if parts.is_empty() {
-                        "base".into()
-                    } else {
-                        parts.join("; ")
-                    },
-                    label: spec.map(|c| c.label.clone()),
-                    params,
-                    scenario: s,
-                    stochastic,
-                    first_job,
-                    jobs,
-                });
-                first_job += jobs;
-            }
-        }
-        let total_jobs = first_job;
+        let param_paths = param_paths(&study);
+        let cells = expand_cells(&study, origin, &param_paths, grid, adaptive.as_ref())?;
+        let total_jobs = cells.last().map_or(0, |c| c.first_job + c.jobs);
         if total_jobs > study.max_jobs {
             return Err(bad(
                 "max_jobs".into(),
@@ -303,40 +218,10 @@ impl Plan {
         })?;
         let study_id = hex(&Sha256::digest(canonical.as_bytes()))[..16].to_string();
         let report = crate::spec::report::ReportSpec::parse(&study.report, origin)?;
-        // A sweep's x axis is looked up among the parameters (its `over` only labels
-        // the spread).
-        for (i, s) in report.sweep.iter().enumerate() {
-            if !param_paths.contains(&s.x) {
-                return Err(StudyError::Invalid {
-                    origin: origin.into(),
-                    key: format!("report.sweep[{i}].x"),
-                    value: s.x.clone(),
-                    reason: if param_paths.is_empty() {
-                        "the study has no axes or cell parameters to plot against".into()
-                    } else {
-                        format!(
-                            "is not one of the study's parameters ({})",
-                            param_paths.join(", ")
-                        )
-                    },
-                });
-            }
-        }
-        let batches = adaptive.as_ref().map(|a| {
-            let mut starts = Vec::new();
-            let mut cell_first = Vec::with_capacity(cells.len() + 1);
-            let bounds = crate::risk::boundaries(study.replicates, a);
-            for c in &cells {
-                cell_first.push(starts.len() as u64);
-                starts.push(c.first_job);
-                if c.stochastic {
-                    starts.extend(bounds[..bounds.len() - 1].iter().map(|b| c.first_job + b));
-                }
-            }
-            cell_first.push(starts.len() as u64);
-            starts.push(total_jobs);
-            Batches { starts, cell_first }
-        });
+        check_sweep_axes(&report, &param_paths, origin)?;
+        let batches = adaptive
+            .as_ref()
+            .map(|a| Batches::of(&cells, study.replicates, a, total_jobs));
         Ok(Self {
             study,
             origin: origin.into(),
@@ -411,7 +296,7 @@ impl Plan {
     }
 
     /// The adaptive settings, when the study has them.
-    pub fn adaptive(&self) -> Option<&crate::spec::risk::Adaptive> {
+    pub fn adaptive(&self) -> Option<&Adaptive> {
         self.study.risk.as_ref().and_then(|r| r.adaptive.as_ref())
     }
 
@@ -516,5 +401,156 @@ impl Plan {
             labels: self.study.cells.iter().map(|c| c.label.clone()).collect(),
             baseline: self.baseline.map(|b| self.cells[b].key.clone()),
         }
+    }
+}
+/// The parameter columns of a study: explicit-cell paths (sorted), then axis paths.
+fn param_paths(study: &StudyFile) -> Vec<String> {
+    let mut param_paths: Vec<String> = Vec::new();
+    for c in &study.cells {
+        for p in c.set.keys() {
+            if !param_paths.contains(p) {
+                param_paths.push(p.clone());
+            }
+        }
+    }
+    param_paths.sort();
+    for a in &study.axes {
+        if !param_paths.contains(&a.path) {
+            param_paths.push(a.path.clone());
+        }
+    }
+    param_paths
+}
+
+/// The cells of a study in plan order: explicit cells (or the base alone) times the
+/// axis grid, last axis fastest; each cell's scenario checked, its parameters read, its
+/// jobs counted (`max_replicates` per stochastic cell of an adaptive study).
+fn expand_cells(
+    study: &StudyFile,
+    origin: &str,
+    param_paths: &[String],
+    grid: u64,
+    adaptive: Option<&Adaptive>,
+) -> Result<Vec<Cell>, StudyError> {
+    let mut cells = Vec::with_capacity(usize::try_from(grid).unwrap_or(0));
+    let base = &study.base;
+    let explicit_cells: Vec<Option<&crate::spec::CellSpec>> = if study.cells.is_empty() {
+        vec![None]
+    } else {
+        study.cells.iter().map(Some).collect()
+    };
+    let mut first_job = 0u64;
+    for spec in explicit_cells {
+        let mut s0 = base.clone();
+        let mut key_parts = Vec::new();
+        if let Some(c) = spec {
+            for (path, value) in &c.set {
+                s0 = s0.with_override(
+                    path,
+                    value.clone(),
+                    &format!("{origin}: cell {:?}", c.label),
+                )?;
+            }
+            key_parts.push(format!("label={}", c.label));
+        }
+        for combo in 0..grid {
+            let mut s = s0.clone();
+            let mut parts = key_parts.clone();
+            let mut rest = combo;
+            let mut picks = vec![0usize; study.axes.len()];
+            for (i, a) in study.axes.iter().enumerate().rev() {
+                picks[i] = (rest % a.values.len() as u64) as usize;
+                rest /= a.values.len() as u64;
+            }
+            for (a, &k) in study.axes.iter().zip(&picks) {
+                let v = &a.values[k];
+                s = s.with_override(&a.path, v.clone(), &format!("{origin}: axis {}", a.path))?;
+                parts.push(format!("{}={}", a.path, display_value(v)));
+            }
+            s.road.validate().map_err(|e| StudyError::Invalid {
+                origin: origin.into(),
+                key: format!("cell {}", parts.join("; ")),
+                value: "road".into(),
+                reason: e.to_string(),
+            })?;
+            let tree = s.to_value()?;
+            let params = param_paths
+                .iter()
+                .map(|p| {
+                    get_path(&tree, p)
+                        .cloned()
+                        .unwrap_or(toml::Value::String(String::new()))
+                })
+                .collect();
+            let stochastic = matches!(s.road, RoadSpec::Iso(_));
+            let jobs = match (adaptive, stochastic) {
+                (_, false) => 1,
+                (None, true) => study.replicates,
+                (Some(a), true) => a.max_replicates,
+            };
+            cells.push(Cell {
+                index: cells.len(),
+                key: if parts.is_empty() {
+                    "base".into()
+                } else {
+                    parts.join("; ")
+                },
+                label: spec.map(|c| c.label.clone()),
+                params,
+                scenario: s,
+                stochastic,
+                first_job,
+                jobs,
+            });
+            first_job += jobs;
+        }
+    }
+    Ok(cells)
+}
+
+/// Checks that every `[[report.sweep]]` plots against one of the study's parameters.
+fn check_sweep_axes(
+    report: &crate::spec::report::ReportSpec,
+    param_paths: &[String],
+    origin: &str,
+) -> Result<(), StudyError> {
+    // A sweep's x axis is looked up among the parameters (its `over` only labels
+    // the spread).
+    for (i, s) in report.sweep.iter().enumerate() {
+        if !param_paths.contains(&s.x) {
+            return Err(StudyError::Invalid {
+                origin: origin.into(),
+                key: format!("report.sweep[{i}].x"),
+                value: s.x.clone(),
+                reason: if param_paths.is_empty() {
+                    "the study has no axes or cell parameters to plot against".into()
+                } else {
+                    format!(
+                        "is not one of the study's parameters ({})",
+                        param_paths.join(", ")
+                    )
+                },
+            });
+        }
+    }
+    Ok(())
+}
+
+impl Batches {
+    /// The batch layout of an adaptive study's `cells` (`total_jobs` planned).
+    fn of(cells: &[Cell], replicates: u64, a: &Adaptive, total_jobs: u64) -> Self {
+        let mut starts = Vec::new();
+        let mut cell_first = Vec::with_capacity(cells.len() + 1);
+        let bounds = crate::risk::boundaries(replicates, a);
+        for c in cells {
+            cell_first.push(starts.len() as u64);
+            starts.push(c.first_job);
+            if c.stochastic {
+                starts.extend(bounds[..bounds.len() - 1].iter().map(|b| c.first_job + b));
+            }
+        }
+        cell_first.push(starts.len() as u64);
+        starts.push(total_jobs);
+        Batches { starts, cell_first }
     }
 }
