@@ -198,15 +198,15 @@ impl FinishedStudy {
                 Layout::LOCK
             ))
         })?;
-        if !layout.is_finished() || !layout.jobs().is_file() {
-            return Err(not_study(format!(
-                "has no {}: the study has not finished (or is a shard; merge first)",
-                if layout.jobs().is_file() {
-                    Layout::MANIFEST
-                } else {
-                    Layout::JOBS
-                }
-            )));
+        for (file, path) in [
+            (Layout::JOBS, layout.jobs()),
+            (Layout::MANIFEST, layout.manifest()),
+        ] {
+            if !path.is_file() {
+                return Err(not_study(format!(
+                    "has no {file}: the study has not finished (or is a shard; merge first)"
+                )));
+            }
         }
         Ok(Self { layout, lock })
     }
@@ -229,5 +229,50 @@ impl FinishedStudy {
     /// The batches of `cells.parquet`.
     pub fn cells(&self) -> Result<Vec<RecordBatch>, StudyError> {
         read_parquet(&self.layout.cells())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)] // tests: a panic is the failure report
+    use super::*;
+
+    #[test]
+    fn chunk_names_round_trip() {
+        let l = Layout::new("/out");
+        let p = l.chunk(42);
+        assert_eq!(p, Path::new("/out/chunks/chunk-00000042.parquet"));
+        let name = p.file_name().unwrap().to_str().unwrap();
+        assert_eq!(Layout::chunk_index(name), Some(42));
+        assert_eq!(Layout::chunk_index("chunk-42.parquet.tmp"), None);
+        assert_eq!(Layout::chunk_index("notes.txt"), None);
+        assert_eq!(
+            l.trace(3, 0),
+            Path::new("/out/traces/cell-00003-rep-00000.parquet")
+        );
+    }
+
+    #[test]
+    fn a_folder_opens_only_when_finished() {
+        let dir = std::env::temp_dir().join(format!("rollsweep-store-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let why = |d: &Path| FinishedStudy::open(d).unwrap_err().to_string();
+        assert!(
+            why(&dir).contains("has no study.lock.json"),
+            "{}",
+            why(&dir)
+        );
+        let study = StudyFile::from_toml("name = \"s\"", "s.toml").unwrap();
+        let plan = Plan::new(study, "s.toml", None).unwrap();
+        let lock = serde_json::to_string(&Lock::of(&plan, None).unwrap()).unwrap();
+        std::fs::write(Layout::new(&dir).lock(), lock).unwrap();
+        assert!(why(&dir).contains("has no jobs.parquet"), "{}", why(&dir));
+        std::fs::write(Layout::new(&dir).jobs(), b"").unwrap();
+        assert!(why(&dir).contains("has no study.json"), "{}", why(&dir));
+        std::fs::write(Layout::new(&dir).manifest(), b"{}").unwrap();
+        let f = FinishedStudy::open(&dir).unwrap();
+        assert_eq!(f.lock.plan().unwrap().study_id, plan.study_id);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
