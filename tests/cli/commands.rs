@@ -568,3 +568,17 @@ fn a_periodic_road_takes_a_frequency_instead_of_the_default_wavelength() {
     let e = stderr(&o);
     assert!(e.contains("wavelength_m = 10, frequency_hz = 1.5"), "{e}");
 }
+
+/// A file the tool cannot write is a failure of the tool (exit 2), named with its path,
+/// not a bad result (exit 1).
+#[test]
+fn an_unwritable_output_exits_2_naming_the_file() {
+    let missing = tmp("no-such-folder").join("tyres.toml");
+    let o = rollsweep(&["calibrate", "--write", missing.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(&missing.display().to_string()),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -6,6 +6,7 @@ use rollsweep_model::calibrate::{
     TABLE6_REFERENCE_PEAK_RCF1N, build_presets, calibrate_grip, presets_toml, shipped_grip_scale,
 };
 use rollsweep_model::{Case, Surface};
+use rollsweep_study::StudyError;
 
 use crate::cli::CalibrateArgs;
 use crate::exit::CmdResult;
@@ -43,7 +44,8 @@ pub fn run(args: &CalibrateArgs) -> CmdResult {
         println!("  shipped grip scale (data/tyres.toml) {shipped:.6}");
     }
     if let Some(path) = &args.write {
-        std::fs::write(path, presets_toml(&build_presets(cal.grip_scale)))?;
+        std::fs::write(path, presets_toml(&build_presets(cal.grip_scale)))
+            .map_err(StudyError::io(path))?;
         eprintln!("wrote {}", path.display());
     }
     Ok(ExitCode::SUCCESS)

@@ -9,6 +9,7 @@ use clap::Args;
 
 use rollsweep_analysis::Finished;
 use rollsweep_analysis::report::{render, trace_chart, write_report};
+use rollsweep_study::StudyError;
 use rollsweep_study::run::execute;
 use rollsweep_study::spec::report::TracePlot;
 use rollsweep_study::{Layout, Plan, RunOptions, Silent, StudyFile};
@@ -125,7 +126,7 @@ pub fn plot(args: &PlotArgs) -> CmdResult {
         }
     }
     let chart = trace_chart(kind, &traces, "")?;
-    std::fs::write(&args.out, chart.render())?;
+    std::fs::write(&args.out, chart.render()).map_err(StudyError::io(&args.out))?;
     eprintln!("wrote {}", args.out.display());
     Ok(ExitCode::SUCCESS)
 }
@@ -169,7 +170,7 @@ pub fn reproduce(args: &ReproduceArgs) -> CmdResult {
         .num_threads(args.threads.unwrap_or(0))
         .build()
         .map_err(|e| Failure::Other(e.to_string()))?;
-    std::fs::create_dir_all(&args.out)?;
+    std::fs::create_dir_all(&args.out).map_err(StudyError::io(&args.out))?;
     let start = Instant::now();
     eprintln!(
         "reproducing the paper's studies into {} on {} thread(s)",
@@ -198,7 +199,8 @@ pub fn reproduce(args: &ReproduceArgs) -> CmdResult {
         // Each study folder also gets its own report.
         write_report(&dir)?;
     }
-    std::fs::write(args.out.join("report.md"), &md)?;
+    let report = args.out.join("report.md");
+    std::fs::write(&report, &md).map_err(StudyError::io(&report))?;
     if !args.quiet {
         println!("{md}");
     }
