@@ -219,9 +219,10 @@ state running
     --threads "${{SLURM_CPUS_PER_TASK:-1}}" --resume
 rc=$?
 if [[ $rc == 1 ]] && "$ROLLSWEEP" status "$OUT" --shard "$K" --no-queue >/dev/null 2>&1; then
-    # Every chunk is written: exit 1 meant jobs that failed or diverged, which are rows
-    # with a status in jobs.parquet, not a failed shard; let the merge run.
-    state done "note=some jobs failed or diverged (status column of jobs.parquet)"
+    # Every chunk is written: exit 1 meant jobs that failed, which are rows with a status
+    # in jobs.parquet, not a failed shard; let the merge run. (Diverged jobs exit 0; an
+    # I/O error or bad input exits 2 and fails the task.)
+    state done "note=some jobs failed (status column of jobs.parquet)"
     exit 0
 fi
 if [[ $rc == 0 ]]; then state done; else state failed "exit=$rc"; fi
@@ -280,7 +281,7 @@ state running
 "$ROLLSWEEP" merge --out "$MERGED" "${{shards[@]}}"
 rc=$?
 if [[ $rc == 1 && -f $MERGED/study.json ]]; then
-    state done "note=some jobs failed or diverged (status column of jobs.parquet)"
+    state done "note=some jobs failed (status column of jobs.parquet)"
     exit 0
 fi
 if [[ $rc == 0 ]]; then state done; else state failed "exit=$rc"; fi
