@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use crate::common::outputs;
 use arrow_array::RecordBatch;
 use rollsweep_study::risk::{boundaries, stopping_point};
 use rollsweep_study::run::execute;
@@ -36,10 +37,6 @@ fn run(p: &Plan, dir: &Path, threads: usize) {
         .unwrap();
     pool.install(|| execute(p, dir, &RunOptions::default(), &Silent))
         .unwrap();
-}
-
-fn bytes(dir: &Path) -> [Vec<u8>; 3] {
-    ["jobs.parquet", "cells.parquet", "study.json"].map(|f| std::fs::read(dir.join(f)).unwrap())
 }
 
 fn read(path: &Path) -> Vec<RecordBatch> {
@@ -348,7 +345,7 @@ fn adaptive_replicates_stop_at_the_first_narrow_batch_and_are_deterministic() {
     // Same bytes at 2 threads, and after a crash half way and --resume.
     let two = tmp("adaptive-2");
     run(&p, &two, 2);
-    assert_eq!(bytes(&one), bytes(&two));
+    assert_eq!(outputs(&one), outputs(&two));
     let crashed = tmp("adaptive-crash");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
@@ -369,7 +366,7 @@ fn adaptive_replicates_stop_at_the_first_narrow_batch_and_are_deterministic() {
     };
     pool.install(|| execute(&p, &crashed, &resume, &Silent))
         .unwrap();
-    assert_eq!(bytes(&one), bytes(&crashed));
+    assert_eq!(outputs(&one), outputs(&crashed));
 
     // Shards are refused; the report lists the cell that hit the budget.
     let shard = RunOptions {

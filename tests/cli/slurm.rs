@@ -5,7 +5,7 @@
 //! pass, unless ROLLSWEEP_REQUIRE_EXTERNAL=1 (CI), where that is a failure.
 
 use crate::bin::{bin, rollsweep};
-use crate::common::s;
+use crate::common::{outputs, s};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::{Mutex, OnceLock};
@@ -47,18 +47,7 @@ fn dir(name: &str) -> PathBuf {
 }
 
 fn study_file(name: &str, text: &str) -> PathBuf {
-    let d = dir(name);
-    std::fs::create_dir_all(&d).unwrap();
-    let p = d.join("study.toml");
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn outputs(d: &Path) -> Vec<Vec<u8>> {
-    ["jobs.parquet", "cells.parquet", "study.json"]
-        .iter()
-        .map(|f| std::fs::read(d.join(f)).unwrap())
-        .collect()
+    crate::common::study_file("slurm", name, text)
 }
 
 fn status_json(d: &Path, extra: &[&str]) -> (Option<i32>, serde_json::Value) {

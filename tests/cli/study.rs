@@ -1,8 +1,8 @@
 //! `rollsweep plan / run / merge` end to end, including a real kill -9 and resume.
 
 use crate::bin::{bin, rollsweep};
-use crate::common::s;
-use std::path::{Path, PathBuf};
+use crate::common::{outputs, s};
+use std::path::PathBuf;
 use std::time::Duration;
 
 const STUDY: &str = r#"
@@ -26,18 +26,7 @@ fn dir(name: &str) -> PathBuf {
 }
 
 fn study_file(name: &str, text: &str) -> PathBuf {
-    let d = dir(name);
-    std::fs::create_dir_all(&d).unwrap();
-    let p = d.join("study.toml");
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn outputs(d: &Path) -> Vec<Vec<u8>> {
-    ["jobs.parquet", "cells.parquet", "study.json"]
-        .iter()
-        .map(|f| std::fs::read(d.join(f)).unwrap())
-        .collect()
+    crate::common::study_file("cli-study", name, text)
 }
 
 #[test]

@@ -28,3 +28,18 @@ pub fn tmp_file(tag: &str, name: &str) -> PathBuf {
 pub fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
+
+/// Writes `text` as `study.toml` in a fresh folder (see [`fresh`]) and returns its path.
+pub fn study_file(tag: &str, name: &str, text: &str) -> PathBuf {
+    let d = fresh(tag, name);
+    std::fs::create_dir_all(&d).unwrap();
+    let p = d.join("study.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The bytes of a finished study's outputs (jobs.parquet, cells.parquet, study.json):
+/// what determinism tests compare.
+pub fn outputs(dir: &Path) -> [Vec<u8>; 3] {
+    ["jobs.parquet", "cells.parquet", "study.json"].map(|f| std::fs::read(dir.join(f)).unwrap())
+}

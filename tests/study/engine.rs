@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::common::outputs;
 use rollsweep_model::figures::CELL_FIGURES;
 use rollsweep_study::job::run_job;
 use rollsweep_study::run::{execute, merge, run_chunks};
@@ -66,10 +67,6 @@ fn run_in(p: &Plan, dir: &Path, threads: usize) {
     pool(threads)
         .install(|| execute(p, dir, &RunOptions::default(), &Silent))
         .unwrap();
-}
-
-fn bytes(dir: &Path) -> [Vec<u8>; 3] {
-    ["jobs.parquet", "cells.parquet", "study.json"].map(|f| std::fs::read(dir.join(f)).unwrap())
 }
 
 #[test]
@@ -272,7 +269,7 @@ fn same_bytes_on_one_and_two_threads() {
     let (a, b) = (tmp("t1"), tmp("t2"));
     run_in(&p, &a, 1);
     run_in(&p, &b, 2);
-    assert_eq!(bytes(&a), bytes(&b));
+    assert_eq!(outputs(&a), outputs(&b));
 }
 
 #[test]
@@ -316,7 +313,7 @@ fn resume_after_a_crash_gives_the_same_bytes() {
     )
     .unwrap();
     assert_eq!((stats.chunks_run, stats.chunks_reused), (2, 2));
-    assert_eq!(bytes(&clean), bytes(&crashed));
+    assert_eq!(outputs(&clean), outputs(&crashed));
     // A folder of another study is refused.
     let other = plan(&SMALL.replace("seed = 42", "seed = 43"));
     let e = execute(
@@ -350,7 +347,7 @@ fn three_shards_merge_to_the_same_bytes_and_bad_merges_are_refused() {
         .collect();
     let merged = tmp("merged");
     merge(&shards, &merged).unwrap();
-    assert_eq!(bytes(&whole), bytes(&merged));
+    assert_eq!(outputs(&whole), outputs(&merged));
     // Missing, duplicate and foreign shards.
     let e = merge(&shards[..2], &tmp("m1")).unwrap_err();
     assert!(
