@@ -29,7 +29,7 @@
 //! falls and leave the region below 10-15 km/h, where a case that did not ask for AB4
 //! by name falls back to RK4 ([`crate::Case::resolve_on`]).
 
-use nalgebra::{Complex, SMatrix};
+use nalgebra::{Complex, SMatrix, Schur};
 
 use crate::ModelError;
 use crate::dynamics::{Inputs, Model, N_STATES, State};
@@ -108,9 +108,12 @@ pub fn amplification(z: Complex<f64>) -> f64 {
         zero, one, zero, -c[2], //
         zero, zero, one, -c[3],
     ]);
-    companion.schur().eigenvalues().map_or(f64::INFINITY, |e| {
-        e.iter().map(|r| r.norm()).fold(0.0, f64::max)
-    })
+    // Bounded iterations: nalgebra's default never gives up on a non-finite matrix.
+    Schur::try_new(companion, f64::EPSILON, MAX_SCHUR_ITERATIONS)
+        .and_then(|s| s.eigenvalues())
+        .map_or(f64::INFINITY, |e| {
+            e.iter().map(|r| r.norm()).fold(0.0, f64::max)
+        })
 }
 
 /// The states that drive the dynamics: all but the heading and the position (`psi`,
@@ -140,18 +143,36 @@ pub fn eigenvalues_at_rest(model: &Model) -> Vec<Complex<f64>> {
             jac[(r, c)] = (fu[i] - fd[i]) / (2.0 * e);
         }
     }
-    jac.complex_eigenvalues().iter().copied().collect()
+    // Bounded iterations (nalgebra's `complex_eigenvalues` never gives up on a
+    // non-finite matrix); a Jacobian that does not converge gives NaN eigenvalues,
+    // which [`check_stability`] refuses.
+    match Schur::try_new(jac, f64::EPSILON, MAX_SCHUR_ITERATIONS) {
+        Some(s) => s.complex_eigenvalues().iter().copied().collect(),
+        None => vec![Complex::new(f64::NAN, f64::NAN); N_DYNAMIC],
+    }
 }
+
+/// Iterations of the Schur decomposition before it gives up (converged ones take a few
+/// dozen).
+const MAX_SCHUR_ITERATIONS: usize = 10_000;
 
 /// Checks that AB4 at `d` \[s\] is stable, with [`MARGIN`], for every mode of `model`
 /// at rest; the error names `dt_s` (the step `h = 4 d`) and the offending mode.
 pub fn check_stability(model: &Model, d: f64) -> Result<(), ModelError> {
     // A mode that grows in the model itself (a vehicle unstable at rest, say) is the
     // physics, not the method: only decaying modes must decay in the scheme.
-    for lambda in eigenvalues_at_rest(model)
-        .into_iter()
-        .filter(|l| l.re < 0.0)
+    let eigenvalues = eigenvalues_at_rest(model);
+    if eigenvalues
+        .iter()
+        .any(|l| !(l.re.is_finite() && l.im.is_finite()))
     {
+        return Err(ModelError::Invalid {
+            key: "vehicle".into(),
+            value: "(its parameters)".into(),
+            reason: "the model linearised at rest is not finite or has no eigenvalues: some parameter is far outside any vehicle's (see docs/model.md section 10)".into(),
+        });
+    }
+    for lambda in eigenvalues.into_iter().filter(|l| l.re < 0.0) {
         let z = lambda * (MARGIN * d);
         // NaN (a non-finite model) fails too.
         let stable = amplification(z) < 1.0;

@@ -74,6 +74,15 @@ pub struct Case {
     /// `rk4` otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub scheme: Option<Scheme>,
+    /// Run parameters outside their documented range ([`crate::range::RANGES`]).
+    /// Default false: such a case is refused. Absent from the serialised case when
+    /// false, so study ids do not change.
+    #[serde(skip_serializing_if = "is_false")]
+    pub allow_out_of_range: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 impl Default for Case {
@@ -94,7 +103,32 @@ impl Default for Case {
             peak_samples: None,
             road_response: None,
             scheme: None,
+            allow_out_of_range: false,
         }
+    }
+}
+
+/// Results of SIS tests by their inputs, shared by the cells of a plan (thread-safe; a
+/// test two threads start at once runs twice, with the same result).
+#[derive(Debug, Default)]
+pub struct SisMemo {
+    results: std::sync::Mutex<std::collections::HashMap<String, Result<f64, ModelError>>>,
+}
+
+impl SisMemo {
+    /// The result stored under `key`, or `test()`'s, stored.
+    fn get_or(
+        &self,
+        key: String,
+        test: impl FnOnce() -> Result<f64, ModelError>,
+    ) -> Result<f64, ModelError> {
+        let lock = || self.results.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(r) = lock().get(&key) {
+            return r.clone();
+        }
+        let r = test();
+        lock().insert(key, r.clone());
+        r
     }
 }
 
@@ -209,6 +243,26 @@ impl Case {
 
     /// [`Case::resolve`] for a road of `surface` (see [`Case::integration_on`]).
     pub fn resolve_on(&self, surface: Surface) -> Result<ResolvedCase, ModelError> {
+        self.resolve_memo(surface, None)
+    }
+
+    /// [`Case::resolve_on`], taking the SIS test's result from `memo` when a case with
+    /// the same SIS inputs (vehicle, tyre, options, SIS rule, ratio, step) ran it: the
+    /// planner resolves every cell, and cells that differ only in speed or road share
+    /// one test.
+    pub fn resolve_with(
+        &self,
+        surface: Surface,
+        memo: &SisMemo,
+    ) -> Result<ResolvedCase, ModelError> {
+        self.resolve_memo(surface, Some(memo))
+    }
+
+    fn resolve_memo(
+        &self,
+        surface: Surface,
+        memo: Option<&SisMemo>,
+    ) -> Result<ResolvedCase, ModelError> {
         if !(self.speed_kmh.is_finite() && self.speed_kmh > 0.0) {
             return Err(ModelError::invalid(
                 "speed_kmh",
@@ -219,6 +273,9 @@ impl Case {
         let mut integration = self.integration_on(surface);
         integration.validate()?;
         self.manoeuvre.validate()?;
+        if !self.allow_out_of_range {
+            crate::range::check(self)?;
+        }
         let (tyre_name, tyre) = self.tyre_coefficients()?;
         let model = Model::new(self.vehicle, tyre, self.options(), self.speed_kmh / 3.6)?;
         if integration.scheme == Scheme::Adams4
@@ -237,12 +294,16 @@ impl Case {
             (_, Some(a)) => (a, AmplitudeSource::Given),
             (_, None) => {
                 let sis_model = model.at_speed(m.sis.speed_kmh / 3.6)?;
-                let rw = sis_road_wheel_deg(
-                    &sis_model,
-                    m.sis.ay_g,
-                    m.sis.rate_dps / m.steering_ratio,
-                    self.step_on(Surface::Smooth),
-                )?;
+                let rate_dps = m.sis.rate_dps / m.steering_ratio;
+                let dt_s = self.step_on(Surface::Smooth);
+                let test = || sis_road_wheel_deg(&sis_model, m.sis.ay_g, rate_dps, dt_s);
+                let rw = match memo {
+                    None => test(),
+                    Some(memo) => memo.get_or(
+                        format!("{sis_model:?} {:?} {rate_dps:?} {dt_s:?}", m.sis.ay_g),
+                        test,
+                    ),
+                }?;
                 let hw = rw * m.steering_ratio;
                 let multiplier = m.sis_multiplier();
                 (

@@ -25,7 +25,7 @@ pub enum ModelError {
     },
     /// The SIS test never reached the lateral acceleration of the NHTSA rule.
     #[error(
-        "the slowly increasing steer test at {speed_kmh} km/h never reached {ay_g} g; give manoeuvre.amplitude_deg"
+        "manoeuvre.sis.ay_g = {ay_g}: the slowly increasing steer test at manoeuvre.sis.speed_kmh = {speed_kmh} km/h never reached it (45 deg of road-wheel angle) with this vehicle and tyre (see tyre, tyre_grip_scale, vehicle.*); lower manoeuvre.sis.ay_g or give manoeuvre.amplitude_deg"
     )]
     SisUnreached {
         /// Target \[g\].
@@ -40,8 +40,19 @@ impl ModelError {
     pub fn invalid(key: &str, value: f64, reason: &str) -> Self {
         Self::Invalid {
             key: key.into(),
-            value: format!("{value}"),
+            value: number(value),
             reason: reason.into(),
         }
+    }
+}
+
+/// A number as messages show it: as written for ordinary magnitudes, in exponent form
+/// beyond them (`1e308`, not 309 digits).
+pub fn number(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e7).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }

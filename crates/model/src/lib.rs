@@ -15,6 +15,7 @@
 //! - [`dynamics`]: equations of motion (2)-(15), RK4 step, RCFs (17)-(21).
 //! - [`simulate`](mod@simulate): one run reduced to a [`Summary`]; the SIS test.
 //! - [`figures`]: the table of a Summary's per-job figures (names, units, peaks, cells).
+//! - [`range`]: the documented range of every physical parameter.
 //! - [`case`]: a user-level case and its resolution (NHTSA amplitude rule).
 //! - [`linear`]: modal analysis (16) and frequency responses of the ride/roll model.
 //! - [`calibrate`]: the grip calibration that makes the reference case hit Table 6.
@@ -33,12 +34,13 @@ pub mod figures;
 pub mod linear;
 pub mod manoeuvre;
 pub mod math;
+pub mod range;
 pub mod road_response;
 pub mod simulate;
 pub mod tyre;
 pub mod vehicle;
 
-pub use case::{AmplitudeSource, Case, ResolvedCase, Surface, TyreSpec};
+pub use case::{AmplitudeSource, Case, ResolvedCase, SisMemo, Surface, TyreSpec};
 pub use dynamics::{
     Contact, Inputs, Model, ModelOptions, Outputs, Rcf, RollEquation, SlipAngle, State,
 };

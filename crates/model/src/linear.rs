@@ -120,7 +120,16 @@ pub fn modes(v: &Vehicle, gravity: GravityStiffness) -> Vec<Mode> {
     let mats = Matrices::new(v, gravity);
     let s: SVector<f64, 7> = SVector::from_fn(|i, _| 1.0 / mats.m[(i, i)].sqrt());
     let a = Mat7::from_fn(|r, c| s[r] * mats.k[(r, c)] * s[c]);
-    let eig = SymmetricEigen::new(a);
+    // Bounded iterations: nalgebra's `new` never gives up on a non-finite matrix, whose
+    // modes come out NaN instead.
+    let Some(eig) = SymmetricEigen::try_new(a, f64::EPSILON, 10_000) else {
+        return (0..7)
+            .map(|_| Mode {
+                frequency_hz: f64::NAN,
+                energy_pct: [f64::NAN; 7],
+            })
+            .collect();
+    };
     let mut out: Vec<Mode> = (0..7)
         .map(|j| {
             let u = eig.eigenvectors.column(j);

@@ -136,8 +136,5 @@ where
             x = x_next;
         }
     }
-    Run {
-        status,
-        summary: reduction.finish(&x),
-    }
+    Run::new(status, reduction.finish(&x), integration.duration_s)
 }

@@ -67,8 +67,13 @@ impl Default for Integration {
     }
 }
 
+/// The most steps one run may take: 1e7 is 10 s at 1 us, a hundred times finer than
+/// any step the convergence tests need, and about a minute of one core.
+pub const MAX_STEPS: u64 = 10_000_000;
+
 impl Integration {
-    /// Checks the step and duration.
+    /// Checks the step and duration: a step in (0, 0.02] s, a duration in (0, 3600] s,
+    /// and between 1 and [`MAX_STEPS`] steps.
     pub fn validate(&self) -> Result<(), ModelError> {
         if !(self.dt_s.is_finite() && self.dt_s > 0.0 && self.dt_s <= 0.02) {
             return Err(ModelError::invalid(
@@ -90,6 +95,27 @@ impl Integration {
                 self.duration_s,
                 "must be in (0, 3600] s",
             ));
+        }
+        let steps = (self.duration_s / self.dt_s).round();
+        if steps < 1.0 {
+            return Err(ModelError::Invalid {
+                key: "dt_s".into(),
+                value: format!("{}", self.dt_s),
+                reason: format!(
+                    "is longer than the run (duration_s = {}): the run would take 0 steps",
+                    self.duration_s
+                ),
+            });
+        }
+        if steps > MAX_STEPS as f64 {
+            return Err(ModelError::Invalid {
+                key: "dt_s".into(),
+                value: format!("{}", self.dt_s),
+                reason: format!(
+                    "gives {steps:.0} steps over duration_s = {}; a run takes at most {MAX_STEPS} (lengthen dt_s or shorten duration_s)",
+                    self.duration_s
+                ),
+            });
         }
         Ok(())
     }

@@ -80,8 +80,5 @@ where
         handwheel = hw_end;
         now = end;
     }
-    Run {
-        status,
-        summary: reduction.finish(&x),
-    }
+    Run::new(status, reduction.finish(&x), integration.duration_s)
 }

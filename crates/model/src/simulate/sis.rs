@@ -18,7 +18,18 @@ pub fn sis_road_wheel_deg(
     let steer = |t: f64| rate * t;
     let target = ay_g * model.vehicle.gravity_mps2;
     // Give up past 45 deg of road-wheel angle (no car needs that for 0.3 g).
-    let steps = (45f64.to_radians() / rate / dt_s).ceil() as usize;
+    let steps = (45f64.to_radians() / rate / dt_s).ceil();
+    if !(steps <= super::integration::MAX_STEPS as f64) {
+        return Err(ModelError::Invalid {
+            key: "manoeuvre.sis.rate_dps".into(),
+            value: format!("{rate_dps} (deg/s at the road wheel)"),
+            reason: format!(
+                "the ramp (road-wheel rate = manoeuvre.sis.rate_dps / manoeuvre.steering_ratio) would need {steps:.0} steps of {dt_s} s to reach 45 deg, more than {}; raise the rate or lower the ratio",
+                super::integration::MAX_STEPS
+            ),
+        });
+    }
+    let steps = steps as usize;
     let mut x = State::default();
     let mut prev_ay = 0.0;
     for k in 0..=steps {

@@ -188,3 +188,24 @@ pub struct Run {
     /// Peaks over the simulated part.
     pub summary: Summary,
 }
+
+impl Run {
+    /// A run that ended with `status`: a run whose figures are not all finite has left
+    /// the model whatever its state did (a parameter of 1e308 gives RCF1 = -inf with
+    /// a finite state), so it counts as diverged at `t_end_s` \[s\], naming the first
+    /// such figure.
+    pub fn new(status: Status, summary: Summary, t_end_s: f64) -> Self {
+        let not_finite = crate::figures::FIGURES
+            .iter()
+            .find(|f| (f.get)(&summary).is_some_and(|v| !v.is_finite()));
+        let status = match (status, not_finite) {
+            (Status::Diverged { t_s, reason }, _) => Status::Diverged { t_s, reason },
+            (_, Some(f)) => Status::Diverged {
+                t_s: t_end_s,
+                reason: format!("figure {} is not finite", f.name),
+            },
+            (status, None) => status,
+        };
+        Self { status, summary }
+    }
+}
