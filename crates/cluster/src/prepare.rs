@@ -105,10 +105,7 @@ pub fn prepare(opts: &SlurmOptions, scheduler: &dyn Scheduler) -> Result<Prepare
     check_options(opts)?;
     let study_path = &opts.study;
     let origin = study_path.display().to_string();
-    let text = std::fs::read_to_string(study_path).map_err(|source| ClusterError::ReadStudy {
-        path: study_path.clone(),
-        source,
-    })?;
+    let text = rollsweep_study::input::read_text(study_path)?;
     let study = StudyFile::from_toml(&text, &origin)?;
     let plan = Plan::new(study, &origin, opts.replicates)?;
     if plan.adaptive().is_some() {

@@ -14,6 +14,7 @@
 //! - [`store`]: the output folder's layout, its lock, and the reader of a finished study.
 //! - [`stats`]: means, quantiles, t and Wilson intervals.
 //! - [`table`], [`trace`]: Parquet/CSV tables and run traces.
+//! - [`input`]: reading users' text files (size limit, UTF-8 errors located).
 //! - [`progress`]: the reporter seam (the CLI draws the bar).
 //!
 //! The analyses of finished studies (report, regress) live in `rollsweep-analysis`,
@@ -22,6 +23,7 @@
 #![warn(missing_docs)]
 
 mod error;
+pub mod input;
 pub mod job;
 pub mod plan;
 pub mod progress;

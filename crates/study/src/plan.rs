@@ -17,14 +17,14 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use rollsweep_model::{ModelError, ResolvedCase};
+use rollsweep_model::{ModelError, ResolvedCase, SisMemo};
 use rollsweep_road::RoadSpec;
 
 use crate::StudyError;
 use crate::scenario::Scenario;
 use crate::seed::{ROAD_STREAM, job_seed};
 use crate::spec::risk::Adaptive;
-use crate::spec::{Baseline, StudyFile};
+use crate::spec::{Baseline, StudyFile, same_value};
 
 /// A deterministic 1/N of the chunks: chunk k belongs to shard k mod N (0-based K).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -176,8 +176,24 @@ impl Plan {
             ));
         }
         let explicit = study.cells.len().max(1) as u64;
-        let grid: u64 = study.axes.iter().map(|a| a.values.len() as u64).product();
-        let n_cells = explicit.saturating_mul(grid);
+        let too_many = |n: String| {
+            bad(
+                "axis".into(),
+                n,
+                format!(
+                    "cells: a plan holds at most {MAX_CELLS} (each cell is planned and held in memory); split the study"
+                ),
+            )
+        };
+        let grid = study
+            .axes
+            .iter()
+            .try_fold(1u64, |n, a| n.checked_mul(a.values.len() as u64))
+            .and_then(|g| g.checked_mul(explicit))
+            .filter(|&n| n <= MAX_CELLS)
+            .map(|n| n / explicit)
+            .ok_or_else(|| too_many(cell_count_text(&study)))?;
+        let n_cells = explicit * grid;
         if n_cells > study.max_jobs {
             return Err(bad(
                 "max_jobs".into(),
@@ -190,16 +206,19 @@ impl Plan {
 
         let param_paths = param_paths(&study);
         let cells = expand_cells(&study, origin, &param_paths, grid, adaptive.as_ref())?;
-        let total_jobs = cells.last().map_or(0, |c| c.first_job + c.jobs);
-        if total_jobs > study.max_jobs {
+        let total_jobs = count_jobs(&cells).filter(|&n| n <= study.max_jobs);
+        let Some(total_jobs) = total_jobs else {
             return Err(bad(
                 "max_jobs".into(),
                 study.max_jobs.to_string(),
                 format!(
-                    "the study has {total_jobs} jobs, more than the job limit; raise max_jobs or lower replicates"
+                    "the study has {} jobs, more than the job limit; raise max_jobs or lower replicates",
+                    job_count_text(&cells)
                 ),
             ));
-        }
+        };
+        check_work(&study, &cells, origin)?;
+        check_distinct(&cells, origin)?;
         let baseline = match &study.baseline {
             None => None,
             Some(b) => Some(find_baseline(&cells, &param_paths, b).map_err(|reason| {
@@ -240,6 +259,7 @@ impl Plan {
     /// thread count), or `[base]` when the base scenario is refused for the same reason
     /// (a cell that overrides the faulty key has a fault of its own).
     pub fn resolve_cells(&self) -> Result<Vec<ResolvedCase>, StudyError> {
+        let memo = SisMemo::default();
         let resolved: Vec<Result<ResolvedCase, (usize, ModelError)>> = self
             .cells
             .par_iter()
@@ -247,7 +267,7 @@ impl Plan {
             .map(|(i, c)| {
                 c.scenario
                     .case
-                    .resolve_on(c.scenario.surface())
+                    .resolve_with(c.scenario.surface(), &memo)
                     .map_err(|e| (i, e))
             })
             .collect();
@@ -347,14 +367,6 @@ fn find_baseline(cells: &[Cell], paths: &[String], b: &Baseline) -> Result<usize
     }
 }
 
-fn same_value(a: &toml::Value, b: &toml::Value) -> bool {
-    match (a, b) {
-        (toml::Value::Integer(x), toml::Value::Float(y))
-        | (toml::Value::Float(y), toml::Value::Integer(x)) => *x as f64 == *y,
-        _ => a == b,
-    }
-}
-
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
@@ -422,9 +434,116 @@ fn param_paths(study: &StudyFile) -> Vec<String> {
     param_paths
 }
 
+/// The most cells a plan may hold: each is planned (its scenario built and checked) and
+/// held in memory, about 1 kB and 2 us of one core apiece.
+pub const MAX_CELLS: u64 = 1_000_000;
+
+/// The number of cells a study's grid asks for, in words (it may not fit in a u64).
+fn cell_count_text(study: &StudyFile) -> String {
+    let n = study
+        .axes
+        .iter()
+        .fold(study.cells.len().max(1) as f64, |n, a| {
+            n * a.values.len() as f64
+        });
+    big_count(n)
+}
+
+/// The number of jobs of `cells`, in words (it may not fit in a u64).
+fn job_count_text(cells: &[Cell]) -> String {
+    big_count(cells.iter().map(|c| c.jobs as f64).sum())
+}
+
+fn big_count(n: f64) -> String {
+    if n < 1e15 {
+        format!("{n:.0}")
+    } else {
+        format!("about {n:.2e}")
+    }
+}
+
+/// The total jobs of `cells`, or None when it does not fit in a u64.
+fn count_jobs(cells: &[Cell]) -> Option<u64> {
+    cells.iter().try_fold(0u64, |n, c| n.checked_add(c.jobs))
+}
+
+/// Refuses a study whose integration steps (jobs x steps per job) exceed `max_steps`.
+fn check_work(study: &StudyFile, cells: &[Cell], origin: &str) -> Result<(), StudyError> {
+    let steps: f64 = cells
+        .iter()
+        .map(|c| {
+            let i = c.scenario.case.integration_on(c.scenario.surface());
+            c.jobs as f64 * (i.duration_s / i.dt_s).round().max(1.0)
+        })
+        .sum();
+    if steps > study.max_steps {
+        return Err(StudyError::Invalid {
+            origin: origin.into(),
+            key: "max_steps".into(),
+            value: format!("{:e}", study.max_steps),
+            reason: format!(
+                "the study needs {steps:.2e} integration steps (jobs x steps per job), about {:.0} core-hours at 10^6 steps/s; raise max_steps if you mean it, or lower replicates or the grid",
+                steps / 1e6 / 3600.0
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Refuses two cells with the same scenario (however their values were written: `54`
+/// and `54.0`, a value set twice by a cell and an axis), naming both.
+fn check_distinct(cells: &[Cell], origin: &str) -> Result<(), StudyError> {
+    use std::hash::{BuildHasher, Hasher};
+    /// Feeds JSON text into a hasher without building the string.
+    struct HashWriter<H: Hasher>(H);
+    impl<H: Hasher> std::io::Write for HashWriter<H> {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            self.0.write(buf);
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    // A fixed hasher: the check's outcome must not depend on a random seed.
+    let state =
+        std::hash::BuildHasherDefault::<std::collections::hash_map::DefaultHasher>::default();
+    let hashes: Vec<u64> = cells
+        .par_iter()
+        .map(|c| {
+            let mut w = HashWriter(state.build_hasher());
+            // Serialising a scenario cannot fail (no maps with non-string keys).
+            let _ = serde_json::to_writer(&mut w, &c.scenario);
+            w.0.finish()
+        })
+        .collect();
+    let mut seen: std::collections::HashMap<u64, Vec<usize>> =
+        std::collections::HashMap::with_capacity(cells.len());
+    for (i, h) in hashes.into_iter().enumerate() {
+        let same = seen.entry(h).or_default();
+        if let Some(&j) = same
+            .iter()
+            .find(|&&j| cells[j].scenario == cells[i].scenario)
+        {
+            return Err(StudyError::Invalid {
+                origin: origin.into(),
+                key: format!("cell {}", cells[i].key),
+                value: "scenario".into(),
+                reason: format!(
+                    "is the same scenario as cell {} (values that differ only in how they are written, e.g. 54 and 54.0, are one value)",
+                    cells[j].key
+                ),
+            });
+        }
+        same.push(i);
+    }
+    Ok(())
+}
+
 /// The cells of a study in plan order: explicit cells (or the base alone) times the
 /// axis grid, last axis fastest; each cell's scenario checked, its parameters read, its
-/// jobs counted (`max_replicates` per stochastic cell of an adaptive study).
+/// jobs counted (`max_replicates` per stochastic cell of an adaptive study). Cells are
+/// built in parallel; an error names the first refused cell in plan order.
 fn expand_cells(
     study: &StudyFile,
     origin: &str,
@@ -432,17 +551,14 @@ fn expand_cells(
     grid: u64,
     adaptive: Option<&Adaptive>,
 ) -> Result<Vec<Cell>, StudyError> {
-    let mut cells = Vec::with_capacity(usize::try_from(grid).unwrap_or(0));
-    let base = &study.base;
     let explicit_cells: Vec<Option<&crate::spec::CellSpec>> = if study.cells.is_empty() {
         vec![None]
     } else {
         study.cells.iter().map(Some).collect()
     };
-    let mut first_job = 0u64;
+    let mut cells = Vec::new();
     for spec in explicit_cells {
-        let mut s0 = base.clone();
-        let mut key_parts = Vec::new();
+        let mut s0 = study.base.clone();
         if let Some(c) = spec {
             for (path, value) in &c.set {
                 s0 = s0.with_override(
@@ -451,61 +567,108 @@ fn expand_cells(
                     &format!("{origin}: cell {:?}", c.label),
                 )?;
             }
-            key_parts.push(format!("label={}", c.label));
         }
-        for combo in 0..grid {
-            let mut s = s0.clone();
-            let mut parts = key_parts.clone();
-            let mut rest = combo;
-            let mut picks = vec![0usize; study.axes.len()];
-            for (i, a) in study.axes.iter().enumerate().rev() {
-                picks[i] = (rest % a.values.len() as u64) as usize;
-                rest /= a.values.len() as u64;
-            }
-            for (a, &k) in study.axes.iter().zip(&picks) {
-                let v = &a.values[k];
-                s = s.with_override(&a.path, v.clone(), &format!("{origin}: axis {}", a.path))?;
-                parts.push(format!("{}={}", a.path, display_value(v)));
-            }
-            s.road.validate().map_err(|e| StudyError::Invalid {
-                origin: origin.into(),
-                key: format!("cell {}", parts.join("; ")),
-                value: "road".into(),
-                reason: e.to_string(),
-            })?;
-            let tree = s.to_value()?;
-            let params = param_paths
-                .iter()
-                .map(|p| {
-                    get_path(&tree, p)
-                        .cloned()
-                        .unwrap_or(toml::Value::String(String::new()))
-                })
-                .collect();
-            let stochastic = matches!(s.road, RoadSpec::Iso(_));
-            let jobs = match (adaptive, stochastic) {
-                (_, false) => 1,
-                (None, true) => study.replicates,
-                (Some(a), true) => a.max_replicates,
-            };
-            cells.push(Cell {
-                index: cells.len(),
-                key: if parts.is_empty() {
-                    "base".into()
-                } else {
-                    parts.join("; ")
-                },
-                label: spec.map(|c| c.label.clone()),
-                params,
-                scenario: s,
-                stochastic,
-                first_job,
-                jobs,
-            });
-            first_job += jobs;
+        let tree0 = s0.to_value()?;
+        let built: Vec<Result<Cell, StudyError>> = (0..grid)
+            .into_par_iter()
+            .map(|combo| grid_cell(study, origin, param_paths, spec, &s0, &tree0, combo))
+            .collect();
+        for cell in built {
+            cells.push(cell?);
         }
     }
+    let mut first_job = 0u64;
+    for (index, c) in cells.iter_mut().enumerate() {
+        c.index = index;
+        c.jobs = match (adaptive, c.stochastic) {
+            (_, false) => 1,
+            (None, true) => study.replicates,
+            (Some(a), true) => a.max_replicates,
+        };
+        c.first_job = first_job;
+        // An overflow is refused by the caller (count_jobs) before any index is used.
+        first_job = first_job.saturating_add(c.jobs);
+    }
     Ok(cells)
+}
+
+/// Cell number `combo` of the grid under explicit cell `spec` (scenario `s0`, as a tree
+/// `tree0`): the axis values set on the tree and the scenario read back once. When
+/// that is refused, the values are applied one by one so that the error names the axis
+/// (the slow path runs only on the way to an error).
+fn grid_cell(
+    study: &StudyFile,
+    origin: &str,
+    param_paths: &[String],
+    spec: Option<&crate::spec::CellSpec>,
+    s0: &Scenario,
+    tree0: &toml::Value,
+    combo: u64,
+) -> Result<Cell, StudyError> {
+    let mut picks = vec![0usize; study.axes.len()];
+    let mut rest = combo;
+    for (i, a) in study.axes.iter().enumerate().rev() {
+        picks[i] = (rest % a.values.len() as u64) as usize;
+        rest /= a.values.len() as u64;
+    }
+    let mut parts: Vec<String> = spec
+        .map(|c| format!("label={}", c.label))
+        .into_iter()
+        .collect();
+    let mut tree = tree0.clone();
+    let mut fast = true;
+    for (a, &k) in study.axes.iter().zip(&picks) {
+        let v = &a.values[k];
+        fast &= crate::scenario::set_path(&mut tree, &a.path, v.clone()).is_ok();
+        parts.push(format!("{}={}", a.path, display_value(v)));
+    }
+    let read = if fast {
+        Scenario::from_value(tree, origin).ok()
+    } else {
+        None
+    };
+    let s = match read {
+        Some(s) => s,
+        None => {
+            let mut s = s0.clone();
+            for (a, &k) in study.axes.iter().zip(&picks) {
+                let at = format!("{origin}: axis {}", a.path);
+                s = s.with_override(&a.path, a.values[k].clone(), &at)?;
+            }
+            s
+        }
+    };
+    s.road.validate().map_err(|e| StudyError::Invalid {
+        origin: origin.into(),
+        key: format!("cell {}", parts.join("; ")),
+        value: "road".into(),
+        reason: e.to_string(),
+    })?;
+    // The parameters as the scenario holds them (54 written as an integer reads 54.0).
+    let tree = s.to_value()?;
+    let params = param_paths
+        .iter()
+        .map(|p| {
+            get_path(&tree, p)
+                .cloned()
+                .unwrap_or(toml::Value::String(String::new()))
+        })
+        .collect();
+    let stochastic = matches!(s.road, RoadSpec::Iso(_));
+    Ok(Cell {
+        index: 0,
+        key: if parts.is_empty() {
+            "base".into()
+        } else {
+            parts.join("; ")
+        },
+        label: spec.map(|c| c.label.clone()),
+        params,
+        scenario: s,
+        stochastic,
+        first_job: 0,
+        jobs: 0,
+    })
 }
 
 /// Checks that every `[[report.sweep]]` plots against one of the study's parameters.

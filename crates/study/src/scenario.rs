@@ -255,6 +255,48 @@ impl ResolvedScenario {
     }
 }
 
+/// A short hex hash of what this build of the model computes: every figure, to the
+/// bit, of two reference runs (the paper's fishhook for 4 s without road, and on an
+/// ISO class C coh3 road of seed 1). Two builds with the same fingerprint give the same
+/// numbers on these runs; a change to the model, the road generator or the integration
+/// changes it. Recorded in the lock, so a folder written by another build is never
+/// resumed or merged into ([`crate::store::Lock::check_same_build`]). Computed once per
+/// process (a few milliseconds).
+pub fn model_fingerprint() -> &'static str {
+    static FINGERPRINT: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    FINGERPRINT.get_or_init(|| {
+        use sha2::{Digest, Sha256};
+        let flat = Scenario {
+            case: Case {
+                duration_s: 4.0,
+                ..Case::default()
+            },
+            ..Scenario::default()
+        };
+        let mut rough = flat.clone();
+        rough.road = RoadSpec::Iso(Default::default());
+        rough.seed = 1;
+        let mut h = Sha256::new();
+        for s in [&flat, &rough] {
+            match s.resolve() {
+                Ok(r) => {
+                    let run = r.run(&mut ());
+                    h.update(RunReport::new(&run).status.as_bytes());
+                    for f in rollsweep_model::FIGURES {
+                        let bits = (f.get)(&run.summary).map_or(u64::MAX, f64::to_bits);
+                        h.update(bits.to_le_bytes());
+                    }
+                }
+                Err(e) => h.update(e.to_string().as_bytes()),
+            }
+        }
+        h.finalize()[..8]
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect()
+    })
+}
+
 /// The per-run figures reported by `simulate --json` and stored per job.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunReport {

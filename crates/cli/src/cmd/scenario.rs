@@ -41,13 +41,29 @@ pub fn parse_set(item: &str) -> Result<(String, toml::Value), Failure> {
     Ok((key.trim().to_string(), value))
 }
 
+/// `--class`'s value as a file writes it (a capital), refusing anything but one letter
+/// A..H as typed, so that the message echoes what the user wrote.
+fn iso_class_flag(class: Option<&str>) -> Result<Option<String>, Failure> {
+    let Some(c) = class else { return Ok(None) };
+    let upper = c.to_uppercase();
+    if matches!(
+        upper.as_str(),
+        "A" | "B" | "C" | "D" | "E" | "F" | "G" | "H"
+    ) {
+        Ok(Some(upper))
+    } else {
+        Err(Failure::Input(format!(
+            "--class {c}: not an ISO 8608 road class; known: A, B, C, D, E, F, G, H (either case)"
+        )))
+    }
+}
+
 /// Builds the scenario from an optional file and the flags, in this order: file, --road
 /// (which resets the road table), the other flags, then each --set.
 pub fn build(args: &ScenarioArgs) -> Result<Scenario, Failure> {
     let mut scenario = match &args.case {
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
+            let text = rollsweep_study::input::read_text(path)?;
             Scenario::from_toml(&text, &path.display().to_string())?
         }
         None => Scenario::default(),
@@ -94,7 +110,7 @@ pub fn build(args: &ScenarioArgs) -> Result<Scenario, Failure> {
         string(
             "--class",
             "road.class",
-            &args.class.as_deref().map(str::to_uppercase),
+            &iso_class_flag(args.class.as_deref())?,
         ),
         string("--coherence", "road.coherence", &args.coherence),
         string("--mode", "road.mode", &args.mode),

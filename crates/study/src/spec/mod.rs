@@ -10,6 +10,7 @@
 //! baseline = "without road"      # a cell label, or { label = "..", "road.class" = "B" }
 //! chunk_size = 1000              # jobs per chunk (= Parquet row group, resume unit)
 //! max_jobs = 5000000             # refuse bigger grids
+//! max_steps = 1e11               # refuse more integration steps (jobs x steps per job)
 //! [keep]
 //! traces = 1                     # full traces of the first k replicates of every cell
 //! [base]                         # a scenario: case keys, [base.road], [base.vehicle] ...
@@ -55,6 +56,13 @@ pub fn job_metric_names() -> String {
 
 /// Default job limit.
 pub const DEFAULT_MAX_JOBS: u64 = 5_000_000;
+/// Largest `max_jobs` a study may set: 10^12 jobs is a year of a 32-core machine.
+pub const MAX_JOBS_LIMIT: u64 = 1_000_000_000_000;
+/// Default work budget in integration steps (jobs x steps per job): 10^11 is about a
+/// day of one core (~10^6 steps/s), or ten million 10-s runs at the 12.5 ms step.
+pub const DEFAULT_MAX_STEPS: f64 = 1e11;
+/// Longest study name, in characters.
+pub const MAX_NAME_CHARS: usize = 200;
 /// Default chunk size.
 pub const DEFAULT_CHUNK_SIZE: u64 = 1000;
 
@@ -122,6 +130,14 @@ pub struct StudyFile {
     /// Job limit.
     #[serde(default = "default_max_jobs")]
     pub max_jobs: u64,
+    /// Work budget: total integration steps (jobs x steps per job) above which the
+    /// planner refuses the study. Absent from the serialised study when at its default,
+    /// so study ids do not change.
+    #[serde(
+        default = "default_max_steps",
+        skip_serializing_if = "is_default_max_steps"
+    )]
+    pub max_steps: f64,
     /// Traces to keep.
     #[serde(default)]
     pub keep: Keep,
@@ -156,6 +172,12 @@ fn default_chunk() -> u64 {
 fn default_max_jobs() -> u64 {
     DEFAULT_MAX_JOBS
 }
+fn default_max_steps() -> f64 {
+    DEFAULT_MAX_STEPS
+}
+fn is_default_max_steps(v: &f64) -> bool {
+    *v == DEFAULT_MAX_STEPS
+}
 
 impl StudyFile {
     /// Parses and checks the file's own constraints (cells are checked by the planner).
@@ -170,7 +192,7 @@ impl StudyFile {
 
     /// Reads a file.
     pub fn read(path: &std::path::Path) -> Result<Self, StudyError> {
-        let text = std::fs::read_to_string(path).map_err(StudyError::io(path))?;
+        let text = crate::input::read_text(path)?;
         Self::from_toml(&text, &path.display().to_string())
     }
 
@@ -183,6 +205,22 @@ impl StudyFile {
         };
         if self.name.trim().is_empty() {
             return Err(bad("name", format!("{:?}", self.name), "must not be empty"));
+        }
+        // The name heads the report and titles its plots: one line of text. (File names
+        // made from it are slugs, see rollsweep-analysis.)
+        if let Some(c) = self.name.chars().find(|c| c.is_control()) {
+            return Err(bad(
+                "name",
+                format!("{:?}", self.name),
+                &format!("must be one line of text; it holds the control character {c:?}"),
+            ));
+        }
+        if self.name.chars().count() > MAX_NAME_CHARS {
+            return Err(bad(
+                "name",
+                format!("{:?}...", self.name.chars().take(40).collect::<String>()),
+                &format!("must be at most {MAX_NAME_CHARS} characters"),
+            ));
         }
         if self.seed > i64::MAX as u64 {
             return Err(bad("seed", self.seed.to_string(), "must be at most 2^63-1"));
@@ -197,8 +235,21 @@ impl StudyFile {
                 "must be in 1..=1000000",
             ));
         }
-        if self.max_jobs == 0 {
-            return Err(bad("max_jobs", "0".into(), "must be >= 1"));
+        if self.max_jobs == 0 || self.max_jobs > MAX_JOBS_LIMIT {
+            return Err(bad(
+                "max_jobs",
+                self.max_jobs.to_string(),
+                &format!(
+                    "must be in 1..={MAX_JOBS_LIMIT} (10^12 jobs is a year of a 32-core machine)"
+                ),
+            ));
+        }
+        if !(self.max_steps.is_finite() && self.max_steps >= 1.0) {
+            return Err(bad(
+                "max_steps",
+                self.max_steps.to_string(),
+                "must be a finite number >= 1",
+            ));
         }
         if let Some(r) = &self.regress {
             r.validate(origin)?;
@@ -208,6 +259,13 @@ impl StudyFile {
         }
         let mut labels = std::collections::BTreeSet::new();
         for (i, c) in self.cells.iter().enumerate() {
+            if c.label.chars().any(char::is_control) || c.label.trim().is_empty() {
+                return Err(bad(
+                    &format!("cell[{i}].label"),
+                    format!("{:?}", c.label),
+                    "must be one non-empty line of text",
+                ));
+            }
             if !labels.insert(c.label.as_str()) {
                 return Err(bad(
                     &format!("cell[{i}].label"),
@@ -230,11 +288,14 @@ impl StudyFile {
                 ));
             }
             for (j, v) in a.values.iter().enumerate() {
-                if a.values[..j].contains(v) {
+                if let Some(first) = a.values[..j].iter().position(|u| same_value(u, v)) {
                     return Err(bad(
                         &format!("axis[{i}].values[{j}]"),
                         v.to_string(),
-                        "duplicate value",
+                        &format!(
+                            "duplicate value (the same as values[{first}] = {})",
+                            a.values[first]
+                        ),
                     ));
                 }
             }
@@ -247,6 +308,29 @@ impl StudyFile {
             }
         }
         Ok(())
+    }
+}
+
+/// Whether two values written in a study are the same value: integers and floats by
+/// number (`54` and `54.0`), strings without regard to case (tyre `"A"` and `"a"` name
+/// one preset, and no two names the model reads differ only in case), arrays and
+/// tables element by element.
+/// (The planner also refuses two cells whose scenarios come out equal, whatever was
+/// written.)
+pub fn same_value(a: &toml::Value, b: &toml::Value) -> bool {
+    use toml::Value as V;
+    match (a, b) {
+        (V::Integer(x), V::Float(y)) | (V::Float(y), V::Integer(x)) => *x as f64 == *y,
+        (V::String(x), V::String(y)) => x.eq_ignore_ascii_case(y),
+        (V::Array(x), V::Array(y)) => {
+            x.len() == y.len() && x.iter().zip(y).all(|(u, v)| same_value(u, v))
+        }
+        (V::Table(x), V::Table(y)) => {
+            x.len() == y.len()
+                && x.iter()
+                    .all(|(k, u)| y.get(k).is_some_and(|v| same_value(u, v)))
+        }
+        _ => a == b,
     }
 }
 
