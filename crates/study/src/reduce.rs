@@ -83,11 +83,39 @@ impl CellValues {
     }
 }
 
+/// Reads chunk `k` of `plan` at `path`, after checking it against its record
+/// ([`Layout::verify_chunk`]) and that its rows are the chunk's jobs in order, feeding
+/// every row to `sink(cell, status, two_wheel_lift, figures)`.
 fn read_chunk_into(
+    plan: &Plan,
+    k: u64,
     path: &Path,
     mut sink: impl FnMut(usize, &str, bool, Vec<Option<f64>>),
 ) -> Result<Vec<arrow_array::RecordBatch>, StudyError> {
+    let folder = path
+        .parent()
+        .and_then(Path::parent)
+        .unwrap_or(Path::new("."));
+    Layout::new(folder)
+        .verify_chunk(plan, k)
+        .map_err(|why| StudyError::corrupt(path, why))?;
     let batches = read_parquet(path)?;
+    let mut expected = plan.chunk_jobs(k);
+    for b in &batches {
+        let jobs = b.u64_col("job").map_err(|e| e.in_file(path))?;
+        if let Some((&got, want)) = jobs.iter().zip(expected.by_ref()).find(|(g, w)| **g != *w) {
+            return Err(StudyError::corrupt(
+                path,
+                format!("holds job {got} where job {want} belongs"),
+            ));
+        }
+    }
+    if !expected.is_empty() {
+        return Err(StudyError::corrupt(
+            path,
+            format!("ends before jobs {}..{}", expected.start, expected.end),
+        ));
+    }
     let columns = |b: &arrow_array::RecordBatch| -> Result<_, StudyError> {
         let cols: Vec<Vec<Option<f64>>> = CELL_FIGURES
             .iter()
@@ -316,8 +344,8 @@ pub fn finalize_chunks(
                 let r = plan.chunk_jobs(*k);
                 r.start < range.end && range.start < r.end
             });
-            for (_, path) in mine {
-                read_chunk_into(path, |c, s, l, v| {
+            for (k, path) in mine {
+                read_chunk_into(plan, *k, path, |c, s, l, v| {
                     if c == b {
                         push(&mut acc, s, l, v);
                     }
@@ -334,9 +362,9 @@ pub fn finalize_chunks(
     let mut rows = 0u64;
     atomic_write(&jobs_path, |file| {
         let mut writer = None;
-        for (_, path) in chunks {
+        for (k, path) in chunks {
             let mut closed: Vec<CellValues> = Vec::new();
-            let batches = read_chunk_into(path, |c, s, l, v| {
+            let batches = read_chunk_into(plan, *k, path, |c, s, l, v| {
                 if c != current.cell {
                     closed.push(std::mem::replace(&mut current, CellValues::new(c)));
                 }
@@ -363,10 +391,14 @@ pub fn finalize_chunks(
                 w.flush().map_err(StudyError::parquet(&jobs_path))?;
             }
         }
-        if let Some(w) = writer {
-            w.close().map_err(StudyError::parquet(&jobs_path))?;
+        match writer {
+            Some(w) => w
+                .close()
+                .map(|_| ())
+                .map_err(StudyError::parquet(&jobs_path)),
+            // Never an empty jobs.parquet: a plan has at least one job.
+            None => Err(StudyError::corrupt(&jobs_path, "no chunk holds any job")),
         }
-        Ok(())
     })?;
     stats.push(finish(plan, &current, baseline.as_ref()));
     if stats.len() != plan.cells.len() {

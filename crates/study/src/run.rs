@@ -27,7 +27,7 @@ use crate::plan::{Plan, Shard};
 use crate::progress::Progress;
 use crate::reduce::Manifest;
 use crate::spec::risk::Adaptive;
-use crate::store::{Layout, Lock};
+use crate::store::{Layout, Lock, RunGuard};
 use crate::table::{BatchExt, atomic_write_bytes, read_parquet};
 
 /// Options of a run.
@@ -40,12 +40,15 @@ pub struct RunOptions {
 }
 
 /// What a run did.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize)]
 pub struct RunStats {
     /// Chunks computed now.
     pub chunks_run: u64,
-    /// Chunks found complete (resume).
+    /// Chunks found complete and intact (resume).
     pub chunks_reused: u64,
+    /// Chunks found on resume that did not match their record (or had none: a run
+    /// killed between the two writes), recomputed: the file and why.
+    pub chunks_damaged: Vec<(PathBuf, String)>,
     /// Jobs computed now.
     pub jobs_run: u64,
     /// Jobs that failed among those computed now.
@@ -54,9 +57,10 @@ pub struct RunStats {
     pub jobs_diverged: u64,
 }
 
-/// Prepares `dir` for `plan`: creates it and its lock, or checks an existing one.
-/// Refuses a folder that holds another study, or results without `resume`.
-pub fn prepare(plan: &Plan, dir: &Path, options: &RunOptions) -> Result<(), StudyError> {
+/// Prepares `dir` for `plan`: takes its run lock (held until the returned guard drops),
+/// creates the folder and its lock file, or checks an existing one. Refuses a folder
+/// that holds another study, another build's results, or results without `resume`.
+pub fn prepare(plan: &Plan, dir: &Path, options: &RunOptions) -> Result<RunGuard, StudyError> {
     let layout = Layout::new(dir);
     let input = |reason: String| StudyError::Invalid {
         origin: dir.display().to_string(),
@@ -64,6 +68,16 @@ pub fn prepare(plan: &Plan, dir: &Path, options: &RunOptions) -> Result<(), Stud
         value: dir.display().to_string(),
         reason,
     };
+    let existed = dir.exists();
+    let empty = |dir: &Path| -> Result<bool, StudyError> {
+        let mut entries = std::fs::read_dir(dir).map_err(StudyError::io(dir))?;
+        Ok(entries.all(|e| e.is_ok_and(|e| e.file_name() == Layout::RUN_LOCK)))
+    };
+    if existed && layout.read_lock()?.is_none() && !empty(dir)? {
+        return Err(input("exists and is not empty; use a new folder".into()));
+    }
+    std::fs::create_dir_all(dir).map_err(StudyError::io(dir))?;
+    let guard = layout.lock_for_writing()?;
     if let Some(lock) = layout.read_lock()? {
         if lock.study_id != plan.study_id {
             return Err(input(format!(
@@ -82,14 +96,11 @@ pub fn prepare(plan: &Plan, dir: &Path, options: &RunOptions) -> Result<(), Stud
                 "already holds results of this study; add --resume to continue it".into(),
             ));
         }
-        return Ok(());
+        lock.check_same_build(dir)?;
+        return Ok(guard);
     }
-    if dir.exists()
-        && std::fs::read_dir(dir)
-            .map_err(StudyError::io(dir))?
-            .next()
-            .is_some()
-    {
+    if !empty(dir)? {
+        // Another process filled the folder between the check above and the lock.
         return Err(input("exists and is not empty; use a new folder".into()));
     }
     let chunks = layout.chunks_dir();
@@ -99,7 +110,8 @@ pub fn prepare(plan: &Plan, dir: &Path, options: &RunOptions) -> Result<(), Stud
         path: layout.lock(),
         source,
     })?;
-    atomic_write_bytes(&layout.lock(), text.as_bytes())
+    atomic_write_bytes(&layout.lock(), text.as_bytes())?;
+    Ok(guard)
 }
 
 /// Computes every missing chunk of `plan` (of the shard, if any) into `dir`.
@@ -121,8 +133,20 @@ pub fn run_chunks(
     let mine: Vec<u64> = (0..plan.chunks())
         .filter(|k| options.shard.is_none_or(|s| s.owns(*k)))
         .collect();
-    let (done, todo): (Vec<u64>, Vec<u64>) =
-        mine.into_iter().partition(|&k| layout.chunk(k).exists());
+    let mut damaged = Vec::new();
+    let (done, todo): (Vec<u64>, Vec<u64>) = mine.into_iter().partition(|&k| {
+        let path = layout.chunk(k);
+        if !path.exists() {
+            return false;
+        }
+        match layout.verify_chunk(plan, k) {
+            Ok(()) => true,
+            Err(why) => {
+                damaged.push((path, why));
+                false
+            }
+        }
+    });
     let jobs_in = |ks: &[u64]| {
         ks.iter()
             .map(|&k| plan.chunk_jobs(k).count() as u64)
@@ -144,6 +168,7 @@ pub fn run_chunks(
     Ok(RunStats {
         chunks_run: todo.len() as u64,
         chunks_reused: done.len() as u64,
+        chunks_damaged: damaged,
         jobs_run: jobs_in(&todo),
         jobs_failed: counts.failed.into_inner(),
         jobs_diverged: counts.diverged.into_inner(),
@@ -205,6 +230,7 @@ fn run_listed(
             .diverged
             .fetch_add(count("diverged"), Ordering::Relaxed);
         jobs_table(plan, &rows).write_parquet(&layout.chunk(k))?;
+        layout.write_chunk_record(plan, k)?;
         progress.advance(rows.len() as u64);
         Ok::<(), StudyError>(())
     })
@@ -300,6 +326,11 @@ fn run_adaptive(
         while !st.done && layout.chunk(st.next).exists() {
             let k = st.next;
             let path = layout.chunk(k);
+            if let Err(why) = layout.verify_chunk(plan, k) {
+                // Recomputed by the rounds below, like every later batch of the cell.
+                stats.chunks_damaged.push((path, why));
+                break;
+            }
             absorb(plan, a, cell_end(c), st, &path)?;
             stats.chunks_reused += 1;
             reused_jobs += plan.chunk_jobs(k).count() as u64;
@@ -373,7 +404,7 @@ pub fn execute(
             reason: "an adaptive study ([risk.adaptive]) decides batch by batch which jobs run, so it cannot be split into shards; run it in one process".into(),
         });
     }
-    prepare(plan, dir, options)?;
+    let _guard = prepare(plan, dir, options)?;
     let layout = Layout::new(dir);
     if options.shard.is_none() && layout.is_finished() {
         // A resumed run that had already finished: nothing to do.
@@ -426,6 +457,7 @@ pub fn merge(shard_dirs: &[PathBuf], out: &Path) -> Result<Manifest, StudyError>
         if lock.shard.is_none() {
             return Err(refuse(d, "is a full run, not a shard".into()));
         }
+        lock.check_same_build(d)?;
         match &lock0 {
             None => lock0 = Some(lock),
             Some(l) if l.study_id != lock.study_id => {
@@ -503,7 +535,20 @@ pub fn merge(shard_dirs: &[PathBuf], out: &Path) -> Result<Manifest, StudyError>
         ));
     }
     let chunks: Vec<PathBuf> = found.into_iter().flatten().collect();
+    for (k, path) in chunks.iter().enumerate() {
+        let layout = Layout::new(
+            path.parent()
+                .and_then(Path::parent)
+                .unwrap_or(Path::new(".")),
+        );
+        layout.verify_chunk(&plan, k as u64).map_err(|why| {
+            refuse(
+                path,
+                format!("cannot be merged: {why}; rerun its shard with --resume to recompute it"),
+            )
+        })?;
+    }
     let options = RunOptions::default();
-    prepare(&plan, out, &options)?;
+    let _guard = prepare(&plan, out, &options)?;
     crate::reduce::finalize(&plan, &chunks, out)
 }

@@ -2,8 +2,10 @@
 //! finished study.
 //!
 //! ```text
-//! DIR/study.lock.json                       study id, the study as TOML, shard (while running and after)
+//! DIR/study.lock.json                       study id, the study as TOML, shard, tool version, model fingerprint
+//! DIR/.run.lock                             held (OS advisory lock) by the one run writing the folder
 //! DIR/chunks/chunk-00000042.parquet         one chunk of jobs (removed once the outputs are written)
+//! DIR/chunks/chunk-00000042.json            its record: study, chunk, job range, size, SHA-256
 //! DIR/traces/cell-00003-rep-00000.parquet   kept traces ([keep] traces = k)
 //! DIR/jobs.parquet                          one row per job, in job order
 //! DIR/cells.parquet                         one row per cell: counts, statistics, risk figures
@@ -45,6 +47,8 @@ impl Layout {
     pub const CELLS: &'static str = "cells.parquet";
     /// Report file name.
     pub const REPORT: &'static str = "report.md";
+    /// The file a run holds an exclusive OS lock on while it writes the folder.
+    pub const RUN_LOCK: &'static str = ".run.lock";
 
     /// The layout of the folder `dir`.
     pub fn new(dir: impl Into<PathBuf>) -> Self {
@@ -69,6 +73,16 @@ impl Layout {
     /// `DIR/chunks/chunk-KKKKKKKK.parquet`.
     pub fn chunk(&self, k: u64) -> PathBuf {
         self.chunks_dir().join(format!("chunk-{k:08}.parquet"))
+    }
+
+    /// `DIR/chunks/chunk-KKKKKKKK.json`: the record of chunk k ([`ChunkRecord`]).
+    pub fn chunk_record(&self, k: u64) -> PathBuf {
+        self.chunks_dir().join(format!("chunk-{k:08}.json"))
+    }
+
+    /// `DIR/.run.lock`.
+    pub fn run_lock(&self) -> PathBuf {
+        self.dir.join(Self::RUN_LOCK)
     }
 
     /// The chunk index of a file name in `chunks/` (`chunk-00000042.parquet` -> 42).
@@ -127,14 +141,138 @@ impl Layout {
     /// Reads the lock, if the folder has one.
     pub fn read_lock(&self) -> Result<Option<Lock>, StudyError> {
         let path = self.lock();
-        match std::fs::read_to_string(&path) {
-            Ok(text) => serde_json::from_str(&text)
-                .map(Some)
-                .map_err(|source| StudyError::Json { path, source }),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(source) => Err(StudyError::Io { path, source }),
+        if !path.exists() {
+            return Ok(None);
+        }
+        let text = crate::input::read_text(&path)?;
+        serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|source| StudyError::Json { path, source })
+    }
+
+    /// Takes the folder's exclusive run lock (an OS advisory lock on `DIR/.run.lock`,
+    /// released when the guard drops or the process dies, even by kill -9). Refuses
+    /// when another process holds it.
+    pub fn lock_for_writing(&self) -> Result<RunGuard, StudyError> {
+        let path = self.run_lock();
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .map_err(StudyError::io(&path))?;
+        match file.try_lock() {
+            Ok(()) => Ok(RunGuard { _file: file }),
+            Err(std::fs::TryLockError::WouldBlock) => Err(StudyError::Invalid {
+                origin: self.dir.display().to_string(),
+                key: "--out".into(),
+                value: self.dir.display().to_string(),
+                reason: "another rollsweep run is writing this folder; wait for it to finish (or stop it) and resume then".into(),
+            }),
+            Err(std::fs::TryLockError::Error(e)) => Err(StudyError::Io { path, source: e }),
         }
     }
+
+    /// Checks chunk `k` of `plan` against its record: the record exists and names this
+    /// study, this chunk and its job range, and the file has the recorded size and
+    /// SHA-256. `Err` says what is wrong.
+    pub fn verify_chunk(&self, plan: &Plan, k: u64) -> Result<(), String> {
+        let record_path = self.chunk_record(k);
+        let text = std::fs::read_to_string(&record_path)
+            .map_err(|e| format!("its record {} cannot be read: {e}", record_path.display()))?;
+        let r: ChunkRecord = serde_json::from_str(&text)
+            .map_err(|e| format!("its record {} is damaged: {e}", record_path.display()))?;
+        let jobs = plan.chunk_jobs(k);
+        let expected = ChunkRecord {
+            study_id: plan.study_id.clone(),
+            chunk: k,
+            first_job: jobs.start,
+            jobs: jobs.end - jobs.start,
+            ..r.clone()
+        };
+        if r != expected {
+            return Err(format!(
+                "its record is of another chunk (study {}, chunk {}, jobs {}..{}; expected study {}, chunk {k}, jobs {}..{})",
+                r.study_id,
+                r.chunk,
+                r.first_job,
+                r.first_job.saturating_add(r.jobs),
+                plan.study_id,
+                jobs.start,
+                jobs.end
+            ));
+        }
+        let path = self.chunk(k);
+        let (bytes, sha256) = file_sha256(&path).map_err(|e| format!("cannot be read: {e}"))?;
+        if bytes != r.bytes || sha256 != r.sha256 {
+            return Err(format!(
+                "its bytes do not match its record ({bytes} bytes, SHA-256 {}...; recorded {} bytes, {}...): damaged or replaced",
+                &sha256[..12],
+                r.bytes,
+                &r.sha256[..r.sha256.len().min(12)]
+            ));
+        }
+        Ok(())
+    }
+
+    /// Writes the record of chunk `k` of `plan`, whose file has just been written.
+    pub fn write_chunk_record(&self, plan: &Plan, k: u64) -> Result<(), StudyError> {
+        let path = self.chunk(k);
+        let (bytes, sha256) = file_sha256(&path).map_err(StudyError::io(&path))?;
+        let jobs = plan.chunk_jobs(k);
+        let record = ChunkRecord {
+            study_id: plan.study_id.clone(),
+            chunk: k,
+            first_job: jobs.start,
+            jobs: jobs.end - jobs.start,
+            bytes,
+            sha256,
+        };
+        let record_path = self.chunk_record(k);
+        let text = serde_json::to_string_pretty(&record).map_err(|source| StudyError::Json {
+            path: record_path.clone(),
+            source,
+        })?;
+        crate::table::atomic_write_bytes(&record_path, text.as_bytes())
+    }
+}
+
+/// Held while a run writes a folder ([`Layout::lock_for_writing`]).
+#[derive(Debug)]
+pub struct RunGuard {
+    _file: std::fs::File,
+}
+
+/// The record of one chunk file, written beside it once it is complete: what resume,
+/// merge and the reducer check before they trust the chunk.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ChunkRecord {
+    /// The study it belongs to.
+    pub study_id: String,
+    /// Its chunk index.
+    pub chunk: u64,
+    /// Its first job.
+    pub first_job: u64,
+    /// Its number of jobs.
+    pub jobs: u64,
+    /// Size of the file in bytes.
+    pub bytes: u64,
+    /// SHA-256 of the file (hex).
+    pub sha256: String,
+}
+
+/// Size and SHA-256 (hex) of a file, streamed.
+pub fn file_sha256(path: &Path) -> std::io::Result<(u64, String)> {
+    use sha2::{Digest, Sha256};
+    let mut file = std::fs::File::open(path)?;
+    let mut hasher = Sha256::new();
+    let bytes = std::io::copy(&mut file, &mut hasher)?;
+    let hex = hasher
+        .finalize()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    Ok((bytes, hex))
 }
 
 /// The lock file that ties an output folder to one study.
@@ -148,6 +286,13 @@ pub struct Lock {
     pub origin: String,
     /// The shard this folder holds, if any.
     pub shard: Option<Shard>,
+    /// Version of the rollsweep that wrote the folder (empty: written before 0.1.0
+    /// recorded it).
+    #[serde(default)]
+    pub tool_version: String,
+    /// The model fingerprint of that build ([`crate::scenario::model_fingerprint`]).
+    #[serde(default)]
+    pub model_fingerprint: String,
 }
 
 impl Lock {
@@ -158,6 +303,33 @@ impl Lock {
             study_toml: toml::to_string(&plan.study)?,
             origin: plan.origin.clone(),
             shard,
+            tool_version: TOOL_VERSION.into(),
+            model_fingerprint: crate::scenario::model_fingerprint().into(),
+        })
+    }
+
+    /// Refuses to add to a folder written by another build (another version, or a
+    /// model whose numbers differ): its results and this build's must not be mixed.
+    pub fn check_same_build(&self, dir: &Path) -> Result<(), StudyError> {
+        let here = crate::scenario::model_fingerprint();
+        if self.tool_version == TOOL_VERSION && self.model_fingerprint == here {
+            return Ok(());
+        }
+        let written = if self.tool_version.is_empty() {
+            "an earlier rollsweep that recorded no version".to_string()
+        } else {
+            format!(
+                "rollsweep {} (model fingerprint {})",
+                self.tool_version, self.model_fingerprint
+            )
+        };
+        Err(StudyError::Invalid {
+            origin: dir.display().to_string(),
+            key: "--out".into(),
+            value: dir.display().to_string(),
+            reason: format!(
+                "was written by {written}, this is rollsweep {TOOL_VERSION} (model fingerprint {here}): results of two builds must not be mixed; run into a new folder, or delete this one"
+            ),
         })
     }
 
@@ -172,6 +344,9 @@ impl Lock {
         Plan::new(self.study()?, &self.origin, None)
     }
 }
+
+/// The version recorded in locks and manifests.
+pub const TOOL_VERSION: &str = env!("CARGO_PKG_VERSION");
 
 /// A finished study folder, opened for reading (by `report`, `regress`, `status`).
 #[derive(Debug)]

@@ -227,7 +227,23 @@ where
     F: FnOnce(File) -> Result<(), StudyError>,
 {
     let tmp = temp_path(path);
-    let file = File::create(&tmp).map_err(StudyError::io(&tmp))?;
+    // A stale temporary (a killed run) is removed first; then the file is created
+    // exclusively (O_EXCL), which refuses to follow a link planted at its name, so a
+    // write never lands outside the folder.
+    match std::fs::remove_file(&tmp) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(StudyError::Io {
+                path: tmp,
+                source: e,
+            });
+        }
+        _ => {}
+    }
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .map_err(StudyError::io(&tmp))?;
     let written = file
         .try_clone()
         .map_err(StudyError::io(&tmp))

@@ -200,7 +200,7 @@ pub fn reproduce(args: &ReproduceArgs) -> CmdResult {
         write_report(&dir)?;
     }
     let report = args.out.join("report.md");
-    std::fs::write(&report, &md).map_err(StudyError::io(&report))?;
+    rollsweep_study::table::atomic_write_bytes(&report, md.as_bytes())?;
     if !args.quiet {
         println!("{md}");
     }

@@ -16,9 +16,14 @@ fn load(path: &std::path::Path, replicates: Option<u64>) -> Result<Plan, Failure
     Ok(Plan::read(path, replicates)?)
 }
 
+/// The most worker threads a run may ask for.
+const MAX_THREADS: usize = 1024;
+
 fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
-    if threads == Some(0) {
-        return Err(Failure::Input("--threads 0: must be >= 1".into()));
+    if let Some(n) = threads.filter(|n| !(1..=MAX_THREADS).contains(n)) {
+        return Err(Failure::Input(format!(
+            "--threads {n}: must be in 1..={MAX_THREADS}"
+        )));
     }
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
@@ -199,6 +204,9 @@ pub fn run(args: &RunArgs) -> CmdResult {
     let progress: &dyn Progress = if args.quiet { &Silent } else { &reporter };
     let (stats, manifest) = pool.install(|| execute(&plan, &args.out, &options, progress))?;
     let secs = start.elapsed().as_secs_f64();
+    for (path, why) in &stats.chunks_damaged {
+        eprintln!("recomputed {}: {why}", path.display());
+    }
     if !args.quiet {
         eprintln!(
             "{}: {} jobs run ({} chunks, {} reused) in {} on {} thread(s), {:.0} jobs/s",
