@@ -11,6 +11,7 @@ mod architecture;
 mod bin;
 mod commands;
 mod python_readers;
+mod readme;
 mod regress;
 mod slurm;
 mod study;

@@ -1,26 +1,54 @@
 //! Outside readers: pyarrow and DuckDB read jobs.parquet and cells.parquet and check
 //! their schema and row counts against study.json (scripts/check_parquet.py).
 //!
-//! Needs a Python with pyarrow and duckdb: ROLLSWEEP_PYTHON=/path/to/python. Without it
-//! the test says so loudly and passes, unless ROLLSWEEP_REQUIRE_EXTERNAL=1 (set by
-//! .ci/run, which installs both), where a missing reader is a failure.
+//! Needs a Python with pyarrow and duckdb, so the test is `#[ignore]`d: `cargo test`
+//! lists it as "ignored" instead of passing it unseen. Run it with
+//! `cargo test -p rollsweep --test cli -- --ignored external_` (.ci/run does); it takes
+//! ROLLSWEEP_PYTHON, else the README's `.venv/bin/python`, and fails when neither runs.
 
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The workspace root: where the README's commands run (the tests run in crates/cli).
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .canonicalize()
+        .unwrap()
+}
+
+/// The Python a `ROLLSWEEP_PYTHON` value names: a path with a folder in it
+/// (`.venv/bin/python`) is taken from the workspace root when relative, as the README's
+/// commands are typed there; a bare name (`python3`) stays a name for PATH to find.
+/// Without a value, the README's venv.
+pub fn python_from(value: Option<&str>, root: &Path) -> PathBuf {
+    match value {
+        Some(v) if !v.contains('/') => PathBuf::from(v),
+        Some(v) => root.join(v),
+        None => root.join(".venv/bin/python"),
+    }
+}
+
 #[test]
-fn pyarrow_and_duckdb_read_the_outputs() {
-    let Ok(python) = std::env::var("ROLLSWEEP_PYTHON") else {
-        let required = std::env::var("ROLLSWEEP_REQUIRE_EXTERNAL").is_ok_and(|v| v == "1");
-        eprintln!(
-            "\n*** SKIPPED: ROLLSWEEP_PYTHON is not set, so pyarrow/DuckDB were not run. ***\n*** .ci/run installs them; run it, or set ROLLSWEEP_PYTHON to a python with pyarrow and duckdb. ***\n"
-        );
-        assert!(
-            !required,
-            "ROLLSWEEP_REQUIRE_EXTERNAL=1 but ROLLSWEEP_PYTHON is not set"
-        );
-        return;
-    };
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+fn rollsweep_python_is_found_from_the_workspace_root() {
+    let root = Path::new("/ws");
+    assert_eq!(
+        python_from(Some(".venv/bin/python"), root),
+        Path::new("/ws/.venv/bin/python")
+    );
+    assert_eq!(
+        python_from(Some("/opt/py/bin/python"), root),
+        Path::new("/opt/py/bin/python")
+    );
+    assert_eq!(python_from(Some("python3"), root), Path::new("python3"));
+    assert_eq!(python_from(None, root), Path::new("/ws/.venv/bin/python"));
+}
+
+#[test]
+#[ignore = "needs a Python with pyarrow and duckdb (README set-up 2): cargo test -p rollsweep --test cli -- --ignored external_"]
+fn external_pyarrow_and_duckdb_read_the_outputs() {
+    let root = workspace_root();
+    let python = python_from(std::env::var("ROLLSWEEP_PYTHON").ok().as_deref(), &root);
     let out = std::env::temp_dir().join(format!("rollsweep-py-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let study = root.join("studies/paper/table6.toml");
@@ -41,7 +69,12 @@ fn pyarrow_and_duckdb_read_the_outputs() {
         .arg(root.join("scripts/check_parquet.py"))
         .arg(&out)
         .output()
-        .expect("python runs");
+        .unwrap_or_else(|e| {
+            panic!(
+                "{}: {e}; set ROLLSWEEP_PYTHON to a python with pyarrow and duckdb (README set-up 2)",
+                python.display()
+            )
+        });
     println!("{}", String::from_utf8_lossy(&o.stdout));
     assert!(
         o.status.success(),

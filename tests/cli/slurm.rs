@@ -1,8 +1,10 @@
 //! `rollsweep slurm`, `status` and `merge` on a cluster: the Slurm tests submit to a real
 //! Slurm (scripts/slurm-up.sh starts a single-node one), the others need none.
 //!
-//! Without Slurm (`sinfo` does not answer) the Slurm tests print "SKIPPED: no Slurm" and
-//! pass, unless ROLLSWEEP_REQUIRE_EXTERNAL=1 (CI), where that is a failure.
+//! The two that need a Slurm are `#[ignore]`d, so `cargo test` lists them as "ignored"
+//! rather than passing them unseen; `cargo test -p rollsweep --test cli -- --ignored
+//! external_` runs them (.ci/run does, after scripts/slurm-up.sh), and there a missing
+//! Slurm is a failure, never a skip.
 
 use crate::bin::{bin, rollsweep};
 use crate::common::{outputs, s};
@@ -74,19 +76,13 @@ fn slurm_answers() -> bool {
     })
 }
 
-/// True when a Slurm answers; otherwise prints the skip (or fails under CI).
-fn have_slurm(test: &str) -> bool {
-    let up = slurm_answers();
-    if up {
-        return true;
-    }
-    if std::env::var("ROLLSWEEP_REQUIRE_EXTERNAL").as_deref() == Ok("1") {
-        panic!(
-            "{test}: no Slurm (`sinfo` does not answer) but ROLLSWEEP_REQUIRE_EXTERNAL=1; run scripts/slurm-up.sh first"
-        );
-    }
-    eprintln!("\n*** SKIPPED: no Slurm: {test} (start one with scripts/slurm-up.sh as root) ***\n");
-    false
+/// Fails the test unless a Slurm answers: it runs only when asked for (`--ignored`), so a
+/// missing Slurm is an error, not a skip.
+fn need_slurm(test: &str) {
+    assert!(
+        slurm_answers(),
+        "{test}: no Slurm (`sinfo` does not answer); start one with scripts/slurm-up.sh (root), or leave out --ignored"
+    );
 }
 
 fn sbatch(args: &[&str]) -> String {
@@ -168,11 +164,10 @@ fn wait_for_queue(out: &Path, timeout: Duration) {
 }
 
 #[test]
-fn four_shards_on_slurm_match_a_single_run() {
+#[ignore = "needs a running Slurm (scripts/slurm-up.sh): cargo test -p rollsweep --test cli -- --ignored external_"]
+fn external_four_shards_on_slurm_match_a_single_run() {
     let _guard = SLURM.lock().unwrap_or_else(|e| e.into_inner());
-    if !have_slurm("four_shards_on_slurm_match_a_single_run") {
-        return;
-    }
+    need_slurm("external_four_shards_on_slurm_match_a_single_run");
     let f = study_file("four", SMALL);
     let single = dir("four-single");
     ok(&rollsweep(&["run", s(&f), "--out", s(&single), "--quiet"]));
@@ -236,11 +231,10 @@ fn four_shards_on_slurm_match_a_single_run() {
 }
 
 #[test]
-fn a_cancelled_task_resubmitted_alone_gives_the_same_bytes() {
+#[ignore = "needs a running Slurm (scripts/slurm-up.sh): cargo test -p rollsweep --test cli -- --ignored external_"]
+fn external_a_cancelled_task_resubmitted_alone_gives_the_same_bytes() {
     let _guard = SLURM.lock().unwrap_or_else(|e| e.into_inner());
-    if !have_slurm("a_cancelled_task_resubmitted_alone_gives_the_same_bytes") {
-        return;
-    }
+    need_slurm("external_a_cancelled_task_resubmitted_alone_gives_the_same_bytes");
     // 6000 jobs in 80 chunks: each shard is a few seconds on one thread, long enough to
     // cancel one in the middle.
     let study = SMALL
