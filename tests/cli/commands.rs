@@ -263,7 +263,7 @@ fn bad_flags_exit_2_naming_flag_and_value() {
         ),
         (
             vec!["plot", "--kind", "rcf1n", "--out", "p.svg", "Cargo.toml"],
-            vec!["Cargo.toml", "Parquet"],
+            vec!["Cargo.toml", ".parquet or .csv"],
         ),
     ] {
         let o = rollsweep(&args);
@@ -578,6 +578,151 @@ fn an_unwritable_output_exits_2_naming_the_file() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(
         stderr(&o).contains(&missing.display().to_string()),
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// One name per concept (issue 25): the road's left/right phase difference is
+/// `--phase-deg` in `simulate` and `freq-response` alike.
+#[test]
+fn freq_response_takes_the_phase_difference_as_phase_deg() {
+    let v = json_of(&[
+        "freq-response",
+        "--json",
+        "--points",
+        "5",
+        "--phase-deg",
+        "90",
+    ]);
+    let road: Vec<&serde_json::Value> = v["responses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["input"] == "road")
+        .collect();
+    assert!(!road.is_empty());
+    for r in road {
+        assert_eq!(r["road_phase_difference_deg"], 90.0, "{r}");
+    }
+    let default = json_of(&["freq-response", "--json", "--points", "5"]);
+    assert!(
+        default["responses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|r| r["road_phase_difference_deg"] == 180.0)
+    );
+    let o = rollsweep(&["freq-response", "--road-phase-difference-deg", "90"]);
+    assert_eq!(o.status.code(), Some(2), "the old second name is gone");
+}
+
+/// A road flag without `--road` implies its road (and says so) instead of failing with
+/// "road: unknown field `class`"; flags of two roads are refused naming both.
+#[test]
+fn road_flags_imply_their_road() {
+    let o = rollsweep(&["simulate", "--json", "--duration", "2", "--class", "d"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--class implies --road iso"),
+        "{}",
+        stderr(&o)
+    );
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(
+        (v["road"]["kind"].clone(), v["road"]["class"].clone()),
+        ("iso".into(), "D".into())
+    );
+    let v = short_simulate_json(&["--phase-deg", "90"]);
+    assert_eq!(v["road"]["kind"], "periodic");
+    assert_eq!(v["road"]["phase_deg"], 90.0);
+    let o = rollsweep(&["simulate", "--class", "D", "--phase-deg", "90"]);
+    assert_eq!(o.status.code(), Some(2));
+    for n in ["--class", "--phase-deg", "--road iso|periodic"] {
+        assert!(stderr(&o).contains(n), "{} lacks {n}", stderr(&o));
+    }
+    // `road` takes them too.
+    let o = rollsweep(&[
+        "road",
+        "--class",
+        "B",
+        "--duration",
+        "1",
+        "--out",
+        tmp("implied.csv").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// `road --json` without `--check` prints what it wrote (it was ignored).
+#[test]
+fn road_json_without_check_describes_the_written_profile() {
+    let out = tmp("road-json.parquet");
+    let v = json_of(&[
+        "road",
+        "--road",
+        "periodic",
+        "--duration",
+        "1",
+        "--sample-dt",
+        "0.01",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["rows"], 101, "{v}");
+    assert_eq!(v["road"], "periodic");
+    assert_eq!(v["file"], out.to_str().unwrap());
+}
+
+/// `plot` draws the CSV traces the README offers, the same picture as from Parquet.
+#[test]
+fn plot_reads_csv_traces_as_it_reads_parquet() {
+    let dir_csv = crate::common::fresh("cli-plot", "csv");
+    let dir_pq = crate::common::fresh("cli-plot", "parquet");
+    let mut svgs = Vec::new();
+    for (d, ext) in [(&dir_csv, "csv"), (&dir_pq, "parquet")] {
+        std::fs::create_dir_all(d).unwrap();
+        let trace = d.join(format!("run.{ext}"));
+        let svg = d.join("tyre4.svg");
+        let o = rollsweep(&[
+            "simulate",
+            "--duration",
+            "2",
+            "--trace",
+            trace.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let o = rollsweep(&[
+            "plot",
+            trace.to_str().unwrap(),
+            "--kind",
+            "tyre4",
+            "--out",
+            svg.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{ext}: {}", stderr(&o));
+        svgs.push(std::fs::read_to_string(&svg).unwrap());
+    }
+    assert!(svgs[0].contains("<polyline"));
+    assert_eq!(
+        svgs[0], svgs[1],
+        "CSV and Parquet traces draw the same plot"
+    );
+    // A CSV that is not a trace names the file and the missing column.
+    let bad = dir_csv.join("not-a-trace.csv");
+    std::fs::write(&bad, "a,b\n1,2\n").unwrap();
+    let o = rollsweep(&[
+        "plot",
+        bad.to_str().unwrap(),
+        "--kind",
+        "rcf1n",
+        "--out",
+        dir_csv.join("x.svg").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("not-a-trace.csv") && stderr(&o).contains("t_s"),
         "{}",
         stderr(&o)
     );

@@ -323,6 +323,72 @@ pub fn kept_traces(f: &Finished) -> Vec<(String, PathBuf)> {
         .collect()
 }
 
+/// A trace file as `simulate --trace` writes it: Parquet, or CSV (a header row of column
+/// names, one row of numbers per step).
+enum TraceFile {
+    Parquet(Vec<arrow_array::RecordBatch>),
+    Csv {
+        path: PathBuf,
+        header: Vec<String>,
+        rows: Vec<Vec<String>>,
+    },
+}
+
+impl TraceFile {
+    fn read(path: &Path) -> Result<Self, StudyError> {
+        if path.extension().and_then(|e| e.to_str()) != Some("csv") {
+            return Ok(Self::Parquet(read_parquet(path)?));
+        }
+        let text = std::fs::read_to_string(path).map_err(StudyError::io(path))?;
+        let mut lines = text.lines();
+        let split = |l: &str| {
+            l.split(',')
+                .map(|c| c.trim().to_string())
+                .collect::<Vec<_>>()
+        };
+        let header = lines.next().map(split).unwrap_or_default();
+        Ok(Self::Csv {
+            path: path.to_path_buf(),
+            header,
+            rows: lines.filter(|l| !l.trim().is_empty()).map(split).collect(),
+        })
+    }
+
+    /// Column `name` as numbers (an empty cell is NaN).
+    fn column(&self, name: &str) -> Result<Vec<f64>, StudyError> {
+        match self {
+            Self::Parquet(b) => Ok(b
+                .iter()
+                .map(|x| x.f64_col(name))
+                .collect::<Result<Vec<_>, _>>()?
+                .into_iter()
+                .flatten()
+                .map(|v| v.unwrap_or(f64::NAN))
+                .collect()),
+            Self::Csv { path, header, rows } => {
+                let i = header.iter().position(|h| h == name).ok_or_else(|| {
+                    StudyError::corrupt(
+                        path.clone(),
+                        format!("no column `{name}`: not a trace of `simulate --trace`"),
+                    )
+                })?;
+                rows.iter()
+                    .enumerate()
+                    .map(|(r, row)| match row.get(i).map(String::as_str) {
+                        None | Some("") => Ok(f64::NAN),
+                        Some(cell) => cell.parse().map_err(|_| {
+                            StudyError::corrupt(
+                                path.clone(),
+                                format!("row {}, column `{name}`: `{cell}` is not a number", r + 2),
+                            )
+                        }),
+                    })
+                    .collect()
+            }
+        }
+    }
+}
+
 /// One of the paper's figures from one or more trace files, overlaid.
 pub fn trace_chart(
     kind: TracePlot,
@@ -331,16 +397,8 @@ pub fn trace_chart(
 ) -> Result<Chart, StudyError> {
     let mut layers = Vec::new();
     for (label, path) in traces {
-        let b = read_parquet(path)?;
-        let col = |n: &str| -> Result<Vec<f64>, StudyError> {
-            Ok(b.iter()
-                .map(|x| x.f64_col(n))
-                .collect::<Result<Vec<_>, _>>()?
-                .into_iter()
-                .flatten()
-                .map(|v| v.unwrap_or(f64::NAN))
-                .collect())
-        };
+        let trace = TraceFile::read(path)?;
+        let col = |n: &str| trace.column(n);
         let deg = |v: Vec<f64>| v.into_iter().map(f64::to_degrees).collect::<Vec<_>>();
         let t = col("t_s")?;
         let line = |name: String, x: Vec<f64>, y: Vec<f64>| Layer::Line { name, x, y };

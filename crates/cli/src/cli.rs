@@ -128,7 +128,9 @@ pub struct ScenarioArgs {
     /// Coherence mode: paper (default) or psd_preserving.
     #[arg(long)]
     pub mode: Option<String>,
-    /// Periodic road: left/right phase difference sigma [deg].
+    /// Left/right phase difference sigma of the road [deg]: of a periodic road (implies
+    /// --road periodic), or in freq-response of the road input (default 180; 0 excites
+    /// no roll).
     #[arg(long, allow_hyphen_values = true)]
     pub phase_deg: Option<f64>,
     /// Periodic road: phase of the road at t = 0 [deg].
@@ -188,13 +190,6 @@ pub struct FreqArgs {
     /// Vehicle overrides or a scenario file.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Left/right phase difference of the road input [deg] (0 excites no roll).
-    #[arg(
-        long = "road-phase-difference-deg",
-        default_value_t = 180.0,
-        allow_hyphen_values = true
-    )]
-    pub road_phase_difference_deg: f64,
     /// Lowest frequency [Hz].
     #[arg(long, default_value_t = 0.2)]
     pub f_min: f64,
@@ -238,7 +233,7 @@ pub struct RoadArgs {
     /// Seeds for --check.
     #[arg(long, default_value_t = 200)]
     pub seeds: u64,
-    /// JSON output (with --check).
+    /// JSON output: the check's report, or what --out wrote.
     #[arg(long)]
     pub json: bool,
 }

@@ -78,7 +78,11 @@ pub fn modal(args: &ModalArgs) -> CmdResult {
 }
 
 pub fn freq_response(args: &FreqArgs) -> CmdResult {
-    let scenario = build(&args.scenario)?;
+    // `--phase-deg` is the road input's left/right phase difference here, the same
+    // quantity as a periodic road's (the scenario itself has no road).
+    let mut scenario_args = args.scenario.clone();
+    let road_phase_difference_deg = scenario_args.phase_deg.take().unwrap_or(180.0);
+    let scenario = build(&scenario_args)?;
     let v = scenario.case.vehicle;
     v.validate()?;
     if !(args.f_min > 0.0 && args.f_max > args.f_min && args.points >= 3) {
@@ -97,7 +101,7 @@ pub fn freq_response(args: &FreqArgs) -> CmdResult {
     all.extend(frequency_responses(
         &v,
         Input::Road {
-            phase_deg: args.road_phase_difference_deg,
+            phase_deg: road_phase_difference_deg,
         },
         args.f_min,
         args.f_max,
@@ -150,7 +154,7 @@ pub fn freq_response(args: &FreqArgs) -> CmdResult {
     );
     println!(
         "(road input: unit right track, left lagging by {} deg; wheel bounce is zu1)",
-        args.road_phase_difference_deg
+        road_phase_difference_deg
     );
     for r in &all {
         let (input, unit) = match (r.input, r.output) {

@@ -29,7 +29,7 @@ pub struct ReportArgs {
 /// `plot`.
 #[derive(Debug, Args)]
 pub struct PlotArgs {
-    /// Trace files (.parquet from `simulate --trace` or a study's traces/), overlaid.
+    /// Trace files (.parquet or .csv from `simulate --trace`, or a study's traces/), overlaid.
     #[arg(required = true)]
     pub traces: Vec<PathBuf>,
     /// rcf1n | slip | roll_phase | trajectory | road | tyre4.
@@ -118,9 +118,12 @@ pub fn plot(args: &PlotArgs) -> CmdResult {
                 p.display()
             )));
         }
-        if p.extension().and_then(|e| e.to_str()) != Some("parquet") {
+        if !matches!(
+            p.extension().and_then(|e| e.to_str()),
+            Some("parquet" | "csv")
+        ) {
             return Err(Failure::Input(format!(
-                "{}: plot reads Parquet traces (simulate --trace FILE.parquet, or a study's traces/)",
+                "{}: plot reads traces as .parquet or .csv (simulate --trace FILE.parquet|FILE.csv, or a study's traces/)",
                 p.display()
             )));
         }

@@ -93,6 +93,17 @@ pub fn run(args: &RoadArgs) -> CmdResult {
     }
     let table = road_table(&road, dt, c.duration_s);
     table.write(path)?;
+    if args.json {
+        let v = serde_json::json!({
+            "file": path,
+            "rows": table.rows(),
+            "sample_dt_s": dt,
+            "duration_s": c.duration_s,
+            "road": scenario.road.kind(),
+            "seed": scenario.seed,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    }
     eprintln!(
         "wrote {} ({} rows, road {}, seed {})",
         path.display(),

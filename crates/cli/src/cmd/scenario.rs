@@ -52,7 +52,7 @@ pub fn build(args: &ScenarioArgs) -> Result<Scenario, Failure> {
         }
         None => Scenario::default(),
     };
-    if let Some(kind) = &args.road {
+    if let Some(kind) = &road_kind(args, &scenario)? {
         let mut road = toml::Table::new();
         road.insert("kind".into(), toml::Value::String(kind.clone()));
         if kind == "periodic" {
@@ -124,6 +124,46 @@ pub fn build(args: &ScenarioArgs) -> Result<Scenario, Failure> {
             .map_err(|e| Failure::Input(e.to_string()))?;
     }
     Ok(scenario)
+}
+
+/// The road `--road` names or, on a scenario without a road, the one the road flags
+/// imply: `--class`, `--coherence` or `--mode` an ISO road, `--phase-deg`,
+/// `--road-phase-deg`, `--wavelength-m` or `--amplitude-m` a periodic one (said on
+/// stderr). Flags of both kinds without `--road` are refused.
+fn road_kind(args: &ScenarioArgs, scenario: &Scenario) -> Result<Option<String>, Failure> {
+    if args.road.is_some() || !matches!(scenario.road, rollsweep_road::RoadSpec::None) {
+        return Ok(args.road.clone());
+    }
+    let given = |flags: &[(&'static str, bool)]| -> Vec<&'static str> {
+        flags.iter().filter(|f| f.1).map(|f| f.0).collect()
+    };
+    let iso = given(&[
+        ("--class", args.class.is_some()),
+        ("--coherence", args.coherence.is_some()),
+        ("--mode", args.mode.is_some()),
+    ]);
+    let periodic = given(&[
+        ("--phase-deg", args.phase_deg.is_some()),
+        ("--road-phase-deg", args.road_phase_deg.is_some()),
+        ("--wavelength-m", args.wavelength_m.is_some()),
+        ("--amplitude-m", args.amplitude_m.is_some()),
+    ]);
+    match (iso.is_empty(), periodic.is_empty()) {
+        (true, true) => Ok(None),
+        (false, false) => Err(Failure::Input(format!(
+            "{} (ISO road) and {} (periodic road) without --road: choose one with --road iso|periodic",
+            iso.join(", "),
+            periodic.join(", ")
+        ))),
+        (false, true) => {
+            eprintln!("note: {} implies --road iso", iso.join(", "));
+            Ok(Some("iso".into()))
+        }
+        (true, false) => {
+            eprintln!("note: {} implies --road periodic", periodic.join(", "));
+            Ok(Some("periodic".into()))
+        }
+    }
 }
 
 fn apply(s: &Scenario, flag: &str, path: &str, value: toml::Value) -> Result<Scenario, Failure> {
