@@ -39,12 +39,28 @@ fn plan_prints_counts_and_an_estimate() {
     assert_eq!(v["plan"]["jobs"], 48);
     assert_eq!(v["plan"]["chunks"], 16);
     assert!(v["estimated_seconds"].as_f64().unwrap() > 0.0);
+    if cfg!(target_os = "linux") {
+        // CPU time, so the estimate does not swing with the machine's load.
+        assert_eq!(v["measured_as"], "CPU time");
+    }
     let o = rollsweep(&["plan", s(&f)]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
-        text.contains("axis speed_kmh: 45.0, 60.0") && text.contains("estimated run time"),
+        text.contains("axis speed_kmh: 45.0, 60.0")
+            && text.contains("estimated run time")
+            && text.contains("16 chunks of 3 jobs")
+            && text.contains("an estimate"),
         "{text}"
     );
+    // A study smaller than one chunk: "1 chunk of 8 jobs", not "1 chunks of 1000 jobs".
+    let small = study_file(
+        "plan-small",
+        &STUDY
+            .replace("replicates = 24", "replicates = 4")
+            .replace("chunk_size = 3", "chunk_size = 1000"),
+    );
+    let text = String::from_utf8_lossy(&rollsweep(&["plan", s(&small)]).stdout).into_owned();
+    assert!(text.contains("jobs 8, 1 chunk of 8 jobs"), "{text}");
 }
 
 /// The README's study example (the first TOML block of its "Studies" section) plans:
@@ -83,10 +99,15 @@ fn threads_do_not_change_the_bytes() {
     let o = rollsweep(&["run", s(&f), "--out", s(&a), "--quiet"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    let o = rollsweep(&["run", s(&f), "--out", s(&a), "--resume"]);
+    assert!(o.status.success());
+    // Nothing ran: no "0 jobs run (0 chunks, 0 reused)" line, a plain sentence instead.
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("jobs run"), "{err}");
     assert!(
-        rollsweep(&["run", s(&f), "--out", s(&a), "--resume", "--quiet"])
-            .status
-            .success()
+        String::from_utf8_lossy(&o.stdout).contains("was already complete: nothing to run"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
     );
     assert_eq!(outputs(&a), outputs(&b));
 }
@@ -124,9 +145,45 @@ fn kill_9_then_resume_loses_nothing() {
         !out.join("jobs.parquet").exists() || out.join("study.json").exists(),
         "no output that looks complete"
     );
-    let o = rollsweep(&["run", s(&f), "--out", s(&out), "--resume", "--quiet"]);
+    // `status` reads a plain run folder: its chunks, not finished (exit 1).
+    let st = rollsweep(&["status", s(&out), "--json"]);
+    assert_eq!(
+        st.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert_eq!(v["kind"], "run", "{v}");
+    assert_eq!(v["finished"], false, "{v}");
+    assert_eq!(v["chunks"], 100, "{v}");
+    let present = v["chunks_present"].as_u64().unwrap();
+    assert!(present >= 3, "{v}");
+    let text = crate::bin::stdout(&rollsweep(&["status", s(&out)]));
+    assert!(
+        text.contains(&format!("chunks: {present}/100 present")) && text.contains("--resume"),
+        "{text}"
+    );
+    let o = rollsweep(&["run", s(&f), "--out", s(&out), "--resume"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(outputs(&clean), outputs(&out));
+    // The resume line counts the chunks the killed run left (it said "0 reused").
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(&format!(
+            "({} chunks, {present} more reused from the earlier run)",
+            100 - present
+        )),
+        "{err}"
+    );
+    let st = rollsweep(&["status", s(&out), "--json"]);
+    assert_eq!(st.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert_eq!(
+        (v["finished"].clone(), v["jobs_done"].clone()),
+        (true.into(), 300.into()),
+        "{v}"
+    );
 }
 
 #[test]

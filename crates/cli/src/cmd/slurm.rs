@@ -14,6 +14,8 @@ use rollsweep_cluster::{
     ClusterError, NextStep, Slurm, SlurmOptions, StatusOptions, prepare, status as cluster_status,
 };
 
+use rollsweep_study::{Layout, Lock};
+
 use crate::exit::{BAD_RESULT, CmdResult, Failure};
 
 /// `slurm`.
@@ -61,7 +63,8 @@ pub struct SlurmArgs {
 /// `status`.
 #[derive(Debug, Args)]
 pub struct StatusArgs {
-    /// A study folder written by `rollsweep slurm` (or one holding DIR/shard-K folders).
+    /// A study folder written by `rollsweep slurm` (or one holding DIR/shard-K folders),
+    /// or one `rollsweep run` writes into (its chunks and whether it finished).
     pub dir: PathBuf,
     /// Report shard K only (and exit 0 only when it is done).
     #[arg(long, value_name = "K")]
@@ -153,7 +156,89 @@ pub fn slurm(args: &SlurmArgs) -> CmdResult {
     Ok(ExitCode::SUCCESS)
 }
 
+/// `status` of a folder that `rollsweep run` writes into (a plain run or one shard): its
+/// chunks, whether it finished, and what to type next. Exit 0 when finished, 1 when not.
+fn run_folder_status(args: &StatusArgs, lock: &Lock) -> CmdResult {
+    let layout = Layout::new(&args.dir);
+    let plan = lock.plan()?;
+    let mine: Vec<u64> = (0..plan.chunks())
+        .filter(|k| lock.shard.is_none_or(|s| s.owns(*k)))
+        .collect();
+    let finished = layout.is_finished();
+    let present = mine.iter().filter(|&&k| layout.chunk(k).exists()).count() as u64;
+    let jobs: u64 = mine
+        .iter()
+        .map(|&k| plan.chunk_jobs(k).count() as u64)
+        .sum();
+    let jobs_done: u64 = mine
+        .iter()
+        .filter(|&&k| finished || layout.chunk(k).exists())
+        .map(|&k| plan.chunk_jobs(k).count() as u64)
+        .sum();
+    let shard = lock.shard.map(|s| format!("{}/{}", s.index, s.count));
+    let code = if finished || (shard.is_some() && present == mine.len() as u64) {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(BAD_RESULT)
+    };
+    if args.json {
+        let v = serde_json::json!({
+            "dir": args.dir,
+            "kind": if shard.is_some() { "shard" } else { "run" },
+            "study": plan.study.name,
+            "study_id": plan.study_id,
+            "shard": shard,
+            "chunks": mine.len(),
+            "chunks_present": present,
+            "jobs": jobs,
+            "jobs_done": jobs_done,
+            "finished": finished,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(code);
+    }
+    println!(
+        "study {} (id {}): a `rollsweep run` folder{}, not a cluster folder",
+        plan.study.name,
+        plan.study_id,
+        shard
+            .as_deref()
+            .map(|s| format!(" (shard {s})"))
+            .unwrap_or_default()
+    );
+    if finished {
+        println!(
+            "finished: {jobs} jobs in {} chunks; jobs.parquet, cells.parquet, study.json are written",
+            mine.len()
+        );
+    } else {
+        println!(
+            "chunks: {present}/{} present ({jobs_done}/{jobs} jobs){}",
+            mine.len(),
+            if shard.is_some() && present == mine.len() as u64 {
+                "; the shard is complete: join the shards with `rollsweep merge`"
+            } else {
+                ""
+            }
+        );
+        if present < mine.len() as u64 {
+            println!(
+                "next: rollsweep run STUDY --out {} --resume{} (computes only the missing chunks)",
+                args.dir.display(),
+                shard
+                    .as_deref()
+                    .map(|s| format!(" --shard {s}"))
+                    .unwrap_or_default()
+            );
+        }
+    }
+    Ok(code)
+}
+
 pub fn status(args: &StatusArgs) -> CmdResult {
+    if let Some(lock) = Layout::new(&args.dir).read_lock()? {
+        return run_folder_status(args, &lock);
+    }
     let opts = StatusOptions {
         dir: args.dir.clone(),
         shard: args.shard,

@@ -26,16 +26,39 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
         .map_err(|e| Failure::Other(e.to_string()))
 }
 
-/// Seconds per job on one thread, from a few jobs spread over the plan.
-fn time_per_job(plan: &Plan) -> Result<f64, Failure> {
+/// CPU seconds per job on one thread, from a few jobs spread over the plan, and whether
+/// they are CPU time (Linux) or wall time (elsewhere). CPU time does not grow when other
+/// programs share the cores, as wall time did (3-5 x on a loaded machine).
+fn time_per_job(plan: &Plan) -> Result<(f64, bool), Failure> {
     let cases = plan.resolve_cells()?;
     let samples = plan.total_jobs.clamp(1, 6);
-    let start = Instant::now();
+    let (cpu0, wall0) = (thread_cpu_s(), Instant::now());
     for i in 0..samples {
         let j = i * plan.total_jobs / samples;
         run_job(plan, &cases, plan.job(j), None);
     }
-    Ok(start.elapsed().as_secs_f64() / samples as f64)
+    let per = |secs: f64| secs / samples as f64;
+    Ok(match (cpu0, thread_cpu_s()) {
+        (Some(a), Some(b)) if b > a => (per(b - a), true),
+        _ => (per(wall0.elapsed().as_secs_f64()), false),
+    })
+}
+
+/// The CPU time this thread has run [s], from Linux's `/proc/thread-self/schedstat`
+/// (its first field, nanoseconds on a CPU); None where there is no such file.
+fn thread_cpu_s() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
+/// `1 chunk of 8 jobs`, `16 chunks of 3 jobs`, `4 chunks of up to 1000 jobs`.
+fn chunks_text(chunks: u64, jobs: u64, chunk_size: u64) -> String {
+    match chunks {
+        1 => format!("1 chunk of {jobs} jobs"),
+        n if jobs % chunk_size == 0 => format!("{n} chunks of {chunk_size} jobs"),
+        n => format!("{n} chunks of up to {chunk_size} jobs"),
+    }
 }
 
 fn human(secs: f64) -> String {
@@ -50,18 +73,22 @@ fn human(secs: f64) -> String {
 pub fn plan(args: &PlanArgs) -> CmdResult {
     let plan = load(&args.study, args.replicates)?;
     let threads = pool(args.threads)?.current_num_threads();
-    let per_job = time_per_job(&plan)?;
+    let (per_job, cpu_time) = time_per_job(&plan)?;
     let estimate = per_job * plan.total_jobs as f64 / threads as f64;
     let s = plan.summary();
+    let basis = if cpu_time { "CPU time" } else { "wall time" };
     if args.json {
-        let v = serde_json::json!({ "plan": s, "seconds_per_job": per_job, "threads": threads, "estimated_seconds": estimate });
+        let v = serde_json::json!({ "plan": s, "seconds_per_job": per_job, "measured_as": basis, "threads": threads, "estimated_seconds": estimate });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(ExitCode::SUCCESS);
     }
     println!("study {} (id {})", s.name, s.study_id);
     println!(
-        "  cells {} ({} on stochastic roads), jobs {}, {} chunks of {} jobs",
-        s.cells, s.stochastic_cells, s.jobs, s.chunks, plan.study.chunk_size
+        "  cells {} ({} on stochastic roads), jobs {}, {}",
+        s.cells,
+        s.stochastic_cells,
+        s.jobs,
+        chunks_text(s.chunks, s.jobs, plan.study.chunk_size)
     );
     if !s.labels.is_empty() {
         println!("  explicit cells: {}", s.labels.join(" | "));
@@ -77,9 +104,10 @@ pub fn plan(args: &PlanArgs) -> CmdResult {
         println!("  baseline cell: {b}");
     }
     println!(
-        "  estimated run time on {threads} thread(s): {} ({:.2} ms per job)",
+        "  estimated run time on {threads} thread(s): {} ({:.2} ms of {basis} per job on {} sample job(s); an estimate: jobs differ, and other programs on the cores slow the run)",
         human(estimate),
-        per_job * 1e3
+        per_job * 1e3,
+        plan.total_jobs.clamp(1, 6)
     );
     Ok(ExitCode::SUCCESS)
 }
@@ -199,13 +227,18 @@ pub fn run(args: &RunArgs) -> CmdResult {
     let progress: &dyn Progress = if args.quiet { &Silent } else { &reporter };
     let (stats, manifest) = pool.install(|| execute(&plan, &args.out, &options, progress))?;
     let secs = start.elapsed().as_secs_f64();
-    if !args.quiet {
+    let already_complete = manifest.is_none() && shard.is_none();
+    if !args.quiet && !already_complete {
         eprintln!(
-            "{}: {} jobs run ({} chunks, {} reused) in {} on {} thread(s), {:.0} jobs/s",
+            "{}: {} jobs run ({} chunks{}) in {} on {} thread(s), {:.0} jobs/s",
             plan.study.name,
             stats.jobs_run,
             stats.chunks_run,
-            stats.chunks_reused,
+            if stats.chunks_reused > 0 {
+                format!(", {} more reused from the earlier run", stats.chunks_reused)
+            } else {
+                String::new()
+            },
             human(secs),
             pool.current_num_threads(),
             stats.jobs_run as f64 / secs.max(1e-9)
@@ -229,7 +262,10 @@ pub fn run(args: &RunArgs) -> CmdResult {
                     args.out.display()
                 );
             } else {
-                println!("{} was already complete", args.out.display());
+                println!(
+                    "{} was already complete: nothing to run (its outputs are unchanged)",
+                    args.out.display()
+                );
             }
             (stats.jobs_failed, stats.jobs_diverged)
         }
@@ -303,5 +339,29 @@ mod tests {
         );
         let fresh = Plain { done: 100, ..p };
         assert!(fresh.line().ends_with("ETA -"), "{}", fresh.line());
+    }
+
+    #[test]
+    fn the_chunk_count_reads_right_for_one_chunk_and_a_short_last_one() {
+        assert_eq!(chunks_text(1, 8, 1000), "1 chunk of 8 jobs");
+        assert_eq!(chunks_text(16, 48, 3), "16 chunks of 3 jobs");
+        assert_eq!(chunks_text(4, 3500, 1000), "4 chunks of up to 1000 jobs");
+    }
+
+    #[test]
+    fn thread_cpu_time_grows_with_work_on_linux() {
+        let Some(a) = thread_cpu_s() else {
+            assert!(
+                !cfg!(target_os = "linux"),
+                "Linux has /proc/thread-self/schedstat"
+            );
+            return;
+        };
+        let mut x = 0u64;
+        for i in 0..50_000_000u64 {
+            x = std::hint::black_box(x.wrapping_mul(31).wrapping_add(i));
+        }
+        let b = thread_cpu_s().unwrap_or(0.0);
+        assert!(b > a, "{a} -> {b} (x {x})");
     }
 }
