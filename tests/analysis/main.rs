@@ -7,4 +7,5 @@
 mod common;
 
 mod montecarlo;
+mod plots;
 mod report;

@@ -18,7 +18,7 @@ fn study_path(name: &str) -> PathBuf {
 
 /// Runs a paper study with `replicates` realisations (and, to keep CI quick, a coarser
 /// periodic sweep) into a fresh folder.
-fn run_small(name: &str, replicates: u64) -> PathBuf {
+pub(crate) fn run_small(name: &str, replicates: u64) -> PathBuf {
     let mut study = StudyFile::read(&study_path(name)).unwrap();
     if name == "periodic" {
         for a in &mut study.axes {

@@ -45,6 +45,14 @@ impl Finished {
             .map(|t| t.metric.clone())
             .chain(spec.sweep.iter().map(|s| s.metric.clone()))
             .chain(["peak_rcf1n".to_string(), "peak_rcf3".to_string()])
+            // Without a [report] table the report shows every per-cell figure.
+            .chain(
+                (spec == ReportSpec::default())
+                    .then_some(rollsweep_model::CELL_FIGURES)
+                    .into_iter()
+                    .flatten()
+                    .map(String::from),
+            )
             .collect();
         for b in study.jobs()? {
             cell.extend(b.u64_col("cell")?.into_iter().map(|c| c as usize));

@@ -29,3 +29,13 @@ impl Plots {
         Ok(format!("{}{file}", self.link_prefix))
     }
 }
+
+/// An axis label for a jobs.parquet figure: its words and unit from the model's figure
+/// table (`minimum lateral force, tyre 4 (RR) [N]` for `min_fy4_n`); the name itself
+/// when it is not a figure.
+pub fn metric_label(name: &str) -> String {
+    match rollsweep_model::figure(name) {
+        Some(f) => format!("{} [{}]", f.doc, f.unit),
+        None => name.to_string(),
+    }
+}

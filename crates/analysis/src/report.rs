@@ -26,15 +26,15 @@ use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
 use rollsweep_study::StudyError;
-use rollsweep_study::spec::report::{SweepSpec, TableKind, TableSpec, TracePlot};
+use rollsweep_study::spec::report::{ReportSpec, SweepSpec, TableKind, TableSpec, TracePlot};
 use rollsweep_study::stats::{Describe, describe, percentile_of};
 use rollsweep_study::store::Layout;
 use rollsweep_study::table::{BatchExt, atomic_write_bytes, read_parquet};
 
 use crate::finished::Finished;
-use crate::plots::Plots;
+use crate::plots::{Plots, metric_label};
 use crate::risk::risk_section;
-use crate::svg::{Chart, Layer, histogram};
+use crate::svg::{Chart, Layer, histogram_clipped};
 use crate::text::{f4, slug};
 
 /// One row of a compared table (what the report prints, for tests and JSON).
@@ -201,16 +201,24 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
             );
         }
         md.push('\n');
+        let axis = match t.kind {
+            TableKind::RatioToBaselinePct => {
+                format!("{}, % of the baseline cell's", metric_label(&t.metric))
+            }
+            TableKind::Value => metric_label(&t.metric),
+        };
+        let mut stochastic_rows = Vec::new();
         for (c, r) in rows.iter().enumerate() {
             if r.deterministic.is_some() || r.stats.n == 0 {
                 continue;
             }
             let v = f.figure(t, c);
-            let (edges, counts) = histogram(&v, 30);
+            stochastic_rows.push((r.row.clone(), v.clone()));
+            let h = histogram_clipped(&v, 30);
             let mut layers = vec![Layer::Histogram {
-                name: format!("{} realisations", v.len()),
-                edges,
-                counts,
+                name: h.legend(v.len()),
+                edges: h.edges,
+                counts: h.counts,
             }];
             if let Some(p) = r.paper {
                 layers.push(Layer::VLine {
@@ -220,7 +228,7 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
             }
             let chart = Chart {
                 title: format!("{name}: {} — {}", r.row, t.metric),
-                x_label: unit.clone(),
+                x_label: axis.clone(),
                 y_label: "realisations".into(),
                 layers,
                 ..Chart::default()
@@ -231,7 +239,19 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
             )?;
             let _ = writeln!(md, "![{} distribution of {}]({link})", t.metric, r.row);
         }
+        if stochastic_rows.len() >= 2 {
+            let chart = overlay_chart(
+                &format!("{name}: {} — every row", t.metric),
+                &axis,
+                &stochastic_rows,
+            );
+            let link = write_svg(&format!("{name}-{}-rows.svg", slug(&t.metric)), &chart)?;
+            let _ = writeln!(md, "\n![{} distributions of every row]({link})", t.metric);
+        }
         md.push('\n');
+    }
+    if f.spec == ReportSpec::default() {
+        md.push_str(&by_cell_section(f, &plots)?);
     }
     for s in &f.spec.sweep {
         let link = write_svg(
@@ -244,7 +264,12 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
         md.push_str(&risk_section(f, &plots)?);
     }
     let traces = kept_traces(f);
-    for p in &f.spec.plots {
+    let trace_plots: &[TracePlot] = if f.spec == ReportSpec::default() {
+        &TracePlot::ALL
+    } else {
+        &f.spec.plots
+    };
+    for p in trace_plots {
         if traces.is_empty() {
             break;
         }
@@ -258,6 +283,127 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
             let _ = writeln!(md, "- {n}");
         }
         md.push('\n');
+    }
+    Ok(md)
+}
+
+/// The distributions of several rows on one pair of axes (tyre A against B, the
+/// coherence profiles), as histogram outlines over common bins.
+fn overlay_chart(title: &str, x_label: &str, rows: &[(String, Vec<f64>)]) -> Chart {
+    let all: Vec<f64> = rows.iter().flat_map(|r| r.1.iter().copied()).collect();
+    let pooled = histogram_clipped(&all, 40);
+    let edges = pooled.edges;
+    let (lo, hi) = (edges[0], edges[edges.len() - 1]);
+    let bins = edges.len() - 1;
+    let w = (hi - lo) / bins as f64;
+    let mut layers = Vec::new();
+    for (label, v) in rows {
+        let mut counts = vec![0.0; bins];
+        let mut outside = 0;
+        for &x in v.iter().filter(|x| x.is_finite()) {
+            if x < lo || x > hi {
+                outside += 1;
+                continue;
+            }
+            counts[(((x - lo) / w) as usize).min(bins - 1)] += 1.0;
+        }
+        // The outline of the bars: up and across each bin.
+        let (mut xs, mut ys) = (vec![lo], vec![0.0]);
+        for (k, n) in counts.iter().enumerate() {
+            xs.extend([edges[k], edges[k + 1]]);
+            ys.extend([*n, *n]);
+        }
+        xs.push(hi);
+        ys.push(0.0);
+        layers.push(Layer::Line {
+            name: if outside > 0 {
+                format!("{label} ({outside} outside, not shown)")
+            } else {
+                label.clone()
+            },
+            x: xs,
+            y: ys,
+        });
+    }
+    Chart {
+        title: title.into(),
+        x_label: x_label.into(),
+        y_label: "realisations per bin".into(),
+        layers,
+        ..Chart::default()
+    }
+}
+
+/// A study without a `[report]` table: every per-cell figure of cells.parquet by cell,
+/// as a table (mean, p05, p50, p95 over the realisations; the value of a deterministic
+/// cell) and a plot.
+fn by_cell_section(f: &Finished, plots: &Plots) -> Result<String, StudyError> {
+    let name = &f.plan.study.name;
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "The study file has no `[report]` table, so this report shows every per-cell figure by cell; a `[report]` table adds comparisons with published values (see the README, Studies).\n"
+    );
+    let ticks: Vec<(f64, String)> = (0..f.plan.cells.len())
+        .map(|c| (c as f64, f.row_label(c)))
+        .collect();
+    for m in rollsweep_model::CELL_FIGURES {
+        let label = metric_label(m);
+        let _ = writeln!(md, "**{label}** (`{m}`)\n");
+        let _ = writeln!(md, "| cell | n ok | mean or value | p05 | p50 | p95 |");
+        let _ = writeln!(md, "|---|---|---|---|---|---|");
+        let (mut x, mut mean, mut lo, mut hi) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut any_spread = false;
+        for c in 0..f.plan.cells.len() {
+            let v: Vec<f64> = f.values(m, c).into_iter().flatten().collect();
+            let d = describe(&v);
+            let stochastic = f.plan.cells[c].stochastic;
+            let dist = |q: Option<f64>| if stochastic { f4(q) } else { "-".into() };
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} | {} |",
+                f.row_label(c),
+                d.n,
+                f4(d.mean),
+                dist(d.p05),
+                dist(d.p50),
+                dist(d.p95)
+            );
+            if let Some(mu) = d.mean {
+                x.push(c as f64);
+                mean.push(mu);
+                lo.push(d.p05.unwrap_or(mu));
+                hi.push(d.p95.unwrap_or(mu));
+                any_spread |= stochastic;
+            }
+        }
+        md.push('\n');
+        let mut layers = Vec::new();
+        if any_spread {
+            layers.push(Layer::Band {
+                name: "p05-p95 over realisations".into(),
+                x: x.clone(),
+                lo,
+                hi,
+            });
+        }
+        layers.push(Layer::Line {
+            name: "mean (value of a deterministic cell)".into(),
+            x,
+            y: mean,
+        });
+        let colours = if any_spread { vec![0, 0] } else { vec![0] };
+        let chart = Chart {
+            title: format!("{name}: {m} by cell"),
+            x_label: "cell".into(),
+            y_label: label.clone(),
+            layers,
+            x_tick_labels: ticks.clone(),
+            colours,
+            ..Chart::default()
+        };
+        let link = plots.write(&format!("{name}-cells-{}.svg", slug(m)), &chart.render())?;
+        let _ = writeln!(md, "![{m} by cell]({link})\n");
     }
     Ok(md)
 }
@@ -297,7 +443,7 @@ fn sweep_chart(f: &Finished, s: &SweepSpec) -> Result<Chart, StudyError> {
     Ok(Chart {
         title: format!("{}: {} against {}", f.plan.study.name, s.metric, s.x),
         x_label: s.x.clone(),
-        y_label: s.metric.clone(),
+        y_label: metric_label(&s.metric),
         layers: vec![
             Layer::Band {
                 name: format!("min-max over {over}"),
@@ -396,7 +542,13 @@ pub fn trace_chart(
     title_prefix: &str,
 ) -> Result<Chart, StudyError> {
     let mut layers = Vec::new();
-    for (label, path) in traces {
+    // A pair of series of one trace (left and right track, front and rear, load and
+    // force) share its colour, the second dashed.
+    let (mut colours, mut dashed) = (Vec::new(), Vec::new());
+    for (k, (label, path)) in traces.iter().enumerate() {
+        let pair = matches!(kind, TracePlot::Slip | TracePlot::Road | TracePlot::Tyre4);
+        colours.extend(if pair { vec![k, k] } else { vec![k] });
+        dashed.extend(if pair { vec![false, true] } else { vec![false] });
         let trace = TraceFile::read(path)?;
         let col = |n: &str| trace.column(n);
         let deg = |v: Vec<f64>| v.into_iter().map(f64::to_degrees).collect::<Vec<_>>();
@@ -454,6 +606,8 @@ pub fn trace_chart(
         y_label: y.into(),
         layers,
         equal_aspect: kind == TracePlot::Trajectory,
+        colours,
+        dashed,
         ..Chart::default()
     })
 }

@@ -324,6 +324,17 @@ pub(crate) fn risk_section(f: &Finished, plots: &Plots) -> Result<String, StudyE
                 &chart.render(),
             )?;
             links.push(format!("![P({}), {panel}]({link})", p.name));
+            // The same on a log axis, where 0.1-5 % are not squashed against zero.
+            let log = Chart {
+                log_y: true,
+                y_label: "probability [%], log axis (0 at the floor)".into(),
+                ..chart
+            };
+            let link = plots.write(
+                &format!("{name}-risk-{}-{}-log.svg", slug(&p.column), slug(&panel)),
+                &log.render(),
+            )?;
+            links.push(format!("![P({}), {panel}, log axis]({link})", p.name));
         }
         let _ = writeln!(md, "{}\n", links.join(" "));
     }

@@ -63,19 +63,118 @@ pub struct Chart {
     pub layers: Vec<Layer>,
     /// Equal scales on both axes (trajectories).
     pub equal_aspect: bool,
-    /// Named x ticks (position, text) instead of numeric ones (categorical axes).
+    /// Named x ticks (position, text) instead of numeric ones (categorical axes); when
+    /// they do not fit side by side, every k-th is written.
     pub x_tick_labels: Vec<(f64, String)>,
     /// Colour index per layer (default: the layer's position), e.g. to draw a band in its
-    /// line's colour.
+    /// line's colour. Indices past the colour cycle get a dash pattern, so no two
+    /// series look alike.
     pub colours: Vec<usize>,
+    /// Per layer: draw the line dashed (e.g. the second track of a pair in one colour).
+    pub dashed: Vec<bool>,
+    /// A logarithmic y axis (probabilities near 0); values at or below zero are drawn
+    /// at the axis' floor, the decade below the smallest positive value.
+    pub log_y: bool,
 }
 
+/// The base size of every chart [px]; a legend that does not fit inside the plot area
+/// without covering data goes right of it, and the image widens.
 const W: f64 = 720.0;
 const H: f64 = 440.0;
 const L: f64 = 70.0;
 const R: f64 = 20.0;
 const T: f64 = 40.0;
 const B: f64 = 55.0;
+/// Font sizes [px] and the width of one character as a share of the font size: an
+/// upper bound for sans-serif text (used to place text, and by tests to check it).
+pub const FONT: f64 = 12.0;
+/// Title font size [px].
+pub const TITLE_FONT: f64 = 15.0;
+/// Width of a character per px of font size.
+pub const CHAR_EM: f64 = 0.6;
+/// Dash patterns by style index (see [`Chart::colours`]).
+const DASHES: [&str; 4] = ["", "6 3", "2 2", "9 3 2 3"];
+
+/// A box in image pixels: x0 <= x1, y0 <= y1 (y down).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Boxed {
+    /// Left.
+    pub x0: f64,
+    /// Top.
+    pub y0: f64,
+    /// Right.
+    pub x1: f64,
+    /// Bottom.
+    pub y1: f64,
+}
+
+impl Boxed {
+    /// Whether the two boxes share interior points.
+    pub fn overlaps(&self, o: &Boxed) -> bool {
+        self.x0 < o.x1 && o.x0 < self.x1 && self.y0 < o.y1 && o.y0 < self.y1
+    }
+
+    /// Whether the segment (a, b) passes through the box (Liang-Barsky clipping).
+    pub fn hit_by_segment(&self, a: (f64, f64), b: (f64, f64)) -> bool {
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for (p, q) in [
+            (-dx, a.0 - self.x0),
+            (dx, self.x1 - a.0),
+            (-dy, a.1 - self.y0),
+            (dy, self.y1 - a.1),
+        ] {
+            if p == 0.0 {
+                if q < 0.0 {
+                    return false;
+                }
+            } else {
+                let t = q / p;
+                if p < 0.0 {
+                    t0 = t0.max(t);
+                } else {
+                    t1 = t1.min(t);
+                }
+                if t0 > t1 {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+}
+
+/// The box of a text of `chars` characters at (x, y) (the baseline), anchored `anchor`
+/// (`start`, `middle`, `end`), with font size `font`.
+pub fn text_box(x: f64, y: f64, chars: usize, anchor: &str, font: f64) -> Boxed {
+    let w = chars as f64 * CHAR_EM * font;
+    let x0 = match anchor {
+        "middle" => x - w / 2.0,
+        "end" => x - w,
+        _ => x,
+    };
+    Boxed {
+        x0,
+        y0: y - 0.8 * font,
+        x1: x0 + w,
+        y1: y + 0.25 * font,
+    }
+}
+
+/// What a chart drew where: the plotted data, in image pixels (for placing the legend,
+/// and for tests).
+#[derive(Debug, Clone, Default)]
+struct Drawn {
+    segments: Vec<((f64, f64), (f64, f64))>,
+    boxes: Vec<Boxed>,
+}
+
+impl Drawn {
+    fn covers(&self, b: &Boxed) -> bool {
+        self.boxes.iter().any(|d| d.overlaps(b))
+            || self.segments.iter().any(|(p, q)| b.hit_by_segment(*p, *q))
+    }
+}
 
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -100,6 +199,23 @@ pub fn ticks(lo: f64, hi: f64) -> Vec<f64> {
     (first..=last).map(|k| k as f64 * step).collect()
 }
 
+/// Ticks of a log10 axis spanning [lo, hi] in log10 units: the decades, and 2 and 5
+/// times them when there are fewer than three decades.
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let (a, b) = (lo.floor() as i32, hi.ceil() as i32);
+    let mults: &[f64] = if b - a < 3 { &[1.0, 2.0, 5.0] } else { &[1.0] };
+    let mut out = Vec::new();
+    for k in a..=b {
+        for m in mults {
+            let t = (m * 10f64.powi(k)).log10();
+            if t >= lo - 1e-9 && t <= hi + 1e-9 {
+                out.push(t);
+            }
+        }
+    }
+    out
+}
+
 fn fmt_tick(v: f64) -> String {
     if v == 0.0 {
         return "0".into();
@@ -113,20 +229,74 @@ fn fmt_tick(v: f64) -> String {
     }
 }
 
+/// One legend entry: name, colour, filled (a swatch) or a line with a dash pattern.
+struct Entry {
+    name: String,
+    colour: &'static str,
+    filled: bool,
+    dash: &'static str,
+}
+
 impl Chart {
+    /// The colour and dash pattern of layer `i`.
+    fn style(&self, i: usize) -> (&'static str, &'static str) {
+        let c = self.colours.get(i).copied().unwrap_or(i);
+        let dashed = self.dashed.get(i).copied().unwrap_or(false);
+        let style = (c / COLOURS.len()) * 2 + usize::from(dashed);
+        (COLOURS[c % COLOURS.len()], DASHES[style % DASHES.len()])
+    }
+
+    /// The floor of a log y axis: the decade below the smallest positive value.
+    fn log_floor(&self) -> f64 {
+        let mut min = f64::INFINITY;
+        let mut see = |y: f64| {
+            if y > 0.0 && y.is_finite() {
+                min = min.min(y);
+            }
+        };
+        for l in &self.layers {
+            match l {
+                Layer::Line { y, .. } => y.iter().for_each(|v| see(*v)),
+                Layer::Band { lo, hi, .. } => lo.iter().chain(hi).for_each(|v| see(*v)),
+                Layer::Histogram { counts, .. } => counts.iter().for_each(|v| see(*v)),
+                Layer::VLine { .. } => {}
+            }
+        }
+        if min.is_finite() {
+            10f64.powf(min.log10().floor())
+        } else {
+            1.0
+        }
+    }
+
+    /// A y value in axis units (log10 on a log axis).
+    fn y_axis(&self, y: f64, floor: f64) -> f64 {
+        if self.log_y {
+            if y.is_finite() {
+                y.max(floor).log10()
+            } else {
+                y
+            }
+        } else {
+            y
+        }
+    }
+
     fn bounds(&self) -> (f64, f64, f64, f64) {
+        let floor = self.log_floor();
         let (mut x0, mut x1, mut y0, mut y1) = (
             f64::INFINITY,
             f64::NEG_INFINITY,
             f64::INFINITY,
             f64::NEG_INFINITY,
         );
+        let mut has_marker = false;
         let mut see = |x: f64, y: Option<f64>| {
             if x.is_finite() {
                 x0 = x0.min(x);
                 x1 = x1.max(x);
             }
-            if let Some(y) = y.filter(|y| y.is_finite()) {
+            if let Some(y) = y.map(|y| self.y_axis(y, floor)).filter(|y| y.is_finite()) {
                 y0 = y0.min(y);
                 y1 = y1.max(y);
             }
@@ -143,7 +313,10 @@ impl Chart {
                     counts.iter().for_each(|c| see(f64::NAN, Some(*c)));
                     see(f64::NAN, Some(0.0));
                 }
-                Layer::VLine { x, .. } => see(*x, None),
+                Layer::VLine { x, .. } => {
+                    has_marker = true;
+                    see(*x, None);
+                }
             }
         }
         if !x0.is_finite() {
@@ -158,13 +331,24 @@ impl Chart {
         if y1 == y0 {
             (y0, y1) = (y0 - 0.5, y1 + 0.5);
         }
+        // A marker (the paper's value) at the end of the range would sit on the frame.
+        let xpad = if has_marker { 0.04 * (x1 - x0) } else { 0.0 };
         let pad = 0.04 * (y1 - y0);
-        (x0, x1, y0 - pad, y1 + pad)
+        (x0 - xpad, x1 + xpad, y0 - pad, y1 + pad)
     }
 
-    /// Renders the chart as an SVG document.
+    /// Renders the chart as an SVG document. Text carries a class (`title`,
+    /// `axis-label`, `tick`, `legend`), the data `class="data"`, so tests can check the
+    /// layout from the document alone.
     pub fn render(&self) -> String {
+        let floor = self.log_floor();
         let (mut x0, mut x1, mut y0, mut y1) = self.bounds();
+        if !self.x_tick_labels.is_empty() {
+            // Categories: half a category's room at either end for their names.
+            for (t, _) in &self.x_tick_labels {
+                (x0, x1) = (x0.min(*t - 0.5), x1.max(*t + 0.5));
+            }
+        }
         let (pw, ph) = (W - L - R, H - T - B);
         if self.equal_aspect {
             let (sx, sy) = ((x1 - x0) / pw, (y1 - y0) / ph);
@@ -178,88 +362,81 @@ impl Chart {
             );
         }
         let px = |x: f64| L + (x - x0) / (x1 - x0) * pw;
-        let py = |y: f64| T + ph - (y - y0) / (y1 - y0) * ph;
-        let mut s = String::new();
-        let _ = write!(
-            s,
-            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{H}\" viewBox=\"0 0 {W} {H}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"{W}\" height=\"{H}\" fill=\"white\"/>\n"
-        );
-        let _ = writeln!(
-            s,
-            "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>",
-            W / 2.0,
-            esc(&self.title)
-        );
-        let x_ticks: Vec<(f64, String)> = if self.x_tick_labels.is_empty() {
-            ticks(x0, x1)
-                .into_iter()
-                .map(|t| (t, fmt_tick(t)))
-                .collect()
-        } else {
-            self.x_tick_labels.clone()
-        };
-        for (t, text) in x_ticks {
-            let x = px(t);
-            let _ = writeln!(
-                s,
-                "<line x1=\"{x:.1}\" y1=\"{T}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#e0e0e0\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
-                T + ph,
-                T + ph + 16.0,
-                esc(&text)
-            );
-        }
-        for t in ticks(y0, y1) {
-            let y = py(t);
-            let _ = writeln!(
-                s,
-                "<line x1=\"{L}\" y1=\"{y:.1}\" x2=\"{}\" y2=\"{y:.1}\" stroke=\"#e0e0e0\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>",
-                L + pw,
-                L - 6.0,
-                y + 4.0,
-                fmt_tick(t)
-            );
-        }
-        let _ = writeln!(
-            s,
-            "<rect x=\"{L}\" y=\"{T}\" width=\"{pw}\" height=\"{ph}\" fill=\"none\" stroke=\"#333\"/>"
-        );
-        axis_labels(&mut s, pw, ph, &self.x_label, &self.y_label);
-        let mut legend = Vec::new();
+        let py = |y: f64| T + ph - (self.y_axis(y, floor) - y0) / (y1 - y0) * ph;
+        // The data first, into a buffer, recording where it went.
+        let mut body = String::new();
+        let mut drawn = Drawn::default();
+        let mut legend: Vec<Entry> = Vec::new();
         for (i, l) in self.layers.iter().enumerate() {
-            let c = COLOURS[self.colours.get(i).copied().unwrap_or(i) % COLOURS.len()];
+            let (c, dash) = self.style(i);
+            let dash_attr = if dash.is_empty() {
+                String::new()
+            } else {
+                format!(" stroke-dasharray=\"{dash}\"")
+            };
             match l {
                 Layer::Line { name, x, y } => {
-                    let pts: Vec<String> = x
+                    let pts: Vec<(f64, f64)> = x
                         .iter()
                         .zip(y)
                         .filter(|(a, b)| a.is_finite() && b.is_finite())
-                        .map(|(a, b)| format!("{:.2},{:.2}", px(*a), py(*b)))
+                        .map(|(a, b)| (px(*a), py(*b)))
                         .collect();
+                    drawn.segments.extend(pts.windows(2).map(|w| (w[0], w[1])));
+                    if let [p] = pts.as_slice() {
+                        drawn.segments.push((*p, *p));
+                    }
+                    let text: Vec<String> =
+                        pts.iter().map(|(a, b)| format!("{a:.2},{b:.2}")).collect();
                     let _ = writeln!(
-                        s,
-                        "<polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"1.5\" points=\"{}\"/>",
-                        pts.join(" ")
+                        body,
+                        "<polyline class=\"data\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.5\"{dash_attr} points=\"{}\"/>",
+                        text.join(" ")
                     );
-                    legend.push((name.clone(), c, false));
+                    legend.push(Entry {
+                        name: name.clone(),
+                        colour: c,
+                        filled: false,
+                        dash,
+                    });
                 }
                 Layer::Band { name, x, lo, hi } => {
-                    let mut pts: Vec<String> = x
+                    let low: Vec<(f64, f64)> =
+                        x.iter().zip(lo).map(|(a, b)| (px(*a), py(*b))).collect();
+                    let high: Vec<(f64, f64)> =
+                        x.iter().zip(hi).map(|(a, b)| (px(*a), py(*b))).collect();
+                    // Each stretch between two x values, by its bounding box.
+                    for k in 0..low.len().saturating_sub(1) {
+                        let q = [low[k], low[k + 1], high[k], high[k + 1]];
+                        let fin = q.iter().all(|p| p.0.is_finite() && p.1.is_finite());
+                        if fin {
+                            drawn.boxes.push(Boxed {
+                                x0: q.iter().map(|p| p.0).fold(f64::INFINITY, f64::min),
+                                x1: q.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max),
+                                y0: q.iter().map(|p| p.1).fold(f64::INFINITY, f64::min),
+                                y1: q.iter().map(|p| p.1).fold(f64::NEG_INFINITY, f64::max),
+                            });
+                        }
+                    }
+                    if let ([a], [b]) = (low.as_slice(), high.as_slice()) {
+                        drawn.segments.push((*a, *b));
+                    }
+                    let pts: Vec<String> = low
                         .iter()
-                        .zip(lo)
-                        .map(|(a, b)| format!("{:.2},{:.2}", px(*a), py(*b)))
+                        .chain(high.iter().rev())
+                        .map(|(a, b)| format!("{a:.2},{b:.2}"))
                         .collect();
-                    pts.extend(
-                        x.iter()
-                            .zip(hi)
-                            .rev()
-                            .map(|(a, b)| format!("{:.2},{:.2}", px(*a), py(*b))),
-                    );
                     let _ = writeln!(
-                        s,
-                        "<polygon fill=\"{c}\" fill-opacity=\"0.2\" stroke=\"none\" points=\"{}\"/>",
+                        body,
+                        "<polygon class=\"data\" fill=\"{c}\" fill-opacity=\"0.2\" stroke=\"none\" points=\"{}\"/>",
                         pts.join(" ")
                     );
-                    legend.push((name.clone(), c, true));
+                    legend.push(Entry {
+                        name: name.clone(),
+                        colour: c,
+                        filled: true,
+                        dash: "",
+                    });
                 }
                 Layer::Histogram {
                     name,
@@ -269,46 +446,203 @@ impl Chart {
                     for (k, n) in counts.iter().enumerate() {
                         let (a, b) = (px(edges[k]), px(edges[k + 1]));
                         let (top, base) = (py(*n), py(0.0));
+                        let (w, h) = ((b - a).max(0.5), (base - top).max(0.0));
+                        if *n > 0.0 {
+                            drawn.boxes.push(Boxed {
+                                x0: a,
+                                y0: top,
+                                x1: a + w,
+                                y1: top + h,
+                            });
+                        }
                         let _ = writeln!(
-                            s,
-                            "<rect x=\"{a:.2}\" y=\"{top:.2}\" width=\"{:.2}\" height=\"{:.2}\" fill=\"{c}\" fill-opacity=\"0.6\" stroke=\"{c}\"/>",
-                            (b - a).max(0.5),
-                            (base - top).max(0.0)
+                            body,
+                            "<rect class=\"data\" x=\"{a:.2}\" y=\"{top:.2}\" width=\"{w:.2}\" height=\"{h:.2}\" fill=\"{c}\" fill-opacity=\"0.45\" stroke=\"{c}\"/>"
                         );
                     }
-                    legend.push((name.clone(), c, true));
+                    legend.push(Entry {
+                        name: name.clone(),
+                        colour: c,
+                        filled: true,
+                        dash: "",
+                    });
                 }
                 Layer::VLine { name, x } => {
                     let xx = px(*x);
+                    drawn.segments.push(((xx, T), (xx, T + ph)));
                     let _ = writeln!(
-                        s,
-                        "<line x1=\"{xx:.2}\" y1=\"{T}\" x2=\"{xx:.2}\" y2=\"{}\" stroke=\"{c}\" stroke-width=\"2\" stroke-dasharray=\"6 3\"/>",
+                        body,
+                        "<line class=\"data\" x1=\"{xx:.2}\" y1=\"{T}\" x2=\"{xx:.2}\" y2=\"{}\" stroke=\"{c}\" stroke-width=\"2\" stroke-dasharray=\"6 3\"/>",
                         T + ph
                     );
-                    legend.push((name.clone(), c, false));
+                    legend.push(Entry {
+                        name: name.clone(),
+                        colour: c,
+                        filled: false,
+                        dash: "6 3",
+                    });
                 }
             }
         }
-        legend.retain(|(name, _, _)| !name.is_empty());
-        for (k, (name, c, filled)) in legend.iter().enumerate() {
-            let y = T + 14.0 + 16.0 * k as f64;
-            let x = L + pw - 180.0;
-            if *filled {
-                let _ = write!(
+        legend.retain(|e| !e.name.is_empty());
+        // The legend: the first corner of the plot area where it covers no data, else
+        // right of the plot (the image widens).
+        let chars = legend
+            .iter()
+            .map(|e| e.name.chars().count())
+            .max()
+            .unwrap_or(0);
+        let (lw, lh) = (
+            30.0 + chars as f64 * CHAR_EM * FONT + 6.0,
+            16.0 * legend.len() as f64 + 6.0,
+        );
+        let m = 6.0;
+        let corners = [
+            (L + pw - lw - m, T + m),
+            (L + m, T + m),
+            (L + pw - lw - m, T + ph - lh - m),
+            (L + m, T + ph - lh - m),
+        ];
+        let fits = |(x, y): (f64, f64)| {
+            let b = Boxed {
+                x0: x,
+                y0: y,
+                x1: x + lw,
+                y1: y + lh,
+            };
+            x >= L && x + lw <= L + pw && y >= T && y + lh <= T + ph && !drawn.covers(&b)
+        };
+        let inside = corners.into_iter().find(|c| fits(*c));
+        let (lx, ly, width) = match inside {
+            _ if legend.is_empty() => (0.0, 0.0, W),
+            Some((x, y)) => (x, y, W),
+            None => (L + pw + 12.0, T, (L + pw + 12.0 + lw + m).max(W)),
+        };
+        let title_w = self.title.chars().count() as f64 * CHAR_EM * TITLE_FONT + 20.0;
+        let width = width.max(title_w);
+        let height = H.max(ly + lh + m);
+
+        let mut s = String::new();
+        let _ = write!(
+            s,
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"{height}\" viewBox=\"0 0 {width} {height}\" font-family=\"sans-serif\" font-size=\"{FONT}\">\n<rect width=\"{width}\" height=\"{height}\" fill=\"white\"/>\n"
+        );
+        let _ = writeln!(
+            s,
+            "<text class=\"title\" x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"{TITLE_FONT}\">{}</text>",
+            width / 2.0,
+            esc(&self.title)
+        );
+        let x_ticks: Vec<(f64, String)> = if self.x_tick_labels.is_empty() {
+            ticks(x0, x1)
+                .into_iter()
+                .map(|t| (t, fmt_tick(t)))
+                .collect()
+        } else {
+            // Every k-th name, so that they do not run into each other.
+            let widest = self
+                .x_tick_labels
+                .iter()
+                .map(|(_, t)| t.chars().count())
+                .max()
+                .unwrap_or(1) as f64
+                * CHAR_EM
+                * FONT
+                + 6.0;
+            let spacing = pw / self.x_tick_labels.len().max(1) as f64;
+            let every = (widest / spacing).ceil().max(1.0) as usize;
+            self.x_tick_labels.iter().step_by(every).cloned().collect()
+        };
+        // A name is kept inside the image, and left out where it would run into the
+        // one before.
+        let mut last_right = f64::NEG_INFINITY;
+        for (t, text) in x_ticks {
+            let x = px(t);
+            let half = text.chars().count() as f64 * CHAR_EM * FONT / 2.0;
+            let tx = x.clamp(half + 2.0, width - half - 2.0);
+            let _ = write!(
+                s,
+                "<line x1=\"{x:.1}\" y1=\"{T}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"#e0e0e0\"/>",
+                T + ph
+            );
+            if tx - half < last_right + 4.0 {
+                s.push('\n');
+                continue;
+            }
+            last_right = tx + half;
+            let _ = writeln!(
+                s,
+                "<text class=\"tick\" x=\"{tx:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+                T + ph + 16.0,
+                esc(&text)
+            );
+        }
+        let y_ticks: Vec<(f64, String)> = if self.log_y {
+            log_ticks(y0, y1)
+                .into_iter()
+                .map(|t| (t, fmt_tick(10f64.powf(t))))
+                .collect()
+        } else {
+            ticks(y0, y1)
+                .into_iter()
+                .map(|t| (t, fmt_tick(t)))
+                .collect()
+        };
+        for (t, text) in y_ticks {
+            let y = T + ph - (t - y0) / (y1 - y0) * ph;
+            let _ = writeln!(
+                s,
+                "<line x1=\"{L}\" y1=\"{y:.1}\" x2=\"{}\" y2=\"{y:.1}\" stroke=\"#e0e0e0\"/><text class=\"tick\" x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>",
+                L + pw,
+                L - 6.0,
+                y + 4.0,
+                text
+            );
+        }
+        let _ = writeln!(
+            s,
+            "<rect x=\"{L}\" y=\"{T}\" width=\"{pw}\" height=\"{ph}\" fill=\"none\" stroke=\"#333\"/>"
+        );
+        axis_labels(&mut s, pw, ph, &self.x_label, &self.y_label);
+        s.push_str(&body);
+        if !legend.is_empty() {
+            let _ = writeln!(
+                s,
+                "<g class=\"legend\"><rect x=\"{lx:.1}\" y=\"{ly:.1}\" width=\"{lw:.1}\" height=\"{lh:.1}\" fill=\"white\" fill-opacity=\"0.85\" stroke=\"#bbb\"/>"
+            );
+            for (k, e) in legend.iter().enumerate() {
+                let y = ly + 16.0 * (k + 1) as f64 - 1.0;
+                let x = lx + 6.0;
+                if e.filled {
+                    let _ = write!(
+                        s,
+                        "<rect x=\"{x:.1}\" y=\"{:.1}\" width=\"18\" height=\"10\" fill=\"{}\" fill-opacity=\"0.5\"/>",
+                        y - 9.0,
+                        e.colour
+                    );
+                } else {
+                    let dash = if e.dash.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" stroke-dasharray=\"{}\"", e.dash)
+                    };
+                    let _ = write!(
+                        s,
+                        "<line x1=\"{x:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"{}\" stroke-width=\"2\"{dash}/>",
+                        y - 4.0,
+                        x + 18.0,
+                        y - 4.0,
+                        e.colour
+                    );
+                }
+                let _ = writeln!(
                     s,
-                    "<rect x=\"{x}\" y=\"{}\" width=\"18\" height=\"10\" fill=\"{c}\" fill-opacity=\"0.5\"/>",
-                    y - 9.0
-                );
-            } else {
-                let _ = write!(
-                    s,
-                    "<line x1=\"{x}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"{c}\" stroke-width=\"2\"/>",
-                    y - 4.0,
-                    x + 18.0,
-                    y - 4.0
+                    "<text class=\"legend\" x=\"{:.1}\" y=\"{y:.1}\">{}</text>",
+                    x + 24.0,
+                    esc(&e.name)
                 );
             }
-            let _ = writeln!(s, "<text x=\"{}\" y=\"{y}\">{}</text>", x + 24.0, esc(name));
+            s.push_str("</g>\n");
         }
         s.push_str("</svg>\n");
         s
@@ -388,7 +722,7 @@ impl HeatMap {
         );
         let _ = writeln!(
             s,
-            "<text x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">{}</text>",
+            "<text class=\"title\" x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"{TITLE_FONT}\">{}</text>",
             W / 2.0,
             esc(&self.title)
         );
@@ -401,7 +735,7 @@ impl HeatMap {
             let y = T + r as f64 * rh;
             let _ = writeln!(
                 s,
-                "<text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>",
+                "<text class=\"tick\" x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>",
                 L - 6.0,
                 y + rh / 2.0 + 4.0,
                 esc(row)
@@ -425,7 +759,7 @@ impl HeatMap {
                 };
                 let _ = writeln!(
                     s,
-                    "<rect x=\"{x:.1}\" y=\"{y:.1}\" width=\"{cw:.1}\" height=\"{rh:.1}\" fill=\"{fill}\" stroke=\"white\"/><text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" fill=\"{}\">{}</text>",
+                    "<rect class=\"data\" x=\"{x:.1}\" y=\"{y:.1}\" width=\"{cw:.1}\" height=\"{rh:.1}\" fill=\"{fill}\" stroke=\"white\"/><text class=\"cell-value\" x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" fill=\"{}\">{}</text>",
                     x + cw / 2.0,
                     y + rh / 2.0 + 4.0,
                     if dark { "white" } else { "black" },
@@ -436,7 +770,7 @@ impl HeatMap {
         for (c, col) in self.columns.iter().enumerate() {
             let _ = writeln!(
                 s,
-                "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+                "<text class=\"tick\" x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
                 L + (c as f64 + 0.5) * cw,
                 T + ph + 16.0,
                 esc(col)
@@ -459,14 +793,14 @@ impl HeatMap {
         let unit = if self.percent { " %" } else { "" };
         let _ = writeln!(
             s,
-            "<text x=\"{}\" y=\"{}\">{}{unit}</text>",
+            "<text class=\"tick\" x=\"{}\" y=\"{}\">{}{unit}</text>",
             bx + 18.0,
             T + 10.0,
             self.text(self.hi)
         );
         let _ = writeln!(
             s,
-            "<text x=\"{}\" y=\"{}\">{}{unit}</text>",
+            "<text class=\"tick\" x=\"{}\" y=\"{}\">{}{unit}</text>",
             bx + 18.0,
             T + ph,
             self.text(self.lo)
@@ -480,15 +814,15 @@ impl HeatMap {
 fn axis_labels(s: &mut String, pw: f64, ph: f64, x_label: &str, y_label: &str) {
     let _ = writeln!(
         s,
-        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
+        "<text class=\"axis-label\" x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
         L + pw / 2.0,
         H - 12.0,
         esc(x_label)
     );
+    let (x, y) = (16.0, T + ph / 2.0);
     let _ = writeln!(
         s,
-        "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">{}</text>",
-        T + ph / 2.0,
+        "<text class=\"axis-label\" x=\"{x}\" y=\"{y}\" transform=\"rotate(-90 {x} {y})\" text-anchor=\"middle\">{}</text>",
         esc(y_label)
     );
 }
@@ -517,6 +851,74 @@ pub fn histogram(values: &[f64], bins: usize) -> (Vec<f64>, Vec<f64>) {
         counts[k] += 1.0;
     }
     (edges, counts)
+}
+
+/// A histogram that reads at a glance, and what it leaves out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clipped {
+    /// Bin edges (bins + 1).
+    pub edges: Vec<f64>,
+    /// Counts per bin.
+    pub counts: Vec<f64>,
+    /// Values below the first edge, not drawn.
+    pub below: usize,
+    /// Values above the last edge, not drawn.
+    pub above: usize,
+}
+
+impl Clipped {
+    /// What the legend says: `n realisations`, and how many lie outside the bins.
+    pub fn legend(&self, n: usize) -> String {
+        let mut s = format!("{n} realisations");
+        let last = self.edges.last().copied().unwrap_or(0.0);
+        if self.below > 0 {
+            s += &format!(
+                "; {} below {} not shown",
+                self.below,
+                fmt_tick(self.edges[0])
+            );
+        }
+        if self.above > 0 {
+            s += &format!("; {} above {} not shown", self.above, fmt_tick(last));
+        }
+        s
+    }
+}
+
+/// [`histogram`] over the range inside Tukey's far-out fences (3 interquartile ranges
+/// past the quartiles) when values lie beyond them: a heavy tail (class E's load
+/// transfer reaches 1e6 %) would otherwise squash every other value into one bin. The
+/// values outside are counted, for the legend to say.
+pub fn histogram_clipped(values: &[f64], bins: usize) -> Clipped {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    if v.len() < 4 {
+        let (edges, counts) = histogram(&v, bins);
+        return Clipped {
+            edges,
+            counts,
+            below: 0,
+            above: 0,
+        };
+    }
+    let q = |p: f64| rollsweep_study::stats::quantile_sorted(&v, p);
+    let (q1, q3) = (q(0.25), q(0.75));
+    let iqr = q3 - q1;
+    let (lo, hi) = (q1 - 3.0 * iqr, q3 + 3.0 * iqr);
+    let inside: Vec<f64> = v
+        .iter()
+        .copied()
+        .filter(|x| iqr <= 0.0 || (lo..=hi).contains(x))
+        .collect();
+    let below = v.iter().filter(|x| iqr > 0.0 && **x < lo).count();
+    let above = v.iter().filter(|x| iqr > 0.0 && **x > hi).count();
+    let (edges, counts) = histogram(&inside, bins);
+    Clipped {
+        edges,
+        counts,
+        below,
+        above,
+    }
 }
 
 #[cfg(test)]
@@ -559,6 +961,73 @@ mod tests {
         let svg = c.render();
         assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
         assert!(svg.contains("a &lt; b &amp; c") && !svg.contains("NaN"));
+    }
+
+    #[test]
+    fn a_heavy_tail_is_clipped_and_counted() {
+        let mut v: Vec<f64> = (0..100).map(|i| 1.0 + 0.01 * i as f64).collect();
+        v.extend([1e6, 3.9e6]);
+        let h = histogram_clipped(&v, 10);
+        assert_eq!((h.below, h.above), (0, 2));
+        assert_eq!(h.counts.iter().sum::<f64>(), 100.0);
+        assert!(*h.edges.last().unwrap() < 2.0, "{:?}", h.edges);
+        assert_eq!(
+            h.legend(102),
+            format!(
+                "102 realisations; 2 above {} not shown",
+                fmt_tick(*h.edges.last().unwrap())
+            )
+        );
+        // Nothing outside the fences: the plain histogram.
+        let plain: Vec<f64> = (0..50).map(f64::from).collect();
+        let h = histogram_clipped(&plain, 5);
+        assert_eq!(
+            (h.below, h.above, h.edges.clone()),
+            (0, 0, histogram(&plain, 5).0)
+        );
+    }
+
+    /// The legend goes where it covers no data: inside when a corner is free, right of
+    /// the plot (a wider image) when the data fill every corner.
+    #[test]
+    fn the_legend_avoids_the_data() {
+        let line = |y: Vec<f64>| Layer::Line {
+            name: "a fairly long legend entry".into(),
+            x: (0..y.len()).map(|i| i as f64).collect(),
+            y,
+        };
+        let falling = Chart {
+            layers: vec![line((0..50).map(|i| 50.0 - i as f64).collect())],
+            ..Chart::default()
+        };
+        let svg = falling.render();
+        assert!(svg.contains("width=\"720\""), "a free corner: no widening");
+        // A line through all four corners.
+        let zigzag = Chart {
+            layers: vec![line(
+                (0..200)
+                    .map(|i| if (i / 10) % 2 == 0 { 0.0 } else { 10.0 })
+                    .collect(),
+            )],
+            ..Chart::default()
+        };
+        let svg = zigzag.render();
+        assert!(
+            !svg.contains("width=\"720\""),
+            "no free corner: the legend goes outside"
+        );
+    }
+
+    #[test]
+    fn series_past_the_colour_cycle_are_dashed() {
+        let c = Chart {
+            dashed: vec![false, true],
+            ..Chart::default()
+        };
+        assert_eq!(c.style(0), (COLOURS[0], ""));
+        assert_eq!(c.style(1), (COLOURS[1], "6 3"));
+        assert_eq!(c.style(COLOURS.len()), (COLOURS[0], "2 2"));
+        assert_ne!(c.style(2), c.style(2 + COLOURS.len()));
     }
 
     #[test]
