@@ -301,6 +301,13 @@ fn every_monte_carlo_plot_keeps_its_labels_and_legend_off_the_data() {
     let dir = run_into(study, "montecarlo", Some(6));
     let n = check_folder(&dir.join("plots"));
     assert!(n >= 40, "{n} plots");
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    // Tyre A against B on one chart, and the probabilities on a log axis too.
+    assert!(
+        md.contains("Tyres side by side") && md.contains("-tyres-p-two-wheel-lift-"),
+        "{md}"
+    );
+    assert!(md.contains("-log.svg"), "no log-axis curves");
 }
 
 /// A study without `[report]` gets a table and a plot of every per-cell figure by cell,

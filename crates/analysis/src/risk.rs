@@ -372,5 +372,68 @@ pub(crate) fn risk_section(f: &Finished, plots: &Plots) -> Result<String, StudyE
             let _ = writeln!(md, "{}\n", links.join(" "));
         }
     }
+    // Tyre A against B: one curve per tyre in each panel of the other parameters, for
+    // the first probability (two-wheel lift).
+    let tyre_path = idx("tyre").filter(|t| Some(*t) != x_path);
+    let (t_names, t_of) = categories(f, tyre_path);
+    if let (Some(_), Some(p)) = (tyre_path.filter(|_| t_names.len() >= 2), probs.first()) {
+        let _ = writeln!(md, "#### Tyres side by side: P({})\n", p.name);
+        let ticks: Vec<(f64, String)> = x_names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (i as f64, n.clone()))
+            .collect();
+        let mut links = Vec::new();
+        for (panel, cells) in group(f, &[x_path, tyre_path]) {
+            let mut layers = Vec::new();
+            let mut colours = Vec::new();
+            for (ti, tname) in t_names.iter().enumerate() {
+                let mut pts: Vec<(usize, f64, f64, f64)> = cells
+                    .iter()
+                    .filter(|&&c| t_of[c] == ti)
+                    .filter_map(|&c| {
+                        Some((
+                            x_of[c],
+                            get(&p.column, c)?,
+                            get(&format!("{}_ci95_lo", p.column), c)?,
+                            get(&format!("{}_ci95_hi", p.column), c)?,
+                        ))
+                    })
+                    .collect();
+                if pts.is_empty() {
+                    continue;
+                }
+                pts.sort_by_key(|q| q.0);
+                let x: Vec<f64> = pts.iter().map(|q| q.0 as f64).collect();
+                layers.push(Layer::Band {
+                    name: String::new(),
+                    x: x.clone(),
+                    lo: pts.iter().map(|q| 100.0 * q.2).collect(),
+                    hi: pts.iter().map(|q| 100.0 * q.3).collect(),
+                });
+                layers.push(Layer::Line {
+                    name: format!("tyre {tname}"),
+                    x,
+                    y: pts.iter().map(|q| 100.0 * q.1).collect(),
+                });
+                colours.extend([ti, ti]);
+            }
+            let chart = Chart {
+                title: format!("P({}), tyres — {panel}", p.name),
+                x_label: x_label.clone(),
+                y_label: "probability [%] (95 % Wilson band)".into(),
+                layers,
+                x_tick_labels: ticks.clone(),
+                colours,
+                ..Chart::default()
+            };
+            let link = plots.write(
+                &format!("{name}-tyres-{}-{}.svg", slug(&p.column), slug(&panel)),
+                &chart.render(),
+            )?;
+            links.push(format!("![P({}) by tyre, {panel}]({link})", p.name));
+        }
+        let _ = writeln!(md, "{}\n", links.join(" "));
+    }
     Ok(md)
 }

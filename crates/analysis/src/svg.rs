@@ -1018,6 +1018,41 @@ mod tests {
         );
     }
 
+    /// A paper value at (or past) the end of the data is drawn inside the frame, not on it.
+    #[test]
+    fn a_marker_at_the_end_of_the_data_is_inside_the_frame() {
+        let (edges, counts) = histogram(&[1.0, 2.0, 3.0], 3);
+        let c = Chart {
+            layers: vec![
+                Layer::Histogram {
+                    name: "h".into(),
+                    edges,
+                    counts,
+                },
+                Layer::VLine {
+                    name: "paper 5".into(),
+                    x: 5.0,
+                },
+            ],
+            ..Chart::default()
+        };
+        let svg = c.render();
+        let line = svg
+            .lines()
+            .find(|l| l.contains("stroke-dasharray=\"6 3\"") && l.starts_with("<line class"))
+            .unwrap();
+        let x: f64 = line
+            .split("x1=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(x > L + 5.0 && x < W - R - 5.0, "{x}");
+    }
+
     #[test]
     fn series_past_the_colour_cycle_are_dashed() {
         let c = Chart {
