@@ -56,7 +56,7 @@ fn thread_cpu_s() -> Option<f64> {
 fn chunks_text(chunks: u64, jobs: u64, chunk_size: u64) -> String {
     match chunks {
         1 => format!("1 chunk of {jobs} jobs"),
-        n if jobs % chunk_size == 0 => format!("{n} chunks of {chunk_size} jobs"),
+        n if jobs.is_multiple_of(chunk_size) => format!("{n} chunks of {chunk_size} jobs"),
         n => format!("{n} chunks of up to {chunk_size} jobs"),
     }
 }
@@ -352,8 +352,8 @@ mod tests {
     fn thread_cpu_time_grows_with_work_on_linux() {
         let Some(a) = thread_cpu_s() else {
             assert!(
-                !cfg!(target_os = "linux"),
-                "Linux has /proc/thread-self/schedstat"
+                !std::path::Path::new("/proc/thread-self").exists(),
+                "a /proc with thread-self has its schedstat"
             );
             return;
         };
