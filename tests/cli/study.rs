@@ -78,6 +78,37 @@ fn the_readme_study_example_plans() {
     // 2 explicit cells x 3 speeds x 2 coherence profiles, 500 replicates each.
     assert_eq!(v["plan"]["cells"], 12);
     assert_eq!(v["plan"]["jobs"], 6000);
+    // With the README's `[report]` example appended it runs and reports what it says.
+    let report_start = section.find("```toml\n[report]").unwrap() + "```toml\n".len();
+    let report =
+        &section[report_start..report_start + section[report_start..].find("```").unwrap()];
+    let f = study_file("readme-report", &format!("{text}\n{report}"));
+    let out = dir("readme-report-out");
+    let o = rollsweep(&[
+        "run",
+        s(&f),
+        "--out",
+        s(&out),
+        "--replicates",
+        "2",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = rollsweep(&["report", s(&out), "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for needle in [
+        "## Table 6: peak RCF1n with different road excitation",
+        "**peak RCF1n** (peak_rcf1n)",
+        "| smooth, speed_kmh = 54",
+        "0.7227",
+        "peak_rcf1n against speed_kmh",
+        "example-rcf1n.svg",
+        "example-road.svg",
+        "One sentence per known reason",
+    ] {
+        assert!(md.contains(needle), "report.md lacks {needle:?}:\n{md}");
+    }
 }
 
 #[test]

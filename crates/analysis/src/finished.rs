@@ -125,9 +125,35 @@ impl Finished {
         Some(describe(&d))
     }
 
+    /// A cell's name in the report: its label, with its axis values when cells of an
+    /// axis grid share the label (each row and plot was `smooth`, the plots overwrote
+    /// each other), else its key.
     pub(crate) fn row_label(&self, cell: usize) -> String {
         let c = &self.plan.cells[cell];
-        c.label.clone().unwrap_or_else(|| c.key.clone())
+        let Some(label) = &c.label else {
+            return c.key.clone();
+        };
+        let shared = self
+            .plan
+            .cells
+            .iter()
+            .filter(|o| o.label.as_ref() == Some(label))
+            .count()
+            > 1;
+        if !shared {
+            return label.clone();
+        }
+        let axes: Vec<String> = self
+            .plan
+            .study
+            .axes
+            .iter()
+            .filter_map(|a| {
+                let p = self.plan.param_paths.iter().position(|p| *p == a.path)?;
+                Some(format!("{} = {}", a.path, display_value(&c.params[p])))
+            })
+            .collect();
+        format!("{label}, {}", axes.join(", "))
     }
 
     pub(crate) fn published(&self, map: &BTreeMap<String, f64>, cell: usize) -> Option<f64> {
