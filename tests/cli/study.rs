@@ -207,10 +207,13 @@ fn kill_9_then_resume_loses_nothing() {
     assert_eq!(outputs(&clean), outputs(&out));
     // The resume line counts the chunks the killed run left (it said "0 reused").
     let err = String::from_utf8_lossy(&o.stderr);
+    let run = match 100 - present {
+        1 => "1 chunk".to_string(),
+        n => format!("{n} chunks"),
+    };
     assert!(
         err.contains(&format!(
-            "({} chunks, {present} more reused from the earlier run)",
-            100 - present
+            "({run}, {present} more reused from the earlier run)"
         )),
         "{err}"
     );

@@ -866,6 +866,15 @@ pub struct Clipped {
     pub above: usize,
 }
 
+/// `v` to four significant digits (`2653`, `0.8144`), for a sentence.
+fn sig4(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let d = (3 - v.abs().log10().floor() as i32).clamp(0, 12) as usize;
+    format!("{v:.d$}")
+}
+
 impl Clipped {
     /// What the legend says: `n realisations`, and how many lie outside the bins.
     pub fn legend(&self, n: usize) -> String {
@@ -879,7 +888,7 @@ impl Clipped {
             );
         }
         if self.above > 0 {
-            s += &format!("; {} above {} not shown", self.above, fmt_tick(last));
+            s += &format!("; {} above {} not shown", self.above, sig4(last));
         }
         s
     }
@@ -964,6 +973,14 @@ mod tests {
     }
 
     #[test]
+    fn sentences_round_to_four_significant_digits() {
+        assert_eq!(
+            (sig4(2652.6484), sig4(0.81443), sig4(-12.345)),
+            ("2653".into(), "0.8144".into(), "-12.35".into())
+        );
+    }
+
+    #[test]
     fn a_heavy_tail_is_clipped_and_counted() {
         let mut v: Vec<f64> = (0..100).map(|i| 1.0 + 0.01 * i as f64).collect();
         v.extend([1e6, 3.9e6]);
@@ -975,7 +992,7 @@ mod tests {
             h.legend(102),
             format!(
                 "102 realisations; 2 above {} not shown",
-                fmt_tick(*h.edges.last().unwrap())
+                sig4(*h.edges.last().unwrap())
             )
         );
         // Nothing outside the fences: the plain histogram.

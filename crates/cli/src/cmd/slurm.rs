@@ -208,8 +208,8 @@ fn run_folder_status(args: &StatusArgs, lock: &Lock) -> CmdResult {
     );
     if finished {
         println!(
-            "finished: {jobs} jobs in {} chunks; jobs.parquet, cells.parquet, study.json are written",
-            mine.len()
+            "finished: {jobs} jobs in {}; jobs.parquet, cells.parquet, study.json are written",
+            super::study::count(mine.len() as u64, "chunk")
         );
     } else {
         println!(

@@ -52,6 +52,15 @@ fn thread_cpu_s() -> Option<f64> {
     Some(ns * 1e-9)
 }
 
+/// `1 chunk`, `3 chunks`: a count and its noun, plural unless 1.
+pub fn count(n: u64, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
 /// `1 chunk of 8 jobs`, `16 chunks of 3 jobs`, `4 chunks of up to 1000 jobs`.
 fn chunks_text(chunks: u64, jobs: u64, chunk_size: u64) -> String {
     match chunks {
@@ -230,10 +239,10 @@ pub fn run(args: &RunArgs) -> CmdResult {
     let already_complete = manifest.is_none() && shard.is_none();
     if !args.quiet && !already_complete {
         eprintln!(
-            "{}: {} jobs run ({} chunks{}) in {} on {} thread(s), {:.0} jobs/s",
+            "{}: {} jobs run ({}{}) in {} on {} thread(s), {:.0} jobs/s",
             plan.study.name,
             stats.jobs_run,
-            stats.chunks_run,
+            count(stats.chunks_run, "chunk"),
             if stats.chunks_reused > 0 {
                 format!(", {} more reused from the earlier run", stats.chunks_reused)
             } else {
@@ -346,6 +355,10 @@ mod tests {
         assert_eq!(chunks_text(1, 8, 1000), "1 chunk of 8 jobs");
         assert_eq!(chunks_text(16, 48, 3), "16 chunks of 3 jobs");
         assert_eq!(chunks_text(4, 3500, 1000), "4 chunks of up to 1000 jobs");
+        assert_eq!(
+            (count(1, "chunk"), count(0, "chunk")),
+            ("1 chunk".into(), "0 chunks".into())
+        );
     }
 
     #[test]
