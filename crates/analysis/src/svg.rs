@@ -77,7 +77,7 @@ pub struct Chart {
     pub log_y: bool,
 }
 
-/// The base size of every chart [px]; a legend that does not fit inside the plot area
+/// The base size of every chart \[px\]; a legend that does not fit inside the plot area
 /// without covering data goes right of it, and the image widens.
 const W: f64 = 720.0;
 const H: f64 = 440.0;
@@ -85,10 +85,10 @@ const L: f64 = 70.0;
 const R: f64 = 20.0;
 const T: f64 = 40.0;
 const B: f64 = 55.0;
-/// Font sizes [px] and the width of one character as a share of the font size: an
+/// Font sizes \[px\] and the width of one character as a share of the font size: an
 /// upper bound for sans-serif text (used to place text, and by tests to check it).
 pub const FONT: f64 = 12.0;
-/// Title font size [px].
+/// Title font size \[px\].
 pub const TITLE_FONT: f64 = 15.0;
 /// Width of a character per px of font size.
 pub const CHAR_EM: f64 = 0.6;
