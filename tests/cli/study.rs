@@ -39,12 +39,28 @@ fn plan_prints_counts_and_an_estimate() {
     assert_eq!(v["plan"]["jobs"], 48);
     assert_eq!(v["plan"]["chunks"], 16);
     assert!(v["estimated_seconds"].as_f64().unwrap() > 0.0);
+    if cfg!(target_os = "linux") {
+        // CPU time, so the estimate does not swing with the machine's load.
+        assert_eq!(v["measured_as"], "CPU time");
+    }
     let o = rollsweep(&["plan", s(&f)]);
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(
-        text.contains("axis speed_kmh: 45.0, 60.0") && text.contains("estimated run time"),
+        text.contains("axis speed_kmh: 45.0, 60.0")
+            && text.contains("estimated run time")
+            && text.contains("16 chunks of 3 jobs")
+            && text.contains("an estimate"),
         "{text}"
     );
+    // A study smaller than one chunk: "1 chunk of 8 jobs", not "1 chunks of 1000 jobs".
+    let small = study_file(
+        "plan-small",
+        &STUDY
+            .replace("replicates = 24", "replicates = 4")
+            .replace("chunk_size = 3", "chunk_size = 1000"),
+    );
+    let text = String::from_utf8_lossy(&rollsweep(&["plan", s(&small)]).stdout).into_owned();
+    assert!(text.contains("jobs 8, 1 chunk of 8 jobs"), "{text}");
 }
 
 /// The README's study example (the first TOML block of its "Studies" section) plans:
@@ -62,6 +78,37 @@ fn the_readme_study_example_plans() {
     // 2 explicit cells x 3 speeds x 2 coherence profiles, 500 replicates each.
     assert_eq!(v["plan"]["cells"], 12);
     assert_eq!(v["plan"]["jobs"], 6000);
+    // With the README's `[report]` example appended it runs and reports what it says.
+    let report_start = section.find("```toml\n[report]").unwrap() + "```toml\n".len();
+    let report =
+        &section[report_start..report_start + section[report_start..].find("```").unwrap()];
+    let f = study_file("readme-report", &format!("{text}\n{report}"));
+    let out = dir("readme-report-out");
+    let o = rollsweep(&[
+        "run",
+        s(&f),
+        "--out",
+        s(&out),
+        "--replicates",
+        "2",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = rollsweep(&["report", s(&out), "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for needle in [
+        "## Table 6: peak RCF1n with different road excitation",
+        "**peak RCF1n** (peak_rcf1n)",
+        "| smooth, speed_kmh = 54",
+        "0.7227",
+        "peak_rcf1n against speed_kmh",
+        "example-rcf1n.svg",
+        "example-road.svg",
+        "One sentence per known reason",
+    ] {
+        assert!(md.contains(needle), "report.md lacks {needle:?}:\n{md}");
+    }
 }
 
 #[test]
@@ -83,10 +130,15 @@ fn threads_do_not_change_the_bytes() {
     let o = rollsweep(&["run", s(&f), "--out", s(&a), "--quiet"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    let o = rollsweep(&["run", s(&f), "--out", s(&a), "--resume"]);
+    assert!(o.status.success());
+    // Nothing ran: no "0 jobs run (0 chunks, 0 reused)" line, a plain sentence instead.
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("jobs run"), "{err}");
     assert!(
-        rollsweep(&["run", s(&f), "--out", s(&a), "--resume", "--quiet"])
-            .status
-            .success()
+        String::from_utf8_lossy(&o.stdout).contains("was already complete: nothing to run"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
     );
     assert_eq!(outputs(&a), outputs(&b));
 }
@@ -110,8 +162,15 @@ fn kill_9_then_resume_loses_nothing() {
         .unwrap();
     // Kill once some chunks exist (or after 20 s, whichever first).
     for _ in 0..400 {
+        // Complete chunks only: a chunk being written is `chunk-K.parquet.tmp`.
         let n = std::fs::read_dir(out.join("chunks"))
-            .map(|d| d.count())
+            .map(|d| {
+                d.filter(|e| {
+                    e.as_ref()
+                        .is_ok_and(|e| e.file_name().to_string_lossy().ends_with(".parquet"))
+                })
+                .count()
+            })
             .unwrap_or(0);
         if n >= 3 {
             break;
@@ -124,9 +183,48 @@ fn kill_9_then_resume_loses_nothing() {
         !out.join("jobs.parquet").exists() || out.join("study.json").exists(),
         "no output that looks complete"
     );
-    let o = rollsweep(&["run", s(&f), "--out", s(&out), "--resume", "--quiet"]);
+    // `status` reads a plain run folder: its chunks, not finished (exit 1).
+    let st = rollsweep(&["status", s(&out), "--json"]);
+    assert_eq!(
+        st.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert_eq!(v["kind"], "run", "{v}");
+    assert_eq!(v["finished"], false, "{v}");
+    assert_eq!(v["chunks"], 100, "{v}");
+    let present = v["chunks_present"].as_u64().unwrap();
+    assert!(present >= 1, "{v}");
+    let text = crate::bin::stdout(&rollsweep(&["status", s(&out)]));
+    assert!(
+        text.contains(&format!("chunks: {present}/100 present")) && text.contains("--resume"),
+        "{text}"
+    );
+    let o = rollsweep(&["run", s(&f), "--out", s(&out), "--resume"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(outputs(&clean), outputs(&out));
+    // The resume line counts the chunks the killed run left (it said "0 reused").
+    let err = String::from_utf8_lossy(&o.stderr);
+    let run = match 100 - present {
+        1 => "1 chunk".to_string(),
+        n => format!("{n} chunks"),
+    };
+    assert!(
+        err.contains(&format!(
+            "({run}, {present} more reused from the earlier run)"
+        )),
+        "{err}"
+    );
+    let st = rollsweep(&["status", s(&out), "--json"]);
+    assert_eq!(st.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert_eq!(
+        (v["finished"].clone(), v["jobs_done"].clone()),
+        (true.into(), 300.into()),
+        "{v}"
+    );
 }
 
 #[test]

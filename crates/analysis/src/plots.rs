@@ -33,6 +33,16 @@ impl Plots {
     }
 }
 
+/// An axis label for a jobs.parquet figure: its words and unit from the model's figure
+/// table (`minimum lateral force, tyre 4 (RR) [N]` for `min_fy4_n`); the name itself
+/// when it is not a figure.
+pub fn metric_label(name: &str) -> String {
+    match rollsweep_model::figure(name) {
+        Some(f) => format!("{} [{}]", f.doc, f.unit),
+        None => name.to_string(),
+    }
+}
+
 /// `file` as a name that stays in its folder: ASCII letters, digits, `.`, `_` and `-`
 /// only (anything else, `/` and `\` included, becomes `-`), no leading dot (so neither
 /// `..` nor a hidden file), never empty. Plot names are built from study names, labels
@@ -62,10 +72,10 @@ mod tests {
         for (given, safe) in [
             ("../../x.svg", "-..-x.svg"),
             ("/etc/passwd", "-etc-passwd"),
-            ("a\\b.svg", "a--b.svg"),
+            ("a\\b.svg", "a-b.svg"),
             ("..", "plot"),
             ("table6-coh2-class-c.svg", "table6-coh2-class-c.svg"),
-            ("name\n# heading.svg", "name--heading.svg"),
+            ("name\n# heading.svg", "name---heading.svg"),
         ] {
             assert_eq!(safe_file_name(given), safe, "{given}");
             assert!(!safe.contains('/') && !safe.starts_with('.'));
