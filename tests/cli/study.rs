@@ -383,3 +383,119 @@ coherence = "coh1"
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("jobs.parquet"), "{err}");
 }
+
+/// Issue 25, item 5: a folder written by another build (here: its lock's model
+/// fingerprint edited) is refused by `run --resume` and recomputed by `reproduce`.
+#[test]
+fn results_of_another_build_are_refused_or_recomputed_never_mixed() {
+    let f = study_file("build", STUDY);
+    let out = dir("build-out");
+    let shard = ["--shard", "0/2", "--quiet"];
+    let run = |extra: &[&str]| {
+        let mut a = vec!["run", s(&f), "--out", s(&out)];
+        a.extend_from_slice(&shard);
+        a.extend_from_slice(extra);
+        rollsweep(&a)
+    };
+    assert!(run(&[]).status.success());
+    let lock_path = out.join("study.lock.json");
+    let mut lock: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&lock_path).unwrap()).unwrap();
+    assert_eq!(lock["tool_version"], env!("CARGO_PKG_VERSION"));
+    lock["model_fingerprint"] = "0000000000000000".into();
+    std::fs::write(&lock_path, lock.to_string()).unwrap();
+    let o = run(&["--resume"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = crate::bin::stderr(&o);
+    assert!(
+        e.contains("0000000000000000") && e.contains("must not be mixed"),
+        "{e}"
+    );
+
+    let paper = dir("build-reproduce");
+    let reproduce = || {
+        rollsweep(&[
+            "reproduce",
+            "--replicates",
+            "2",
+            "--out",
+            s(&paper),
+            "--quiet",
+        ])
+    };
+    assert!(reproduce().status.success());
+    let table6 = paper.join("table6/study.lock.json");
+    let mut lock: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&table6).unwrap()).unwrap();
+    let fingerprint = lock["model_fingerprint"].clone();
+    lock["model_fingerprint"] = "0000000000000000".into();
+    std::fs::write(&table6, lock.to_string()).unwrap();
+    let o = reproduce();
+    assert!(o.status.success());
+    let e = crate::bin::stderr(&o);
+    assert!(
+        e.contains("table6: recomputing") && e.contains("already complete"),
+        "{e}"
+    );
+    let lock: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&table6).unwrap()).unwrap();
+    assert_eq!(lock["model_fingerprint"], fingerprint);
+}
+
+/// Issue 20: bad input at the command line and in files exits 2 with a message that
+/// names what was wrong, and leaves nothing behind.
+#[test]
+fn bad_input_exits_2_naming_it_and_writes_nothing() {
+    let f = study_file("bad-input", STUDY);
+    let out = dir("bad-input-out");
+    let o = rollsweep(&["run", s(&f), "--out", s(&out), "--threads", "100000"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(crate::bin::stderr(&o).contains("--threads 100000"));
+    assert!(!out.exists(), "a refused run left {}", out.display());
+    let o = rollsweep(&["simulate", "--road", "iso", "--class", "z"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = crate::bin::stderr(&o);
+    assert!(e.contains("--class z") && !e.contains("\"Z\""), "{e}");
+    // Not text, too large, a grid that would take a year.
+    let bytes = study_file("bad-utf8", "name = \"x\"\n");
+    let mut b = std::fs::read(&bytes).unwrap();
+    b.extend_from_slice(b"description = \"\xff\"\n");
+    std::fs::write(&bytes, b).unwrap();
+    let o = rollsweep(&["plan", s(&bytes)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        crate::bin::stderr(&o).contains("line 2, column 16"),
+        "{}",
+        crate::bin::stderr(&o)
+    );
+    let o = rollsweep(&["plan", "/dev/zero"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(crate::bin::stderr(&o).contains("not a plain file"));
+    let big = study_file("bad-big", "name = \"x\"\n");
+    std::fs::File::options()
+        .write(true)
+        .open(&big)
+        .unwrap()
+        .set_len(17 << 20)
+        .unwrap();
+    let o = rollsweep(&["plan", s(&big)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(crate::bin::stderr(&o).contains("larger than 16 MiB"));
+    let year = study_file(
+        "bad-year",
+        &STUDY
+            .replace(
+                "replicates = 24",
+                "replicates = 40000000\nmax_jobs = 100000000000",
+            )
+            .replace("chunk_size = 3", "chunk_size = 100000"),
+    );
+    let o = rollsweep(&["run", s(&year), "--out", s(&out)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        crate::bin::stderr(&o).contains("max_steps"),
+        "{}",
+        crate::bin::stderr(&o)
+    );
+    assert!(!out.exists());
+}

@@ -25,6 +25,8 @@ fn steady_turn(
             amplitude_deg: Some(amplitude_deg),
             ..Manoeuvre::new(ManoeuvreKind::JTurn)
         },
+        // The near-rigid tyres of the static-roll check are outside any road tyre's.
+        allow_out_of_range: true,
         ..Case::default()
     };
     let r = case.resolve().expect("resolves");

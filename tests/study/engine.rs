@@ -258,7 +258,7 @@ fn every_validation_error_names_file_key_and_value() {
     });
     let e = err(&huge);
     assert!(
-        e.contains("max_jobs") && e.contains("100000000 cells"),
+        e.contains("100000000") && e.contains("cells: a plan holds at most 1000000"),
         "{e}"
     );
 }
@@ -492,7 +492,9 @@ fn a_diverging_cell_does_not_stop_the_study() {
         .replace(
             "[[axis]]\npath = \"tyre\"\nvalues = [\"A\", \"B\"]",
             "[[axis]]\npath = \"vehicle.suspension_stiffness_n_per_m\"\nvalues = [20000.0, 300.0]",
-        );
+        )
+        // A 300 N/m spring is outside the model's range: asked for on purpose.
+        .replace("[base]\n", "[base]\nallow_out_of_range = true\n");
     let p = plan(&text);
     let dir = tmp("diverge");
     let (_, manifest) = pool(2)

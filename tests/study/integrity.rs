@@ -121,7 +121,7 @@ fn unbounded_work_is_refused_before_it_starts() {
         ("dt_s = 0.02\nduration_s = 0.005", "0 steps"),
         (
             "allow_out_of_range = true\n[base.manoeuvre]\nkind = \"fishhook\"\nsteering_ratio = 1e9",
-            "manoeuvre.sis.rate_dps",
+            "SIS tests",
         ),
         (
             "allow_out_of_range = true\n[base.manoeuvre]\nkind = \"fishhook\"\n[base.manoeuvre.sis]\nrate_dps = 1e-6",
@@ -306,4 +306,77 @@ fn a_second_writer_another_build_and_planted_links_are_refused() {
     assert_eq!(stats.chunks_run, 1);
     assert_eq!(std::fs::read_to_string(&outside).unwrap(), "keep");
     assert!(l.verify_chunk(&p, 0).is_ok());
+}
+
+#[test]
+fn records_links_and_refusals_leave_nothing_to_trust_or_clean_up() {
+    let p = plan(STUDY);
+    let d = tmp("records");
+    execute(&p, &d, &shard_options(false), &Silent).unwrap();
+    // A record whose hash is not hex (a multi-byte character at the cut) is damaged, not a panic.
+    let l = Layout::new(&d);
+    let text = std::fs::read_to_string(l.chunk_record(2)).unwrap();
+    let mut r: serde_json::Value = serde_json::from_str(&text).unwrap();
+    r["sha256"] = "a€€€€€€".into();
+    std::fs::write(l.chunk_record(2), r.to_string()).unwrap();
+    assert!(l.verify_chunk(&p, 2).unwrap_err().contains("64 hex digits"));
+    let (stats, _) = execute(&p, &d, &shard_options(true), &Silent).unwrap();
+    assert_eq!(stats.chunks_damaged.len(), 1);
+
+    // A run lock planted as a link is refused and its target never created.
+    let linked = tmp("linked");
+    std::fs::create_dir_all(&linked).unwrap();
+    let target = tmp("link-target");
+    std::os::unix::fs::symlink(&target, linked.join(".run.lock")).unwrap();
+    let e = execute(&p, &linked, &RunOptions::default(), &Silent)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("is a link"), "{e}");
+    assert!(!target.exists());
+
+    // A refusal leaves the folder as it was: no run lock, no chunks/.
+    let foreign = tmp("foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::copy(l.lock(), Layout::new(&foreign).lock()).unwrap();
+    let other = plan(&STUDY.replace("seed = 7", "seed = 8"));
+    let e = execute(&other, &foreign, &shard_options(true), &Silent)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("another study"), "{e}");
+    let left: Vec<_> = std::fs::read_dir(&foreign)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, vec![std::ffi::OsString::from("study.lock.json")]);
+    // A merge that fails leaves no half-merged folder; one that succeeds no chunks/.
+    let out = tmp("merge-fail");
+    std::fs::remove_file(l.chunk(3)).unwrap();
+    assert!(merge(std::slice::from_ref(&d), &out).is_err());
+    assert!(!out.exists());
+    execute(&p, &d, &shard_options(true), &Silent).unwrap();
+    merge(std::slice::from_ref(&d), &out).unwrap();
+    assert!(!Layout::new(&out).chunks_dir().exists());
+}
+
+#[test]
+fn lists_that_would_not_fit_are_refused_and_equal_cells_are_found() {
+    // 1e12 jobs of one chunk each: a list of 1e12 chunks is never built.
+    let e = refusal(
+        "name = \"x\"\nreplicates = 1000000000000\nmax_jobs = 1000000000000\nmax_steps = 1e20\nchunk_size = 1\n[base.road]\nkind = \"iso\"",
+    );
+    assert!(e.contains("chunk_size") && e.contains("chunks"), "{e}");
+    let e = refusal(
+        "name = \"x\"\n[base.road]\nkind = \"iso\"\n[risk]\nthresholds = [1.0]\n[risk.adaptive]\ntarget = \"two_wheel_lift\"\nhalf_width = 0.05\nbatch = 18446744073709551615\nmax_replicates = 1000",
+    );
+    assert!(e.contains("adaptive.batch"), "{e}");
+    for (a, b) in [
+        ("tyre = \"A\"", "tyre = \"a\""),
+        ("dt_s = 0.01", "speed_kmh = 54.0"),
+        ("scheme = \"rk4\"", "peak_samples = 1"),
+    ] {
+        let e = refusal(&format!(
+            "name = \"x\"\n[[cell]]\nlabel = \"one\"\nset = {{ {a} }}\n[[cell]]\nlabel = \"two\"\nset = {{ {b} }}"
+        ));
+        assert!(e.contains("same scenario"), "{a} / {b}: {e}");
+    }
 }

@@ -15,6 +15,7 @@ pub struct Plots {
 impl Plots {
     /// Plots written into `dir`, linked as `{link_prefix}{file}`; creates `dir`.
     pub fn create(dir: &Path, link_prefix: &str) -> Result<Self, StudyError> {
+        rollsweep_study::store::no_link(dir)?;
         std::fs::create_dir_all(dir).map_err(StudyError::io(dir))?;
         Ok(Self {
             dir: dir.to_path_buf(),

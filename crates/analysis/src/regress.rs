@@ -285,14 +285,7 @@ impl Results {
         if path.is_dir() {
             Self::from_dir(path)
         } else {
-            let text = std::fs::read_to_string(path).map_err(|e| {
-                invalid(
-                    path,
-                    "baseline",
-                    path.display().to_string(),
-                    format!("cannot read: {e}"),
-                )
-            })?;
+            let text = rollsweep_study::input::read_text(path)?;
             Self::from_summary(&text, &path.display().to_string())
         }
     }

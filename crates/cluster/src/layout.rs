@@ -19,7 +19,8 @@ pub(crate) fn read_lock(dir: &Path) -> Result<Option<Lock>, StudyError> {
     Layout::new(dir).read_lock()
 }
 
-/// Path of chunk `k` under a shard folder.
+/// Path of chunk `k` under a shard folder (the tests remove chunks through it).
+#[cfg(test)]
 pub(crate) fn chunk_path(dir: &Path, k: u64) -> PathBuf {
     Layout::new(dir).chunk(k)
 }

@@ -319,16 +319,22 @@ impl JobFile {
 
 /// Writes `path` through a temporary file and a rename, so that a reader never sees half
 /// a file.
+/// The temporary is created exclusively (a link planted at its name is not followed)
+/// and made executable through its own handle.
 pub(crate) fn write_file(path: &Path, text: &str, executable: bool) -> Result<(), ClusterError> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(ClusterError::io(&tmp))?;
-    #[cfg(unix)]
-    if executable {
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(&tmp, std::fs::Permissions::from_mode(0o755))
-            .map_err(ClusterError::io(&tmp))?;
-    }
-    #[cfg(not(unix))]
-    let _ = executable;
-    std::fs::rename(&tmp, path).map_err(ClusterError::io(path))
+    rollsweep_study::table::atomic_write(path, |mut file| {
+        use std::io::Write;
+        file.write_all(text.as_bytes())
+            .map_err(rollsweep_study::StudyError::io(path))?;
+        #[cfg(unix)]
+        if executable {
+            use std::os::unix::fs::PermissionsExt;
+            file.set_permissions(std::fs::Permissions::from_mode(0o755))
+                .map_err(rollsweep_study::StudyError::io(path))?;
+        }
+        #[cfg(not(unix))]
+        let _ = executable;
+        Ok(())
+    })?;
+    Ok(())
 }

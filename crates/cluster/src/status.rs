@@ -8,9 +8,7 @@ use rollsweep_study::{Plan, Shard};
 use serde::Serialize;
 
 use crate::error::ClusterError;
-use crate::layout::{
-    JOB_FILE, LOCK, chunk_path, merged_dir, read_lock, shard_dir, slurm_dir, state_file,
-};
+use crate::layout::{JOB_FILE, LOCK, merged_dir, read_lock, shard_dir, slurm_dir, state_file};
 use crate::scheduler::{QueueEntry, Scheduler};
 use crate::script::JobFile;
 
@@ -277,7 +275,9 @@ fn shard_report(
 ) -> ShardReport {
     let k = shard.index;
     let sdir = shard_dir(dir, k);
-    let owned: Vec<u64> = (0..plan.chunks()).filter(|&c| shard.owns(c)).collect();
+    let owned: Vec<u64> = (shard.index..plan.chunks())
+        .step_by(shard.count.max(1) as usize)
+        .collect();
     let state = StateFile::read(&state_file(dir, &format!("shard-{k}")));
     let get = |key: &str| state.as_ref().and_then(|s| s.get(key));
     let mut r = ShardReport {
@@ -317,9 +317,11 @@ fn shard_report(
             ));
             return r;
         }
+        // Complete and intact only: a damaged chunk is work still to do.
+        let layout = rollsweep_study::Layout::new(&sdir);
         r.chunks_present = owned
             .iter()
-            .filter(|&&c| chunk_path(&sdir, c).exists())
+            .filter(|&&c| layout.verify_chunk(plan, c).is_ok())
             .count() as u64;
         if r.chunks_present == r.chunks_total {
             r.status = ShardState::Done;

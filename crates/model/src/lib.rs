@@ -34,12 +34,12 @@ pub mod figures;
 pub mod linear;
 pub mod manoeuvre;
 pub mod math;
-pub mod range;
 pub mod road_response;
 pub mod simulate;
 pub mod tyre;
 pub mod vehicle;
 
+pub use case::range;
 pub use case::{AmplitudeSource, Case, ResolvedCase, SisMemo, Surface, TyreSpec};
 pub use dynamics::{
     Contact, Inputs, Model, ModelOptions, Outputs, Rcf, RollEquation, SlipAngle, State,

@@ -12,11 +12,24 @@ pub const MAX_TEXT_BYTES: u64 = 16 << 20;
 
 /// Reads `path` as UTF-8 text of at most [`MAX_TEXT_BYTES`].
 pub fn read_text(path: &Path) -> Result<String, StudyError> {
-    let file = std::fs::File::open(path).map_err(StudyError::io(path))?;
+    // A FIFO would block the open, a device never end: only plain files are read.
+    // A file the user names that cannot be read is an input error, like a bad key.
+    let unreadable = |e: std::io::Error| StudyError::Parse {
+        origin: path.display().to_string(),
+        message: format!("cannot be read: {e}"),
+    };
+    let meta = std::fs::metadata(path).map_err(unreadable)?;
+    if !meta.is_file() {
+        return Err(StudyError::Parse {
+            origin: path.display().to_string(),
+            message: "is not a plain file (a folder, FIFO or device); give a text file".into(),
+        });
+    }
+    let file = std::fs::File::open(path).map_err(unreadable)?;
     let mut bytes = Vec::new();
     file.take(MAX_TEXT_BYTES + 1)
         .read_to_end(&mut bytes)
-        .map_err(StudyError::io(path))?;
+        .map_err(unreadable)?;
     let refuse = |message: String| StudyError::Parse {
         origin: path.display().to_string(),
         message,

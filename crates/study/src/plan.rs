@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use rollsweep_model::{ModelError, ResolvedCase, SisMemo};
+use rollsweep_model::{ModelError, ResolvedCase, SisMemo, TyreSpec};
 use rollsweep_road::RoadSpec;
 
 use crate::StudyError;
@@ -217,6 +217,7 @@ impl Plan {
                 ),
             ));
         };
+        check_chunks(&study, &cells, total_jobs, adaptive.as_ref(), origin)?;
         check_work(&study, &cells, origin)?;
         check_distinct(&cells, origin)?;
         let baseline = match &study.baseline {
@@ -467,22 +468,89 @@ fn count_jobs(cells: &[Cell]) -> Option<u64> {
     cells.iter().try_fold(0u64, |n, c| n.checked_add(c.jobs))
 }
 
-/// Refuses a study whose integration steps (jobs x steps per job) exceed `max_steps`.
+/// The most chunks (files, and entries the runner lists) a plan may have.
+pub const MAX_CHUNKS: u64 = 10_000_000;
+
+/// Refuses a plan of more than [`MAX_CHUNKS`] chunks (before any per-chunk list is built).
+fn check_chunks(
+    study: &StudyFile,
+    cells: &[Cell],
+    total_jobs: u64,
+    adaptive: Option<&Adaptive>,
+    origin: &str,
+) -> Result<(), StudyError> {
+    let (chunks, key, value) = match adaptive {
+        None => (
+            total_jobs.div_ceil(study.chunk_size) as f64,
+            "chunk_size",
+            study.chunk_size,
+        ),
+        Some(a) => {
+            let first = study.replicates.min(a.max_replicates);
+            let per_cell = 1.0 + ((a.max_replicates - first) as f64 / a.batch as f64).ceil();
+            let n = cells
+                .iter()
+                .map(|c| if c.stochastic { per_cell } else { 1.0 })
+                .sum();
+            (n, "risk.adaptive.batch", a.batch)
+        }
+    };
+    if chunks > MAX_CHUNKS as f64 {
+        return Err(StudyError::Invalid {
+            origin: origin.into(),
+            key: key.into(),
+            value: value.to_string(),
+            reason: format!(
+                "the plan would have {} chunks, more than {MAX_CHUNKS}; make chunks larger",
+                big_count(chunks)
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Refuses a study whose integration steps exceed `max_steps`: jobs x steps per job,
+/// plus the SIS tests that set the amplitudes (one per distinct vehicle, tyre and SIS
+/// rule, up to 45 deg of road-wheel angle each).
 fn check_work(study: &StudyFile, cells: &[Cell], origin: &str) -> Result<(), StudyError> {
-    let steps: f64 = cells
+    let runs: f64 = cells
         .iter()
         .map(|c| {
             let i = c.scenario.case.integration_on(c.scenario.surface());
             c.jobs as f64 * (i.duration_s / i.dt_s).round().max(1.0)
         })
         .sum();
+    let mut sis_tests = std::collections::HashMap::new();
+    for c in cells {
+        let case = &c.scenario.case;
+        let m = &case.manoeuvre;
+        if m.amplitude_deg.is_some() || !m.kind.has_amplitude() {
+            continue;
+        }
+        let key = serde_json::to_string(&(
+            &case.vehicle,
+            &case.tyre,
+            case.tyre_grip_scale,
+            (case.contact, case.roll_equation, case.slip_angle),
+            &m.sis,
+            m.steering_ratio,
+            case.dt_s,
+        ))
+        .unwrap_or_default();
+        let dt = case.step_on(rollsweep_model::Surface::Smooth);
+        let steps = 45.0 / (m.sis.rate_dps / m.steering_ratio) / dt;
+        sis_tests.insert(key, if steps.is_finite() { steps } else { 0.0 });
+    }
+    let sis_steps = sis_tests.values().sum::<f64>();
+    let steps = runs + sis_steps;
     if steps > study.max_steps {
         return Err(StudyError::Invalid {
             origin: origin.into(),
             key: "max_steps".into(),
             value: format!("{:e}", study.max_steps),
             reason: format!(
-                "the study needs {steps:.2e} integration steps (jobs x steps per job), about {:.0} core-hours at 10^6 steps/s; raise max_steps if you mean it, or lower replicates or the grid",
+                "the study needs {steps:.2e} integration steps (jobs x steps per job, plus {sis_steps:.2e} for {} SIS tests that set the amplitudes), about {:.0} core-hours at 10^6 steps/s; raise max_steps if you mean it, or lower replicates or the grid",
+                sis_tests.len(),
                 steps / 1e6 / 3600.0
             ),
         });
@@ -505,6 +573,17 @@ fn check_distinct(cells: &[Cell], origin: &str) -> Result<(), StudyError> {
             Ok(())
         }
     }
+    // Preset names as the model knows them ("a" is "A"), looked up once per spelling.
+    let mut presets: std::collections::HashMap<String, String> = Default::default();
+    for c in cells {
+        if let TyreSpec::Preset(name) = &c.scenario.case.tyre
+            && !presets.contains_key(name)
+        {
+            let known = rollsweep_model::tyre::preset(name).map_or(name.clone(), |p| p.name);
+            presets.insert(name.clone(), known);
+        }
+    }
+    let effective = |s: &Scenario| effective_scenario(s, &presets);
     // A fixed hasher: the check's outcome must not depend on a random seed.
     let state =
         std::hash::BuildHasherDefault::<std::collections::hash_map::DefaultHasher>::default();
@@ -513,7 +592,7 @@ fn check_distinct(cells: &[Cell], origin: &str) -> Result<(), StudyError> {
         .map(|c| {
             let mut w = HashWriter(state.build_hasher());
             // Serialising a scenario cannot fail (no maps with non-string keys).
-            let _ = serde_json::to_writer(&mut w, &c.scenario);
+            let _ = serde_json::to_writer(&mut w, &effective(&c.scenario));
             w.0.finish()
         })
         .collect();
@@ -521,9 +600,10 @@ fn check_distinct(cells: &[Cell], origin: &str) -> Result<(), StudyError> {
         std::collections::HashMap::with_capacity(cells.len());
     for (i, h) in hashes.into_iter().enumerate() {
         let same = seen.entry(h).or_default();
+        let mine = effective(&cells[i].scenario);
         if let Some(&j) = same
             .iter()
-            .find(|&&j| cells[j].scenario == cells[i].scenario)
+            .find(|&&j| effective(&cells[j].scenario) == mine)
         {
             return Err(StudyError::Invalid {
                 origin: origin.into(),
@@ -538,6 +618,27 @@ fn check_distinct(cells: &[Cell], origin: &str) -> Result<(), StudyError> {
         same.push(i);
     }
     Ok(())
+}
+
+/// `s` as it will run: the tyre preset under its own name and the integration settings
+/// the road implies written out (a cell with `dt_s = 0.01` on a flat road and one without
+/// are the same cell).
+fn effective_scenario(
+    s: &Scenario,
+    presets: &std::collections::HashMap<String, String>,
+) -> Scenario {
+    let mut s = s.clone();
+    if let TyreSpec::Preset(name) = &s.case.tyre
+        && let Some(known) = presets.get(name)
+    {
+        s.case.tyre = TyreSpec::Preset(known.clone());
+    }
+    let i = s.case.integration_on(s.surface());
+    s.case.dt_s = Some(i.dt_s);
+    s.case.scheme = Some(i.scheme);
+    s.case.peak_samples = Some(i.peak_samples);
+    s.case.road_response = Some(i.road_response);
+    s
 }
 
 /// The cells of a study in plan order: explicit cells (or the base alone) times the
@@ -644,6 +745,25 @@ fn grid_cell(
         value: "road".into(),
         reason: e.to_string(),
     })?;
+    // Outside the model's range: refused here, before the work estimate, so that the
+    // message names the parameter rather than the budget it would blow; `[base]` when
+    // the base scenario has the same fault (as in `Plan::resolve_cells`).
+    if !s.case.allow_out_of_range
+        && let Err(e) = rollsweep_model::range::check(&s.case)
+    {
+        let base = &study.base.case;
+        let in_base =
+            !base.allow_out_of_range && rollsweep_model::range::check(base).is_err_and(|b| b == e);
+        let at = if in_base || parts.is_empty() {
+            "[base]".to_string()
+        } else {
+            format!("cell {}", parts.join("; "))
+        };
+        return Err(StudyError::Parse {
+            origin: origin.into(),
+            message: format!("{at}: {e}"),
+        });
+    }
     // The parameters as the scenario holds them (54 written as an integer reads 54.0).
     let tree = s.to_value()?;
     let params = param_paths

@@ -101,6 +101,16 @@ fn read_chunk_into(
         .map_err(|why| StudyError::corrupt(path, why))?;
     let batches = read_parquet(path)?;
     let mut expected = plan.chunk_jobs(k);
+    let rows: usize = batches.iter().map(|b| b.num_rows()).sum();
+    if rows as u64 != expected.end - expected.start {
+        return Err(StudyError::corrupt(
+            path,
+            format!(
+                "holds {rows} rows for jobs {}..{}",
+                expected.start, expected.end
+            ),
+        ));
+    }
     for b in &batches {
         let jobs = b.u64_col("job").map_err(|e| e.in_file(path))?;
         if let Some((&got, want)) = jobs.iter().zip(expected.by_ref()).find(|(g, w)| **g != *w) {

@@ -59,7 +59,7 @@ pub fn boundaries(replicates: u64, a: &Adaptive) -> Vec<u64> {
     let first = replicates.min(a.max_replicates);
     let mut v = vec![first];
     while let Some(&n) = v.last().filter(|&&n| n < a.max_replicates) {
-        v.push((n + a.batch).min(a.max_replicates));
+        v.push(n.saturating_add(a.batch).min(a.max_replicates));
     }
     v
 }

@@ -59,59 +59,80 @@ pub struct RunStats {
 
 /// Prepares `dir` for `plan`: takes its run lock (held until the returned guard drops),
 /// creates the folder and its lock file, or checks an existing one. Refuses a folder
-/// that holds another study, another build's results, or results without `resume`.
+/// that holds another study, another build's results, or results without `resume`,
+/// before it writes anything; a folder it created is removed again if it fails.
 pub fn prepare(plan: &Plan, dir: &Path, options: &RunOptions) -> Result<RunGuard, StudyError> {
     let layout = Layout::new(dir);
+    crate::store::no_link(dir)?;
+    let existed = dir.exists();
+    // Every refusal that reading can decide comes before the first write.
+    if existed {
+        check_existing(plan, &layout, options)?;
+    }
+    let created = !existed;
+    std::fs::create_dir_all(dir).map_err(StudyError::io(dir))?;
+    let prepared = (|| {
+        let guard = layout.lock_for_writing()?;
+        // Checked again under the lock: another process may have written meanwhile.
+        if check_existing(plan, &layout, options)? {
+            return Ok(guard);
+        }
+        let lock = Lock::of(plan, options.shard)?;
+        let text = serde_json::to_string_pretty(&lock).map_err(|source| StudyError::Json {
+            path: layout.lock(),
+            source,
+        })?;
+        // The lock first: a folder with a lock is resumable, one without is refused.
+        atomic_write_bytes(&layout.lock(), text.as_bytes())?;
+        let chunks = layout.chunks_dir();
+        crate::store::no_link(&chunks)?;
+        std::fs::create_dir_all(&chunks).map_err(StudyError::io(&chunks))?;
+        Ok(guard)
+    })();
+    if prepared.is_err() && created {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    prepared
+}
+
+/// Checks an existing folder against `plan`: `Ok(true)` when it holds this study's
+/// results (and may be resumed), `Ok(false)` when it is empty (but for the run lock),
+/// else the refusal.
+fn check_existing(plan: &Plan, layout: &Layout, options: &RunOptions) -> Result<bool, StudyError> {
+    let dir = layout.dir();
     let input = |reason: String| StudyError::Invalid {
         origin: dir.display().to_string(),
         key: "--out".into(),
         value: dir.display().to_string(),
         reason,
     };
-    let existed = dir.exists();
-    let empty = |dir: &Path| -> Result<bool, StudyError> {
+    let Some(lock) = layout.read_lock()? else {
         let mut entries = std::fs::read_dir(dir).map_err(StudyError::io(dir))?;
-        Ok(entries.all(|e| e.is_ok_and(|e| e.file_name() == Layout::RUN_LOCK)))
+        if entries.all(|e| e.is_ok_and(|e| e.file_name() == Layout::RUN_LOCK)) {
+            return Ok(false);
+        }
+        return Err(input("exists and is not empty; use a new folder".into()));
     };
-    if existed && layout.read_lock()?.is_none() && !empty(dir)? {
-        return Err(input("exists and is not empty; use a new folder".into()));
+    if lock.study_id != plan.study_id {
+        return Err(input(format!(
+            "holds results of another study (id {}, this one is {}); use another --out",
+            lock.study_id, plan.study_id
+        )));
     }
-    std::fs::create_dir_all(dir).map_err(StudyError::io(dir))?;
-    let guard = layout.lock_for_writing()?;
-    if let Some(lock) = layout.read_lock()? {
-        if lock.study_id != plan.study_id {
-            return Err(input(format!(
-                "holds results of another study (id {}, this one is {}); use another --out",
-                lock.study_id, plan.study_id
-            )));
-        }
-        if lock.shard != options.shard {
-            return Err(input(format!(
-                "holds shard {:?}, not {:?}",
-                lock.shard, options.shard
-            )));
-        }
-        if !options.resume {
-            return Err(input(
-                "already holds results of this study; add --resume to continue it".into(),
-            ));
-        }
-        lock.check_same_build(dir)?;
-        return Ok(guard);
+    if lock.shard != options.shard {
+        return Err(input(format!(
+            "holds shard {:?}, not {:?}",
+            lock.shard, options.shard
+        )));
     }
-    if !empty(dir)? {
-        // Another process filled the folder between the check above and the lock.
-        return Err(input("exists and is not empty; use a new folder".into()));
+    if !options.resume {
+        return Err(input(
+            "already holds results of this study; add --resume to continue it (or, for merge, use a new --out)".into(),
+        ));
     }
-    let chunks = layout.chunks_dir();
-    std::fs::create_dir_all(&chunks).map_err(StudyError::io(&chunks))?;
-    let lock = Lock::of(plan, options.shard)?;
-    let text = serde_json::to_string_pretty(&lock).map_err(|source| StudyError::Json {
-        path: layout.lock(),
-        source,
-    })?;
-    atomic_write_bytes(&layout.lock(), text.as_bytes())?;
-    Ok(guard)
+    lock.check_same_build(dir)?;
+    crate::store::no_link(&layout.chunks_dir())?;
+    Ok(true)
 }
 
 /// Computes every missing chunk of `plan` (of the shard, if any) into `dir`.
@@ -181,6 +202,7 @@ fn trace_dir(plan: &Plan, layout: &Layout) -> Result<Option<PathBuf>, StudyError
         return Ok(None);
     }
     let t = layout.traces_dir();
+    crate::store::no_link(&t)?;
     std::fs::create_dir_all(&t).map_err(StudyError::io(&t))?;
     Ok(Some(t))
 }
@@ -404,26 +426,51 @@ pub fn execute(
             reason: "an adaptive study ([risk.adaptive]) decides batch by batch which jobs run, so it cannot be split into shards; run it in one process".into(),
         });
     }
+    let created = !dir.exists();
     let _guard = prepare(plan, dir, options)?;
     let layout = Layout::new(dir);
+    let ran = run_prepared(plan, &cases, &layout, options, progress);
+    if ran.is_err() && created && !has_complete_chunk(&layout) {
+        // A new folder that holds nothing worth resuming is not left behind.
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    ran
+}
+
+/// True when `chunks/` holds a complete chunk (one with its record).
+fn has_complete_chunk(layout: &Layout) -> bool {
+    std::fs::read_dir(layout.chunks_dir()).is_ok_and(|mut d| {
+        d.any(|e| e.is_ok_and(|e| e.file_name().to_string_lossy().ends_with(".json")))
+    })
+}
+
+/// [`execute`] after [`prepare`]: the chunks, then the final outputs.
+fn run_prepared(
+    plan: &Plan,
+    cases: &[ResolvedCase],
+    layout: &Layout,
+    options: &RunOptions,
+    progress: &dyn Progress,
+) -> Result<(RunStats, Option<Manifest>), StudyError> {
+    let dir = layout.dir();
     if options.shard.is_none() && layout.is_finished() {
         // A resumed run that had already finished: nothing to do.
         return Ok((RunStats::default(), None));
     }
     if plan.adaptive().is_some() {
-        let (stats, used) = run_adaptive(plan, &cases, dir, progress)?;
+        let (stats, used) = run_adaptive(plan, cases, dir, progress)?;
         let chunks: Vec<(u64, PathBuf)> = used.into_iter().map(|k| (k, layout.chunk(k))).collect();
         let manifest = crate::reduce::finalize_chunks(plan, &chunks, dir)?;
-        remove_chunks(&layout)?;
+        remove_chunks(layout)?;
         return Ok((stats, Some(manifest)));
     }
-    let stats = run_chunks(plan, &cases, dir, options, progress)?;
+    let stats = run_chunks(plan, cases, dir, options, progress)?;
     if options.shard.is_some() {
         return Ok((stats, None));
     }
     let chunks: Vec<PathBuf> = (0..plan.chunks()).map(|k| layout.chunk(k)).collect();
     let manifest = crate::reduce::finalize(plan, &chunks, dir)?;
-    remove_chunks(&layout)?;
+    remove_chunks(layout)?;
     Ok((stats, Some(manifest)))
 }
 
@@ -498,7 +545,11 @@ pub fn merge(shard_dirs: &[PathBuf], out: &Path) -> Result<Manifest, StudyError>
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_default();
-            let Some(k) = Layout::chunk_index(&name).and_then(|k| usize::try_from(k).ok()) else {
+            // Only the names a run writes: `chunk-1.parquet` is not chunk 1.
+            let Some(k) = Layout::chunk_index(&name)
+                .filter(|&k| Layout::new(d).chunk(k) == path)
+                .and_then(|k| usize::try_from(k).ok())
+            else {
                 continue;
             };
             let slot = found
@@ -549,6 +600,15 @@ pub fn merge(shard_dirs: &[PathBuf], out: &Path) -> Result<Manifest, StudyError>
         })?;
     }
     let options = RunOptions::default();
+    let created = !out.exists();
     let _guard = prepare(&plan, out, &options)?;
-    crate::reduce::finalize(&plan, &chunks, out)
+    let merged = crate::reduce::finalize(&plan, &chunks, out).and_then(|m| {
+        remove_chunks(&Layout::new(out))?;
+        Ok(m)
+    });
+    if merged.is_err() && created {
+        // Nothing half-merged is left behind: the folder was this merge's own.
+        let _ = std::fs::remove_dir_all(out);
+    }
+    merged
 }

@@ -155,6 +155,7 @@ impl Layout {
     /// when another process holds it.
     pub fn lock_for_writing(&self) -> Result<RunGuard, StudyError> {
         let path = self.run_lock();
+        no_link(&path)?;
         let file = std::fs::OpenOptions::new()
             .create(true)
             .truncate(false)
@@ -178,8 +179,8 @@ impl Layout {
     /// SHA-256. `Err` says what is wrong.
     pub fn verify_chunk(&self, plan: &Plan, k: u64) -> Result<(), String> {
         let record_path = self.chunk_record(k);
-        let text = std::fs::read_to_string(&record_path)
-            .map_err(|e| format!("its record {} cannot be read: {e}", record_path.display()))?;
+        let text = crate::input::read_text(&record_path)
+            .map_err(|e| format!("its record cannot be read: {e}"))?;
         let r: ChunkRecord = serde_json::from_str(&text)
             .map_err(|e| format!("its record {} is damaged: {e}", record_path.display()))?;
         let jobs = plan.chunk_jobs(k);
@@ -190,6 +191,13 @@ impl Layout {
             jobs: jobs.end - jobs.start,
             ..r.clone()
         };
+        let hex = |s: &str| s.len() == 64 && s.bytes().all(|b| b.is_ascii_hexdigit());
+        if !hex(&r.sha256) {
+            return Err(format!(
+                "its record {} is damaged: sha256 is not 64 hex digits",
+                record_path.display()
+            ));
+        }
         if r != expected {
             return Err(format!(
                 "its record is of another chunk (study {}, chunk {}, jobs {}..{}; expected study {}, chunk {k}, jobs {}..{})",
@@ -209,7 +217,7 @@ impl Layout {
                 "its bytes do not match its record ({bytes} bytes, SHA-256 {}...; recorded {} bytes, {}...): damaged or replaced",
                 &sha256[..12],
                 r.bytes,
-                &r.sha256[..r.sha256.len().min(12)]
+                &r.sha256[..12]
             ));
         }
         Ok(())
@@ -234,6 +242,22 @@ impl Layout {
             source,
         })?;
         crate::table::atomic_write_bytes(&record_path, text.as_bytes())
+    }
+}
+
+/// Refuses `path` when it is a symbolic link (or anything but a file or folder): a link
+/// planted in an output folder must not carry a write outside it.
+pub fn no_link(path: &Path) -> Result<(), StudyError> {
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() || !(m.is_file() || m.is_dir()) => {
+            Err(StudyError::Invalid {
+                origin: path.display().to_string(),
+                key: "--out".into(),
+                value: path.display().to_string(),
+                reason: "is a link or a special file, not a plain file or folder; rollsweep does not write through it".into(),
+            })
+        }
+        _ => Ok(()),
     }
 }
 
@@ -389,10 +413,7 @@ impl FinishedStudy {
     /// The manifest (`study.json`) as a JSON tree.
     pub fn manifest(&self) -> Result<serde_json::Value, StudyError> {
         let path = self.layout.manifest();
-        let text = std::fs::read_to_string(&path).map_err(|source| StudyError::Io {
-            path: path.clone(),
-            source,
-        })?;
+        let text = crate::input::read_text(&path)?;
         serde_json::from_str(&text).map_err(|source| StudyError::Json { path, source })
     }
 

@@ -16,10 +16,23 @@ struct ModeJson {
     energy_pct: serde_json::Map<String, serde_json::Value>,
 }
 
+/// The most frequency points `freq-response` computes.
+const MAX_POINTS: usize = 100_000;
+
+/// The vehicle's own checks and the model's documented ranges (unless the case allows
+/// going outside them): modal analysis of a 1e308 inertia is a table of NaN.
+fn checked(scenario: &rollsweep_study::Scenario) -> Result<(), Failure> {
+    scenario.case.vehicle.validate()?;
+    if !scenario.case.allow_out_of_range {
+        rollsweep_model::range::check(&scenario.case)?;
+    }
+    Ok(())
+}
+
 pub fn modal(args: &ModalArgs) -> CmdResult {
     let scenario = build(&args.scenario)?;
     let v = scenario.case.vehicle;
-    v.validate()?;
+    checked(&scenario)?;
     let gravity = if args.with_gravity {
         GravityStiffness::Included
     } else {
@@ -84,10 +97,10 @@ pub fn freq_response(args: &FreqArgs) -> CmdResult {
     let road_phase_difference_deg = scenario_args.phase_deg.take().unwrap_or(180.0);
     let scenario = build(&scenario_args)?;
     let v = scenario.case.vehicle;
-    v.validate()?;
-    if !(args.f_min > 0.0 && args.f_max > args.f_min && args.points >= 3) {
+    checked(&scenario)?;
+    if !(args.f_min > 0.0 && args.f_max > args.f_min && (3..=MAX_POINTS).contains(&args.points)) {
         return Err(Failure::Input(format!(
-            "--f-min {} --f-max {} --points {}: need 0 < f_min < f_max and at least 3 points",
+            "--f-min {} --f-max {} --points {}: need 0 < f_min < f_max and 3..={MAX_POINTS} points",
             args.f_min, args.f_max, args.points
         )));
     }

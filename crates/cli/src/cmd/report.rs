@@ -143,13 +143,19 @@ fn run_embedded(
 ) -> Result<(), Failure> {
     let origin = format!("studies/paper/{name}.toml (embedded)");
     let plan = Plan::new(StudyFile::from_toml(text, &origin)?, &origin, replicates)?;
-    if let Some(lock) = Layout::new(dir).read_lock()?
-        && lock.study_id != plan.study_id
-    {
-        return Err(Failure::Input(format!(
-            "{} holds another version of study {name} (other --replicates?); choose another --out",
-            dir.display()
-        )));
+    if let Some(lock) = Layout::new(dir).read_lock()? {
+        if lock.study_id != plan.study_id {
+            return Err(Failure::Input(format!(
+                "{} holds another version of study {name} (other --replicates?); choose another --out",
+                dir.display()
+            )));
+        }
+        // Results of another build are recomputed, never mixed with this one's or
+        // reported as if they were its own.
+        if let Err(why) = lock.check_same_build(dir) {
+            eprintln!("  {name}: recomputing: {why}");
+            std::fs::remove_dir_all(dir).map_err(StudyError::io(dir))?;
+        }
     }
     let start = Instant::now();
     let options = RunOptions {
@@ -157,11 +163,15 @@ fn run_embedded(
         shard: None,
     };
     let (stats, _) = pool.install(|| execute(&plan, dir, &options, &Silent))?;
-    eprintln!(
-        "  {name}: {} jobs in {:.1} s",
-        stats.jobs_run,
-        start.elapsed().as_secs_f64()
-    );
+    if stats.jobs_run == 0 {
+        eprintln!("  {name}: already complete (written by this build), reused");
+    } else {
+        eprintln!(
+            "  {name}: {} jobs in {:.1} s",
+            stats.jobs_run,
+            start.elapsed().as_secs_f64()
+        );
+    }
     Ok(())
 }
 

@@ -22,7 +22,9 @@ pub fn run(args: &RoadArgs) -> CmdResult {
     }
     if args.check {
         let n_seeds = u32::try_from(args.seeds)
-            .map_err(|_| Failure::Input(format!("--seeds {}: too many", args.seeds)))?;
+            .ok()
+            .filter(|&n| n <= 100_000)
+            .ok_or_else(|| Failure::Input(format!("--seeds {}: at most 100000", args.seeds)))?;
         let options = CheckOptions {
             base_seed: scenario.seed,
             n_seeds,

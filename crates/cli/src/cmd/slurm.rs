@@ -165,15 +165,21 @@ fn run_folder_status(args: &StatusArgs, lock: &Lock) -> CmdResult {
         .filter(|k| lock.shard.is_none_or(|s| s.owns(*k)))
         .collect();
     let finished = layout.is_finished();
-    let present = mine.iter().filter(|&&k| layout.chunk(k).exists()).count() as u64;
+    // Complete and intact only (a chunk that does not match its record is rerun).
+    let intact: Vec<bool> = mine
+        .iter()
+        .map(|&k| layout.verify_chunk(&plan, k).is_ok())
+        .collect();
+    let present = intact.iter().filter(|&&ok| ok).count() as u64;
     let jobs: u64 = mine
         .iter()
         .map(|&k| plan.chunk_jobs(k).count() as u64)
         .sum();
     let jobs_done: u64 = mine
         .iter()
-        .filter(|&&k| finished || layout.chunk(k).exists())
-        .map(|&k| plan.chunk_jobs(k).count() as u64)
+        .zip(&intact)
+        .filter(|&(_, &ok)| finished || ok)
+        .map(|(&k, _)| plan.chunk_jobs(k).count() as u64)
         .sum();
     let shard = lock.shard.map(|s| format!("{}/{}", s.index, s.count));
     let code = if finished || (shard.is_some() && present == mine.len() as u64) {

@@ -85,6 +85,49 @@ impl Summary {
         }
     }
 
+    /// The name of the first field that is not finite (a time that is `None` is fine).
+    pub fn first_non_finite(&self) -> Option<&'static str> {
+        let scalars = [
+            ("peak_rcf1n", self.peak_rcf1n),
+            ("t_peak_rcf1n_s", self.t_peak_rcf1n_s),
+            ("min_rcf1_mps2", self.min_rcf1_mps2),
+            ("peak_rcf2", self.peak_rcf2),
+            ("peak_rcf3", self.peak_rcf3),
+            ("t_peak_rcf3_s", self.t_peak_rcf3_s),
+            ("max_abs_alpha_front_deg", self.max_abs_alpha_front_deg),
+            ("max_abs_alpha_rear_deg", self.max_abs_alpha_rear_deg),
+            ("max_abs_roll_deg", self.max_abs_roll_deg),
+            ("max_abs_roll_rate_dps", self.max_abs_roll_rate_dps),
+            ("max_abs_ay_mps2", self.max_abs_ay_mps2),
+            ("final_heading_deg", self.final_heading_deg),
+            ("final_x_m", self.final_x_m),
+            ("final_y_m", self.final_y_m),
+        ];
+        let per_tyre = [
+            ("min_fz_n", self.min_fz_n),
+            ("max_fz_n", self.max_fz_n),
+            ("min_fy_n", self.min_fy_n),
+            ("max_fy_n", self.max_fy_n),
+        ];
+        let times = self.t_lift_off_s.iter().chain([&self.t_two_wheel_lift_s]);
+        scalars
+            .iter()
+            .find(|(_, v)| !v.is_finite())
+            .map(|(n, _)| *n)
+            .or_else(|| {
+                per_tyre
+                    .iter()
+                    .find(|(_, v)| v.iter().any(|x| !x.is_finite()))
+                    .map(|(n, _)| *n)
+            })
+            .or_else(|| {
+                times
+                    .flatten()
+                    .any(|t| !t.is_finite())
+                    .then_some("t_lift_off_s")
+            })
+    }
+
     /// Folds one sample's lift-off state in (the peaks are tracked by [`PeakTracker`]).
     #[inline(always)]
     pub(super) fn update_lift_off(&mut self, s: &Sample) {
@@ -195,14 +238,11 @@ impl Run {
     /// a finite state), so it counts as diverged at `t_end_s` \[s\], naming the first
     /// such figure.
     pub fn new(status: Status, summary: Summary, t_end_s: f64) -> Self {
-        let not_finite = crate::figures::FIGURES
-            .iter()
-            .find(|f| (f.get)(&summary).is_some_and(|v| !v.is_finite()));
-        let status = match (status, not_finite) {
+        let status = match (status, summary.first_non_finite()) {
             (Status::Diverged { t_s, reason }, _) => Status::Diverged { t_s, reason },
-            (_, Some(f)) => Status::Diverged {
+            (_, Some(name)) => Status::Diverged {
                 t_s: t_end_s,
-                reason: format!("figure {} is not finite", f.name),
+                reason: format!("figure {name} is not finite"),
             },
             (status, None) => status,
         };

@@ -287,8 +287,9 @@ impl StudyFile {
                     &format!("axis `{}` is empty", a.path),
                 ));
             }
+            let mut seen = std::collections::HashMap::with_capacity(a.values.len());
             for (j, v) in a.values.iter().enumerate() {
-                if let Some(first) = a.values[..j].iter().position(|u| same_value(u, v)) {
+                if let Some(&first) = seen.get(&canonical(v)) {
                     return Err(bad(
                         &format!("axis[{i}].values[{j}]"),
                         v.to_string(),
@@ -298,6 +299,7 @@ impl StudyFile {
                         ),
                     ));
                 }
+                seen.insert(canonical(v), j);
             }
             if self.axes[..i].iter().any(|b| b.path == a.path) {
                 return Err(bad(
@@ -318,19 +320,31 @@ impl StudyFile {
 /// (The planner also refuses two cells whose scenarios come out equal, whatever was
 /// written.)
 pub fn same_value(a: &toml::Value, b: &toml::Value) -> bool {
+    canonical(a) == canonical(b)
+}
+
+/// The text [`same_value`] compares: numbers by value (`54`, `54.0` and `5.4e1` alike,
+/// `-0.0` as `0.0`), strings in lower case, tables by sorted key.
+pub fn canonical(v: &toml::Value) -> String {
     use toml::Value as V;
-    match (a, b) {
-        (V::Integer(x), V::Float(y)) | (V::Float(y), V::Integer(x)) => *x as f64 == *y,
-        (V::String(x), V::String(y)) => x.eq_ignore_ascii_case(y),
-        (V::Array(x), V::Array(y)) => {
-            x.len() == y.len() && x.iter().zip(y).all(|(u, v)| same_value(u, v))
+    match v {
+        V::Integer(i) => format!("n{:?}", *i as f64 + 0.0),
+        V::Float(x) => format!("n{:?}", *x + 0.0),
+        V::String(s) => format!("s{}", s.to_lowercase()),
+        V::Boolean(b) => format!("b{b}"),
+        V::Datetime(d) => format!("d{d}"),
+        V::Array(a) => format!(
+            "[{}]",
+            a.iter().map(canonical).collect::<Vec<_>>().join(",")
+        ),
+        V::Table(t) => {
+            let mut parts: Vec<String> = t
+                .iter()
+                .map(|(k, v)| format!("{k:?}={}", canonical(v)))
+                .collect();
+            parts.sort();
+            format!("{{{}}}", parts.join(","))
         }
-        (V::Table(x), V::Table(y)) => {
-            x.len() == y.len()
-                && x.iter()
-                    .all(|(k, u)| y.get(k).is_some_and(|v| same_value(u, v)))
-        }
-        _ => a == b,
     }
 }
 

@@ -114,6 +114,13 @@ impl RiskSpec {
             if a.max_replicates == 0 {
                 return Err(bad("adaptive.max_replicates", "0".into(), "must be >= 1"));
             }
+            if a.batch > a.max_replicates {
+                return Err(bad(
+                    "adaptive.batch",
+                    a.batch.to_string(),
+                    &format!("must be at most max_replicates = {}", a.max_replicates),
+                ));
+            }
         }
         Ok(())
     }

@@ -1,4 +1,7 @@
-//! A complete single-run case as users write it, and its resolution to numbers.
+//! A complete single-run case as users write it, and its resolution to numbers;
+//! [`range`]: the documented range of its parameters.
+
+pub mod range;
 
 use serde::{Deserialize, Serialize};
 

@@ -10,8 +10,8 @@
 //! and stiffnesses, the span of road vehicles for lengths. docs/model.md section 10
 //! lists them with their reasons (a unit test keeps the two in step).
 
+use super::Case;
 use crate::ModelError;
-use crate::case::Case;
 
 /// One parameter's documented range, inclusive.
 #[derive(Debug, Clone, Copy)]
@@ -301,7 +301,7 @@ mod tests {
 
     #[test]
     fn docs_list_every_range() {
-        let doc = include_str!("../../../docs/model.md");
+        let doc = include_str!("../../../../docs/model.md");
         for r in RANGES {
             let row = format!("| `{}` | {:?} | {:?} | {} |", r.key, r.lo, r.hi, r.unit);
             assert!(doc.contains(&row), "docs/model.md section 10 lacks {row}");
