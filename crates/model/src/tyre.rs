@@ -267,12 +267,19 @@ pub const PRESETS_TOML: &str = include_str!("../data/tyres.toml");
 
 /// All shipped presets: "A" (default, grip-calibrated), "A-table2", "B".
 pub fn presets() -> Vec<TyrePreset> {
-    // The file is compiled in and checked by a unit test, so a parse failure is a
-    // build defect, not an input error.
-    #[allow(clippy::expect_used)]
-    toml::from_str::<PresetFile>(PRESETS_TOML)
-        .expect("data/tyres.toml is valid")
-        .tyre
+    // Parsed once per process: every cell of a plan looks its tyre up (a million-cell
+    // plan spent a third of its time re-reading this file).
+    static PRESETS: std::sync::OnceLock<Vec<TyrePreset>> = std::sync::OnceLock::new();
+    PRESETS
+        .get_or_init(|| {
+            // The file is compiled in and checked by a unit test, so a parse failure is
+            // a build defect, not an input error.
+            #[allow(clippy::expect_used)]
+            toml::from_str::<PresetFile>(PRESETS_TOML)
+                .expect("data/tyres.toml is valid")
+                .tyre
+        })
+        .clone()
 }
 
 /// Looks a preset up by name (case-insensitive).
