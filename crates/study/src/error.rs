@@ -86,6 +86,16 @@ pub enum StudyError {
         /// What is wrong with it.
         reason: String,
     },
+    /// The front end asked the run to stop ([`crate::Progress::cancelled`]): the chunks
+    /// written so far are complete, and the folder resumes from them.
+    #[error(
+        "{}interrupted; the chunks written so far are kept, resume to continue",
+        at(dir)
+    )]
+    Interrupted {
+        /// The study folder.
+        dir: PathBuf,
+    },
 }
 
 impl StudyError {

@@ -1,5 +1,6 @@
 //! Progress reporting seam: the engine calls a [`Progress`]; the CLI decides how to show
-//! it (a bar on a terminal, plain lines otherwise, nothing with --quiet).
+//! it (a bar on a terminal, plain lines otherwise, nothing with --quiet), and may ask the
+//! run to stop ([`Progress::cancelled`]: the Python module's Ctrl-C).
 
 /// Receives progress from worker threads.
 pub trait Progress: Sync {
@@ -9,6 +10,13 @@ pub trait Progress: Sync {
     fn advance(&self, n: u64);
     /// The run ended.
     fn finish(&self);
+    /// True once the front end wants the run to stop: no job starts after it, a chunk
+    /// whose jobs are not all done is not written, and the run ends with
+    /// [`crate::StudyError::Interrupted`] (the folder resumes). The CLI never asks: a
+    /// signal ends the process, with the same effect on the folder.
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 /// Reports nothing.

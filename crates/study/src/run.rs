@@ -189,16 +189,24 @@ fn run_listed(
     counts: &Counts,
     progress: &dyn Progress,
 ) -> Result<(), StudyError> {
+    let interrupted = || StudyError::Interrupted {
+        dir: layout.dir().to_path_buf(),
+    };
     todo.par_iter().try_for_each(|&k| {
-        let rows: Vec<JobRow> = plan
+        // `None` once the run is cancelled: the chunk is then not written at all.
+        let rows: Option<Vec<JobRow>> = plan
             .chunk_jobs(k)
             .into_par_iter()
             .map(|j| {
+                if progress.cancelled() {
+                    return None;
+                }
                 let job = plan.job(j);
                 let keep = trace_dir.filter(|_| job.replicate < plan.study.keep.traces);
-                run_job(plan, cases, job, keep)
+                Some(run_job(plan, cases, job, keep))
             })
             .collect();
+        let rows = rows.ok_or_else(interrupted)?;
         let count = |status: &str| rows.iter().filter(|r| r.status == status).count() as u64;
         counts.failed.fetch_add(count("failed"), Ordering::Relaxed);
         counts
