@@ -219,6 +219,72 @@ pub struct FrequencyResponse {
     pub phase_deg: Vec<f64>,
 }
 
+/// A mode as `rollsweep modal --json` and the Python `modal()` give it: the energy
+/// shares keyed by DOF name.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModeReport {
+    /// Natural frequency \[Hz\].
+    pub frequency_hz: f64,
+    /// Share of the kinetic energy per DOF [%], by [`DOF_NAMES`] name.
+    pub energy_pct: std::collections::BTreeMap<&'static str, f64>,
+}
+
+impl From<&Mode> for ModeReport {
+    fn from(m: &Mode) -> Self {
+        Self {
+            frequency_hz: m.frequency_hz,
+            energy_pct: DOF_NAMES.iter().copied().zip(m.energy_pct).collect(),
+        }
+    }
+}
+
+/// A frequency response as `rollsweep freq-response --json` and the Python
+/// `freq_response()` give it: the input by name, its road phase difference apart.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ResponseReport<'a> {
+    /// `lateral_acceleration` or `road`.
+    pub input: &'static str,
+    /// The road input's left/right phase difference \[deg\] (none for lateral acceleration).
+    pub road_phase_difference_deg: Option<f64>,
+    /// Output.
+    pub output: Output,
+    /// Frequency of the largest magnitude \[Hz\].
+    pub peak_hz: f64,
+    /// Largest magnitude.
+    pub peak_magnitude: f64,
+    /// SI unit of the magnitudes.
+    pub magnitude_unit: &'static str,
+    /// Resonances \[Hz\].
+    pub resonances_hz: &'a [f64],
+    /// Frequencies \[Hz\].
+    pub frequency_hz: &'a [f64],
+    /// |output/input|.
+    pub magnitude: &'a [f64],
+    /// Phase \[deg\].
+    pub phase_deg: &'a [f64],
+}
+
+impl<'a> From<&'a FrequencyResponse> for ResponseReport<'a> {
+    fn from(r: &'a FrequencyResponse) -> Self {
+        let (input, road_phase_difference_deg) = match r.input {
+            Input::LateralAcceleration => ("lateral_acceleration", None),
+            Input::Road { phase_deg } => ("road", Some(phase_deg)),
+        };
+        Self {
+            input,
+            road_phase_difference_deg,
+            output: r.output,
+            peak_hz: r.peak_hz,
+            peak_magnitude: r.peak_magnitude,
+            magnitude_unit: r.magnitude_unit,
+            resonances_hz: &r.resonances_hz,
+            frequency_hz: &r.frequency_hz,
+            magnitude: &r.magnitude,
+            phase_deg: &r.phase_deg,
+        }
+    }
+}
+
 /// Frequency responses of roll and wheel bounce to `input`, `points` log-spaced
 /// frequencies over [f_min, f_max] Hz.
 pub fn frequency_responses(

@@ -13,6 +13,19 @@ use crate::store::Layout;
 use crate::table::{Table, Values};
 use crate::trace::TraceRecorder;
 
+/// Seconds per job on one thread, timed over a few jobs spread over the plan (what
+/// `rollsweep plan` and the Python `plan()` base their run-time estimate on).
+pub fn seconds_per_job(plan: &Plan) -> Result<f64, crate::StudyError> {
+    let cases = plan.resolve_cells()?;
+    let samples = plan.total_jobs.clamp(1, 6);
+    let start = std::time::Instant::now();
+    for i in 0..samples {
+        let j = i * plan.total_jobs / samples;
+        run_job(plan, &cases, plan.job(j), None);
+    }
+    Ok(start.elapsed().as_secs_f64() / samples as f64)
+}
+
 /// Outcome of one job.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JobRow {

@@ -3,7 +3,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use rollsweep_model::{Case, ModelError, Recorder, ResolvedCase, Run, Status, Summary, Surface};
+use rollsweep_model::{
+    AmplitudeSource, Case, Contact, MagicFormula, Manoeuvre, ModelError, Recorder, ResolvedCase,
+    RollEquation, Run, Scheme, SlipAngle, Status, Summary, Surface, Vehicle,
+};
 use rollsweep_road::{Road, RoadSpec};
 
 use crate::StudyError;
@@ -284,6 +287,62 @@ impl RunReport {
             reason,
             t_end_s,
             summary: run.summary.clone(),
+        }
+    }
+}
+
+/// The JSON object of `simulate --json`: the figures at the top level, then the
+/// resolved inputs. The CLI and the Python `simulate()` print the same object.
+#[derive(Debug, Serialize)]
+pub struct SimulateJson<'a> {
+    #[serde(flatten)]
+    report: RunReport,
+    tyre: &'a str,
+    speed_kmh: f64,
+    manoeuvre: &'a Manoeuvre,
+    amplitude_deg: f64,
+    amplitude_source: AmplitudeSource,
+    steering_ratio: f64,
+    contact: Contact,
+    roll_equation: RollEquation,
+    slip_angle: SlipAngle,
+    dt_s: f64,
+    duration_s: f64,
+    /// Integration scheme, peak samples per step and the road-response integration, as
+    /// resolved for the road.
+    scheme: Scheme,
+    peak_samples: u32,
+    road_response: bool,
+    road: &'a RoadSpec,
+    seed: u64,
+    tyre_coefficients: MagicFormula,
+    vehicle: &'a Vehicle,
+}
+
+impl<'a> SimulateJson<'a> {
+    /// The figures of `report`, a run of `resolved`, and the inputs of `scenario`.
+    pub fn new(scenario: &'a Scenario, resolved: &'a ResolvedScenario, report: RunReport) -> Self {
+        let c = &resolved.case;
+        Self {
+            report,
+            tyre: &c.tyre_name,
+            speed_kmh: scenario.case.speed_kmh,
+            manoeuvre: &scenario.case.manoeuvre,
+            amplitude_deg: c.amplitude_deg,
+            amplitude_source: c.amplitude_source,
+            steering_ratio: scenario.case.manoeuvre.steering_ratio,
+            contact: scenario.case.contact,
+            roll_equation: scenario.case.roll_equation,
+            slip_angle: scenario.case.slip_angle,
+            dt_s: c.integration.dt_s,
+            duration_s: c.integration.duration_s,
+            scheme: c.integration.scheme,
+            peak_samples: c.integration.peak_samples,
+            road_response: c.integration.road_response,
+            road: &scenario.road,
+            seed: scenario.seed,
+            tyre_coefficients: c.model.tyre,
+            vehicle: &scenario.case.vehicle,
         }
     }
 }

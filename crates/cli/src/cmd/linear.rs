@@ -2,19 +2,13 @@
 
 use std::process::ExitCode;
 
-use serde::Serialize;
-
-use rollsweep_model::linear::{DOF_NAMES, GravityStiffness, Input, frequency_responses, modes};
+use rollsweep_model::linear::{
+    DOF_NAMES, GravityStiffness, Input, ModeReport, ResponseReport, frequency_responses, modes,
+};
 
 use super::scenario::build;
 use crate::cli::{FreqArgs, ModalArgs};
 use crate::exit::{CmdResult, Failure};
-
-#[derive(Serialize)]
-struct ModeJson {
-    frequency_hz: f64,
-    energy_pct: serde_json::Map<String, serde_json::Value>,
-}
 
 pub fn modal(args: &ModalArgs) -> CmdResult {
     let scenario = build(&args.scenario)?;
@@ -27,17 +21,7 @@ pub fn modal(args: &ModalArgs) -> CmdResult {
     };
     let modes = modes(&v, gravity);
     if args.json {
-        let list: Vec<ModeJson> = modes
-            .iter()
-            .map(|m| ModeJson {
-                frequency_hz: m.frequency_hz,
-                energy_pct: DOF_NAMES
-                    .iter()
-                    .zip(m.energy_pct)
-                    .map(|(n, e)| ((*n).to_string(), e.into()))
-                    .collect(),
-            })
-            .collect();
+        let list: Vec<ModeReport> = modes.iter().map(ModeReport::from).collect();
         println!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({ "modes": list }))?
@@ -104,40 +88,7 @@ pub fn freq_response(args: &FreqArgs) -> CmdResult {
         args.points,
     ));
     if args.json {
-        #[derive(Serialize)]
-        struct Row<'a> {
-            input: &'static str,
-            road_phase_difference_deg: Option<f64>,
-            output: rollsweep_model::linear::Output,
-            peak_hz: f64,
-            peak_magnitude: f64,
-            magnitude_unit: &'static str,
-            resonances_hz: &'a [f64],
-            frequency_hz: &'a [f64],
-            magnitude: &'a [f64],
-            phase_deg: &'a [f64],
-        }
-        let rows: Vec<Row> = all
-            .iter()
-            .map(|r| Row {
-                input: match r.input {
-                    Input::LateralAcceleration => "lateral_acceleration",
-                    Input::Road { .. } => "road",
-                },
-                road_phase_difference_deg: match r.input {
-                    Input::Road { phase_deg } => Some(phase_deg),
-                    Input::LateralAcceleration => None,
-                },
-                output: r.output,
-                peak_hz: r.peak_hz,
-                peak_magnitude: r.peak_magnitude,
-                magnitude_unit: r.magnitude_unit,
-                resonances_hz: &r.resonances_hz,
-                frequency_hz: &r.frequency_hz,
-                magnitude: &r.magnitude,
-                phase_deg: &r.phase_deg,
-            })
-            .collect();
+        let rows: Vec<ResponseReport> = all.iter().map(ResponseReport::from).collect();
         println!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({ "responses": rows }))?

@@ -2,43 +2,13 @@
 
 use std::process::ExitCode;
 
-use serde::Serialize;
-
-use rollsweep_model::{AmplitudeSource, Manoeuvre, Summary};
-use rollsweep_road::RoadSpec;
+use rollsweep_model::{AmplitudeSource, Summary};
+use rollsweep_study::scenario::SimulateJson;
 use rollsweep_study::{ResolvedScenario, RunReport, Scenario, TraceRecorder};
 
 use super::scenario::{build, name_flag};
 use crate::cli::SimulateArgs;
 use crate::exit::{BAD_RESULT, CmdResult, Failure};
-
-/// The JSON object of `simulate --json`: the figures at the top level, then the
-/// resolved inputs.
-#[derive(Debug, Serialize)]
-struct SimulateJson<'a> {
-    #[serde(flatten)]
-    report: RunReport,
-    tyre: &'a str,
-    speed_kmh: f64,
-    manoeuvre: &'a Manoeuvre,
-    amplitude_deg: f64,
-    amplitude_source: AmplitudeSource,
-    steering_ratio: f64,
-    contact: rollsweep_model::Contact,
-    roll_equation: rollsweep_model::RollEquation,
-    slip_angle: rollsweep_model::SlipAngle,
-    dt_s: f64,
-    duration_s: f64,
-    /// Integration scheme, peak samples per step and the road-response integration, as
-    /// resolved for the road.
-    scheme: rollsweep_model::Scheme,
-    peak_samples: u32,
-    road_response: bool,
-    road: &'a RoadSpec,
-    seed: u64,
-    tyre_coefficients: rollsweep_model::MagicFormula,
-    vehicle: &'a rollsweep_model::Vehicle,
-}
 
 /// Builds and resolves a scenario from flags, naming the flag in errors.
 pub fn resolve(args: &crate::cli::ScenarioArgs) -> Result<(Scenario, ResolvedScenario), Failure> {
@@ -65,29 +35,8 @@ pub fn run(args: &SimulateArgs) -> CmdResult {
     }
     let report = RunReport::new(&run);
     let failed = args.fail_on_diverged && report.status == "diverged";
-    let c = &resolved.case;
     if args.json {
-        let json = SimulateJson {
-            report,
-            tyre: &c.tyre_name,
-            speed_kmh: scenario.case.speed_kmh,
-            manoeuvre: &scenario.case.manoeuvre,
-            amplitude_deg: c.amplitude_deg,
-            amplitude_source: c.amplitude_source,
-            steering_ratio: scenario.case.manoeuvre.steering_ratio,
-            contact: scenario.case.contact,
-            roll_equation: scenario.case.roll_equation,
-            slip_angle: scenario.case.slip_angle,
-            dt_s: c.integration.dt_s,
-            duration_s: c.integration.duration_s,
-            scheme: c.integration.scheme,
-            peak_samples: c.integration.peak_samples,
-            road_response: c.integration.road_response,
-            road: &scenario.road,
-            seed: scenario.seed,
-            tyre_coefficients: c.model.tyre,
-            vehicle: &scenario.case.vehicle,
-        };
+        let json = SimulateJson::new(&scenario, &resolved, report);
         println!("{}", serde_json::to_string_pretty(&json)?);
     } else {
         print_summary(&scenario, &resolved, &report);

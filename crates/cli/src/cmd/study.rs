@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use rollsweep_study::job::run_job;
+use rollsweep_study::job::seconds_per_job;
 use rollsweep_study::run::{execute, merge as merge_shards};
 use rollsweep_study::{Plan, Progress, RunOptions, Shard, Silent};
 
@@ -26,18 +26,6 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, Failure> {
         .map_err(|e| Failure::Other(e.to_string()))
 }
 
-/// Seconds per job on one thread, from a few jobs spread over the plan.
-fn time_per_job(plan: &Plan) -> Result<f64, Failure> {
-    let cases = plan.resolve_cells()?;
-    let samples = plan.total_jobs.clamp(1, 6);
-    let start = Instant::now();
-    for i in 0..samples {
-        let j = i * plan.total_jobs / samples;
-        run_job(plan, &cases, plan.job(j), None);
-    }
-    Ok(start.elapsed().as_secs_f64() / samples as f64)
-}
-
 fn human(secs: f64) -> String {
     match secs {
         s if s < 120.0 => format!("{s:.1} s"),
@@ -50,7 +38,7 @@ fn human(secs: f64) -> String {
 pub fn plan(args: &PlanArgs) -> CmdResult {
     let plan = load(&args.study, args.replicates)?;
     let threads = pool(args.threads)?.current_num_threads();
-    let per_job = time_per_job(&plan)?;
+    let per_job = seconds_per_job(&plan)?;
     let estimate = per_job * plan.total_jobs as f64 / threads as f64;
     let s = plan.summary();
     if args.json {
