@@ -272,6 +272,58 @@ fn same_bytes_on_one_and_two_threads() {
     assert_eq!(outputs(&a), outputs(&b));
 }
 
+/// Cancels once `after` jobs are reported done (the Python module's Ctrl-C).
+struct CancelAfter {
+    after: u64,
+    done: std::sync::atomic::AtomicU64,
+}
+
+impl rollsweep_study::Progress for CancelAfter {
+    fn start(&self, _: u64, _: u64) {}
+    fn advance(&self, n: u64) {
+        self.done.fetch_add(n, std::sync::atomic::Ordering::SeqCst);
+    }
+    fn finish(&self) {}
+    fn cancelled(&self) -> bool {
+        self.done.load(std::sync::atomic::Ordering::SeqCst) >= self.after
+    }
+}
+
+#[test]
+fn a_cancelled_run_stops_keeps_whole_chunks_and_resumes_to_the_same_bytes() {
+    let p = plan(SMALL);
+    let clean = tmp("clean-cancel");
+    run_in(&p, &clean, 1);
+    let cancelled = tmp("cancelled");
+    let stop = CancelAfter {
+        after: 1,
+        done: 0.into(),
+    };
+    // One thread: the first chunk is written, then no job starts.
+    let e = pool(1)
+        .install(|| execute(&p, &cancelled, &RunOptions::default(), &stop))
+        .unwrap_err();
+    assert!(matches!(e, StudyError::Interrupted { .. }), "{e}");
+    assert!(e.to_string().contains("resume"), "{e}");
+    let layout = Layout::new(&cancelled);
+    assert!(!layout.is_finished());
+    let written = std::fs::read_dir(layout.chunks_dir()).unwrap().count() as u64;
+    assert_eq!(written, 1, "one chunk, whole");
+    let (stats, _) = execute(
+        &p,
+        &cancelled,
+        &RunOptions {
+            resume: true,
+            shard: None,
+        },
+        &Silent,
+    )
+    .unwrap();
+    assert_eq!(stats.chunks_reused, 1);
+    assert_eq!(stats.chunks_run, p.chunks() - 1);
+    assert_eq!(outputs(&clean), outputs(&cancelled));
+}
+
 #[test]
 fn resume_after_a_crash_gives_the_same_bytes() {
     let p = plan(SMALL);
