@@ -201,6 +201,8 @@ class Study:
 
 
 def _print_progress(done: int, total: int) -> None:
+    if total == 0:  # not started yet
+        return
     pct = 100.0 * done / total if total else 100.0
     end = "\n" if done >= total else ""
     sys.stderr.write(f"\r{done}/{total} jobs ({pct:.1f} %)" + end)
@@ -221,7 +223,8 @@ def run(
     ``threads`` worker threads (default: all cores); ``replicates`` overrides the file's
     count; ``resume=True`` continues an interrupted run in ``out`` from its last complete
     chunk. ``progress``: True prints ``done/total jobs`` to stderr, False nothing, a
-    callable is called as ``progress(done, total)``.
+    callable is called as ``progress(done, total)`` from the calling thread whenever the
+    count moved (first with ``total == 0``, before the run is planned).
 
     The GIL is released while the jobs run. Ctrl-C (a notebook's interrupt) stops the
     run within a job's time and raises ``KeyboardInterrupt``; the chunks written are

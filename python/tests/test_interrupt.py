@@ -16,11 +16,14 @@ from conftest import files
 def test_sigint_stops_the_run_and_resume_finishes_it(tmp_path: Path, slow_study: Path) -> None:
     out = tmp_path / "interrupted"
     calls: list[tuple[int, int]] = []
+    sent: list[bool] = []
 
     def ctrl_c(done: int, total: int) -> None:
-        # What a terminal's Ctrl-C does: SIGINT to the process, handled by Python.
+        # What a terminal's Ctrl-C does: SIGINT to the process, handled by Python; sent
+        # once the first chunk (2 jobs) is written, with 38 jobs of 60 s still to run.
         calls.append((done, total))
-        if len(calls) == 1:
+        if done >= 2 and not sent:
+            sent.append(True)
             os.kill(os.getpid(), signal.SIGINT)
 
     with pytest.raises(KeyboardInterrupt):
@@ -30,7 +33,7 @@ def test_sigint_stops_the_run_and_resume_finishes_it(tmp_path: Path, slow_study:
     assert (out / "study.lock.json").is_file()
     chunks = sorted((out / "chunks").iterdir())
     n_chunks = 20  # 40 jobs, 2 per chunk
-    assert len(chunks) < n_chunks
+    assert 1 <= len(chunks) < n_chunks
     with pytest.raises(rollsweep.InputError, match="not finished"):
         rollsweep.open(out)
 

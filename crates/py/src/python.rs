@@ -191,7 +191,8 @@ impl Progress for Watch {
 }
 
 /// `run`: (the run's counts as JSON text, whether outputs were written now).
-/// `progress(done, total)` is called from the calling thread whenever the count moved.
+/// `progress(done, total)` is called from the calling thread whenever the count moved
+/// (first with total 0, before the engine has planned the run).
 #[pyfunction]
 #[pyo3(signature = (study, out, threads=None, replicates=None, resume=false, progress=None))]
 fn run(
@@ -211,15 +212,11 @@ fn run(
             watch.finished.store(true, Ordering::Release);
             r
         });
+        // The callback and the signal handlers run first, then every 50 ms, and once
+        // more after the engine finished (the final count).
         let mut shown = None;
+        let mut finished = false;
         let stop = loop {
-            let finished = py.detach(|| {
-                std::thread::sleep(Duration::from_millis(50));
-                watch.finished.load(Ordering::Acquire)
-            });
-            if let Err(e) = py.check_signals() {
-                break Some(e);
-            }
             if let Some(cb) = &progress {
                 let now = (
                     watch.done.load(Ordering::Relaxed),
@@ -232,9 +229,16 @@ fn run(
                     }
                 }
             }
+            if let Err(e) = py.check_signals() {
+                break Some(e);
+            }
             if finished {
                 break None;
             }
+            finished = py.detach(|| {
+                std::thread::sleep(Duration::from_millis(50));
+                watch.finished.load(Ordering::Acquire)
+            });
         };
         if stop.is_some() {
             watch.cancel.store(true, Ordering::Relaxed);
