@@ -202,7 +202,7 @@ pub fn plan(
 }
 
 /// What `run` did: the engine's counts, and whether final outputs were written now.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct RunOutcome {
     /// The engine's counts.
     pub stats: RunStats,
