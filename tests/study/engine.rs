@@ -34,7 +34,8 @@ path = "tyre"
 values = ["A", "B"]
 "#;
 
-fn plan(text: &str) -> Plan {
+/// Plans `text` (as `small.toml`), which must be valid.
+pub(crate) fn plan(text: &str) -> Plan {
     Plan::new(
         StudyFile::from_toml(text, "small.toml").unwrap(),
         "small.toml",
@@ -43,7 +44,8 @@ fn plan(text: &str) -> Plan {
     .unwrap()
 }
 
-fn err(text: &str) -> String {
+/// The error of planning and resolving `text` (as `bad.toml`); panics when accepted.
+pub(crate) fn err(text: &str) -> String {
     let planned =
         StudyFile::from_toml(text, "bad.toml").and_then(|s| Plan::new(s, "bad.toml", None));
     match planned.and_then(|p| p.resolve_cells().map(|_| p)) {

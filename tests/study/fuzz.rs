@@ -186,10 +186,10 @@ fn apply(tree: &mut toml::Value, m: &Mutation) {
     };
     use toml::Value as V;
     match m.op {
-        0 | 1 | 2 => *node = V::Float(NUMBERS[p % NUMBERS.len()]),
+        0..=2 => *node = V::Float(NUMBERS[p % NUMBERS.len()]),
         3 => *node = V::Integer(INTEGERS[p % INTEGERS.len()]),
         4 | 5 => *node = V::String(STRINGS[p % STRINGS.len()].into()),
-        6 => *node = V::Boolean(p % 2 == 0),
+        6 => *node = V::Boolean(p.is_multiple_of(2)),
         7 => *node = V::Array(vec![node.clone(); 1 + p % 3]),
         8 => {
             // Scale a number (a speed x 1e6, a step / 1e9).
@@ -218,7 +218,7 @@ fn apply(tree: &mut toml::Value, m: &Mutation) {
             if let V::Array(a) = node
                 && let Some(first) = a.first().cloned()
             {
-                if p % 2 == 0 {
+                if p.is_multiple_of(2) {
                     a.push(first);
                 } else {
                     a.extend((0..(p % 3000)).map(|i| V::Float(10.0 + i as f64 * 0.01)));
@@ -322,7 +322,7 @@ fn exercise(study: bool, text: &str) -> Result<&'static str, String> {
 /// An ok run has finite figures.
 fn check_row_status(status: &str, finite: &bool) {
     assert!(
-        !(status == "ok" && !finite),
+        status != "ok" || *finite,
         "a run with non-finite figures is marked ok"
     );
 }

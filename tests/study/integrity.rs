@@ -6,8 +6,10 @@
 use std::path::{Path, PathBuf};
 
 use crate::common::outputs;
+// The engine tests' own: plan `text`, or the error of planning and resolving it.
+use crate::engine::{err as refusal, plan};
 use rollsweep_study::run::{execute, merge};
-use rollsweep_study::{Layout, Plan, RunOptions, Shard, Silent, StudyFile};
+use rollsweep_study::{Layout, RunOptions, Shard, Silent};
 
 const STUDY: &str = r#"
 name = "integrity"
@@ -23,25 +25,6 @@ class = "C"
 path = "tyre"
 values = ["A", "B"]
 "#;
-
-fn plan(text: &str) -> Plan {
-    Plan::new(
-        StudyFile::from_toml(text, "t.toml").unwrap(),
-        "t.toml",
-        None,
-    )
-    .unwrap()
-}
-
-/// The error of planning and resolving `text` (panics when it is accepted).
-fn refusal(text: &str) -> String {
-    let planned =
-        StudyFile::from_toml(text, "bad.toml").and_then(|s| Plan::new(s, "bad.toml", None));
-    match planned.and_then(|p| p.resolve_cells().map(|_| p)) {
-        Ok(_) => panic!("accepted:\n{text}"),
-        Err(e) => e.to_string(),
-    }
-}
 
 fn tmp(name: &str) -> PathBuf {
     crate::common::fresh("integrity", name)

@@ -36,7 +36,7 @@ mod run;
 mod sis;
 mod summary;
 
-pub use integration::{Integration, Scheme};
+pub use integration::{Integration, MAX_STEPS, Scheme};
 pub use peaks::{N_PEAKS, peak_signals};
 pub use run::{MAX_ROLL_RAD, Recorder, Sample, Status};
 pub use sis::{needs_amplitude, sis_road_wheel_deg};

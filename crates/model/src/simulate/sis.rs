@@ -19,7 +19,8 @@ pub fn sis_road_wheel_deg(
     let target = ay_g * model.vehicle.gravity_mps2;
     // Give up past 45 deg of road-wheel angle (no car needs that for 0.3 g).
     let steps = (45f64.to_radians() / rate / dt_s).ceil();
-    if !(steps <= super::integration::MAX_STEPS as f64) {
+    // NaN (a zero or non-finite rate) is refused too.
+    if steps.is_nan() || steps > super::integration::MAX_STEPS as f64 {
         return Err(ModelError::Invalid {
             key: "manoeuvre.sis.rate_dps".into(),
             value: format!("{rate_dps} (deg/s at the road wheel)"),
