@@ -309,7 +309,14 @@ fn a_cancelled_run_stops_keeps_whole_chunks_and_resumes_to_the_same_bytes() {
     assert!(e.to_string().contains("resume"), "{e}");
     let layout = Layout::new(&cancelled);
     assert!(!layout.is_finished());
-    let written = std::fs::read_dir(layout.chunks_dir()).unwrap().count() as u64;
+    // Chunk files (each has a record `chunk-K.json` beside it).
+    let written = std::fs::read_dir(layout.chunks_dir())
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .is_ok_and(|e| e.file_name().to_string_lossy().ends_with(".parquet"))
+        })
+        .count() as u64;
     assert_eq!(written, 1, "one chunk, whole");
     let (stats, _) = execute(
         &p,
