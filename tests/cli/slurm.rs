@@ -361,7 +361,7 @@ fn external_a_cancelled_task_resubmitted_alone_gives_the_same_bytes() {
     );
     // The resubmitted task resumed: it reused the chunks written before the cancel.
     let log = std::fs::read_to_string(out.join(format!("slurm/logs/shard-2.{again}.out"))).unwrap();
-    assert!(log.contains(&format!("{} reused", cut)), "{log}");
+    assert!(log.contains(&format!("{cut} more reused")), "{log}");
     let (code, st) = status_json(&out, &[]);
     assert_eq!(
         (code, st["counts"]["done"].as_u64()),
