@@ -63,5 +63,5 @@ def test_an_existing_folder_needs_resume(tmp_path: Path, table6: Path) -> None:
     with pytest.raises(rollsweep.InputError, match="add --resume"):
         rollsweep.run(table6, tmp_path / "out", replicates=2, progress=False)
     assert rollsweep.run(table6, tmp_path / "out", replicates=2, resume=True, progress=False).stats == {
-        "chunks_run": 0, "chunks_reused": 0, "jobs_run": 0, "jobs_failed": 0, "jobs_diverged": 0,
+        "chunks_run": 0, "chunks_reused": 0, "chunks_damaged": [], "jobs_run": 0, "jobs_failed": 0, "jobs_diverged": 0,
     }

@@ -31,7 +31,7 @@ def test_sigint_stops_the_run_and_resume_finishes_it(tmp_path: Path, slow_study:
     # Stopped early: no final outputs, the lock and the complete chunks kept.
     assert not (out / "jobs.parquet").exists()
     assert (out / "study.lock.json").is_file()
-    chunks = sorted((out / "chunks").iterdir())
+    chunks = sorted((out / "chunks").glob("*.parquet"))  # each has a record chunk-K.json
     n_chunks = 20  # 40 jobs, 2 per chunk
     assert 1 <= len(chunks) < n_chunks
     with pytest.raises(rollsweep.InputError, match="not finished"):
