@@ -463,16 +463,14 @@ fn hex(bytes: &[u8]) -> String {
 
 fn output_file(path: &Path, rows: u64) -> Result<OutputFile, StudyError> {
     // Streamed: jobs.parquet of a million-job study is hundreds of MB.
-    let mut file = std::fs::File::open(path).map_err(StudyError::io(path))?;
-    let mut hasher = Sha256::new();
-    std::io::copy(&mut file, &mut hasher).map_err(StudyError::io(path))?;
+    let (_, sha256) = crate::store::file_sha256(path).map_err(StudyError::io(path))?;
     Ok(OutputFile {
         file: path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default(),
         rows,
-        sha256: hex(&hasher.finalize()),
+        sha256,
     })
 }
 

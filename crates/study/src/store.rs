@@ -184,13 +184,7 @@ impl Layout {
         let r: ChunkRecord = serde_json::from_str(&text)
             .map_err(|e| format!("its record {} is damaged: {e}", record_path.display()))?;
         let jobs = plan.chunk_jobs(k);
-        let expected = ChunkRecord {
-            study_id: plan.study_id.clone(),
-            chunk: k,
-            first_job: jobs.start,
-            jobs: jobs.end - jobs.start,
-            ..r.clone()
-        };
+        let expected = ChunkRecord::of(plan, k, r.bytes, r.sha256.clone());
         let hex = |s: &str| s.len() == 64 && s.bytes().all(|b| b.is_ascii_hexdigit());
         if !hex(&r.sha256) {
             return Err(format!(
@@ -227,15 +221,7 @@ impl Layout {
     pub fn write_chunk_record(&self, plan: &Plan, k: u64) -> Result<(), StudyError> {
         let path = self.chunk(k);
         let (bytes, sha256) = file_sha256(&path).map_err(StudyError::io(&path))?;
-        let jobs = plan.chunk_jobs(k);
-        let record = ChunkRecord {
-            study_id: plan.study_id.clone(),
-            chunk: k,
-            first_job: jobs.start,
-            jobs: jobs.end - jobs.start,
-            bytes,
-            sha256,
-        };
+        let record = ChunkRecord::of(plan, k, bytes, sha256);
         let record_path = self.chunk_record(k);
         let text = serde_json::to_string_pretty(&record).map_err(|source| StudyError::Json {
             path: record_path.clone(),
@@ -283,6 +269,21 @@ pub struct ChunkRecord {
     pub bytes: u64,
     /// SHA-256 of the file (hex).
     pub sha256: String,
+}
+
+impl ChunkRecord {
+    /// The record chunk `k` of `plan` must have, for a file of `bytes` with `sha256`.
+    fn of(plan: &Plan, k: u64, bytes: u64, sha256: String) -> Self {
+        let jobs = plan.chunk_jobs(k);
+        Self {
+            study_id: plan.study_id.clone(),
+            chunk: k,
+            first_job: jobs.start,
+            jobs: jobs.end - jobs.start,
+            bytes,
+            sha256,
+        }
+    }
 }
 
 /// Size and SHA-256 (hex) of a file, streamed.
