@@ -7,3 +7,4 @@
 mod calibration;
 mod convergence;
 mod physics;
+mod validity;

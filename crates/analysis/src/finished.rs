@@ -4,6 +4,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
+use rollsweep_model::validity;
 use rollsweep_study::plan::{Plan, display_value};
 use rollsweep_study::spec::report::{ReportSpec, TableKind, TableSpec};
 use rollsweep_study::stats::{Describe, describe};
@@ -27,7 +28,22 @@ pub struct Finished {
     pub replicate: Vec<u64>,
     /// Whether each job row is ok.
     pub ok: Vec<bool>,
+    /// Per cell: why it is marked outside the model's range (cells.parquet
+    /// `outside_range`), or None.
+    pub outside: Vec<Option<Outside>>,
 }
+
+/// A cell with more than 5 % of its jobs outside the model's range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outside {
+    /// Share of its jobs outside the range.
+    pub fraction: f64,
+    /// Why, with counts (`contact_tension 40, diverged 2`).
+    pub reasons: String,
+}
+
+/// The mark of a cell outside the model's range, in every table of the report.
+pub const OUTSIDE_MARK: &str = " †";
 
 impl Finished {
     /// Loads `dir` (a folder written by `rollsweep run` or `merge`).
@@ -66,6 +82,21 @@ impl Finished {
                 columns.entry(m.clone()).or_default().extend(b.f64_col(m)?);
             }
         }
+        let mut outside = Vec::new();
+        for b in study.cells()? {
+            let (flag, fraction, reasons) = (
+                b.bool_col("outside_range")?,
+                b.f64_col("outside_fraction")?,
+                b.str_col("outside_reasons")?,
+            );
+            outside.extend((0..b.num_rows()).map(|r| {
+                (flag[r] == Some(true)).then(|| Outside {
+                    fraction: fraction[r].unwrap_or(f64::NAN),
+                    reasons: reasons[r].clone().unwrap_or_default(),
+                })
+            }));
+        }
+        outside.resize(plan.cells.len(), None);
         Ok(Self {
             layout: study.layout,
             plan,
@@ -74,6 +105,7 @@ impl Finished {
             cell,
             replicate,
             ok,
+            outside,
         })
     }
 
@@ -128,6 +160,46 @@ impl Finished {
     /// A cell's name in the report: its label, with its axis values when cells of an
     /// axis grid share the label (each row and plot was `smooth`, the plots overwrote
     /// each other), else its key.
+    /// [`OUTSIDE_MARK`] for a cell outside the model's range, else "".
+    pub fn mark(&self, cell: usize) -> &'static str {
+        if self.outside.get(cell).is_some_and(Option::is_some) {
+            OUTSIDE_MARK
+        } else {
+            ""
+        }
+    }
+
+    /// The report's paragraph on the cells outside the model's range ("" if none).
+    pub fn outside_paragraph(&self) -> String {
+        let marked: Vec<String> = self
+            .outside
+            .iter()
+            .enumerate()
+            .filter_map(|(c, o)| {
+                let o = o.as_ref()?;
+                Some(format!(
+                    "- `{}`: {:.1} % of its jobs ({})",
+                    self.row_label(c),
+                    100.0 * o.fraction,
+                    o.reasons
+                ))
+            })
+            .collect();
+        if marked.is_empty() {
+            return String::new();
+        }
+        format!(
+            "**Outside the model's range (†).** In {} of {} cells more than {} % of the jobs left an assumption of the model before any two-wheel lift-off (linear tyre spring pulling beyond {} % of a static load, roll past the small-angle equations' {} % accuracy, total vertical load off m g by a factor of {}; docs/model.md section 11) or diverged. Their figures describe the equations, not a vehicle: read their statistics as such. Probabilities count only the jobs inside the range; with a share f outside, the probability over all jobs lies between p (1 - f) and p (1 - f) + f.\n\n{}\n\n",
+            marked.len(),
+            self.plan.cells.len(),
+            100.0 * rollsweep_study::reduce::OUTSIDE_LIMIT,
+            100.0 * validity::TENSION_FRACTION,
+            100.0 * validity::LINEARISATION_ERROR,
+            validity::VERTICAL_LOAD_FACTOR,
+            marked.join("\n")
+        )
+    }
+
     pub(crate) fn row_label(&self, cell: usize) -> String {
         let c = &self.plan.cells[cell];
         let Some(label) = &c.label else {

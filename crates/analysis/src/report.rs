@@ -31,7 +31,7 @@ use rollsweep_study::stats::{Describe, describe, percentile_of};
 use rollsweep_study::store::Layout;
 use rollsweep_study::table::{BatchExt, atomic_write_bytes, read_parquet};
 
-use crate::finished::Finished;
+use crate::finished::{Finished, OUTSIDE_MARK};
 use crate::plots::{Plots, metric_label};
 use crate::risk::risk_section;
 use crate::svg::{Chart, Layer, histogram_clipped};
@@ -56,6 +56,8 @@ pub struct Row {
     pub paper_rel_change: Option<f64>,
     /// Plain verdict.
     pub verdict: String,
+    /// More than 5 % of the cell's jobs left the model's range.
+    pub outside_range: bool,
 }
 
 /// The rows of table `t`.
@@ -84,6 +86,7 @@ pub fn table_rows(f: &Finished, t: &TableSpec) -> Vec<Row> {
                 },
                 paper_rel_change: f.published(&t.published_rel_change_pct, c),
                 verdict,
+                outside_range: !f.mark(c).is_empty(),
             }
         })
         .collect()
@@ -148,6 +151,7 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
             ))
             .unwrap_or_default()
     );
+    md.push_str(&f.outside_paragraph());
     let write_svg = |file: &str, chart: &Chart| plots.write(file, &chart.render());
     for t in &f.spec.table {
         let rows = table_rows(f, t);
@@ -186,8 +190,9 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
             let dist = |x: Option<f64>| if stoch { f4(x) } else { "-".into() };
             let _ = writeln!(
                 md,
-                "| {} | {} | {} | {} | {} | {} | {} | {ci} | {} | {rel} | {} | {} |",
+                "| {}{} | {} | {} | {} | {} | {} | {} | {ci} | {} | {rel} | {} | {} |",
                 r.row,
+                if r.outside_range { OUTSIDE_MARK } else { "" },
                 f4(r.paper),
                 f4(r.deterministic),
                 dist(s.mean),
@@ -361,8 +366,9 @@ fn by_cell_section(f: &Finished, plots: &Plots) -> Result<String, StudyError> {
             let dist = |q: Option<f64>| if stochastic { f4(q) } else { "-".into() };
             let _ = writeln!(
                 md,
-                "| {} | {} | {} | {} | {} | {} |",
+                "| {}{} | {} | {} | {} | {} | {} |",
                 f.row_label(c),
+                f.mark(c),
                 d.n,
                 f4(d.mean),
                 dist(d.p05),

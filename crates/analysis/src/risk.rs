@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write;
 
 use rollsweep_study::StudyError;
-use rollsweep_study::spec::risk::{RiskSpec, probability_column};
+use rollsweep_study::spec::risk::{RiskSpec, Rule, Target, probability_column};
 use rollsweep_study::table::BatchExt;
 
 use crate::finished::{Finished, categories, group};
@@ -86,8 +86,9 @@ pub(crate) fn risk_section(f: &Finished, plots: &Plots) -> Result<String, StudyE
     let probs = risk_columns(risk);
     let mut col: BTreeMap<String, Vec<Option<f64>>> = BTreeMap::new();
     let mut n_jobs: Vec<u64> = Vec::new();
-    let mut n_ok: Vec<u64> = Vec::new();
+    let mut n_valid: Vec<u64> = Vec::new();
     let mut hit: Vec<Option<bool>> = Vec::new();
+    let mut stop: Vec<Option<String>> = Vec::new();
     let metric_cols: Vec<String> = ["_p50", "_p95", "_p99"]
         .iter()
         .map(|q| format!("{}{q}", risk.metric))
@@ -95,9 +96,10 @@ pub(crate) fn risk_section(f: &Finished, plots: &Plots) -> Result<String, StudyE
     let adaptive = f.plan.adaptive();
     for b in rollsweep_study::table::read_parquet(&f.layout.cells())? {
         n_jobs.extend(b.u64_col("n_jobs")?);
-        n_ok.extend(b.u64_col("n_ok")?);
+        n_valid.extend(b.u64_col("n_valid")?);
         if adaptive.is_some() {
             hit.extend(b.bool_col("hit_budget")?);
+            stop.extend(b.str_col("adaptive_stop")?);
             col.entry("target_half_width".into())
                 .or_default()
                 .extend(b.f64_col("target_half_width")?);
@@ -128,11 +130,11 @@ pub(crate) fn risk_section(f: &Finished, plots: &Plots) -> Result<String, StudyE
     let _ = writeln!(md, "### Rollover risk\n");
     let _ = writeln!(
         md,
-        "Probabilities per cell over its road realisations, in %, with the 95 % Wilson score interval in brackets (it stays meaningful at 0 of n and n of n: for 0 of n the upper end is z^2 / (n + z^2) = 3.84 / (n + 3.84)). Events: two-wheel lift, and `{}` strictly above each threshold; jobs that failed or diverged do not count. Quantiles are type 7 over the realisations. Common random numbers: replicate r sees the same road seed in every cell.\n",
+        "Probabilities per cell over its road realisations, in %, with the 95 % Wilson score interval in brackets (it stays meaningful at 0 of n and n of n: for 0 of n the upper end is z^2 / (n + z^2) = 3.84 / (n + 3.84)). Events: two-wheel lift, and `{}` strictly above each threshold; jobs that failed, diverged or left the model's range before lifting two wheels do not count (n is the count of the rest). Quantiles are type 7 over the realisations. Common random numbers: replicate r sees the same road seed in every cell.\n",
         risk.metric
     );
     let not_ok: Vec<(u64, usize)> = (0..n_jobs.len())
-        .map(|c| (n_jobs[c] - n_ok.get(c).copied().unwrap_or(0), c))
+        .map(|c| (n_jobs[c] - n_valid.get(c).copied().unwrap_or(0), c))
         .filter(|x| x.0 > 0)
         .collect();
     if !not_ok.is_empty() {
@@ -145,7 +147,7 @@ pub(crate) fn risk_section(f: &Finished, plots: &Plots) -> Result<String, StudyE
             .collect();
         let _ = writeln!(
             md,
-            "{} job(s) in {} cell(s) failed or diverged and are left out of n (see `status`, `reason` in jobs.parquet); most in {}.\n",
+            "{} job(s) in {} cell(s) failed, diverged or left the model's range and are left out of n (see `status`, `reason`, `validity` in jobs.parquet); most in {}.\n",
             not_ok.iter().map(|x| x.0).sum::<u64>(),
             not_ok.len(),
             list.join(", ")
@@ -157,27 +159,56 @@ pub(crate) fn risk_section(f: &Finished, plots: &Plots) -> Result<String, StudyE
             .collect();
         let _ = writeln!(
             md,
-            "Adaptive replicates: each stochastic cell ran {} realisations, then batches of {} until the Wilson half-width of `{}` was below {} or {} realisations (the budget) were reached; `n` below is the count used.\n",
-            f.plan.study.replicates, a.batch, a.target, a.half_width, a.max_replicates
+            "Adaptive replicates: each stochastic cell ran {} realisations, then batches of {} until the Wilson interval of `{}` met `{}` or {} realisations (the budget) were reached; `n` below is the count used.\n",
+            f.plan.study.replicates,
+            a.batch,
+            a.target,
+            a.rule_text(),
+            a.max_replicates
         );
+        if let Rule::DecideBelow(level) = a.rule() {
+            let count = |what: &str| stop.iter().filter(|s| s.as_deref() == Some(what)).count();
+            let _ = writeln!(
+                md,
+                "Decision at {} %: {} cell(s) below, {} above, {} undecided at the budget.\n",
+                100.0 * level,
+                count("below"),
+                count("above"),
+                count("budget")
+            );
+        }
         if hits.is_empty() {
             let _ = writeln!(md, "No cell hit the budget.\n");
         } else {
             let _ = writeln!(
                 md,
-                "{} cell(s) hit the budget of {} realisations without reaching the half-width:\n",
+                "{} cell(s) hit the budget of {} realisations before the rule was met:\n",
                 hits.len(),
                 a.max_replicates
             );
+            let target = adaptive_target_column(risk);
+            let mut no_event = 0;
             for c in hits {
+                let none = target
+                    .as_deref()
+                    .and_then(|t| get(t, c))
+                    .is_some_and(|p| p == 0.0);
+                no_event += usize::from(none);
                 let _ = writeln!(
                     md,
-                    "- `{}` (half-width {} %)",
+                    "- `{}` (half-width {} %{})",
                     f.plan.cells[c].key,
-                    pct(get("target_half_width", c))
+                    pct(get("target_half_width", c)),
+                    if none { ", no event" } else { "" }
                 );
             }
             md.push('\n');
+            if no_event > 0 {
+                let _ = writeln!(
+                    md,
+                    "{no_event} of them saw no event at all: their probability is only bounded (below the Wilson upper end, about 3.84 / n). Probabilities this small need the rare-event mode (`[rare]`, subset simulation), not more crude realisations.\n"
+                );
+            }
         }
     }
 
@@ -232,7 +263,7 @@ pub(crate) fn risk_section(f: &Finished, plots: &Plots) -> Result<String, StudyE
         for &c in &cells {
             let (nj, no) = (
                 n_jobs.get(c).copied().unwrap_or(0),
-                n_ok.get(c).copied().unwrap_or(0),
+                n_valid.get(c).copied().unwrap_or(0),
             );
             let n_text = if nj == no {
                 nj.to_string()
@@ -240,8 +271,9 @@ pub(crate) fn risk_section(f: &Finished, plots: &Plots) -> Result<String, StudyE
                 format!("{no} of {nj}")
             };
             let mut row = format!(
-                "| {} | {} | {n_text}{} |",
+                "| {}{} | {} | {n_text}{} |",
                 x_names[x_of[c]],
+                f.mark(c),
                 s_names[s_of[c]],
                 if hit.get(c).copied().flatten() == Some(true) {
                     " (budget)"
@@ -349,8 +381,10 @@ pub(crate) fn risk_section(f: &Finished, plots: &Plots) -> Result<String, StudyE
             let mut links = Vec::new();
             for p in &probs {
                 let mut values = vec![vec![None; v_names.len()]; x_names.len()];
+                let mut hatched = vec![vec![false; v_names.len()]; x_names.len()];
                 for &c in cells {
                     values[x_of[c]][v_of[c]] = get(&p.column, c);
+                    hatched[x_of[c]][v_of[c]] = !f.mark(c).is_empty();
                 }
                 let h = HeatMap {
                     title: format!("P({}) — {panel}", p.name),
@@ -362,6 +396,7 @@ pub(crate) fn risk_section(f: &Finished, plots: &Plots) -> Result<String, StudyE
                     lo: 0.0,
                     hi: 1.0,
                     percent: true,
+                    hatched,
                 };
                 let link = plots.write(
                     &format!("{name}-heat-{}-{}.svg", slug(&p.column), slug(panel)),
@@ -436,4 +471,12 @@ pub(crate) fn risk_section(f: &Finished, plots: &Plots) -> Result<String, StudyE
         let _ = writeln!(md, "{}\n", links.join(" "));
     }
     Ok(md)
+}
+
+/// The cells.parquet column of an adaptive study's target probability.
+fn adaptive_target_column(risk: &RiskSpec) -> Option<String> {
+    Some(match risk.target().ok()? {
+        Target::TwoWheelLift => "p_two_wheel_lift".into(),
+        Target::Exceeds(i) => probability_column(&risk.metric, risk.thresholds[i]),
+    })
 }

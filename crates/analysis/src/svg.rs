@@ -670,6 +670,9 @@ pub struct HeatMap {
     pub hi: f64,
     /// Values shown as percentages (x 100, "%" in the cells and the scale).
     pub percent: bool,
+    /// hatched[row][column]: a cell outside the model's range, drawn with diagonal
+    /// hatching and explained under the map (empty: none).
+    pub hatched: Vec<Vec<bool>>,
 }
 
 /// A point of the sequential colour scale (viridis stops, reversed: light = low), t in [0, 1].
@@ -707,6 +710,10 @@ impl HeatMap {
         }
     }
 
+    fn is_hatched(&self, r: usize, c: usize) -> bool {
+        self.hatched.get(r).and_then(|h| h.get(c)) == Some(&true)
+    }
+
     /// Renders the heat map as an SVG document.
     pub fn render(&self) -> String {
         let (pw, ph) = (W - L - R - 70.0, H - T - B);
@@ -720,6 +727,9 @@ impl HeatMap {
             s,
             "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"{H}\" viewBox=\"0 0 {W} {H}\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"{W}\" height=\"{H}\" fill=\"white\"/>\n"
         );
+        if self.hatched.iter().flatten().any(|h| *h) {
+            s.push_str("<defs><pattern id=\"outside\" width=\"8\" height=\"8\" patternUnits=\"userSpaceOnUse\" patternTransform=\"rotate(45)\"><line x1=\"0\" y1=\"0\" x2=\"0\" y2=\"8\" stroke=\"#202020\" stroke-width=\"2\" stroke-opacity=\"0.55\"/></pattern></defs>\n");
+        }
         let _ = writeln!(
             s,
             "<text class=\"title\" x=\"{}\" y=\"24\" text-anchor=\"middle\" font-size=\"{TITLE_FONT}\">{}</text>",
@@ -759,13 +769,30 @@ impl HeatMap {
                 };
                 let _ = writeln!(
                     s,
-                    "<rect class=\"data\" x=\"{x:.1}\" y=\"{y:.1}\" width=\"{cw:.1}\" height=\"{rh:.1}\" fill=\"{fill}\" stroke=\"white\"/><text class=\"cell-value\" x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" fill=\"{}\">{}</text>",
+                    "<rect class=\"data\" x=\"{x:.1}\" y=\"{y:.1}\" width=\"{cw:.1}\" height=\"{rh:.1}\" fill=\"{fill}\" stroke=\"white\"/>"
+                );
+                if self.is_hatched(r, c) {
+                    let _ = writeln!(
+                        s,
+                        "<rect class=\"hatched\" x=\"{x:.1}\" y=\"{y:.1}\" width=\"{cw:.1}\" height=\"{rh:.1}\" fill=\"url(#outside)\" stroke=\"white\"/>"
+                    );
+                }
+                let _ = writeln!(
+                    s,
+                    "<text class=\"cell-value\" x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" fill=\"{}\">{}</text>",
                     x + cw / 2.0,
                     y + rh / 2.0 + 4.0,
                     if dark { "white" } else { "black" },
                     esc(&label)
                 );
             }
+        }
+        if self.hatched.iter().flatten().any(|h| *h) {
+            let _ = writeln!(
+                s,
+                "<text class=\"note\" x=\"{}\" y=\"37\" text-anchor=\"middle\" font-size=\"11\">hatched: more than 5 % of the cell's jobs outside the model's range (see the report)</text>",
+                W / 2.0
+            );
         }
         for (c, col) in self.columns.iter().enumerate() {
             let _ = writeln!(

@@ -37,6 +37,7 @@ pub mod math;
 pub mod road_response;
 pub mod simulate;
 pub mod tyre;
+pub mod validity;
 pub mod vehicle;
 
 pub use case::range;

@@ -106,6 +106,14 @@ pub fn run_job(plan: &Plan, cases: &[ResolvedCase], job: Job, trace_dir: Option<
     }
 }
 
+/// The `validity` column's value of a run: `ok` or the assumption it left.
+pub fn validity_name(s: &Summary) -> &'static str {
+    s.validity.map_or(VALID, |v| v.assumption.name())
+}
+
+/// The `validity` of a run that stayed in the model's range.
+pub const VALID: &str = "ok";
+
 /// Parameter columns of a set of cells: numbers as f64, booleans as bool, else strings.
 pub fn param_values(plan: &Plan, p: usize, cells: impl Iterator<Item = usize>) -> Values {
     let vals: Vec<&toml::Value> = cells.map(|c| &plan.cells[c].params[p]).collect();
@@ -133,8 +141,9 @@ pub fn param_values(plan: &Plan, p: usize, cells: impl Iterator<Item = usize>) -
 /// The `jobs.parquet` table of `rows`.
 ///
 /// Columns: job, cell, cell_key, label, the parameter columns, replicate, seed, status,
-/// reason, t_end_s, amplitude_deg, two_wheel_lift, then every figure of
-/// [`FIGURES`] in its order.
+/// reason, t_end_s, amplitude_deg, two_wheel_lift, validity (`ok` or the first
+/// assumption the run left before two-wheel lift, [`rollsweep_model::validity`]),
+/// t_invalid_s (when), then every figure of [`FIGURES`] in its order.
 pub fn jobs_table(plan: &Plan, rows: &[JobRow]) -> Table {
     let mut t = Table::default();
     t.push(
@@ -196,6 +205,22 @@ pub fn jobs_table(plan: &Plan, rows: &[JobRow]) -> Table {
         Values::Bool(
             rows.iter()
                 .map(|r| r.summary.as_ref().map(|s| s.two_wheel_lift))
+                .collect(),
+        ),
+    );
+    t.push(
+        "validity",
+        Values::Str(
+            rows.iter()
+                .map(|r| r.summary.as_ref().map(|s| validity_name(s).to_string()))
+                .collect(),
+        ),
+    );
+    t.push(
+        "t_invalid_s",
+        Values::F64(
+            rows.iter()
+                .map(|r| r.summary.as_ref().and_then(|s| s.validity).map(|v| v.t_s))
                 .collect(),
         ),
     );

@@ -14,7 +14,7 @@ use rollsweep_model::figures::CELL_FIGURES;
 use crate::StudyError;
 use crate::job::param_values;
 use crate::plan::Plan;
-use crate::risk::{event, half_width, stopping_point};
+use crate::risk::{Stop, event, half_width, stopping_point};
 use crate::spec::risk::{RiskSpec, probability_column};
 use crate::stats::{Describe, Proportion, describe, quantile_sorted, wilson};
 use crate::store::Layout;
@@ -33,7 +33,14 @@ pub struct CellStats {
     pub n_diverged: u64,
     /// Failed jobs.
     pub n_failed: u64,
-    /// Ok jobs with two-wheel lift-off.
+    /// Ok jobs that stayed in the model's range until two-wheel lift, if any
+    /// ([`crate::risk::counts`]): the jobs the probabilities count.
+    pub n_valid: u64,
+    /// Ok jobs that left the model's range first (`validity` not `ok`).
+    pub n_invalid: u64,
+    /// Invalid jobs per assumption they left, and diverged jobs, largest first.
+    pub outside_reasons: Vec<(String, u64)>,
+    /// Valid jobs with two-wheel lift-off.
     pub n_two_wheel_lift: u64,
     /// Per metric of [`CELL_FIGURES`].
     pub describe: Vec<Describe>,
@@ -50,9 +57,22 @@ pub struct RiskStats {
     pub exceed: Vec<Proportion>,
     /// Tail quantiles (p01, p99) of the risk metric and of peak RCF3, by column stem.
     pub tails: Vec<(String, Option<f64>, Option<f64>)>,
-    /// Adaptive studies: whether the cell stopped at the budget (deterministic cells
-    /// never do), and the target's Wilson half-width at the stop.
-    pub adaptive: Option<(bool, Option<f64>)>,
+    /// Adaptive studies: why the cell stopped (None for a deterministic cell, which
+    /// runs once), the target's events and counted jobs, and its Wilson half-width.
+    pub adaptive: Option<AdaptiveStop>,
+}
+
+/// Where an adaptive cell stopped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdaptiveStop {
+    /// Why (None: a deterministic cell).
+    pub stop: Option<Stop>,
+    /// Target events.
+    pub k: usize,
+    /// Counted jobs.
+    pub n: usize,
+    /// Wilson half-width of the target at the stop.
+    pub half_width: Option<f64>,
 }
 
 /// The metrics whose p01 / p99 a risk study adds: its metric, then peak RCF3.
@@ -70,7 +90,21 @@ struct CellValues {
     cell: usize,
     values: Vec<Vec<Option<f64>>>,
     status: Vec<String>,
+    /// Whether the job counts towards the probabilities ([`crate::risk::counts`]).
+    counted: Vec<bool>,
+    /// The assumption an ok job left (`validity` not `ok`).
+    left: Vec<Option<String>>,
+    /// Counted and lifted two wheels.
     lift: Vec<bool>,
+}
+
+/// One jobs.parquet row as the reducer reads it.
+struct JobOutcome<'a> {
+    cell: usize,
+    status: &'a str,
+    validity: Option<&'a str>,
+    lift: bool,
+    values: Vec<Option<f64>>,
 }
 
 impl CellValues {
@@ -85,12 +119,12 @@ impl CellValues {
 
 /// Reads chunk `k` of `plan` at `path`, after checking it against its record
 /// ([`Layout::verify_chunk`]) and that its rows are the chunk's jobs in order, feeding
-/// every row to `sink(cell, status, two_wheel_lift, figures)`.
+/// every row to `sink`.
 fn read_chunk_into(
     plan: &Plan,
     k: u64,
     path: &Path,
-    mut sink: impl FnMut(usize, &str, bool, Vec<Option<f64>>),
+    mut sink: impl FnMut(JobOutcome),
 ) -> Result<Vec<arrow_array::RecordBatch>, StudyError> {
     let folder = path
         .parent()
@@ -134,32 +168,37 @@ fn read_chunk_into(
         Ok((
             b.u64_col("cell")?,
             b.str_col("status")?,
+            b.str_col("validity")?,
             b.bool_col("two_wheel_lift")?,
             cols,
         ))
     };
     for b in &batches {
-        let (cells, status, lift, cols) = columns(b).map_err(|e| e.in_file(path))?;
+        let (cells, status, validity, lift, cols) = columns(b).map_err(|e| e.in_file(path))?;
         for row in 0..b.num_rows() {
-            let vals = cols.iter().map(|c| c[row]).collect();
-            sink(
-                cells[row] as usize,
-                status[row].as_deref().unwrap_or(""),
-                lift[row].unwrap_or(false),
-                vals,
-            );
+            sink(JobOutcome {
+                cell: cells[row] as usize,
+                status: status[row].as_deref().unwrap_or(""),
+                validity: validity[row].as_deref(),
+                lift: lift[row].unwrap_or(false),
+                values: cols.iter().map(|c| c[row]).collect(),
+            });
         }
     }
     Ok(batches)
 }
 
-fn push(acc: &mut CellValues, status: &str, lift: bool, vals: Vec<Option<f64>>) {
-    let ok = status == "ok" || status == "stopped_at_lift_off";
-    for (m, v) in vals.into_iter().enumerate() {
+fn push(acc: &mut CellValues, job: JobOutcome) {
+    let ok = job.status == "ok" || job.status == "stopped_at_lift_off";
+    let counted = crate::risk::counts(Some(job.status), job.validity);
+    for (m, v) in job.values.into_iter().enumerate() {
         acc.values[m].push(if ok { v } else { None });
     }
-    acc.status.push(status.to_string());
-    acc.lift.push(ok && lift);
+    acc.status.push(job.status.to_string());
+    acc.counted.push(counted);
+    acc.left
+        .push((ok && !counted).then(|| job.validity.unwrap_or("unknown").to_string()));
+    acc.lift.push(counted && job.lift);
 }
 
 fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
@@ -167,16 +206,10 @@ fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
         .iter()
         .position(|x| *x == risk.metric)
         .unwrap_or(0);
-    let ok: Vec<bool> = acc
-        .status
-        .iter()
-        .map(|s| s == "ok" || s == "stopped_at_lift_off")
-        .collect();
     let finite: Vec<f64> = acc.values[m]
         .iter()
-        .flatten()
-        .copied()
-        .filter(|x| x.is_finite())
+        .zip(&acc.counted)
+        .filter_map(|(v, c)| v.filter(|x| *c && x.is_finite()))
         .collect();
     let exceed = risk
         .thresholds
@@ -207,7 +240,7 @@ fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
                 event(
                     target,
                     &risk.thresholds,
-                    ok[r],
+                    acc.counted[r],
                     acc.lift[r],
                     acc.values[m][r],
                 )
@@ -217,9 +250,15 @@ fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
             events.iter().flatten().filter(|e| **e).count(),
             events.iter().flatten().count(),
         );
-        let hit =
-            plan.cells[acc.cell].stochastic && stopping_point(&events, plan.study.replicates, a).1;
-        (hit, half_width(k, n))
+        let stop = plan.cells[acc.cell]
+            .stochastic
+            .then(|| stopping_point(&events, plan.study.replicates, a).1);
+        AdaptiveStop {
+            stop,
+            k,
+            n,
+            half_width: half_width(k, n),
+        }
     });
     RiskStats {
         exceed,
@@ -266,15 +305,58 @@ fn finish(plan: &Plan, acc: &CellValues, baseline: Option<&CellValues>) -> CellS
             }
         })
         .collect();
+    let mut reasons: std::collections::BTreeMap<&str, u64> = Default::default();
+    for why in acc.left.iter().flatten() {
+        *reasons.entry(why.as_str()).or_default() += 1;
+    }
+    if count("diverged") > 0 {
+        reasons.insert("diverged", count("diverged"));
+    }
+    let mut outside_reasons: Vec<(String, u64)> = reasons
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+    outside_reasons.sort_by(|a, b| b.1.cmp(&a.1));
     CellStats {
         n_jobs: acc.status.len() as u64,
         n_ok,
+        n_valid: acc.counted.iter().filter(|c| **c).count() as u64,
+        n_invalid: acc.left.iter().flatten().count() as u64,
+        outside_reasons,
         n_diverged: count("diverged"),
         n_failed: count("failed"),
         n_two_wheel_lift: acc.lift.iter().filter(|l| **l).count() as u64,
         describe: describe_all,
         rel_change_pct: rel,
         risk: plan.study.risk.as_ref().map(|r| risk_stats(plan, r, acc)),
+    }
+}
+
+/// Share of a cell's jobs outside the model's range above which the cell is marked
+/// (`outside_range`) in cells.parquet, in every table and heat map of the report.
+pub const OUTSIDE_LIMIT: f64 = 0.05;
+
+impl CellStats {
+    /// Share of the cell's jobs outside the model's range: invalid or diverged, of the
+    /// jobs that ran (failed jobs are errors, not results). None without such jobs.
+    pub fn outside_fraction(&self) -> Option<f64> {
+        let ran = self.n_jobs - self.n_failed;
+        (ran > 0).then(|| (self.n_invalid + self.n_diverged) as f64 / ran as f64)
+    }
+
+    /// More than [`OUTSIDE_LIMIT`] of the jobs left the model's range.
+    pub fn outside_range(&self) -> bool {
+        self.outside_fraction().is_some_and(|f| f > OUTSIDE_LIMIT)
+    }
+
+    /// `contact_tension 40, diverged 2`: why jobs left the range, largest first ("" if
+    /// none did).
+    pub fn outside_text(&self) -> String {
+        self.outside_reasons
+            .iter()
+            .map(|(why, n)| format!("{why} {n}"))
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 }
 
@@ -310,6 +392,14 @@ pub struct Manifest {
     pub jobs_failed: u64,
     /// Diverged jobs (the run left the model's range; a result, not an error).
     pub jobs_diverged: u64,
+    /// Ok jobs that left an assumption of the model before two-wheel lift
+    /// (`validity` not `ok`).
+    pub jobs_invalid: u64,
+    /// Cells with more than [`OUTSIDE_LIMIT`] of their jobs outside the model's range.
+    pub cells_outside_range: Vec<String>,
+    /// Adaptive cells that reached their budget without a single event (their
+    /// probability is only bounded; the rare-event mode estimates it).
+    pub cells_no_event_at_budget: Vec<String>,
     /// Output files.
     pub outputs: Vec<OutputFile>,
     /// SHA-256 over the outputs' hashes: one number for "same results".
@@ -355,9 +445,9 @@ pub fn finalize_chunks(
                 r.start < range.end && range.start < r.end
             });
             for (k, path) in mine {
-                read_chunk_into(plan, *k, path, |c, s, l, v| {
-                    if c == b {
-                        push(&mut acc, s, l, v);
+                read_chunk_into(plan, *k, path, |job| {
+                    if job.cell == b {
+                        push(&mut acc, job);
                     }
                 })?;
             }
@@ -374,11 +464,11 @@ pub fn finalize_chunks(
         let mut writer = None;
         for (k, path) in chunks {
             let mut closed: Vec<CellValues> = Vec::new();
-            let batches = read_chunk_into(plan, *k, path, |c, s, l, v| {
-                if c != current.cell {
-                    closed.push(std::mem::replace(&mut current, CellValues::new(c)));
+            let batches = read_chunk_into(plan, *k, path, |job| {
+                if job.cell != current.cell {
+                    closed.push(std::mem::replace(&mut current, CellValues::new(job.cell)));
                 }
-                push(&mut current, s, l, v);
+                push(&mut current, job);
             })?;
             for acc in closed {
                 if acc.cell != stats.len() {
@@ -426,6 +516,21 @@ pub fn finalize_chunks(
     cells_table(plan, &stats).write_parquet(&cells_path)?;
     let jobs_failed = stats.iter().map(|s| s.n_failed).sum::<u64>();
     let jobs_diverged = stats.iter().map(|s| s.n_diverged).sum::<u64>();
+    let keys = |pick: &dyn Fn(&CellStats) -> bool| -> Vec<String> {
+        stats
+            .iter()
+            .zip(&plan.cells)
+            .filter(|(s, _)| pick(s))
+            .map(|(_, c)| c.key.clone())
+            .collect()
+    };
+    let cells_outside_range = keys(&|s| s.outside_range());
+    let cells_no_event_at_budget = keys(&|s| {
+        s.risk
+            .as_ref()
+            .and_then(|r| r.adaptive)
+            .is_some_and(|a| a.stop == Some(Stop::Budget) && a.k == 0)
+    });
     let outputs = vec![
         output_file(&jobs_path, rows)?,
         output_file(&cells_path, plan.cells.len() as u64)?,
@@ -448,6 +553,9 @@ pub fn finalize_chunks(
         jobs_not_ok: jobs_failed + jobs_diverged,
         jobs_failed,
         jobs_diverged,
+        jobs_invalid: stats.iter().map(|s| s.n_invalid).sum(),
+        cells_outside_range,
+        cells_no_event_at_budget,
         content_hash: hex(&h.finalize()),
         outputs,
         study: serde_json::to_value(&plan.study).map_err(json)?,
@@ -503,10 +611,24 @@ pub fn cells_table(plan: &Plan, stats: &[CellStats]) -> Table {
     t.push("n_ok", u(|s| s.n_ok));
     t.push("n_diverged", u(|s| s.n_diverged));
     t.push("n_failed", u(|s| s.n_failed));
+    t.push("n_valid", u(|s| s.n_valid));
+    t.push("n_invalid", u(|s| s.n_invalid));
+    t.push(
+        "outside_fraction",
+        Values::F64(stats.iter().map(CellStats::outside_fraction).collect()),
+    );
+    t.push(
+        "outside_range",
+        Values::Bool(stats.iter().map(|s| Some(s.outside_range())).collect()),
+    );
+    t.push(
+        "outside_reasons",
+        Values::Str(stats.iter().map(|s| Some(s.outside_text())).collect()),
+    );
     t.push("n_two_wheel_lift", u(|s| s.n_two_wheel_lift));
     let lift: Vec<_> = stats
         .iter()
-        .map(|s| wilson(s.n_two_wheel_lift as usize, s.n_ok as usize))
+        .map(|s| wilson(s.n_two_wheel_lift as usize, s.n_valid as usize))
         .collect();
     t.push(
         "p_two_wheel_lift",
@@ -597,11 +719,30 @@ fn push_risk_columns(t: &mut Table, plan: &Plan, risk: &RiskSpec, stats: &[CellS
         );
         t.push(
             "hit_budget",
-            Values::Bool(rs.iter().map(|r| r.adaptive.map(|a| a.0)).collect()),
+            Values::Bool(
+                rs.iter()
+                    .map(|r| r.adaptive.map(|a| a.stop == Some(Stop::Budget)))
+                    .collect(),
+            ),
         );
         t.push(
             "target_half_width",
-            Values::F64(rs.iter().map(|r| r.adaptive.and_then(|a| a.1)).collect()),
+            Values::F64(
+                rs.iter()
+                    .map(|r| r.adaptive.and_then(|a| a.half_width))
+                    .collect(),
+            ),
+        );
+        t.push(
+            "adaptive_stop",
+            Values::Str(
+                rs.iter()
+                    .map(|r| {
+                        r.adaptive
+                            .map(|a| a.stop.map_or("deterministic", Stop::name).to_string())
+                    })
+                    .collect(),
+            ),
         );
     }
 }

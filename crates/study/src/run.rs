@@ -302,17 +302,18 @@ fn absorb(
         let columns = || -> Result<_, StudyError> {
             Ok((
                 b.str_col("status")?,
+                b.str_col("validity")?,
                 b.bool_col("two_wheel_lift")?,
                 b.f64_col(&risk.metric)?,
             ))
         };
-        let (status, lift, metric) = columns().map_err(|e| e.in_file(path))?;
+        let (status, validity, lift, metric) = columns().map_err(|e| e.in_file(path))?;
         for r in 0..b.num_rows() {
-            let ok = matches!(status[r].as_deref(), Some("ok" | "stopped_at_lift_off"));
+            let counted = crate::risk::counts(status[r].as_deref(), validity[r].as_deref());
             if let Some(e) = crate::risk::event(
                 target,
                 &risk.thresholds,
-                ok,
+                counted,
                 lift[r].unwrap_or(false),
                 metric[r],
             ) {
@@ -322,7 +323,7 @@ fn absorb(
         }
     }
     st.next += 1;
-    st.done = st.next == cell_end || crate::risk::converged(st.k, st.n, a);
+    st.done = st.next == cell_end || crate::risk::decision(st.k, st.n, a).is_some();
     Ok(())
 }
 

@@ -136,6 +136,7 @@ fn print_summary(s: &Scenario, r: &ResolvedScenario, report: &RunReport) {
             .map(|t| format!("   at {t:.3} s"))
             .unwrap_or_default()
     );
+    println!("  model's range         {:>10}", validity_text(x));
     println!();
     println!("  tyre        min Fz [N]   max Fz [N]   min Fy [N]   max Fy [N]");
     for (i, name) in ["1 LF", "2 LR", "3 RF", "4 RR"].iter().enumerate() {
@@ -143,5 +144,21 @@ fn print_summary(s: &Scenario, r: &ResolvedScenario, report: &RunReport) {
             "  {name:<8} {:>12.0} {:>12.0} {:>12.0} {:>12.0}",
             x.min_fz_n[i], x.max_fz_n[i], x.min_fy_n[i], x.max_fy_n[i]
         );
+    }
+}
+
+/// "ok", or the first assumption the run left, when, and the value past the limit.
+fn validity_text(x: &Summary) -> String {
+    use rollsweep_model::validity::Assumption;
+    match &x.validity {
+        None => "ok".into(),
+        Some(v) => {
+            let value = match v.assumption {
+                Assumption::SmallAngleRoll => format!("roll {:.2} deg", v.value),
+                Assumption::ContactTension => format!("tyre load {:.0} N", v.value),
+                Assumption::VerticalLoad => format!("total load {:.0} N", v.value),
+            };
+            format!("left: {} at {:.3} s ({value})", v.assumption.name(), v.t_s)
+        }
     }
 }

@@ -268,6 +268,7 @@ pub fn run(args: &RunArgs) -> CmdResult {
                 args.out.display(),
                 &m.content_hash[..16]
             );
+            model_range_notes(m);
             (m.jobs_failed, m.jobs_diverged)
         }
         None => {
@@ -288,6 +289,30 @@ pub fn run(args: &RunArgs) -> CmdResult {
         }
     };
     Ok(outcome(failed, diverged, args.fail_on_diverged))
+}
+
+/// Says which jobs and cells left the model's range and which adaptive cells only
+/// bound their probability (stderr; the report says the same).
+fn model_range_notes(m: &rollsweep_study::reduce::Manifest) {
+    if m.jobs_invalid > 0 {
+        eprintln!(
+            "{} job(s) left the model's range before two-wheel lift (`validity`, `t_invalid_s` in jobs.parquet); probabilities leave them out",
+            m.jobs_invalid
+        );
+    }
+    if !m.cells_outside_range.is_empty() {
+        eprintln!(
+            "{} cell(s) have more than {} % of their jobs outside the model's range (cells.parquet `outside_range`, marked in the report): {}",
+            m.cells_outside_range.len(),
+            100.0 * rollsweep_study::reduce::OUTSIDE_LIMIT,
+            m.cells_outside_range.join("; ")
+        );
+    }
+    for key in &m.cells_no_event_at_budget {
+        eprintln!(
+            "cell `{key}`: no event in its whole budget, so its probability is only bounded (cells.parquet `_ci95_hi`); use the rare-event mode ([rare], subset simulation) for probabilities this small"
+        );
+    }
 }
 
 /// The exit code of a finished run or merge, after saying what was not ok: failed jobs
@@ -317,6 +342,7 @@ fn outcome(failed: u64, diverged: u64, fail_on_diverged: bool) -> ExitCode {
 
 pub fn merge(args: &MergeArgs) -> CmdResult {
     let m = merge_shards(&args.shards, &args.out)?;
+    model_range_notes(&m);
     println!(
         "merged {} shard folders into {} ({} jobs, {} cells, content hash {})",
         args.shards.len(),

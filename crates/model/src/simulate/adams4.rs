@@ -10,6 +10,7 @@ use super::summary::{Reduction, Run};
 use crate::dynamics::{Inputs, Model, State};
 use crate::manoeuvre::Steer;
 use crate::road_response::{Response, StepGrid, grid_time};
+use crate::validity::Limits;
 
 /// Adams-Bashforth 4 ([`crate::adams`]) at `d = h/4` on the quarter-step grid,
 /// optionally on the deviation from the wheels' road response: rough roads. Each grid
@@ -44,7 +45,11 @@ where
     let mut x = crate::linear::static_equilibrium(&model.vehicle, &g.zg[0]);
     let mut y = shift(&x, &g.r[0], -1.0);
     let mut breakpoints = Breakpoints::new(steer.breakpoints(), d);
-    let mut reduction = Reduction::new(stride as f64 * d, breakpoints.times.clone());
+    let mut reduction = Reduction::new(
+        stride as f64 * d,
+        breakpoints.times.clone(),
+        Limits::of(model),
+    );
     let mut status = Status::Ok;
     // The deviation's last rates, and how many of the previous points lie on the
     // present smooth stretch (since the start or the last breakpoint).

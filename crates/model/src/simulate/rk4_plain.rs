@@ -6,6 +6,7 @@ use super::run::{Recorder, Status, divergence, sample_at};
 use super::summary::{Reduction, Run};
 use crate::dynamics::{Inputs, Model};
 use crate::manoeuvre::Steer;
+use crate::validity::Limits;
 
 /// Plain RK4 on the state, one (refined) peak sample per step: smooth roads. A step across a
 /// steer breakpoint is split there, and the breakpoint is sampled.
@@ -27,7 +28,7 @@ where
     // the zero state), so a road that does not start at zero height causes no transient.
     let mut x = crate::linear::static_equilibrium(&model.vehicle, &road(0.0));
     let mut breakpoints = Breakpoints::new(steer.breakpoints(), h);
-    let mut reduction = Reduction::new(h, breakpoints.times.clone());
+    let mut reduction = Reduction::new(h, breakpoints.times.clone(), Limits::of(model));
     let mut status = Status::Ok;
     // Time-only inputs at the current step; the end of one step is the next one's start,
     // so steer, cos(steer) and the road are evaluated twice per step, not four times.

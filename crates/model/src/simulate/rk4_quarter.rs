@@ -12,6 +12,7 @@ use super::summary::{Reduction, Run};
 use crate::dynamics::{Inputs, Model, State};
 use crate::manoeuvre::Steer;
 use crate::road_response::{Response, StepGrid, grid_time};
+use crate::validity::Limits;
 
 /// RK4 on the quarter-step grid: optionally on the deviation `y = x - p(t)` from the
 /// wheels' road response ([`crate::road_response`]), with 1, 2 or 4 peak samples per
@@ -48,7 +49,11 @@ where
     let mut x = crate::linear::static_equilibrium(&model.vehicle, &g.zg[0]);
     let mut y = shift(&x, &g.r[0], -1.0);
     let mut breakpoints = Breakpoints::new(steer.breakpoints(), h);
-    let mut reduction = Reduction::new(stride as f64 * d, breakpoints.times.clone());
+    let mut reduction = Reduction::new(
+        stride as f64 * d,
+        breakpoints.times.clone(),
+        Limits::of(model),
+    );
     let mut status = Status::Ok;
     let mut handwheel = steer.handwheel(0.0);
     let mut now = Inputs::new(handwheel / steer.ratio, g.zg[0]);

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 use super::peaks::{PeakTracker, peak_signals};
 use super::run::{Sample, Status};
 use crate::dynamics::State;
+use crate::validity::{Limits, Violation};
 
 /// Peak figures of one run (the `simulate --json` keys). Tyre arrays in order 1..4.
 ///
@@ -56,6 +57,10 @@ pub struct Summary {
     pub final_x_m: f64,
     /// Final ground position Y \[m\].
     pub final_y_m: f64,
+    /// The first assumption of the model the run left before any two-wheel lift-off
+    /// (None: the run stayed in the model's range; [`crate::validity`]).
+    #[serde(default)]
+    pub validity: Option<Violation>,
 }
 
 impl Summary {
@@ -82,6 +87,7 @@ impl Summary {
             final_heading_deg: 0.0,
             final_x_m: 0.0,
             final_y_m: 0.0,
+            validity: None,
         }
     }
 
@@ -150,6 +156,26 @@ impl Summary {
         }
     }
 
+    /// Records the first limit of `limits` that sample `s` breaks, while the run has
+    /// not lifted two wheels (call after [`Summary::update_lift_off`]).
+    #[inline(always)]
+    pub(super) fn update_validity(&mut self, s: &Sample, limits: &Limits) {
+        if self.two_wheel_lift {
+            return;
+        }
+        if let Some((assumption, value)) = limits.check(&s.out.fz, s.state.phi) {
+            // The earliest, as for lift-off: a refined vertex can precede the last
+            // sample folded.
+            if self.validity.is_none_or(|v| s.t < v.t_s) {
+                self.validity = Some(Violation {
+                    assumption,
+                    t_s: s.t,
+                    value,
+                });
+            }
+        }
+    }
+
     /// Writes the tracked peaks and the final state in (angles converted to degrees).
     pub(super) fn finish(&mut self, peaks: &PeakTracker, last: &State) {
         let (v, t) = (&peaks.best, &peaks.t_best);
@@ -181,13 +207,15 @@ impl Summary {
 pub(super) struct Reduction {
     pub(super) summary: Summary,
     peaks: PeakTracker,
+    limits: Limits,
 }
 
 impl Reduction {
-    pub(super) fn new(spacing: f64, breakpoints: Vec<f64>) -> Self {
+    pub(super) fn new(spacing: f64, breakpoints: Vec<f64>, limits: Limits) -> Self {
         Self {
             summary: Summary::new(),
             peaks: PeakTracker::new(spacing, breakpoints),
+            limits,
         }
     }
 
@@ -206,14 +234,17 @@ impl Reduction {
         s: &Sample,
         refine: &mut impl FnMut(f64) -> Option<Sample>,
     ) {
+        let limits = &self.limits;
         let mut signals = |tv: f64| {
             refine(tv).map(|at| {
                 self.summary.update_lift_off(&at);
+                self.summary.update_validity(&at, limits);
                 peak_signals(&at)
             })
         };
         self.peaks.fold(s.t, peak_signals(s), &mut signals);
         self.summary.update_lift_off(s);
+        self.summary.update_validity(s, &self.limits);
     }
 
     /// The Summary of a run that ended in state `last`.

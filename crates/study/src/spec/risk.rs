@@ -24,19 +24,70 @@ pub struct RiskSpec {
     pub adaptive: Option<Adaptive>,
 }
 
-/// Settings of adaptive replicates (see the module docs for the rule).
+/// Settings of adaptive replicates (see [`crate::risk`] for the rule). Exactly one of
+/// `half_width`, `relative_half_width` and `decide_below` says when a cell may stop.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Adaptive {
-    /// `two_wheel_lift`, or `METRIC_gt_T` with T one of the thresholds
+    /// `two_wheel_lift` (default), or `METRIC_gt_T` with T one of the thresholds
     /// (`peak_rcf1n_gt_0.9`; `0p9` for the point also works).
+    #[serde(default = "default_target")]
     pub target: String,
     /// Stop once the 95 % Wilson half-width of the target is below this (0 < h < 0.5).
-    pub half_width: f64,
-    /// Realisations added per step (>= 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub half_width: Option<f64>,
+    /// Stop once the half-width is below this fraction of the estimate (0 < r < 1; a
+    /// cell with no event yet never stops on it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub relative_half_width: Option<f64>,
+    /// Stop as soon as the 95 % Wilson interval lies wholly below or wholly above this
+    /// decision level (0 < level < 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decide_below: Option<f64>,
+    /// Realisations added per step (>= 1; default 100).
+    #[serde(default = "default_batch")]
     pub batch: u64,
     /// Per-cell budget: never more realisations than this (>= the study's `replicates`).
     pub max_replicates: u64,
+}
+
+/// When an adaptive cell may stop: the one precision setting of [`Adaptive`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rule {
+    /// Wilson half-width below this.
+    HalfWidth(f64),
+    /// Wilson half-width below this fraction of the estimate.
+    RelativeHalfWidth(f64),
+    /// Wilson interval wholly on one side of this level.
+    DecideBelow(f64),
+}
+
+impl Adaptive {
+    /// The stopping rule (checked by [`RiskSpec::validate`]: exactly one is set).
+    pub fn rule(&self) -> Rule {
+        match (self.half_width, self.relative_half_width, self.decide_below) {
+            (_, Some(r), _) => Rule::RelativeHalfWidth(r),
+            (_, _, Some(l)) => Rule::DecideBelow(l),
+            (h, _, _) => Rule::HalfWidth(h.unwrap_or(f64::NAN)),
+        }
+    }
+
+    /// The rule's setting as written in the study file: `half_width = 0.02`.
+    pub fn rule_text(&self) -> String {
+        match self.rule() {
+            Rule::HalfWidth(h) => format!("half_width = {h}"),
+            Rule::RelativeHalfWidth(r) => format!("relative_half_width = {r}"),
+            Rule::DecideBelow(l) => format!("decide_below = {l}"),
+        }
+    }
+}
+
+fn default_target() -> String {
+    "two_wheel_lift".into()
+}
+
+fn default_batch() -> u64 {
+    100
 }
 
 fn default_metric() -> String {
@@ -101,12 +152,37 @@ impl RiskSpec {
         if let Some(a) = &self.adaptive {
             self.target()
                 .map_err(|r| bad("adaptive.target", a.target.clone(), &r))?;
-            if !(a.half_width > 0.0 && a.half_width < 0.5) {
+            let set = [
+                ("half_width", a.half_width, 0.5),
+                ("relative_half_width", a.relative_half_width, 1.0),
+                ("decide_below", a.decide_below, 1.0),
+            ];
+            let given: Vec<&str> = set
+                .iter()
+                .filter(|(_, v, _)| v.is_some())
+                .map(|(k, _, _)| *k)
+                .collect();
+            if given.len() != 1 {
                 return Err(bad(
-                    "adaptive.half_width",
-                    a.half_width.to_string(),
-                    "must be in (0, 0.5)",
+                    "adaptive",
+                    if given.is_empty() {
+                        "(none)".into()
+                    } else {
+                        given.join(", ")
+                    },
+                    "give exactly one of half_width, relative_half_width, decide_below",
                 ));
+            }
+            for (key, value, hi) in set {
+                if let Some(v) = value
+                    && !(v > 0.0 && v < hi)
+                {
+                    return Err(bad(
+                        &format!("adaptive.{key}"),
+                        v.to_string(),
+                        &format!("must be in (0, {hi})"),
+                    ));
+                }
             }
             if a.batch == 0 {
                 return Err(bad("adaptive.batch", "0".into(), "must be >= 1"));
