@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::common::outputs;
 use arrow_array::RecordBatch;
-use rollsweep_study::risk::{boundaries, stopping_point};
+use rollsweep_study::risk::{Stop, boundaries, stopping_point};
 use rollsweep_study::run::execute;
 use rollsweep_study::stats::wilson;
 use rollsweep_study::table::{BatchExt, read_parquet};
@@ -49,6 +49,10 @@ fn f64s(b: &[RecordBatch], c: &str) -> Vec<Option<f64>> {
 
 fn u64s(b: &[RecordBatch], c: &str) -> Vec<u64> {
     b.iter().flat_map(|x| x.u64_col(c).unwrap()).collect()
+}
+
+fn strs(b: &[RecordBatch], c: &str) -> Vec<Option<String>> {
+    b.iter().flat_map(|x| x.str_col(c).unwrap()).collect()
 }
 
 fn bools(b: &[RecordBatch], c: &str) -> Vec<Option<bool>> {
@@ -218,7 +222,7 @@ label = "smooth"
 set = { "road.class" = "A" }
 [[cell]]
 label = "rough"
-set = { "road.class" = "F" }
+set = { "road.class" = "D" }
 [risk]
 thresholds = [T]
 "#;
@@ -227,19 +231,131 @@ const MAX: u64 = 60;
 
 /// Independent recomputation of the rule: the first boundary 10, 15, ..., 60 at which
 /// the Wilson half-width of the events seen is below 0.1.
-fn expected_stop(events: &[bool]) -> (u64, bool) {
+const ROUGH: &str = r#"
+name = "outside"
+seed = 5
+replicates = 12
+[base]
+duration_s = 3.0
+tyre = "A"
+[base.manoeuvre]
+kind = "fishhook"
+[base.road]
+kind = "iso"
+[[axis]]
+path = "road.class"
+values = ["A", "E"]
+[[axis]]
+path = "speed_kmh"
+values = [54.0, 72.0]
+[risk]
+thresholds = [0.9]
+"#;
+
+#[test]
+fn jobs_outside_the_models_range_are_counted_apart_and_marked() {
+    let dir = tmp("outside");
+    run(&plan(ROUGH), &dir, 2);
+    let jobs = read(&dir.join("jobs.parquet"));
+    let (cell, status, validity, t_invalid, lift) = (
+        u64s(&jobs, "cell"),
+        strs(&jobs, "status"),
+        strs(&jobs, "validity"),
+        f64s(&jobs, "t_invalid_s"),
+        bools(&jobs, "two_wheel_lift"),
+    );
+    let known = ["ok", "contact_tension", "small_angle_roll", "vertical_load"];
+    for i in 0..cell.len() {
+        let v = validity[i].as_deref().unwrap();
+        assert!(known.contains(&v), "{v}");
+        assert_eq!(t_invalid[i].is_some(), v != "ok", "job {i}");
+    }
+    let cells = read(&dir.join("cells.parquet"));
+    let (n_jobs, n_valid, n_invalid, n_div, n_failed, n_lift) = (
+        u64s(&cells, "n_jobs"),
+        u64s(&cells, "n_valid"),
+        u64s(&cells, "n_invalid"),
+        u64s(&cells, "n_diverged"),
+        u64s(&cells, "n_failed"),
+        u64s(&cells, "n_two_wheel_lift"),
+    );
+    let (marked, p_lift) = (
+        bools(&cells, "outside_range"),
+        f64s(&cells, "p_two_wheel_lift"),
+    );
+    for c in 0..n_jobs.len() {
+        let mine: Vec<usize> = (0..cell.len()).filter(|&i| cell[i] == c as u64).collect();
+        let ran = |i: &&usize| status[**i].as_deref() == Some("ok");
+        let valid: Vec<usize> = mine
+            .iter()
+            .filter(ran)
+            .filter(|&&i| validity[i].as_deref() == Some("ok"))
+            .copied()
+            .collect();
+        assert_eq!(n_valid[c], valid.len() as u64, "cell {c}");
+        assert_eq!(
+            n_valid[c] + n_invalid[c] + n_div[c] + n_failed[c],
+            n_jobs[c]
+        );
+        let lifted = valid.iter().filter(|&&i| lift[i] == Some(true)).count() as u64;
+        assert_eq!(n_lift[c], lifted);
+        assert_eq!(p_lift[c], Some(lifted as f64 / valid.len() as f64));
+        let outside = (n_invalid[c] + n_div[c]) as f64 / (n_jobs[c] - n_failed[c]) as f64;
+        assert_eq!(marked[c], Some(outside > 0.05), "cell {c}: {outside}");
+    }
+    // Class E at 54 and 72 km/h: wheel hop on most realisations, the linear spring
+    // pulling them back. Class A: none.
+    assert_eq!(marked, [Some(false), Some(false), Some(true), Some(true)]);
+
+    let md = rollsweep_analysis::report::write_report(&dir).unwrap();
+    assert!(md.contains("Outside the model's range (†)"), "{md}");
+    assert!(
+        md.contains("road.class=E") && md.contains("contact_tension"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| E †"),
+        "the risk tables mark the class E rows: {md}"
+    );
+    let heat: Vec<String> = std::fs::read_dir(dir.join("plots"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().contains("-heat-"))
+        .map(|p| std::fs::read_to_string(p).unwrap())
+        .collect();
+    assert!(!heat.is_empty());
+    for svg in &heat {
+        // One hatched cell per marked cell (two: class E at both speeds).
+        assert_eq!(svg.matches("class=\"hatched\"").count(), 2);
+    }
+}
+
+/// The stopping rule written out: batches of 5 after the first 10, the Wilson interval
+/// over the jobs that count (`None`: outside the model's range), `rule(lo, hi, k, n)`
+/// says when to stop and why.
+fn expected_stop(
+    events: &[Option<bool>],
+    rule: impl Fn(f64, f64, usize, usize) -> Option<Stop>,
+) -> (u64, Stop) {
     let mut n = 10;
     loop {
-        let k = events[..n].iter().filter(|e| **e).count();
-        let w = wilson(k, n);
-        if (w.hi.unwrap() - w.lo.unwrap()) / 2.0 < 0.1 {
-            return (n as u64, false);
+        let seen: Vec<bool> = events[..n].iter().flatten().copied().collect();
+        let k = seen.iter().filter(|e| **e).count();
+        let w = wilson(k, seen.len());
+        if let (Some(lo), Some(hi)) = (w.lo, w.hi)
+            && let Some(stop) = rule(lo, hi, k, seen.len())
+        {
+            return (n as u64, stop);
         }
         if n as u64 == MAX {
-            return (MAX, true);
+            return (MAX, Stop::Budget);
         }
         n += 5;
     }
+}
+
+fn narrow(lo: f64, hi: f64, _: usize, _: usize) -> Option<Stop> {
+    ((hi - lo) / 2.0 < 0.1).then_some(Stop::Precise)
 }
 
 /// Fails the run once `limit` jobs are done (a crash half way).
@@ -267,14 +383,23 @@ fn adaptive_replicates_stop_at_the_first_narrow_batch_and_are_deterministic() {
     run(&plan(&reference.replace("[T]", "[0.5]")), &dir_ref, 2);
     let jobs_ref = read(&dir_ref.join("jobs.parquet"));
     let (cell_ref, peak_ref) = (u64s(&jobs_ref, "cell"), f64s(&jobs_ref, "peak_rcf1n"));
+    let valid_ref: Vec<bool> = strs(&jobs_ref, "validity")
+        .iter()
+        .map(|v| v.as_deref() == Some("ok"))
+        .collect();
     // Threshold: the median peak of the rough cell, so its probability is near 1/2 and
     // needs far more than 60 realisations, while the smooth cell's is near 0 or 1.
     let mut rough: Vec<f64> = (0..cell_ref.len())
-        .filter(|&i| cell_ref[i] == 2)
+        .filter(|&i| cell_ref[i] == 2 && valid_ref[i])
         .map(|i| peak_ref[i].unwrap())
         .collect();
     rough.sort_by(f64::total_cmp);
-    let t = 0.5 * (rough[29] + rough[30]);
+    assert!(
+        rough.len() >= 50,
+        "most rough jobs stay in range: {}",
+        rough.len()
+    );
+    let t = 0.5 * (rough[rough.len() / 2 - 1] + rough[rough.len() / 2]);
     let text = format!(
         "{}adaptive = {{ target = \"peak_rcf1n_gt_{t}\", half_width = 0.1, batch = 5, max_replicates = {MAX} }}\n",
         ADAPTIVE
@@ -301,20 +426,22 @@ fn adaptive_replicates_stop_at_the_first_narrow_batch_and_are_deterministic() {
     );
     assert_eq!(used[0], 1, "the flat cell runs once");
     assert_eq!(hit[0], Some(false));
-    for c in 1..3u64 {
-        let events: Vec<bool> = (0..cell_ref.len())
+    let events_of = |c: u64| -> Vec<Option<bool>> {
+        (0..cell_ref.len())
             .filter(|&i| cell_ref[i] == c)
-            .map(|i| peak_ref[i].unwrap() > t)
-            .collect();
-        let want = expected_stop(&events);
+            .map(|i| valid_ref[i].then(|| peak_ref[i].unwrap() > t))
+            .collect()
+    };
+    for c in 1..3u64 {
+        let events = events_of(c);
+        let want = expected_stop(&events, narrow);
         assert_eq!(
             (used[c as usize], hit[c as usize]),
-            (want.0, Some(want.1)),
+            (want.0, Some(want.1 == Stop::Budget)),
             "cell {c}"
         );
-        let opt: Vec<Option<bool>> = events.iter().map(|e| Some(*e)).collect();
         assert_eq!(
-            stopping_point(&opt, 10, &a),
+            stopping_point(&events, 10, &a),
             want,
             "the library's rule, cell {c}"
         );
@@ -381,5 +508,42 @@ fn adaptive_replicates_stop_at_the_first_narrow_batch_and_are_deterministic() {
     assert!(
         md.contains("1 cell(s) hit the budget") && md.contains("label=rough"),
         "{md}"
+    );
+
+    // The two other rules on the same outcomes, against the rule written out: a
+    // decision at 30 % (the smooth cell is settled below it, the rough one, near 1/2,
+    // above), and 30 % relative precision.
+    let rule = |r: &str| {
+        let text = format!(
+            "{}adaptive = {{ target = \"peak_rcf1n_gt_{t}\", {r}, batch = 5, max_replicates = {MAX} }}\n",
+            ADAPTIVE
+                .replace("REPS", "10")
+                .replace("[T]", &format!("[{t}]"))
+        );
+        plan(&text).adaptive().unwrap().clone()
+    };
+    let decide = rule("decide_below = 0.3");
+    let relative = rule("relative_half_width = 0.3");
+    for c in 1..3u64 {
+        let events = events_of(c);
+        let below = expected_stop(&events, |lo, hi, _, _| {
+            if hi < 0.3 {
+                Some(Stop::Below)
+            } else if lo > 0.3 {
+                Some(Stop::Above)
+            } else {
+                None
+            }
+        });
+        assert_eq!(stopping_point(&events, 10, &decide), below, "cell {c}");
+        let rel = expected_stop(&events, |lo, hi, k, n| {
+            (k > 0 && (hi - lo) / 2.0 < 0.3 * k as f64 / n as f64).then_some(Stop::Precise)
+        });
+        assert_eq!(stopping_point(&events, 10, &relative), rel, "cell {c}");
+    }
+    assert_eq!(
+        stopping_point(&events_of(2), 10, &decide).1,
+        Stop::Above,
+        "p ~ 1/2 is settled above 30 %"
     );
 }

@@ -498,4 +498,34 @@ fn bad_input_exits_2_naming_it_and_writes_nothing() {
         crate::bin::stderr(&o)
     );
     assert!(!out.exists());
+    // An adaptive rule needs exactly one precision setting, each in its range.
+    for (rule, key, value) in [
+        (
+            "half_width = 0.1, decide_below = 0.01",
+            "risk.adaptive",
+            "half_width, decide_below",
+        ),
+        ("batch = 10", "risk.adaptive", "(none)"),
+        (
+            "relative_half_width = 1.5",
+            "risk.adaptive.relative_half_width",
+            "1.5",
+        ),
+        ("decide_below = 0", "risk.adaptive.decide_below", "0"),
+    ] {
+        let f = study_file(
+            "bad-adaptive",
+            &format!(
+                "name = \"x\"\n[base.road]\nkind = \"iso\"\n[risk]\nadaptive = {{ {rule}, max_replicates = 100 }}\n"
+            ),
+        );
+        let o = rollsweep(&["run", s(&f), "--out", s(&out)]);
+        assert_eq!(o.status.code(), Some(2), "{rule}");
+        let e = crate::bin::stderr(&o);
+        assert!(
+            e.contains(key) && e.contains(value) && e.contains("bad-adaptive"),
+            "{rule}: {e}"
+        );
+        assert!(!out.exists());
+    }
 }
