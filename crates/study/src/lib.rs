@@ -10,6 +10,7 @@
 //! - [`job`]: one job run, and the jobs.parquet row schema.
 //! - [`run`]: chunks of jobs on a rayon pool, written atomically; resume, shards, merge.
 //! - [`risk`]: the event counts and the adaptive stopping rule.
+//! - [`rare`]: rare-event probabilities by subset simulation (generic, pure numerics).
 //! - [`reduce`]: chunk files to `jobs.parquet`, `cells.parquet`, `study.json`.
 //! - [`store`]: the output folder's layout, its lock, and the reader of a finished study.
 //! - [`stats`]: means, quantiles, t and Wilson intervals.
@@ -27,6 +28,7 @@ pub mod input;
 pub mod job;
 pub mod plan;
 pub mod progress;
+pub mod rare;
 pub mod reduce;
 pub mod risk;
 pub mod run;
