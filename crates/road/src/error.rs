@@ -78,6 +78,14 @@ pub enum RoadError {
         /// The limit.
         limit: u64,
     },
+    /// A noise vector whose length is not the road's noise dimension.
+    #[error("a road noise vector has {len} values; this road needs {dimension}")]
+    NoiseLength {
+        /// Values given.
+        len: usize,
+        /// [`crate::Road::noise_dimension`] of the road.
+        dimension: usize,
+    },
     /// A Welch segment length that is not a power of two of at least 16.
     #[error("segment_samples = {segment_samples} is invalid: it must be a power of two >= 16")]
     SegmentLength {

@@ -40,6 +40,7 @@
 use crate::envelope::smooth_pairs;
 use crate::error::RoadError;
 use crate::filter::Biquad;
+use crate::noise::{Noise, Normals, SliceNormals};
 use crate::rng::{
     NormalStream, STREAM_INCOHERENT, STREAM_INIT_INCOHERENT, STREAM_INIT_LEFT, STREAM_LEFT,
 };
@@ -79,8 +80,122 @@ pub(crate) struct IsoTracks {
     pub rear: Option<PairTrack>,
 }
 
+/// The filter chains of a spec's tracks at speed `vx` [m/s] for `n` raw samples: what
+/// the generator runs, and so how many deviates it reads per stream.
+struct Chains {
+    /// Raw grid samples per track (envelope margins included).
+    n: usize,
+    /// Envelope half-length in grid steps.
+    m: usize,
+    /// Fed by the left track: `[G31, Pade(left), Pade(G31 left)]` (Pade with that mode).
+    a: Chain,
+    /// PSD-preserving mode: fed by the independent track, `[H, Pade(H zg1')]`.
+    b: Option<Chain>,
+}
+
+impl Chains {
+    /// The chains of `spec` for `n` enveloped samples at speed `vx`, Pade delay `td` \[s\].
+    fn new(spec: &IsoSpec, vx: f64, td: f64, n: usize) -> Result<Self, RoadError> {
+        let m = spec.envelope_steps();
+        let n = n + 2 * m;
+        let dx = spec.grid_dx_m;
+        let dt = dx / vx;
+        let n00 = spec.cutoff.spatial_cpm(vx);
+        let sigma = track_sigma(spec.gd_n0(), n00);
+        let rho = (-2.0 * std::f64::consts::PI * n00 * dx).exp();
+        // sqrt(1 - rho^2) without cancellation: 1 - rho^2 = -expm1(-2 alpha dx).
+        let q = sigma * (-(-4.0 * std::f64::consts::PI * n00 * dx).exp_m1()).sqrt();
+
+        let g31 = spec.coherence.tf("road.coherence")?.bilinear(dt);
+        let pade: Option<Biquad> = match spec.rear_delay {
+            RearDelay::Exact => None,
+            RearDelay::Pade => Some(crate::delay::pade_tf(td).bilinear(dt)),
+        };
+        let node = |input, filter| Node { input, filter };
+        let chain = |nodes| Chain {
+            rho,
+            q,
+            sigma,
+            nodes,
+        };
+        let mut nodes_a = vec![node(Input::Source, g31)];
+        if let Some(p) = pade {
+            nodes_a.push(node(Input::Source, p));
+            nodes_a.push(node(Input::Node(0), p));
+        }
+        let b = if spec.mode == CoherenceMode::PsdPreserving {
+            let h = spec
+                .coherence
+                .complementary_tf("road.coherence")?
+                .bilinear(dt);
+            let mut nodes_b = vec![node(Input::Source, h)];
+            if let Some(p) = pade {
+                nodes_b.push(node(Input::Node(0), p));
+            }
+            Some(chain(nodes_b))
+        } else {
+            None
+        };
+        Ok(Self {
+            n,
+            m,
+            a: chain(nodes_a),
+            b,
+        })
+    }
+
+    /// Deviates read from streams 0..=3 (the layout of [`crate::noise`]).
+    fn stream_lengths(&self) -> [usize; 4] {
+        let b = self.b.as_ref();
+        [
+            self.n,
+            b.map_or(0, |_| self.n),
+            self.a.state_dimension(),
+            b.map_or(0, Chain::state_dimension),
+        ]
+    }
+
+    /// Runs the chains on the deviates of streams `s[0..4]` (stream `k` is `s[k]`).
+    fn tracks<S: Normals>(&self, s: [S; 4]) -> IsoTracks {
+        let [mut s0, mut s1, mut s2, mut s3] = s;
+        let (mut front, rest_a) = run_chain(&self.a, self.n, &mut s0, &mut s2);
+        // Pade rear [Pade zg1, Pade G zg1] from nodes 1 and 2 of chain A.
+        let mut rear: Option<Vec<[f64; 2]>> = (rest_a.len() == 2).then(|| {
+            rest_a[0]
+                .iter()
+                .zip(&rest_a[1])
+                .map(|(&l, &r)| [l, r])
+                .collect()
+        });
+        // Chain B is added to the right tracks (front: G zg1 + H zg1', rear:
+        // Pade G zg1 + Pade H zg1').
+        if let Some(chain_b) = &self.b {
+            let (b, rest_b) = run_chain(chain_b, self.n, &mut s1, &mut s3);
+            add_right(&mut front, b.iter().map(|p| p[1]));
+            if let Some(rear) = &mut rear {
+                add_right(rear, rest_b[0].iter().copied());
+            }
+        }
+        let front = PairTrack::new(front, self.m);
+        let rear = rear.map(|r| PairTrack::new(r, self.m));
+        IsoTracks { front, rear }
+    }
+}
+
+/// Deviates per stream 0..=3 that the tracks of `n` samples read (the layout of
+/// [`crate::noise`]). The spec must be valid.
+pub(crate) fn stream_lengths(
+    spec: &IsoSpec,
+    vx: f64,
+    td: f64,
+    n: usize,
+) -> Result<[usize; 4], RoadError> {
+    Ok(Chains::new(spec, vx, td, n)?.stream_lengths())
+}
+
 /// Generates `n` grid samples spaced `dx` \[m\] of the spec's tracks at speed `vx` [m/s],
-/// with the Pade delay `td` \[s\] if that mode is chosen. The spec must be valid.
+/// with the Pade delay `td` \[s\] if that mode is chosen, from `noise`. The spec must be
+/// valid, and a noise vector as long as the sum of [`stream_lengths`].
 ///
 /// With an envelope of `m` grid steps, `n + 2 m` raw samples are generated (the first
 /// `m` before the enveloped grid's first point, the last `m` after its last) and all
@@ -93,73 +208,29 @@ pub(crate) fn generate_tracks(
     vx: f64,
     td: f64,
     n: usize,
-    seed: u64,
+    noise: Noise<'_>,
 ) -> Result<IsoTracks, RoadError> {
-    let m = spec.envelope_steps();
-    let n = n + 2 * m;
-    let dx = spec.grid_dx_m;
-    let dt = dx / vx;
-    let n00 = spec.cutoff.spatial_cpm(vx);
-    let sigma = track_sigma(spec.gd_n0(), n00);
-    let rho = (-2.0 * std::f64::consts::PI * n00 * dx).exp();
-    // sqrt(1 - rho^2) without cancellation: 1 - rho^2 = -expm1(-2 alpha dx).
-    let q = sigma * (-(-4.0 * std::f64::consts::PI * n00 * dx).exp_m1()).sqrt();
-
-    let g31 = spec.coherence.tf("road.coherence")?.bilinear(dt);
-    let pade: Option<Biquad> = match spec.rear_delay {
-        RearDelay::Exact => None,
-        RearDelay::Pade => Some(crate::delay::pade_tf(td).bilinear(dt)),
-    };
-    let node = |input, filter| Node { input, filter };
-
-    // Chain A, fed by the left track: [G31, Pade(left), Pade(G31 left)].
-    let mut nodes_a = vec![node(Input::Source, g31)];
-    if let Some(p) = pade {
-        nodes_a.push(node(Input::Source, p));
-        nodes_a.push(node(Input::Node(0), p));
-    }
-    let chain_a = Chain {
-        rho,
-        q,
-        sigma,
-        nodes: nodes_a,
-    };
-    let (mut front, rest_a) = run_chain(&chain_a, n, seed, STREAM_LEFT, STREAM_INIT_LEFT);
-    // Pade rear [Pade zg1, Pade G zg1] from nodes 1 and 2 of chain A.
-    let mut rear: Option<Vec<[f64; 2]>> = pade.map(|_| {
-        rest_a[0]
-            .iter()
-            .zip(&rest_a[1])
-            .map(|(&l, &r)| [l, r])
-            .collect()
-    });
-
-    // Chain B (PSD-preserving), fed by the independent track: [H, Pade(H zg1')], added to
-    // the right tracks (front: G zg1 + H zg1', rear: Pade G zg1 + Pade H zg1').
-    if spec.mode == CoherenceMode::PsdPreserving {
-        let h = spec
-            .coherence
-            .complementary_tf("road.coherence")?
-            .bilinear(dt);
-        let mut nodes_b = vec![node(Input::Source, h)];
-        if let Some(p) = pade {
-            nodes_b.push(node(Input::Node(0), p));
+    let chains = Chains::new(spec, vx, td, n)?;
+    Ok(match noise {
+        Noise::Seed(seed) => chains.tracks(
+            [
+                STREAM_LEFT,
+                STREAM_INCOHERENT,
+                STREAM_INIT_LEFT,
+                STREAM_INIT_INCOHERENT,
+            ]
+            .map(|k| NormalStream::new(seed, k)),
+        ),
+        Noise::Vector(u) => {
+            let mut rest = u;
+            let segments = chains.stream_lengths().map(|len| {
+                let (seg, tail) = rest.split_at(len);
+                rest = tail;
+                SliceNormals::new(seg)
+            });
+            chains.tracks(segments)
         }
-        let chain_b = Chain {
-            rho,
-            q,
-            sigma,
-            nodes: nodes_b,
-        };
-        let (b, rest_b) = run_chain(&chain_b, n, seed, STREAM_INCOHERENT, STREAM_INIT_INCOHERENT);
-        add_right(&mut front, b.iter().map(|p| p[1]));
-        if let Some(rear) = &mut rear {
-            add_right(rear, rest_b[0].iter().copied());
-        }
-    }
-    let front = PairTrack::new(front, m);
-    let rear = rear.map(|r| PairTrack::new(r, m));
-    Ok(IsoTracks { front, rear })
+    })
 }
 
 /// Adds `b` to the right (second) track of `pairs`, `r <- r + b`.
@@ -172,22 +243,19 @@ fn add_right(pairs: &mut [[f64; 2]], b: impl Iterator<Item = f64>) {
 /// Deviates drawn at a time by [`run_chain`].
 const NORMAL_CHUNK: usize = 256;
 
-/// Runs a chain for `n` samples (at least one): the source from `stream`, the filters'
-/// initial states from `init_stream`. Node 0 must be fed by the source; it is run in the
+/// Runs a chain for `n` samples (at least one): the source's deviates from `rng`, the
+/// filters' initial states' from `init`. Node 0 must be fed by the source; it is run in the
 /// same pass as the AR(1) recurrence. Returns `[source, node 0]` per sample and the
 /// outputs of the later nodes.
 fn run_chain(
     chain: &Chain,
     n: usize,
-    seed: u64,
-    stream: u64,
-    init_stream: u64,
+    rng: &mut impl Normals,
+    init: &mut impl Normals,
 ) -> (Vec<[f64; 2]>, Vec<Vec<f64>>) {
     debug_assert_eq!(chain.nodes[0].input, Input::Source);
-    let mut rng = NormalStream::new(seed, stream);
     let z0 = chain.sigma * rng.normal();
-    let mut init = NormalStream::new(seed, init_stream);
-    let states = chain.initial_states(z0, &mut init);
+    let states = chain.initial_states(z0, init);
 
     let (rho, q) = (chain.rho, chain.q);
     let first = chain.nodes[0].filter;

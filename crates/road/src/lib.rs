@@ -21,6 +21,7 @@
 //!   exact C^2 evaluation.
 //! - [`filter`]: bilinear discretisation of the continuous filters.
 //! - [`rng`]: seed, streams and the documented `u64 -> N(0,1)` mapping.
+//! - [`noise`]: a road's deviates from the seeded streams or a given vector (its layout).
 //! - [`analysis`]: Welch PSD / cross-spectrum / coherence and [`check`].
 //!
 //! ```
@@ -46,6 +47,7 @@ mod error;
 pub mod filter;
 pub mod iso8608;
 mod iso_class;
+pub mod noise;
 pub mod periodic;
 pub mod rng;
 pub mod road;
@@ -59,6 +61,7 @@ pub use analysis::{
 pub use envelope::{envelope_gain, envelope_psd_gain};
 pub use error::RoadError;
 pub use iso8608::{IsoClass, N0_CPM, iso_line, shaped_psd, track_sigma};
+pub use noise::Noise;
 pub use road::{Road, RoadGrid, RoadSample};
 pub use spec::{
     CoherenceMode, CoherenceSpec, Cutoff, IsoSpec, PeriodicRear, PeriodicSpec, RearDelay, RoadSpec,

@@ -3,12 +3,30 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{RoadError, non_negative, positive};
-use crate::iso8608::{PairTrack, generate_tracks};
+use crate::iso8608::{PairTrack, generate_tracks, stream_lengths};
+use crate::noise::Noise;
 use crate::periodic::PeriodicRoad;
-use crate::spec::{RearDelay, RoadSpec};
+use crate::spec::{IsoSpec, RearDelay, RoadSpec};
 
 /// Largest number of samples of a road grid (per track) or of a [`Road::sample`] call.
 pub const MAX_SAMPLES: u64 = 1 << 26;
+
+/// The index of distance 0 (`k0 = ceil(L / dx)`) and the number of samples of an ISO
+/// road's grid from `-L` to `vx duration + dx` (at most [`MAX_SAMPLES`]).
+fn iso_grid(iso: &IsoSpec, vx: f64, l: f64, duration: f64) -> Result<(f64, usize), RoadError> {
+    let dx = iso.grid_dx_m;
+    let k0 = (l / dx).ceil();
+    let ahead = (vx * duration / dx).ceil() + 1.0;
+    let n = k0 + ahead + 1.0;
+    if n > MAX_SAMPLES as f64 {
+        return Err(RoadError::GridTooLarge {
+            field: "road.grid_dx_m",
+            samples: n as u64,
+            limit: MAX_SAMPLES,
+        });
+    }
+    Ok((k0, n as usize))
+}
 
 /// One sample of the four tracks.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -170,26 +188,40 @@ impl Road {
         duration_s: f64,
         seed: u64,
     ) -> Result<Road, RoadError> {
+        Self::generate_from(spec, speed_mps, wheelbase_m, duration_s, Noise::Seed(seed))
+    }
+
+    /// [`Road::generate`] from `noise`: the seeded streams (the same road as
+    /// `generate`), or a vector of standard normals of length [`Road::noise_dimension`]
+    /// laid out as in [`crate::noise`] (a wrong length is an error). Flat and periodic
+    /// roads read no noise (their dimension is 0).
+    pub fn generate_from(
+        spec: &RoadSpec,
+        speed_mps: f64,
+        wheelbase_m: f64,
+        duration_s: f64,
+        noise: Noise<'_>,
+    ) -> Result<Road, RoadError> {
         spec.validate()?;
         let vx = positive("speed_mps", speed_mps)?;
         let l = non_negative("wheelbase_m", wheelbase_m)?;
         let duration = non_negative("duration_s", duration_s)?;
+        let want = Self::noise_dimension(spec, vx, l, duration)?;
+        if let Noise::Vector(u) = noise
+            && u.len() != want
+        {
+            return Err(RoadError::NoiseLength {
+                len: u.len(),
+                dimension: want,
+            });
+        }
         let profile = match spec {
             RoadSpec::None => Profile::Flat,
             RoadSpec::Periodic(p) => Profile::Periodic(PeriodicRoad::new(p, vx, l)),
             RoadSpec::Iso(iso) => {
                 let dx = iso.grid_dx_m;
-                let k0 = (l / dx).ceil();
-                let ahead = (vx * duration / dx).ceil() + 1.0;
-                let n = k0 + ahead + 1.0;
-                if n > MAX_SAMPLES as f64 {
-                    return Err(RoadError::GridTooLarge {
-                        field: "road.grid_dx_m",
-                        samples: n as u64,
-                        limit: MAX_SAMPLES,
-                    });
-                }
-                let tracks = generate_tracks(iso, vx, l / vx, n as usize, seed)?;
+                let (k0, n) = iso_grid(iso, vx, l, duration)?;
+                let tracks = generate_tracks(iso, vx, l / vx, n, noise)?;
                 let rear = match (iso.rear_delay, tracks.rear) {
                     (RearDelay::Pade, Some(r)) => Rear::Filtered(r),
                     _ => Rear::Shift(l / dx),
@@ -209,6 +241,55 @@ impl Road {
             wheelbase_m: l,
             duration_s: duration,
         })
+    }
+
+    /// The number `n` of standard normals the road of (spec, speed, wheelbase, duration)
+    /// is a function of: the length of its [`Noise::Vector`] (layout in [`crate::noise`]);
+    /// 0 for flat and periodic roads, which are deterministic. Errors as
+    /// [`Road::generate`].
+    pub fn noise_dimension(
+        spec: &RoadSpec,
+        speed_mps: f64,
+        wheelbase_m: f64,
+        duration_s: f64,
+    ) -> Result<usize, RoadError> {
+        spec.validate()?;
+        let vx = positive("speed_mps", speed_mps)?;
+        let l = non_negative("wheelbase_m", wheelbase_m)?;
+        let duration = non_negative("duration_s", duration_s)?;
+        match spec {
+            RoadSpec::None | RoadSpec::Periodic(_) => Ok(0),
+            RoadSpec::Iso(iso) => {
+                let (_, n) = iso_grid(iso, vx, l, duration)?;
+                Ok(stream_lengths(iso, vx, l / vx, n)?.iter().sum())
+            }
+        }
+    }
+
+    /// The noise vector that [`Road::generate`] reads from `seed`: generating from it
+    /// gives the seeded road bit for bit (crude Monte Carlo as a point of the space
+    /// subset simulation moves in). Empty for flat and periodic roads.
+    pub fn seed_noise(
+        spec: &RoadSpec,
+        speed_mps: f64,
+        wheelbase_m: f64,
+        duration_s: f64,
+        seed: u64,
+    ) -> Result<Vec<f64>, RoadError> {
+        let RoadSpec::Iso(iso) = spec else {
+            return Ok(Vec::new());
+        };
+        Self::noise_dimension(spec, speed_mps, wheelbase_m, duration_s)?;
+        let (_, n) = iso_grid(iso, speed_mps, wheelbase_m, duration_s)?;
+        let lens = stream_lengths(iso, speed_mps, wheelbase_m / speed_mps, n)?;
+        let mut u = Vec::with_capacity(lens.iter().sum());
+        for (k, len) in (0u64..).zip(lens) {
+            let mut s = crate::rng::NormalStream::new(seed, k);
+            let at = u.len();
+            u.resize(at + len, 0.0);
+            s.fill_normals(&mut u[at..]);
+        }
+        Ok(u)
     }
 
     /// `[zg1, zg2, zg3, zg4]` \[m\] at time `t_s` \[s\]: O(1), no allocation, a pure

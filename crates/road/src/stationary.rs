@@ -16,7 +16,7 @@
 //! transient, no warm-up.
 
 use crate::filter::Biquad;
-use crate::rng::NormalStream;
+use crate::noise::Normals;
 
 /// Where a node takes its input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -114,6 +114,11 @@ fn layout(nodes: &[Node]) -> (Vec<usize>, usize) {
 }
 
 impl Chain {
+    /// The number of filter states (deviates [`Chain::initial_states`] draws).
+    pub fn state_dimension(&self) -> usize {
+        layout(&self.nodes).1 - 1
+    }
+
     /// The transition matrix `F` of the module docs.
     fn transition(&self) -> Mat {
         let (off, n) = layout(&self.nodes);
@@ -174,7 +179,7 @@ impl Chain {
 
     /// Draws the filter states conditional on the source's initial value `z0`, from
     /// `rng`; returns one `[s1, s2]` per node.
-    pub fn initial_states(&self, z0: f64, rng: &mut NormalStream) -> Vec<[f64; 2]> {
+    pub fn initial_states(&self, z0: f64, rng: &mut impl Normals) -> Vec<[f64; 2]> {
         let (off, n) = layout(&self.nodes);
         let m = n - 1;
         let mut states = vec![[0.0; 2]; self.nodes.len()];
@@ -242,6 +247,7 @@ fn cholesky_semidefinite(c: &Mat) -> Mat {
 mod tests {
     use super::*;
     use crate::filter::Tf2;
+    use crate::rng::NormalStream;
 
     fn chain() -> Chain {
         let dt = 1e-3;

@@ -10,6 +10,7 @@ mod coherence;
 mod delay;
 mod determinism;
 mod envelope;
+mod noise;
 mod periodic;
 mod psd;
 mod spec;
