@@ -5,7 +5,7 @@ use std::path::Path;
 
 use rollsweep_model::figures::FIGURES;
 use rollsweep_model::{ResolvedCase, Summary};
-use rollsweep_road::Road;
+use rollsweep_road::{Noise, Road};
 
 use crate::plan::{Job, Plan, display_value};
 use crate::scenario::RunReport;
@@ -47,6 +47,18 @@ pub struct JobRow {
 /// model or road becomes a "failed" row with the panic message. With `trace_dir`,
 /// the full trace is written there as `cell-CCCCC-rep-RRRRR.parquet`.
 pub fn run_job(plan: &Plan, cases: &[ResolvedCase], job: Job, trace_dir: Option<&Path>) -> JobRow {
+    run_job_on(plan, cases, job, Noise::Seed(job.seed), trace_dir)
+}
+
+/// [`run_job`] on the road of `noise` (the job's seed, or a vector of standard normals
+/// moved by [`crate::rare`]).
+pub fn run_job_on(
+    plan: &Plan,
+    cases: &[ResolvedCase],
+    job: Job,
+    noise: Noise<'_>,
+    trace_dir: Option<&Path>,
+) -> JobRow {
     let cell = &plan.cells[job.cell];
     let case = &cases[job.cell];
     let failed = |reason: String| JobRow {
@@ -59,12 +71,12 @@ pub fn run_job(plan: &Plan, cases: &[ResolvedCase], job: Job, trace_dir: Option<
     };
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         let c = &cell.scenario.case;
-        let road = Road::generate(
+        let road = Road::generate_from(
             &cell.scenario.road,
             c.speed_kmh / 3.6,
             c.vehicle.wheelbase_m(),
             c.duration_s,
-            job.seed,
+            noise,
         )
         .map_err(|e| e.to_string())?;
         let run = match trace_dir {

@@ -423,13 +423,24 @@ pub fn finalize_chunks(
     }
 
     let cells_path = layout.cells();
-    cells_table(plan, &stats).write_parquet(&cells_path)?;
+    let mut cells = cells_table(plan, &stats);
+    let rare = crate::rare::outputs::RareOutputs::read(plan, &layout)?;
+    if let Some(r) = &rare {
+        r.push_cell_columns(&mut cells);
+    }
+    cells.write_parquet(&cells_path)?;
     let jobs_failed = stats.iter().map(|s| s.n_failed).sum::<u64>();
     let jobs_diverged = stats.iter().map(|s| s.n_diverged).sum::<u64>();
-    let outputs = vec![
+    let mut outputs = vec![
         output_file(&jobs_path, rows)?,
         output_file(&cells_path, plan.cells.len() as u64)?,
     ];
+    if let Some(r) = &rare {
+        outputs.push(output_file(
+            &r.write_levels(plan, &layout)?,
+            r.level_rows(),
+        )?);
+    }
     let mut h = Sha256::new();
     for o in &outputs {
         h.update(o.sha256.as_bytes());

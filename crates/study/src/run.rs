@@ -434,6 +434,14 @@ pub fn execute(
             reason: "an adaptive study ([risk.adaptive]) decides batch by batch which jobs run, so it cannot be split into shards; run it in one process".into(),
         });
     }
+    if plan.study.rare.is_some() && options.shard.is_some() {
+        return Err(StudyError::Invalid {
+            origin: plan.origin.clone(),
+            key: "--shard".into(),
+            value: options.shard.map(|s| format!("{}/{}", s.index, s.count)).unwrap_or_default(),
+            reason: "a rare-event study ([rare]) runs each cell's levels in sequence from its level 0, so it cannot be split into shards; run it in one process".into(),
+        });
+    }
     let created = !dir.exists();
     let _guard = prepare(plan, dir, options)?;
     let layout = Layout::new(dir);
@@ -475,6 +483,9 @@ fn run_prepared(
     let stats = run_chunks(plan, cases, dir, options, progress)?;
     if options.shard.is_some() {
         return Ok((stats, None));
+    }
+    if let Some(rare) = &plan.study.rare {
+        crate::rare::runner::run_cells(plan, cases, layout, rare, progress)?;
     }
     let chunks: Vec<PathBuf> = (0..plan.chunks()).map(|k| layout.chunk(k)).collect();
     let manifest = crate::reduce::finalize(plan, &chunks, dir)?;

@@ -46,7 +46,7 @@
 //!
 //! The 95 % interval is lognormal with that CoV: `P exp(+-1.96 s)`, `s^2 = ln(1 + delta^2)`
 //! (the estimator is a product of level ratios, so its logarithm is the sum that is
-//! near normal). A zero estimate (no sample above `b` at `max_levels`) has CoV NaN and
+//! near normal). A zero estimate (no sample above `b` at `max_levels`) has no CoV and
 //! the interval `[0, P_{m-1} (1 - 0.025^(1/N))]`, the one-sided 97.5 % Clopper-Pearson
 //! bound of 0 in `N` times the probability of the last level reached.
 //!
@@ -61,6 +61,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 use rollsweep_road::rng::NormalStream;
+use serde::{Deserialize, Serialize};
 
 /// Which sample a metric evaluation is: level `level`, position `index` in that level's
 /// `N` samples (chain-major: a chain's samples are consecutive, its seed first).
@@ -81,6 +82,14 @@ pub trait LimitState: Sync {
     /// outside the model's range) returns `f64::NEG_INFINITY` (NaN is read the same way):
     /// it is in no event, seeds no chain and a chain never moves to it.
     fn metric(&self, u: &[f64], run: Run) -> f64;
+    /// The point of level-0 sample `index` (direct Monte Carlo). Default: `n` deviates
+    /// of `NormalStream::new(seed, index)`; the vehicle's cells use their crude Monte
+    /// Carlo roads instead, so that level 0 is the ordinary study.
+    fn initial_point(&self, index: usize, seed: u64) -> Vec<f64> {
+        let mut u = vec![0.0; self.dimension()];
+        NormalStream::new(seed, stream(0, index)).fill_normals(&mut u);
+        u
+    }
 }
 
 /// The algorithm's parameters (Au & Beck's `N` and `p0`).
@@ -109,7 +118,7 @@ impl SubsetOptions {
 }
 
 /// One level of a subset simulation.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Level {
     /// The threshold whose conditional exceedance this level estimates: the intermediate
     /// `b_{j+1}`, or the target threshold at the last level.
@@ -118,11 +127,11 @@ pub struct Level {
     pub conditional_probability: f64,
     /// `P(metric > threshold)`: the product of the conditional probabilities so far.
     pub probability: f64,
-    /// CoV of `probability` (the levels' `delta_j^2` summed so far).
-    pub probability_cov: f64,
-    /// Accepted fraction of the chains' candidates that made this level's samples (NaN
-    /// at level 0, which is direct Monte Carlo).
-    pub acceptance_rate: f64,
+    /// CoV of `probability` (the levels' `delta_j^2` summed so far; `None` once it is 0).
+    pub probability_cov: Option<f64>,
+    /// Accepted fraction of the chains' candidates that made this level's samples
+    /// (`None` at level 0, which is direct Monte Carlo).
+    pub acceptance_rate: Option<f64>,
     /// Metric evaluations made at this level (`N` at level 0, `N - N_c` later: the seeds
     /// are reused).
     pub runs: usize,
@@ -131,7 +140,8 @@ pub struct Level {
 }
 
 /// Why a subset simulation stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Stop {
     /// At least `N_c` samples of the last level exceed the threshold.
     Reached,
@@ -144,12 +154,12 @@ pub enum Stop {
 }
 
 /// The estimate of `P(metric > threshold)` and its levels.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SubsetResult {
     /// The estimate.
     pub p: f64,
-    /// Its coefficient of variation (module docs; NaN for a zero estimate).
-    pub cov: f64,
+    /// Its coefficient of variation (module docs; `None` for a zero estimate).
+    pub cov: Option<f64>,
     /// Lower end of the 95 % interval.
     pub p_lo: f64,
     /// Upper end of the 95 % interval.
@@ -195,14 +205,14 @@ pub fn subset_simulation(ls: &impl LimitState, opt: &SubsetOptions) -> SubsetRes
     let mut samples: Vec<Sample> = (0..big_n)
         .into_par_iter()
         .map(|i| {
-            let mut u = vec![0.0; n];
-            NormalStream::new(opt.seed, stream(0, i)).fill_normals(&mut u);
+            let u = ls.initial_point(i, opt.seed);
+            debug_assert_eq!(u.len(), n);
             let g = clean(ls.metric(&u, Run { level: 0, index: i }));
             (Arc::from(u), g)
         })
         .collect();
     let mut chain_len = vec![1; big_n];
-    let mut acceptance = f64::NAN;
+    let mut acceptance = None;
     let mut runs_here = big_n;
     let mut lambda = INITIAL_LAMBDA;
 
@@ -240,7 +250,7 @@ pub fn subset_simulation(ls: &impl LimitState, opt: &SubsetOptions) -> SubsetRes
             threshold: bj,
             conditional_probability: pj,
             probability: p,
-            probability_cov: if p > 0.0 { var.sqrt() } else { f64::NAN },
+            probability_cov: (p > 0.0).then(|| var.sqrt()),
             acceptance_rate: acceptance,
             runs: runs_here,
             gamma,
@@ -250,7 +260,7 @@ pub fn subset_simulation(ls: &impl LimitState, opt: &SubsetOptions) -> SubsetRes
             let hi = p_before * (1.0 - 0.025f64.powf(1.0 / big_n as f64));
             return SubsetResult {
                 p: 0.0,
-                cov: f64::NAN,
+                cov: None,
                 p_lo: 0.0,
                 p_hi: hi,
                 levels,
@@ -311,21 +321,16 @@ pub fn subset_simulation(ls: &impl LimitState, opt: &SubsetOptions) -> SubsetRes
             accepted += acc;
             proposed += prop;
         }
-        acceptance = if proposed > 0 {
-            accepted as f64 / proposed as f64
-        } else {
-            f64::NAN
-        };
+        acceptance = (proposed > 0).then(|| accepted as f64 / proposed as f64);
         runs_here = proposed;
         samples = next;
         chain_len = lens;
     };
 
-    let cov = var.sqrt();
     let s = (1.0 + var).ln().sqrt();
     SubsetResult {
         p,
-        cov,
+        cov: Some(var.sqrt()),
         p_lo: p * (-Z975 * s).exp(),
         p_hi: p * (Z975 * s).exp(),
         levels,

@@ -97,13 +97,13 @@ fn options(threshold: f64, seed: u64) -> SubsetOptions {
 
 fn assert_close(r: &SubsetResult, p_ref: f64, max_cov: f64, what: &str) {
     assert_eq!(r.stop, Stop::Reached, "{what}: {r:?}");
-    assert!(r.cov > 0.0 && r.cov < max_cov, "{what}: CoV {}", r.cov);
-    let s = (1.0 + r.cov * r.cov).ln().sqrt();
+    let cov = r.cov.unwrap_or(f64::NAN);
+    assert!(cov > 0.0 && cov < max_cov, "{what}: CoV {cov}");
+    let s = (1.0 + cov * cov).ln().sqrt();
     assert!(
         (r.p / p_ref).ln().abs() <= 3.0 * s,
-        "{what}: p = {:.4e} (CoV {:.3}), reference {p_ref:.4e}",
-        r.p,
-        r.cov
+        "{what}: p = {:.4e} (CoV {cov:.3}), reference {p_ref:.4e}",
+        r.p
     );
     assert!(r.p_lo < r.p && r.p < r.p_hi, "{what}: interval {r:?}");
     let runs: usize = r.levels.iter().map(|l| l.runs).sum();
@@ -131,9 +131,9 @@ fn linear_limit_state_in_high_dimensions() {
             // (component-wise Metropolis would fall towards 0 there).
             for l in &r.levels[1..] {
                 assert!(
-                    (0.2..0.7).contains(&l.acceptance_rate),
+                    l.acceptance_rate.is_some_and(|a| (0.2..0.7).contains(&a)),
                     "n = {n}, beta = {beta}: acceptance {}",
-                    l.acceptance_rate
+                    l.acceptance_rate.unwrap_or(f64::NAN)
                 );
             }
         }
@@ -200,7 +200,7 @@ fn reported_cov_matches_the_spread_over_seeds() {
         o.samples_per_level = 500;
         let r = subset_simulation(&Linear(20), &o);
         ps.push(r.p);
-        covs.push(r.cov);
+        covs.push(r.cov.unwrap_or(f64::NAN));
     }
     let m = ps.iter().sum::<f64>() / ps.len() as f64;
     let sd = (ps.iter().map(|p| (p - m) * (p - m)).sum::<f64>() / (ps.len() - 1) as f64).sqrt();

@@ -1,6 +1,6 @@
 //! The study file (TOML), the one owner of its schema: a base scenario, axes, explicit
-//! cells, replicates, baseline, and the optional `[risk]` ([`risk`]), `[regress]`
-//! ([`regress`]) and `[report]` ([`report`]) tables. Everything here is checked when
+//! cells, replicates, baseline, and the optional `[risk]` ([`risk`]), `[rare]`
+//! ([`rare`]), `[regress]` ([`regress`]) and `[report]` ([`report`]) tables. Everything here is checked when
 //! the file is read, before anything runs.
 //!
 //! ```toml
@@ -32,6 +32,7 @@ use rollsweep_model::figures::FIGURES;
 use crate::StudyError;
 use crate::scenario::Scenario;
 
+pub mod rare;
 pub mod regress;
 pub mod report;
 pub mod risk;
@@ -161,6 +162,10 @@ pub struct StudyFile {
     /// serialised study when not given, so existing study ids do not change.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub risk: Option<risk::RiskSpec>,
+    /// Rare-event probabilities by subset simulation ([`rare::RareSpec`]). Absent from
+    /// the serialised study when not given, so existing study ids do not change.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rare: Option<rare::RareSpec>,
 }
 
 fn one() -> u64 {
@@ -257,6 +262,10 @@ impl StudyFile {
         if let Some(r) = &self.risk {
             r.validate(origin)?;
         }
+        if let Some(r) = &self.rare {
+            r.validate(origin)?;
+            self.validate_rare(r, origin)?;
+        }
         let mut labels = std::collections::BTreeSet::new();
         for (i, c) in self.cells.iter().enumerate() {
             if c.label.chars().any(char::is_control) || c.label.trim().is_empty() {
@@ -308,6 +317,34 @@ impl StudyFile {
                     "two axes over the same path",
                 ));
             }
+        }
+        Ok(())
+    }
+}
+
+impl StudyFile {
+    /// What `[rare]` asks of the rest of the file: level 0 is the study's own crude
+    /// Monte Carlo (`replicates = samples_per_level`), and no adaptive replicates.
+    fn validate_rare(&self, r: &rare::RareSpec, origin: &str) -> Result<(), StudyError> {
+        if self.replicates != r.samples_per_level as u64 {
+            return Err(StudyError::Invalid {
+                origin: origin.into(),
+                key: "replicates".into(),
+                value: self.replicates.to_string(),
+                reason: format!(
+                    "a [rare] study's level 0 is its crude Monte Carlo: set replicates = rare.samples_per_level = {}",
+                    r.samples_per_level
+                ),
+            });
+        }
+        if let Some(a) = self.risk.as_ref().and_then(|k| k.adaptive.as_ref()) {
+            return Err(StudyError::Invalid {
+                origin: origin.into(),
+                key: "risk.adaptive".into(),
+                value: a.target.clone(),
+                reason: "cannot be combined with [rare] (which fixes the replicates of level 0)"
+                    .into(),
+            });
         }
         Ok(())
     }
