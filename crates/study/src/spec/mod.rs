@@ -21,6 +21,10 @@
 //! [[axis]]                       # optional grid axes; cells x axes, last axis fastest
 //! path = "speed_kmh"
 //! values = [36.0, 54.0, 72.0]
+//! [rare]                         # optional: P(metric > threshold) by subset simulation
+//! metric = "max_abs_roll_deg"    # (replicates = samples_per_level; see rare::RareSpec)
+//! threshold = 2.7
+//! samples_per_level = 1700
 //! ```
 
 use std::collections::BTreeMap;
