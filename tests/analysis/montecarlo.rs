@@ -383,3 +383,54 @@ fn adaptive_replicates_stop_at_the_first_narrow_batch_and_are_deterministic() {
         "{md}"
     );
 }
+
+/// A `[rare]` study's report has the rare-event section: a row per stochastic cell with
+/// the estimate of cells.parquet, nothing for the deterministic one, and the exceedance
+/// curve's SVG, whose points are levels.parquet's.
+#[test]
+fn report_of_a_rare_study_shows_each_cell_and_the_exceedance_curve() {
+    let text = r#"
+name = "rare-report"
+seed = 3
+replicates = 40
+[base]
+duration_s = 1.5
+speed_kmh = 72.0
+[base.manoeuvre]
+kind = "straight"
+[base.road]
+kind = "iso"
+class = "D"
+[[cell]]
+label = "flat"
+set = { road = { kind = "none" } }
+[[cell]]
+label = "rough"
+[rare]
+metric = "max_abs_roll_deg"
+threshold = 1.5
+samples_per_level = 40
+level_probability = 0.1
+max_levels = 4
+"#;
+    let dir = tmp("rare-report");
+    run(&plan(text), &dir, 2);
+    let md = rollsweep_analysis::report::write_report(&dir).unwrap();
+    let section = md
+        .split("### Rare events: P(max_abs_roll_deg > 1.5)")
+        .nth(1)
+        .expect("rare section");
+    let cells = read(&dir.join("cells.parquet"));
+    let p = f64s(&cells, "rare_p");
+    assert_eq!(p[0], None, "the flat cell is deterministic");
+    let rough = format!("| `label=rough` | {:.3e} |", p[1].unwrap());
+    assert!(section.contains(&rough), "{rough} not in\n{section}");
+    assert!(!section.contains("`label=flat`"), "{section}");
+    let svg = std::fs::read_to_string(dir.join("plots/rare-report-rare-exceedance.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("label=rough"), "{svg}");
+    let levels = read(&dir.join("levels.parquet"));
+    assert_eq!(
+        u64s(&levels, "level").len() as u64,
+        u64s(&cells, "rare_levels")[1]
+    );
+}

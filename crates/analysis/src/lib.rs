@@ -14,6 +14,7 @@
 pub mod finished;
 pub mod ks;
 pub mod plots;
+mod rare;
 pub mod regress;
 pub mod report;
 pub mod risk;
