@@ -26,7 +26,7 @@ use rollsweep_model::ResolvedCase;
 use rollsweep_model::figures::{Figure, figure};
 use rollsweep_road::{Noise, Road};
 
-use super::subset::{LimitState, Run, SubsetResult, subset_simulation};
+use super::subset::{LimitState, Run, SubsetOptions, SubsetResult, subset_simulation};
 use crate::StudyError;
 use crate::job::{JobRow, run_job_on};
 use crate::plan::Plan;
@@ -204,7 +204,14 @@ pub fn run_cells(
             progress,
             cancelled: AtomicBool::new(false),
         };
-        let result = subset_simulation(&ls, &rare.options(seed));
+        let options = SubsetOptions {
+            threshold: rare.threshold,
+            samples_per_level: rare.samples_per_level,
+            level_probability: rare.level_probability,
+            max_levels: rare.max_levels,
+            seed,
+        };
+        let result = subset_simulation(&ls, &options);
         if ls.cancelled.load(Ordering::Relaxed) {
             return Err(StudyError::Interrupted {
                 dir: layout.dir().to_path_buf(),

@@ -14,7 +14,6 @@
 use serde::{Deserialize, Serialize};
 
 use crate::StudyError;
-use crate::rare::SubsetOptions;
 
 /// Most samples per level a study may ask for.
 pub const MAX_SAMPLES_PER_LEVEL: usize = 1_000_000;
@@ -106,16 +105,5 @@ impl RareSpec {
             ));
         }
         Ok(())
-    }
-
-    /// The algorithm's options for one cell, from its seed.
-    pub fn options(&self, seed: u64) -> SubsetOptions {
-        SubsetOptions {
-            threshold: self.threshold,
-            samples_per_level: self.samples_per_level,
-            level_probability: self.level_probability,
-            max_levels: self.max_levels,
-            seed,
-        }
     }
 }
