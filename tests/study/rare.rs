@@ -8,7 +8,8 @@ use rayon::prelude::*;
 use crate::common::outputs;
 use crate::engine::{err, plan};
 use rollsweep_study::job::run_job;
-use rollsweep_study::rare::runner::counts;
+use rollsweep_study::job::validity_name;
+use rollsweep_study::risk::counts;
 use rollsweep_study::run::execute;
 use rollsweep_study::stats::wilson;
 use rollsweep_study::table::{BatchExt, read_parquet};
@@ -103,7 +104,8 @@ fn subset_and_crude_estimates_of_one_cell_agree() {
         .map(|j| {
             let row = run_job(&crude, &cases, crude.job(j), None);
             let roll = row.summary.as_ref().and_then(|s| roll.value(s));
-            counts(&row.status).then(|| roll.is_some_and(|r| r > THRESHOLD))
+            let validity = row.summary.as_ref().map(validity_name);
+            counts(Some(&row.status), validity).then(|| roll.is_some_and(|r| r > THRESHOLD))
         })
         .collect();
     let n = hits.iter().flatten().count();
