@@ -457,7 +457,7 @@ pub fn check(
         });
     };
 
-    let gd = iso.gd_n0();
+    let gd = iso.scaled_gd_n0();
     let n00 = iso.cutoff.spatial_cpm(vx);
     let coh = iso.coherence;
     let paper = iso.mode == CoherenceMode::Paper;

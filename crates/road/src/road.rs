@@ -68,6 +68,8 @@ struct GridRoad {
     /// Front `[zg1, zg3]` per grid point.
     front: PairTrack,
     rear: Rear,
+    /// Roughness scale: heights multiplied at evaluation ([`crate::IsoSpec::scale`]).
+    scale: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -145,7 +147,8 @@ impl GridRoad {
             Rear::Shift(shift) => self.front.at(u - shift),
             Rear::Filtered(rear) => rear.at(u),
         };
-        [f[0], r[0], f[1], r[1]]
+        let k = self.scale;
+        [k * f[0], k * r[0], k * f[1], k * r[1]]
     }
 }
 
@@ -200,6 +203,7 @@ impl Road {
                     k0,
                     front: tracks.front,
                     rear,
+                    scale: iso.scale,
                 })
             }
         };
@@ -209,6 +213,16 @@ impl Road {
             wheelbase_m: l,
             duration_s: duration,
         })
+    }
+
+    /// The same realisation with roughness scale `scale` (heights multiplied by it instead
+    /// of the spec's [`crate::IsoSpec::scale`]; no effect on flat and periodic roads):
+    /// what a search over `road.scale` runs without generating the road again.
+    pub fn with_scale(mut self, scale: f64) -> Self {
+        if let Profile::Grid(g) = &mut self.profile {
+            g.scale = scale;
+        }
+        self
     }
 
     /// `[zg1, zg2, zg3, zg4]` \[m\] at time `t_s` \[s\]: O(1), no allocation, a pure
@@ -317,5 +331,42 @@ mod tests {
         assert_eq!(lerp(&v, 2.0), [3.0, 40.0]);
         assert_eq!(lerp(&v, 9.0), [3.0, 40.0]);
         assert!(lerp(&v, f64::NAN)[0].is_nan());
+    }
+
+    #[test]
+    fn scale_multiplies_every_height_of_the_same_realisation() {
+        // Linear tracks (eq. 27): the scaled road is exactly k times the unit road, and a
+        // road rescaled after generation is the road generated with that scale.
+        let unit = crate::IsoSpec::default();
+        let half = crate::IsoSpec {
+            scale: 0.5,
+            ..unit.clone()
+        };
+        let make = |s: &crate::IsoSpec| {
+            Road::generate(&RoadSpec::Iso(s.clone()), 15.0, 2.6, 2.0, 7).unwrap()
+        };
+        let (a, b) = (make(&unit), make(&half));
+        let c = make(&unit).with_scale(0.5);
+        for k in 0..50 {
+            let t = 0.037 * k as f64;
+            let (za, zb, zc) = (a.heights(t), b.heights(t), c.heights(t));
+            for w in 0..4 {
+                // 0.5 is a power of two: the product is exact.
+                assert_eq!(zb[w], 0.5 * za[w]);
+                assert_eq!(zc[w], zb[w]);
+            }
+        }
+        assert!(a.heights(1.0).iter().any(|z| *z != 0.0));
+        let bad = crate::IsoSpec {
+            scale: 0.0,
+            ..unit.clone()
+        };
+        assert!(RoadSpec::Iso(bad).validate().is_err());
+        let rough = crate::IsoSpec {
+            class: crate::IsoClass::H,
+            scale: 2.0,
+            ..unit
+        };
+        assert!(RoadSpec::Iso(rough).validate().is_err(), "above class H");
     }
 }

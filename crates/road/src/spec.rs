@@ -15,6 +15,7 @@
 //! rear_delay = "exact"             # or "pade"
 //! grid_dx_m = 0.01
 //! envelope_m = 0.2                 # tyre enveloping length; 0 = the paper's raw road
+//! scale = 1.0                      # heights multiplied (roughness scale); default 1
 //! ```
 //!
 //! ```toml
@@ -330,7 +331,21 @@ pub struct IsoSpec {
     /// is 16 % lower at the 12 Hz wheel hop at 54 km/h (0.8 cycles/m), 2 % at 0.3
     /// cycles/m; the ISO 8608 band ends at 2.83 cycles/m, where the gain is 0.09.
     pub envelope_m: f64,
+    /// Roughness scale `k` [-], in (0, [`MAX_SCALE`]]: every height of the generated
+    /// road multiplied by `k`, the same realisation with `Gd(n0)` times `k^2` (the
+    /// tracks are linear in the white noise, eq. (27)). Applied when the road is
+    /// evaluated, so a road generated once serves every scale ([`crate::Road::with_scale`]).
+    /// Default 1, absent from the serialised spec at 1 (study ids unchanged).
+    #[serde(skip_serializing_if = "is_unit_scale")]
+    pub scale: f64,
 }
+
+fn is_unit_scale(k: &f64) -> bool {
+    *k == 1.0
+}
+
+/// Largest roughness scale accepted: the classes' amplitudes span a factor 2^7 (A..H).
+pub const MAX_SCALE: f64 = 100.0;
 
 impl Default for IsoSpec {
     fn default() -> Self {
@@ -344,6 +359,7 @@ impl Default for IsoSpec {
             rear_delay: RearDelay::default(),
             grid_dx_m: DEFAULT_GRID_DX_M,
             envelope_m: DEFAULT_ENVELOPE_M,
+            scale: 1.0,
         }
     }
 }
@@ -377,6 +393,11 @@ impl IsoSpec {
         self.gd_n0_m3.unwrap_or_else(|| self.class.gd_n0_m3())
     }
 
+    /// Gd(n0) of the road as evaluated, `k^2 Gd(n0)` with `k` the [`IsoSpec::scale`] [m^3].
+    pub fn scaled_gd_n0(&self) -> f64 {
+        self.gd_n0() * self.scale * self.scale
+    }
+
     /// Checks the fields.
     pub fn validate(&self) -> Result<(), RoadError> {
         if let Some(gd) = self.gd_n0_m3 {
@@ -387,6 +408,20 @@ impl IsoSpec {
                     max: GD_MAX_M3,
                 });
             }
+        }
+        let k = positive("road.scale", self.scale)?;
+        if k > MAX_SCALE {
+            return Err(RoadError::InvalidValue {
+                field: "road.scale",
+                value: k,
+                requirement: "<= 100",
+            });
+        }
+        if self.scaled_gd_n0() > GD_MAX_M3 && !self.allow_out_of_range {
+            return Err(RoadError::RoughnessOutOfRange {
+                value: self.scaled_gd_n0(),
+                max: GD_MAX_M3,
+            });
         }
         self.cutoff.validate()?;
         self.coherence.validate()?;
