@@ -81,11 +81,11 @@ impl RoadSpec {
         self.gd_n0_m3().is_some()
     }
 
-    /// The roughness Gd(n0) \[m^3\] of an ISO road (its class's or the given value);
-    /// `None` for smooth roads.
+    /// The roughness Gd(n0) \[m^3\] of an ISO road as driven (its class's or the given
+    /// value, times the scale squared); `None` for smooth roads.
     pub fn gd_n0_m3(&self) -> Option<f64> {
         match self {
-            RoadSpec::Iso(iso) => Some(iso.gd_n0()),
+            RoadSpec::Iso(iso) => Some(iso.scaled_gd_n0()),
             _ => None,
         }
     }

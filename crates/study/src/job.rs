@@ -41,6 +41,8 @@ pub struct JobRow {
     pub amplitude_deg: f64,
     /// Figures (None for a failed job).
     pub summary: Option<Summary>,
+    /// The critical-value search (studies with `[critical]` only).
+    pub critical: Option<crate::critical::Outcome>,
 }
 
 /// Runs `job` of `plan` on its cell's resolved case. Never panics: a panic inside the
@@ -56,6 +58,7 @@ pub fn run_job(plan: &Plan, cases: &[ResolvedCase], job: Job, trace_dir: Option<
         t_end_s: None,
         amplitude_deg: case.amplitude_deg,
         summary: None,
+        critical: None,
     };
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         let c = &cell.scenario.case;
@@ -80,10 +83,12 @@ pub fn run_job(plan: &Plan, cases: &[ResolvedCase], job: Job, trace_dir: Option<
             }
             None => case.run_on(|t| road.heights(t), &mut ()),
         };
-        Ok::<_, String>(run)
+        let critical = (plan.study.critical.as_ref())
+            .map(|spec| crate::critical::search_job(spec, &cell.scenario, job.seed, road));
+        Ok::<_, String>((run, critical))
     }));
     match outcome {
-        Ok(Ok(run)) => {
+        Ok(Ok((run, critical))) => {
             let r = RunReport::new(&run);
             JobRow {
                 job,
@@ -92,6 +97,7 @@ pub fn run_job(plan: &Plan, cases: &[ResolvedCase], job: Job, trace_dir: Option<
                 t_end_s: r.t_end_s,
                 amplitude_deg: case.amplitude_deg,
                 summary: Some(r.summary),
+                critical,
             }
         }
         Ok(Err(reason)) => failed(reason),
@@ -208,6 +214,9 @@ pub fn jobs_table(plan: &Plan, rows: &[JobRow]) -> Table {
                     .collect(),
             ),
         );
+    }
+    if plan.study.critical.is_some() {
+        crate::critical::push_job_columns(&mut t, rows);
     }
     t
 }

@@ -9,7 +9,9 @@
 //! - [`plan`]: expansion into cells and jobs, validation, shards; job seeds ([`seed`]).
 //! - [`job`]: one job run, and the jobs.parquet row schema.
 //! - [`run`]: chunks of jobs on a rayon pool, written atomically; resume, shards, merge.
+//! - [`critical`]: the critical-value search of `[critical]` (scan, then bisection).
 //! - [`risk`]: the event counts and the adaptive stopping rule.
+//! - [`paired`]: paired comparisons on the same roads (`[paired]`): differences, McNemar.
 //! - [`reduce`]: chunk files to `jobs.parquet`, `cells.parquet`, `study.json`.
 //! - [`store`]: the output folder's layout, its lock, and the reader of a finished study.
 //! - [`stats`]: means, quantiles, t and Wilson intervals.
@@ -22,9 +24,11 @@
 
 #![warn(missing_docs)]
 
+pub mod critical;
 mod error;
 pub mod input;
 pub mod job;
+pub mod paired;
 pub mod plan;
 pub mod progress;
 pub mod reduce;

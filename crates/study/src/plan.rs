@@ -220,6 +220,9 @@ impl Plan {
         check_chunks(&study, &cells, total_jobs, adaptive.as_ref(), origin)?;
         check_work(&study, &cells, origin)?;
         check_distinct(&cells, origin)?;
+        if let Some(c) = &study.critical {
+            crate::critical::check_plan(c, &cells, &study, origin)?;
+        }
         let baseline = match &study.baseline {
             None => None,
             Some(b) => Some(find_baseline(&cells, &param_paths, b).map_err(|reason| {
@@ -517,7 +520,8 @@ fn check_work(study: &StudyFile, cells: &[Cell], origin: &str) -> Result<(), Stu
         .iter()
         .map(|c| {
             let i = c.scenario.case.integration_on(c.scenario.surface());
-            c.jobs as f64 * (i.duration_s / i.dt_s).round().max(1.0)
+            let runs = c.jobs as f64 * crate::critical::runs_per_job(study);
+            runs * (i.duration_s / i.dt_s).round().max(1.0)
         })
         .sum();
     let mut sis_tests = std::collections::HashMap::new();

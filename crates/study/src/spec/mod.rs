@@ -32,6 +32,8 @@ use rollsweep_model::figures::FIGURES;
 use crate::StudyError;
 use crate::scenario::Scenario;
 
+pub mod critical;
+pub mod paired;
 pub mod regress;
 pub mod report;
 pub mod risk;
@@ -161,6 +163,14 @@ pub struct StudyFile {
     /// serialised study when not given, so existing study ids do not change.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub risk: Option<risk::RiskSpec>,
+    /// Critical-value search per job ([`critical::CriticalSpec`]). Absent from the
+    /// serialised study when not given, so existing study ids do not change.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critical: Option<critical::CriticalSpec>,
+    /// Paired comparisons on the same roads ([`paired::PairedSpec`]). Absent from the
+    /// serialised study when not given, so existing study ids do not change.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paired: Option<paired::PairedSpec>,
 }
 
 fn one() -> u64 {
@@ -256,6 +266,13 @@ impl StudyFile {
         }
         if let Some(r) = &self.risk {
             r.validate(origin)?;
+        }
+        if let Some(c) = &self.critical {
+            let set: Vec<&str> = (self.cells.iter().flat_map(|c| c.set.keys()))
+                .chain(self.axes.iter().map(|a| &a.path))
+                .map(String::as_str)
+                .collect();
+            c.validate(origin, &set)?;
         }
         let mut labels = std::collections::BTreeSet::new();
         for (i, c) in self.cells.iter().enumerate() {
