@@ -5,6 +5,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod critical;
 mod engine;
 mod fuzz;
 mod integrity;

@@ -372,6 +372,113 @@ pub fn push_job_columns(t: &mut Table, rows: &[JobRow]) {
     );
 }
 
+/// The searches of the rows of a jobs.parquet batch: value, status, multiple.
+pub fn read_job_columns(
+    b: &arrow_array::RecordBatch,
+) -> Result<Vec<(Option<f64>, SearchStatus, bool)>, StudyError> {
+    use crate::table::BatchExt;
+    let value = b.f64_col("critical_value")?;
+    let status = b.str_col("critical_status")?;
+    let multiple = b.bool_col("critical_multiple")?;
+    Ok((0..b.num_rows())
+        .map(|r| {
+            let s = status[r].as_deref().and_then(SearchStatus::parse);
+            (value[r], s.unwrap_or(SearchStatus::Failed), multiple[r].unwrap_or(false))
+        })
+        .collect())
+}
+
+/// The distribution of a cell's critical values. Censoring is at the bracket's ends
+/// only, beyond every observed value, so the Kaplan-Meier estimate reduces to the
+/// empirical CDF of all searches with the right-censored ones at `+inf` (and the
+/// left-censored at `-inf`); a quantile is reported when both order statistics it
+/// interpolates (type 7) are observed values.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CriticalStats {
+    /// Searches with a value.
+    pub n_found: u64,
+    /// Right-censored searches.
+    pub n_none: u64,
+    /// Left-censored searches.
+    pub n_below: u64,
+    /// Failed searches.
+    pub n_failed: u64,
+    /// Searches that saw more than one crossing.
+    pub n_multiple: u64,
+    /// Mean, when no search was censored.
+    pub mean: Option<f64>,
+    /// Quantiles at [`QUANTILES`].
+    pub quantiles: Vec<Option<f64>>,
+    /// The cell's value on a flat road ([`no_road`]).
+    pub no_road: Option<f64>,
+}
+
+/// Probabilities of the reported critical-value quantiles.
+pub const QUANTILES: [(f64, &str); 5] = [
+    (0.05, "p05"),
+    (0.25, "p25"),
+    (0.50, "p50"),
+    (0.75, "p75"),
+    (0.95, "p95"),
+];
+
+/// The distribution of a cell's searches (value, status, multiple) in replicate order.
+pub fn cell_stats(searches: &[(Option<f64>, SearchStatus, bool)]) -> CriticalStats {
+    let count = |s: SearchStatus| searches.iter().filter(|x| x.1 == s).count() as u64;
+    let mut found: Vec<f64> = searches.iter().filter_map(|x| x.0).collect();
+    found.sort_by(f64::total_cmp);
+    let (n_below, n_none) = (count(SearchStatus::BelowBracket), count(SearchStatus::NoneInBracket));
+    let n = n_below as usize + found.len() + n_none as usize;
+    let quantiles = QUANTILES
+        .iter()
+        .map(|&(p, _)| {
+            if found.is_empty() {
+                return None;
+            }
+            let h = (n - 1) as f64 * p;
+            let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
+            let b = n_below as usize;
+            (lo >= b && hi < b + found.len()).then(|| {
+                found[lo - b] + (h - lo as f64) * (found[hi - b] - found[lo - b])
+            })
+        })
+        .collect();
+    CriticalStats {
+        n_found: found.len() as u64,
+        n_none,
+        n_below,
+        n_failed: count(SearchStatus::Failed),
+        n_multiple: searches.iter().filter(|x| x.2).count() as u64,
+        mean: (n_below + n_none == 0 && !found.is_empty()).then(|| crate::stats::mean(&found)),
+        quantiles,
+        no_road: None,
+    }
+}
+
+/// The cells.parquet columns of `[critical]`: `critical_n_found`,
+/// `critical_n_none_in_bracket`, `critical_n_below_bracket`, `critical_n_failed`,
+/// `critical_n_multiple`, `critical_mean`, `critical_p05` .. `critical_p95`,
+/// `critical_value_no_road`.
+pub fn push_cell_columns(t: &mut Table, stats: &[CriticalStats]) {
+    let u = |f: fn(&CriticalStats) -> u64| Values::U64(stats.iter().map(|s| Some(f(s))).collect());
+    t.push("critical_n_found", u(|s| s.n_found));
+    t.push("critical_n_none_in_bracket", u(|s| s.n_none));
+    t.push("critical_n_below_bracket", u(|s| s.n_below));
+    t.push("critical_n_failed", u(|s| s.n_failed));
+    t.push("critical_n_multiple", u(|s| s.n_multiple));
+    t.push("critical_mean", Values::F64(stats.iter().map(|s| s.mean).collect()));
+    for (i, (_, name)) in QUANTILES.iter().enumerate() {
+        t.push(
+            format!("critical_{name}"),
+            Values::F64(stats.iter().map(|s| s.quantiles[i]).collect()),
+        );
+    }
+    t.push(
+        "critical_value_no_road",
+        Values::F64(stats.iter().map(|s| s.no_road).collect()),
+    );
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -398,6 +505,24 @@ mod tests {
         assert_eq!(o.runs, 13 + 7);
         assert_eq!(s.max_runs(), 20);
         assert!(!o.multiple);
+    }
+
+    #[test]
+    fn quantiles_are_undefined_where_censoring_reaches() {
+        use SearchStatus::*;
+        // 1 left-censored, values 1..=6, 3 right-censored: n = 10, type-7 positions
+        // 0.45 (p05, touches the left-censored one), 2.25 (p25 = 2.25), 4.5 (p50 = 4.5),
+        // 6.75 (p75 touches +inf), 8.55.
+        let mut v = vec![(None, BelowBracket, false)];
+        v.extend((1..=6).map(|x| (Some(x as f64), Found, false)));
+        v.extend([(None, NoneInBracket, true); 3]);
+        v.push((None, Failed, false));
+        let s = cell_stats(&v);
+        assert_eq!(s.quantiles, vec![None, Some(2.25), Some(4.5), None, None]);
+        assert_eq!((s.n_found, s.n_none, s.n_below, s.n_failed), (6, 3, 1, 1));
+        assert_eq!((s.mean, s.n_multiple), (None, 3));
+        let all: Vec<_> = (1..=5).map(|x| (Some(x as f64), Found, false)).collect();
+        assert_eq!(cell_stats(&all).mean, Some(3.0));
     }
 
     #[test]

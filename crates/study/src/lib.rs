@@ -6,6 +6,7 @@
 //! - [`spec`]: the study file (TOML), the one owner of its schema — base scenario, axes,
 //!   explicit cells, replicates, and the `[risk]`, `[regress]`, `[report]` tables.
 //! - [`scenario`]: one case plus its road and seed (what `simulate` and every job run).
+//! - [`grid`]: grid expressions (ranges, zipped axes, `exclude`).
 //! - [`plan`]: expansion into cells and jobs, validation, shards; job seeds ([`seed`]).
 //! - [`job`]: one job run, and the jobs.parquet row schema.
 //! - [`run`]: chunks of jobs on a rayon pool, written atomically; resume, shards, merge.
@@ -26,6 +27,7 @@
 
 pub mod critical;
 mod error;
+pub mod grid;
 pub mod input;
 pub mod job;
 pub mod paired;

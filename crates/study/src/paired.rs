@@ -35,15 +35,21 @@ pub fn partner<T: Copy>(base: &[T], r: usize) -> Option<T> {
     }
 }
 
-/// The reference cell of every cell (None for the reference cells themselves), or why
-/// the `[paired]` table selects none.
-pub fn references(plan: &Plan, spec: &PairedSpec) -> Result<Vec<Option<usize>>, String> {
+/// The reference cell of every cell (None for the reference cells themselves), or the
+/// key (`axis`, `reference`) and why the `[paired]` table selects none.
+pub fn references(
+    plan: &Plan,
+    spec: &PairedSpec,
+) -> Result<Vec<Option<usize>>, (&'static str, String)> {
     let label = spec.axis == "label";
     let p = plan.param_paths.iter().position(|q| *q == spec.axis);
     if p.is_none() && !label {
-        return Err(format!(
-            "is not one of the study's parameters ({})",
-            plan.param_paths.join(", ")
+        return Err((
+            "axis",
+            format!(
+                "is not one of the study's parameters ({}, label)",
+                plan.param_paths.join(", ")
+            ),
         ));
     }
     let value = |c: &crate::Cell| match p {
@@ -66,10 +72,13 @@ pub fn references(plan: &Plan, spec: &PairedSpec) -> Result<Vec<Option<usize>>, 
         }
     }
     if refs.is_empty() {
-        return Err(format!(
-            "no cell has {} = {}",
-            spec.axis,
-            display_value(&spec.reference)
+        return Err((
+            "reference",
+            format!(
+                "no cell has {} = {}",
+                spec.axis,
+                display_value(&spec.reference)
+            ),
         ));
     }
     Ok(plan
@@ -144,7 +153,7 @@ pub struct Sample<'a> {
     /// Per replicate: two-wheel lift, None where the job was not ok.
     pub lift: &'a [Option<bool>],
     /// Per replicate: the critical search (studies with `[critical]`).
-    pub critical: &'a [(Option<f64>, SearchStatus)],
+    pub critical: &'a [(Option<f64>, SearchStatus, bool)],
 }
 
 /// A cell against its reference.

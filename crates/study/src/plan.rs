@@ -245,7 +245,7 @@ impl Plan {
         let batches = adaptive
             .as_ref()
             .map(|a| Batches::of(&cells, study.replicates, a, total_jobs));
-        Ok(Self {
+        let plan = Self {
             study,
             origin: origin.into(),
             cells,
@@ -255,7 +255,17 @@ impl Plan {
             study_id,
             batches,
             report,
-        })
+        };
+        if let Some(p) = &plan.study.paired {
+            crate::paired::references(&plan, p).map_err(|(key, reason)| {
+                let value = match key {
+                    "axis" => p.axis.clone(),
+                    _ => p.reference.to_string(),
+                };
+                bad(format!("paired.{key}"), value, reason)
+            })?;
+        }
+        Ok(plan)
     }
 
     /// Resolves every cell's case (NHTSA amplitude by SIS), in parallel, in cell order.
@@ -412,7 +422,10 @@ impl Plan {
                 .study
                 .axes
                 .iter()
-                .map(|a| (a.path.clone(), a.values.iter().map(display_value).collect()))
+                .map(|a| {
+                    let path = crate::grid::axis_paths(a).join("+");
+                    (path, a.values.iter().map(display_value).collect())
+                })
                 .collect(),
             labels: self.study.cells.iter().map(|c| c.label.clone()).collect(),
             baseline: self.baseline.map(|b| self.cells[b].key.clone()),
@@ -430,9 +443,9 @@ fn param_paths(study: &StudyFile) -> Vec<String> {
         }
     }
     param_paths.sort();
-    for a in &study.axes {
-        if !param_paths.contains(&a.path) {
-            param_paths.push(a.path.clone());
+    for path in study.axes.iter().flat_map(crate::grid::axis_paths) {
+        if !param_paths.iter().any(|p| p == path) {
+            param_paths.push(path.to_string());
         }
     }
     param_paths
@@ -682,6 +695,7 @@ fn expand_cells(
             cells.push(cell?);
         }
     }
+    exclude_cells(study, origin, param_paths, &mut cells)?;
     let mut first_job = 0u64;
     for (index, c) in cells.iter_mut().enumerate() {
         c.index = index;
@@ -695,6 +709,57 @@ fn expand_cells(
         first_job = first_job.saturating_add(c.jobs);
     }
     Ok(cells)
+}
+
+/// Drops the cells an `exclude` entry matches; refuses an entry that names no
+/// parameter of the study, matches no cell, or leaves no cell.
+fn exclude_cells(
+    study: &StudyFile,
+    origin: &str,
+    param_paths: &[String],
+    cells: &mut Vec<Cell>,
+) -> Result<(), StudyError> {
+    let bad = |i: usize, key: String, value: String, reason: String| StudyError::Invalid {
+        origin: origin.into(),
+        key: format!("exclude[{i}]{key}"),
+        value,
+        reason,
+    };
+    for (i, entry) in study.exclude.iter().enumerate() {
+        if entry.is_empty() {
+            return Err(bad(i, String::new(), "{}".into(), "excludes every cell".into()));
+        }
+        if let Some((k, v)) = entry
+            .iter()
+            .find(|(k, _)| *k != "label" && !param_paths.contains(k))
+        {
+            return Err(bad(
+                i,
+                format!(".{k}"),
+                v.to_string(),
+                format!("is not one of the study's parameters ({})", param_paths.join(", ")),
+            ));
+        }
+        let hit = |c: &Cell| crate::grid::matches(entry, param_paths, &c.params, c.label.as_deref());
+        if !cells.iter().any(hit) {
+            return Err(bad(
+                i,
+                String::new(),
+                toml::Value::Table(entry.clone()).to_string(),
+                "matches no cell".into(),
+            ));
+        }
+        cells.retain(|c| !hit(c));
+        if cells.is_empty() {
+            return Err(bad(
+                i,
+                String::new(),
+                toml::Value::Table(entry.clone()).to_string(),
+                "leaves no cell".into(),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Cell number `combo` of the grid under explicit cell `spec` (scenario `s0`, as a tree
@@ -723,9 +788,10 @@ fn grid_cell(
     let mut tree = tree0.clone();
     let mut fast = true;
     for (a, &k) in study.axes.iter().zip(&picks) {
-        let v = &a.values[k];
-        fast &= crate::scenario::set_path(&mut tree, &a.path, v.clone()).is_ok();
-        parts.push(format!("{}={}", a.path, display_value(v)));
+        for (path, v) in crate::grid::assignments(a, k) {
+            fast &= crate::scenario::set_path(&mut tree, path, v.clone()).is_ok();
+            parts.push(format!("{path}={}", display_value(v)));
+        }
     }
     let read = if fast {
         Scenario::from_value(tree, origin).ok()
@@ -737,8 +803,10 @@ fn grid_cell(
         None => {
             let mut s = s0.clone();
             for (a, &k) in study.axes.iter().zip(&picks) {
-                let at = format!("{origin}: axis {}", a.path);
-                s = s.with_override(&a.path, a.values[k].clone(), &at)?;
+                for (path, v) in crate::grid::assignments(a, k) {
+                    let at = format!("{origin}: axis {path}");
+                    s = s.with_override(path, v.clone(), &at)?;
+                }
             }
             s
         }

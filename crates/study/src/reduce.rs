@@ -41,6 +41,10 @@ pub struct CellStats {
     pub rel_change_pct: Vec<Describe>,
     /// Risk figures (studies with `[risk]` only).
     pub risk: Option<RiskStats>,
+    /// Critical-value distribution (studies with `[critical]` only).
+    pub critical: Option<crate::critical::CriticalStats>,
+    /// Against the reference cell (studies with `[paired]`, cells that have one).
+    pub paired: Option<crate::paired::PairedStats>,
 }
 
 /// The risk figures of one cell (see [`crate::risk`]).
@@ -71,6 +75,10 @@ struct CellValues {
     values: Vec<Vec<Option<f64>>>,
     status: Vec<String>,
     lift: Vec<bool>,
+    /// Two-wheel lift per replicate where the job was ok.
+    lift_ok: Vec<Option<bool>>,
+    /// `[critical]` studies: value, status, multiple per replicate.
+    critical: Vec<Search>,
 }
 
 impl CellValues {
@@ -85,12 +93,12 @@ impl CellValues {
 
 /// Reads chunk `k` of `plan` at `path`, after checking it against its record
 /// ([`Layout::verify_chunk`]) and that its rows are the chunk's jobs in order, feeding
-/// every row to `sink(cell, status, two_wheel_lift, figures)`.
+/// every row to `sink(cell, status, two_wheel_lift, figures, critical search)`.
 fn read_chunk_into(
     plan: &Plan,
     k: u64,
     path: &Path,
-    mut sink: impl FnMut(usize, &str, bool, Vec<Option<f64>>),
+    mut sink: impl FnMut(usize, &str, bool, Vec<Option<f64>>, Option<Search>),
 ) -> Result<Vec<arrow_array::RecordBatch>, StudyError> {
     let folder = path
         .parent()
@@ -140,6 +148,10 @@ fn read_chunk_into(
     };
     for b in &batches {
         let (cells, status, lift, cols) = columns(b).map_err(|e| e.in_file(path))?;
+        let searches = match plan.study.critical {
+            Some(_) => Some(crate::critical::read_job_columns(b).map_err(|e| e.in_file(path))?),
+            None => None,
+        };
         for row in 0..b.num_rows() {
             let vals = cols.iter().map(|c| c[row]).collect();
             sink(
@@ -147,19 +159,31 @@ fn read_chunk_into(
                 status[row].as_deref().unwrap_or(""),
                 lift[row].unwrap_or(false),
                 vals,
+                searches.as_ref().map(|s| s[row]),
             );
         }
     }
     Ok(batches)
 }
 
-fn push(acc: &mut CellValues, status: &str, lift: bool, vals: Vec<Option<f64>>) {
+/// One job's critical search as read back: value, status, multiple.
+type Search = (Option<f64>, crate::critical::SearchStatus, bool);
+
+fn push(
+    acc: &mut CellValues,
+    status: &str,
+    lift: bool,
+    vals: Vec<Option<f64>>,
+    search: Option<Search>,
+) {
+    acc.critical.extend(search);
     let ok = status == "ok" || status == "stopped_at_lift_off";
     for (m, v) in vals.into_iter().enumerate() {
         acc.values[m].push(if ok { v } else { None });
     }
     acc.status.push(status.to_string());
     acc.lift.push(ok && lift);
+    acc.lift_ok.push(ok.then_some(lift));
 }
 
 fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
@@ -228,7 +252,12 @@ fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
     }
 }
 
-fn finish(plan: &Plan, acc: &CellValues, baseline: Option<&CellValues>) -> CellStats {
+fn finish(
+    plan: &Plan,
+    acc: &CellValues,
+    baseline: Option<&CellValues>,
+    reference: Option<&CellValues>,
+) -> CellStats {
     let count = |s: &str| acc.status.iter().filter(|x| *x == s).count() as u64;
     let n_ok = count("ok") + count("stopped_at_lift_off");
     let describe_all = acc
@@ -248,14 +277,7 @@ fn finish(plan: &Plan, acc: &CellValues, baseline: Option<&CellValues>) -> CellS
                     .iter()
                     .enumerate()
                     .filter_map(|(r, x)| {
-                        // A deterministic baseline pairs with every replicate; a
-                        // stochastic one replicate by replicate (in an adaptive study
-                        // it may have stopped earlier: later replicates are unpaired).
-                        let y = if base.len() == 1 {
-                            base[0]
-                        } else {
-                            base.get(r).copied().flatten()
-                        };
+                        let y = crate::paired::partner(base, r).flatten();
                         match (x, y) {
                             (Some(x), Some(y)) if y != 0.0 => Some(100.0 * (x / y - 1.0)),
                             _ => None,
@@ -275,6 +297,19 @@ fn finish(plan: &Plan, acc: &CellValues, baseline: Option<&CellValues>) -> CellS
         describe: describe_all,
         rel_change_pct: rel,
         risk: plan.study.risk.as_ref().map(|r| risk_stats(plan, r, acc)),
+        critical: (plan.study.critical.as_ref()).map(|_| crate::critical::cell_stats(&acc.critical)),
+        paired: reference.map(|y| crate::paired::compare(y.cell, acc.sample(), y.sample())),
+    }
+}
+
+impl CellValues {
+    /// The paired comparison's view: lift per replicate where ok, the searches.
+    fn sample(&self) -> crate::paired::Sample<'_> {
+        crate::paired::Sample {
+            values: &self.values,
+            lift: &self.lift_ok,
+            critical: &self.critical,
+        }
     }
 }
 
@@ -343,27 +378,18 @@ pub fn finalize_chunks(
     chunks: &[(u64, PathBuf)],
     out: &Path,
 ) -> Result<Manifest, StudyError> {
-    // The baseline cell's values first, for the paired relative changes.
-    let baseline = match plan.baseline {
-        None => None,
-        Some(b) => {
-            let cell = &plan.cells[b];
-            let mut acc = CellValues::new(b);
-            let range = cell.first_job..cell.first_job + cell.jobs;
-            let mine = chunks.iter().filter(|(k, _)| {
-                let r = plan.chunk_jobs(*k);
-                r.start < range.end && range.start < r.end
-            });
-            for (k, path) in mine {
-                read_chunk_into(plan, *k, path, |c, s, l, v| {
-                    if c == b {
-                        push(&mut acc, s, l, v);
-                    }
-                })?;
-            }
-            Some(acc)
-        }
+    // The baseline cell's values first, for the paired relative changes, and the
+    // reference cells of `[paired]`.
+    let references = match &plan.study.paired {
+        Some(spec) => crate::paired::references(plan, spec)
+            .map_err(|(_, why)| StudyError::corrupt(out, format!("[paired]: {why}")))?,
+        None => vec![None; plan.cells.len()],
     };
+    let wanted: std::collections::BTreeSet<usize> =
+        plan.baseline.into_iter().chain(references.iter().flatten().copied()).collect();
+    let loaded = load_cells(plan, chunks, &wanted)?;
+    let baseline = plan.baseline.map(|b| &loaded[&b]);
+    let reference = |c: usize| references[c].map(|r| &loaded[&r]);
 
     let layout = Layout::new(out);
     let jobs_path = layout.jobs();
@@ -374,17 +400,17 @@ pub fn finalize_chunks(
         let mut writer = None;
         for (k, path) in chunks {
             let mut closed: Vec<CellValues> = Vec::new();
-            let batches = read_chunk_into(plan, *k, path, |c, s, l, v| {
+            let batches = read_chunk_into(plan, *k, path, |c, s, l, v, x| {
                 if c != current.cell {
                     closed.push(std::mem::replace(&mut current, CellValues::new(c)));
                 }
-                push(&mut current, s, l, v);
+                push(&mut current, s, l, v, x);
             })?;
             for acc in closed {
                 if acc.cell != stats.len() {
                     return Err(StudyError::corrupt(path, "cells out of order"));
                 }
-                stats.push(finish(plan, &acc, baseline.as_ref()));
+                stats.push(finish(plan, &acc, baseline, reference(acc.cell)));
             }
             for b in &batches {
                 rows += b.num_rows() as u64;
@@ -410,7 +436,15 @@ pub fn finalize_chunks(
             None => Err(StudyError::corrupt(&jobs_path, "no chunk holds any job")),
         }
     })?;
-    stats.push(finish(plan, &current, baseline.as_ref()));
+    stats.push(finish(plan, &current, baseline, reference(current.cell)));
+    if plan.study.critical.is_some() {
+        let no_road = crate::critical::no_road_values(plan);
+        for (s, v) in stats.iter_mut().zip(no_road) {
+            if let Some(c) = &mut s.critical {
+                c.no_road = v;
+            }
+        }
+    }
     if stats.len() != plan.cells.len() {
         return Err(StudyError::corrupt(
             layout.chunks_dir(),
@@ -455,6 +489,31 @@ pub fn finalize_chunks(
     let text = serde_json::to_string_pretty(&manifest).map_err(json)?;
     atomic_write_bytes(&layout.manifest(), text.as_bytes())?;
     Ok(manifest)
+}
+
+/// The values of the cells `wanted`, read from the chunks that hold their jobs.
+fn load_cells(
+    plan: &Plan,
+    chunks: &[(u64, PathBuf)],
+    wanted: &std::collections::BTreeSet<usize>,
+) -> Result<std::collections::BTreeMap<usize, CellValues>, StudyError> {
+    let mut loaded: std::collections::BTreeMap<usize, CellValues> =
+        wanted.iter().map(|&c| (c, CellValues::new(c))).collect();
+    let holds = |k: u64| {
+        let r = plan.chunk_jobs(k);
+        wanted.iter().any(|&c| {
+            let cell = &plan.cells[c];
+            r.start < cell.first_job + cell.jobs && cell.first_job < r.end
+        })
+    };
+    for (k, path) in chunks.iter().filter(|(k, _)| holds(*k)) {
+        read_chunk_into(plan, *k, path, |c, s, l, v, x| {
+            if let Some(acc) = loaded.get_mut(&c) {
+                push(acc, s, l, v, x);
+            }
+        })?;
+    }
+    Ok(loaded)
 }
 
 fn hex(bytes: &[u8]) -> String {
@@ -542,6 +601,14 @@ pub fn cells_table(plan: &Plan, stats: &[CellStats]) -> Table {
     }
     if let Some(risk) = &plan.study.risk {
         push_risk_columns(&mut t, plan, risk, stats);
+    }
+    if plan.study.critical.is_some() {
+        let c: Vec<_> = stats.iter().map(|s| s.critical.clone().unwrap_or_default()).collect();
+        crate::critical::push_cell_columns(&mut t, &c);
+    }
+    if plan.study.paired.is_some() {
+        let p: Vec<_> = stats.iter().map(|s| s.paired.clone()).collect();
+        crate::paired::push_cell_columns(&mut t, &p, plan.study.critical.is_some());
     }
     t
 }

@@ -92,9 +92,15 @@ pub struct CellSpec {
 #[serde(deny_unknown_fields)]
 pub struct Axis {
     /// Dotted path into the scenario: `tyre`, `road.class`, `road.coherence`,
-    /// `road.phase_deg`, `speed_kmh`, `vehicle.cg_height_m`, ...
+    /// `road.phase_deg`, `speed_kmh`, `vehicle.cg_height_m`, ... (empty for a zipped axis).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub path: String,
-    /// Values, in order (non-empty, no duplicates).
+    /// Paths varied together, one row of `values` per point ([`crate::grid`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub zip: Vec<String>,
+    /// Values, in order (non-empty, no duplicates): a list, or a range
+    /// `{ from, to, step }` expanded to its list when read ([`crate::grid`]).
+    #[serde(deserialize_with = "crate::grid::deserialize_values")]
     pub values: Vec<toml::Value>,
 }
 
@@ -152,6 +158,10 @@ pub struct StudyFile {
     /// Grid axes.
     #[serde(default, rename = "axis", skip_serializing_if = "Vec::is_empty")]
     pub axes: Vec<Axis>,
+    /// Cells dropped from the grid: every cell whose parameters match all keys of one
+    /// entry ([`crate::grid`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub exclude: Vec<toml::Table>,
     /// Report annotations (published values etc.), kept verbatim for `rollsweep report`.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub report: toml::Table,
@@ -296,7 +306,12 @@ impl StudyFile {
             }
         }
         for (i, a) in self.axes.iter().enumerate() {
-            check_path(&a.path).map_err(|r| bad(&format!("axis[{i}].path"), a.path.clone(), &r))?;
+            crate::grid::check_axis(i, a).map_err(|(k, v, r)| bad(&k, v, &r))?;
+            for path in crate::grid::axis_paths(a) {
+                let key = if a.zip.is_empty() { "path" } else { "zip" };
+                check_path(path)
+                    .map_err(|r| bad(&format!("axis[{i}].{key}"), path.to_string(), &r))?;
+            }
             if a.values.is_empty() {
                 return Err(bad(
                     &format!("axis[{i}].values"),
@@ -318,10 +333,12 @@ impl StudyFile {
                 }
                 seen.insert(canonical(v), j);
             }
-            if self.axes[..i].iter().any(|b| b.path == a.path) {
+            let earlier: Vec<&str> =
+                self.axes[..i].iter().flat_map(crate::grid::axis_paths).collect();
+            if let Some(p) = crate::grid::axis_paths(a).iter().find(|p| earlier.contains(p)) {
                 return Err(bad(
                     &format!("axis[{i}].path"),
-                    a.path.clone(),
+                    p.to_string(),
                     "two axes over the same path",
                 ));
             }
