@@ -255,6 +255,38 @@ fn bad_studies_exit_2_and_write_nothing() {
             STUDY.replace("replicates = 24", "replicates = 24\nmax_jobs = 20"),
             "max_jobs",
         ),
+        // Grid expressions (issue 23): a range whose step does not fit, a zipped row of
+        // the wrong length, an exclude that matches nothing.
+        (
+            "range-step",
+            STUDY.replace("[45.0, 60.0]", "{ from = 45, to = 60, step = 10 }"),
+            "the step does not fit",
+        ),
+        (
+            "zip-row",
+            STUDY.replace(
+                "path = \"speed_kmh\"\nvalues = [45.0, 60.0]",
+                "zip = [\"speed_kmh\", \"tyre\"]\nvalues = [[45.0, \"A\"], [60.0]]",
+            ),
+            "axis[0].values[1] = [60.0]",
+        ),
+        (
+            "exclude-none",
+            STUDY.replace("seed = 5", "seed = 5\nexclude = [{ speed_kmh = 50 }]"),
+            "exclude[0] = { speed_kmh = 50 }: matches no cell",
+        ),
+        (
+            "critical-bracket",
+            format!(
+                "{STUDY}[critical]\nparameter = \"road.scale\"\nbracket = [2.0, 1.0]\nevent = \"two_wheel_lift\"\ntolerance = 0.1\n"
+            ),
+            "critical.bracket = [2, 1]",
+        ),
+        (
+            "paired-axis",
+            format!("{STUDY}[paired]\naxis = \"tyre\"\nreference = \"A\"\n"),
+            "paired.axis = tyre",
+        ),
     ] {
         let f = study_file(name, &text);
         let out = dir(&format!("{name}-out"));

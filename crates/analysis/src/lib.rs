@@ -11,6 +11,7 @@
 
 #![warn(missing_docs)]
 
+mod critical;
 pub mod finished;
 pub mod ks;
 pub mod plots;

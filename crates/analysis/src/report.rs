@@ -263,6 +263,7 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
     if f.plan.study.risk.is_some() {
         md.push_str(&risk_section(f, &plots)?);
     }
+    md.push_str(&crate::critical::critical_section(f, &plots)?);
     let traces = kept_traces(f);
     let trace_plots: &[TracePlot] = if f.spec == ReportSpec::default() {
         &TracePlot::ALL

@@ -1,0 +1,185 @@
+//! The report's critical-value section (`[critical]`) and its "same roads" comparison
+//! (`[paired]`): a table of each cell's distribution, an ECDF plot per cell with the
+//! flat-road value marked, and the paired differences with McNemar's exact test.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+use rollsweep_study::StudyError;
+use rollsweep_study::table::{BatchExt, read_parquet};
+
+use crate::finished::Finished;
+use crate::plots::Plots;
+use crate::svg::{Chart, Layer};
+use crate::text::{f4, slug};
+
+/// The cells.parquet columns the section reads (f64 or u64 read as f64).
+const F64: [&str; 9] = [
+    "critical_p05",
+    "critical_p50",
+    "critical_p95",
+    "critical_value_no_road",
+    "critical_value_paired_diff",
+    "critical_value_paired_diff_ci95_lo",
+    "critical_value_paired_diff_ci95_hi",
+    "critical_reached_mcnemar_p",
+    "two_wheel_lift_mcnemar_p",
+];
+const U64: [&str; 9] = [
+    "critical_n_found",
+    "critical_n_none_in_bracket",
+    "critical_n_below_bracket",
+    "critical_n_multiple",
+    "paired_reference",
+    "critical_reached_n01",
+    "critical_reached_n10",
+    "two_wheel_lift_n01",
+    "two_wheel_lift_n10",
+];
+
+/// The section, or "" for a study without `[critical]`.
+pub(crate) fn critical_section(f: &Finished, plots: &Plots) -> Result<String, StudyError> {
+    let Some(spec) = &f.plan.study.critical else {
+        return Ok(String::new());
+    };
+    let paired = f.plan.study.paired.is_some();
+    let mut col: BTreeMap<&str, Vec<Option<f64>>> = BTreeMap::new();
+    for b in read_parquet(&f.layout.cells())? {
+        for c in F64 {
+            if b.column_by_name(c).is_some() {
+                col.entry(c).or_default().extend(b.f64_col(c)?);
+            }
+        }
+        for c in U64 {
+            if b.column_by_name(c).is_some() {
+                let v = b.u64_col(c)?.into_iter().map(|x| Some(x as f64));
+                col.entry(c).or_default().extend(v);
+            }
+        }
+    }
+    let get = |c: &str, cell: usize| col.get(c).and_then(|v| v.get(cell).copied().flatten());
+    let n = |c: &str, cell: usize| get(c, cell).map_or(0, |x| x as u64);
+    let p = &spec.parameter;
+    let mut md = String::new();
+    let _ = writeln!(md, "### Critical {p}\n");
+    let _ = writeln!(
+        md,
+        "Per job, the smallest `{p}` in [{}, {}] at which {} on the job's own road: {} scan points, then bisection to {}. `none` searches saw no event in the bracket (right-censored), `below` saw it at the lower end; quantiles are of all searches (censored ones beyond the ends), `-` where censoring reaches them. The flat-road value is the same search without road.\n",
+        spec.bracket[0],
+        spec.bracket[1],
+        event_text(spec),
+        spec.scan,
+        spec.tolerance
+    );
+    let _ = writeln!(md, "| cell | found | none | below | multiple | p05 | p50 | p95 | flat road |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    for (c, cell) in f.plan.cells.iter().enumerate() {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            cell.key,
+            n("critical_n_found", c),
+            n("critical_n_none_in_bracket", c),
+            n("critical_n_below_bracket", c),
+            n("critical_n_multiple", c),
+            f4(get("critical_p05", c)),
+            f4(get("critical_p50", c)),
+            f4(get("critical_p95", c)),
+            get("critical_value_no_road", c).map_or("none in bracket".into(), |v| f4(Some(v))),
+        );
+    }
+    md.push('\n');
+    let name = &f.plan.study.name;
+    for (c, cell) in f.plan.cells.iter().enumerate() {
+        let mut v: Vec<f64> = f.values("critical_value", c).into_iter().flatten().collect();
+        v.sort_by(f64::total_cmp);
+        let total = cell.jobs as f64;
+        if v.is_empty() {
+            continue;
+        }
+        // A step ECDF over all searches: it ends below 1 by the censored share.
+        let (mut x, mut y) = (vec![v[0]], vec![0.0]);
+        for (i, &val) in v.iter().enumerate() {
+            x.extend([val, val]);
+            y.extend([i as f64 / total, (i + 1) as f64 / total]);
+        }
+        let mut layers = vec![Layer::Line {
+            name: "ECDF over the roads".into(),
+            x,
+            y,
+        }];
+        if let Some(flat) = get("critical_value_no_road", c) {
+            layers.push(Layer::VLine {
+                name: "flat road".into(),
+                x: flat,
+            });
+        }
+        let chart = Chart {
+            title: format!("Critical {p}: {}", cell.key),
+            x_label: p.clone(),
+            y_label: "share of roads with the event at or below".into(),
+            layers,
+            ..Chart::default()
+        };
+        let link = plots.write(
+            &format!("{name}-critical-{}-{c}.svg", slug(p)),
+            &chart.render(),
+        )?;
+        let _ = writeln!(md, "![critical {p}, {}]({link})\n", cell.key);
+    }
+    if paired {
+        md.push_str(&same_roads(f, &get, &n, p));
+    }
+    Ok(md)
+}
+
+fn event_text(spec: &rollsweep_study::spec::critical::CriticalSpec) -> String {
+    use rollsweep_study::spec::critical::Event;
+    match &spec.event {
+        Event::TwoWheelLift => "two wheels lift".into(),
+        Event::Reaches { metric, threshold } => format!("`{metric}` reaches {threshold}"),
+    }
+}
+
+/// The "same roads, A vs B" table.
+fn same_roads(
+    f: &Finished,
+    get: &dyn Fn(&str, usize) -> Option<f64>,
+    n: &dyn Fn(&str, usize) -> u64,
+    p: &str,
+) -> String {
+    let mut md = String::new();
+    let _ = writeln!(md, "### Same roads, A vs B\n");
+    let _ = writeln!(
+        md,
+        "Each cell against its reference on the same road realisations (replicate r is the same seed in both): the mean paired difference of the critical {p} (cell minus reference, pairs where both searches found one) with its 95 % t interval, and McNemar's exact test on the discordant pairs: n01 = event in the cell only, n10 = in the reference only.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| cell | reference | critical diff [95 %] | reached n01 / n10 | McNemar p | lift n01 / n10 | McNemar p |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    for (c, cell) in f.plan.cells.iter().enumerate() {
+        if get("critical_value_paired_diff", c).is_none() && n("critical_reached_n01", c) + n("critical_reached_n10", c) == 0 && get("two_wheel_lift_mcnemar_p", c).is_none() {
+            continue;
+        }
+        let r = n("paired_reference", c) as usize;
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} [{}, {}] | {} / {} | {} | {} / {} | {} |",
+            cell.key,
+            f.plan.cells.get(r).map_or("-", |x| x.key.as_str()),
+            f4(get("critical_value_paired_diff", c)),
+            f4(get("critical_value_paired_diff_ci95_lo", c)),
+            f4(get("critical_value_paired_diff_ci95_hi", c)),
+            n("critical_reached_n01", c),
+            n("critical_reached_n10", c),
+            f4(get("critical_reached_mcnemar_p", c)),
+            n("two_wheel_lift_n01", c),
+            n("two_wheel_lift_n10", c),
+            f4(get("two_wheel_lift_mcnemar_p", c)),
+        );
+    }
+    md.push('\n');
+    md
+}
