@@ -60,25 +60,45 @@ fn critical_speeds_are_forward_runs_on_the_same_road_and_pair_up() {
     let mut rows = Vec::new();
     for b in jobs {
         let (c, r) = (b.u64_col("cell").unwrap(), b.u64_col("replicate").unwrap());
-        let (v, s) = (b.f64_col("critical_value").unwrap(), b.str_col("critical_status").unwrap());
-        let (runs, lift) = (b.u64_col("critical_runs").unwrap(), b.bool_col("two_wheel_lift").unwrap());
+        let (v, s) = (
+            b.f64_col("critical_value").unwrap(),
+            b.str_col("critical_status").unwrap(),
+        );
+        let (runs, lift) = (
+            b.u64_col("critical_runs").unwrap(),
+            b.bool_col("two_wheel_lift").unwrap(),
+        );
         let peak = b.f64_col("peak_rcf1n").unwrap();
         for i in 0..b.num_rows() {
             let status = SearchStatus::parse(s[i].as_deref().unwrap()).unwrap();
-            rows.push((c[i] as usize, r[i], v[i], status, runs[i], lift[i].unwrap(), peak[i].unwrap()));
+            rows.push((
+                c[i] as usize,
+                r[i],
+                v[i],
+                status,
+                runs[i],
+                lift[i].unwrap(),
+                peak[i].unwrap(),
+            ));
         }
     }
     assert_eq!(rows.len(), 6);
     let spec = p.study.critical.as_ref().unwrap();
     let mut found = 0;
     for &(cell, r, v, status, runs, ..) in &rows {
-        assert!(runs <= spec.max_runs() && runs >= spec.scan as u64, "{runs}");
+        assert!(
+            runs <= spec.max_runs() && runs >= spec.scan as u64,
+            "{runs}"
+        );
         if status == SearchStatus::Found {
             found += 1;
             let v = v.unwrap();
             // The reported value is one the search saw lift at: the forward run at that
             // speed, on the road regenerated for it from the job's seed, lifts too.
-            assert!(lifts(&p, cell, r, "speed_kmh", v), "cell {cell} rep {r} at {v}");
+            assert!(
+                lifts(&p, cell, r, "speed_kmh", v),
+                "cell {cell} rep {r} at {v}"
+            );
             assert!((30.0..=120.0).contains(&v));
         }
     }
@@ -89,7 +109,11 @@ fn critical_speeds_are_forward_runs_on_the_same_road_and_pair_up() {
     let p50 = cells.f64_col("critical_p50").unwrap();
     let no_road = cells.f64_col("critical_value_no_road").unwrap();
     for c in 0..2 {
-        let vals: Vec<f64> = rows.iter().filter(|x| x.0 == c).filter_map(|x| x.2).collect();
+        let vals: Vec<f64> = rows
+            .iter()
+            .filter(|x| x.0 == c)
+            .filter_map(|x| x.2)
+            .collect();
         assert_eq!(n_found[c], vals.len() as u64);
         if vals.len() == 3 {
             let mut s = vals.clone();
@@ -102,7 +126,9 @@ fn critical_speeds_are_forward_runs_on_the_same_road_and_pair_up() {
         let mut flat = p.cells[c].scenario.clone();
         flat.road = rollsweep_road::RoadSpec::None;
         let at = |x: f64| {
-            let s = flat.with_override("speed_kmh", toml::Value::Float(x), "t").unwrap();
+            let s = flat
+                .with_override("speed_kmh", toml::Value::Float(x), "t")
+                .unwrap();
             s.resolve().unwrap().run(&mut ()).summary.two_wheel_lift
         };
         match no_road[c] {
@@ -114,7 +140,11 @@ fn critical_speeds_are_forward_runs_on_the_same_road_and_pair_up() {
     // Tyre A (cell 0) against tyre B (cell 1) on the same three roads.
     let reference = cells.u64_col("paired_reference").unwrap();
     let diff = cells.f64_col("peak_rcf1n_paired_diff").unwrap();
-    assert_eq!((reference[0], diff[1]), (1, None), "B is the reference, without a partner");
+    assert_eq!(
+        (reference[0], diff[1]),
+        (1, None),
+        "B is the reference, without a partner"
+    );
     let by = |c: usize| -> Vec<_> { rows.iter().filter(|x| x.0 == c).collect() };
     let (a, b) = (by(0), by(1));
     let want = a.iter().zip(&b).map(|(x, y)| x.6 - y.6).sum::<f64>() / 3.0;
@@ -155,7 +185,10 @@ scan = 7
     let b = &read_parquet(&dir.join("jobs.parquet")).unwrap();
     let mut checked = 0;
     for b in b {
-        let (v, s) = (b.f64_col("critical_value").unwrap(), b.str_col("critical_status").unwrap());
+        let (v, s) = (
+            b.f64_col("critical_value").unwrap(),
+            b.str_col("critical_status").unwrap(),
+        );
         let r = b.u64_col("replicate").unwrap();
         for i in 0..b.num_rows() {
             if s[i].as_deref() == Some("found") {
@@ -176,7 +209,10 @@ fn grid_expressions_expand_zip_and_exclude() {
         "",
         "[[axis]]\npath = \"speed_kmh\"\nvalues = { from = 40, to = 60, step = 10 }\n",
     ));
-    let list = plan(&study("", "[[axis]]\npath = \"speed_kmh\"\nvalues = [40, 50, 60]\n"));
+    let list = plan(&study(
+        "",
+        "[[axis]]\npath = \"speed_kmh\"\nvalues = [40, 50, 60]\n",
+    ));
     assert_eq!(range.study_id, list.study_id);
     assert_eq!(range.cells.len(), 3);
     // Zipped: two values per row, both set; exclude drops the matching cells.
@@ -194,7 +230,10 @@ fn grid_expressions_expand_zip_and_exclude() {
             "tyre=B; speed_kmh=54.0; manoeuvre.amplitude_deg=200.0",
         ]
     );
-    assert_eq!(zipped.cells[1].scenario.case.manoeuvre.amplitude_deg, Some(180.0));
+    assert_eq!(
+        zipped.cells[1].scenario.case.manoeuvre.amplitude_deg,
+        Some(180.0)
+    );
     assert_eq!(zipped.cells[1].scenario.case.speed_kmh, 72.0);
     assert_eq!(zipped.cells[2].first_job, 2);
 
@@ -207,8 +246,14 @@ fn grid_expressions_expand_zip_and_exclude() {
             "[[axis]]\npath = \"speed_kmh\"\nvalues = { from = 40, to = 60, step = 7 }\n",
             "step does not fit",
         ),
-        ("[[axis]]\npath = \"speed_kmh\"\nvalues = { from = 40, to = 60, step = 0 }\n", "step must be > 0"),
-        ("[[axis]]\npath = \"speed_kmh\"\nvalues = { from = 1, to = 1e8, step = 1 }\n", "more than a plan's"),
+        (
+            "[[axis]]\npath = \"speed_kmh\"\nvalues = { from = 40, to = 60, step = 0 }\n",
+            "step must be > 0",
+        ),
+        (
+            "[[axis]]\npath = \"speed_kmh\"\nvalues = { from = 1, to = 1e8, step = 1 }\n",
+            "more than a plan's",
+        ),
         (
             "[[axis]]\nzip = [\"speed_kmh\", \"manoeuvre.amplitude_deg\"]\nvalues = [[54.0]]\n",
             "axis[0].values[0] = [54.0]: must be a list of 2 values",
@@ -230,16 +275,52 @@ fn grid_expressions_expand_zip_and_exclude() {
 #[test]
 fn bad_critical_and_paired_tables_name_key_and_value() {
     for (from, to, want) in [
-        ("bracket = [30.0, 120.0]", "bracket = [30.0, 20.0]", "critical.bracket = [30, 20]"),
-        ("tolerance = 1.0", "tolerance = 0.0", "critical.tolerance = 0"),
+        (
+            "bracket = [30.0, 120.0]",
+            "bracket = [30.0, 20.0]",
+            "critical.bracket = [30, 20]",
+        ),
+        (
+            "tolerance = 1.0",
+            "tolerance = 0.0",
+            "critical.tolerance = 0",
+        ),
         ("scan = 7", "scan = 1", "critical.scan = 1"),
-        ("parameter = \"speed_kmh\"", "parameter = \"tyre\"", "critical.parameter = tyre"),
-        ("parameter = \"speed_kmh\"", "parameter = \"vehicle.nope\"", "critical.bracket"),
-        ("bracket = [30.0, 120.0]", "bracket = [30.0, 400.0]", "critical.bracket = 400"),
-        ("event = \"two_wheel_lift\"", "event = { metric = \"nope\", threshold = 1 }", "critical.event.metric = nope"),
-        ("event = \"two_wheel_lift\"", "event = \"lift\"", "event = \"lift\""),
-        ("reference = \"B\"", "reference = \"C\"", "paired.reference = \"C\": no cell has tyre = C"),
-        ("axis = \"tyre\"", "axis = \"speed_kmh\"", "paired.axis = speed_kmh"),
+        (
+            "parameter = \"speed_kmh\"",
+            "parameter = \"tyre\"",
+            "critical.parameter = tyre",
+        ),
+        (
+            "parameter = \"speed_kmh\"",
+            "parameter = \"vehicle.nope\"",
+            "critical.bracket",
+        ),
+        (
+            "bracket = [30.0, 120.0]",
+            "bracket = [30.0, 400.0]",
+            "critical.bracket = 400",
+        ),
+        (
+            "event = \"two_wheel_lift\"",
+            "event = { metric = \"nope\", threshold = 1 }",
+            "critical.event.metric = nope",
+        ),
+        (
+            "event = \"two_wheel_lift\"",
+            "event = \"lift\"",
+            "event = \"lift\"",
+        ),
+        (
+            "reference = \"B\"",
+            "reference = \"C\"",
+            "paired.reference = \"C\": no cell has tyre = C",
+        ),
+        (
+            "axis = \"tyre\"",
+            "axis = \"speed_kmh\"",
+            "paired.axis = speed_kmh",
+        ),
     ] {
         assert!(CRITICAL.contains(from), "{from}");
         let e = err(&CRITICAL.replace(from, to));

@@ -71,7 +71,10 @@ pub(crate) fn critical_section(f: &Finished, plots: &Plots) -> Result<String, St
         spec.scan,
         spec.tolerance
     );
-    let _ = writeln!(md, "| cell | found | none | below | multiple | p05 | p50 | p95 | flat road |");
+    let _ = writeln!(
+        md,
+        "| cell | found | none | below | multiple | p05 | p50 | p95 | flat road |"
+    );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     for (c, cell) in f.plan.cells.iter().enumerate() {
         let _ = writeln!(
@@ -91,7 +94,11 @@ pub(crate) fn critical_section(f: &Finished, plots: &Plots) -> Result<String, St
     md.push('\n');
     let name = &f.plan.study.name;
     for (c, cell) in f.plan.cells.iter().enumerate() {
-        let mut v: Vec<f64> = f.values("critical_value", c).into_iter().flatten().collect();
+        let mut v: Vec<f64> = f
+            .values("critical_value", c)
+            .into_iter()
+            .flatten()
+            .collect();
         v.sort_by(f64::total_cmp);
         let total = cell.jobs as f64;
         if v.is_empty() {
@@ -160,7 +167,10 @@ fn same_roads(
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|");
     for (c, cell) in f.plan.cells.iter().enumerate() {
-        if get("critical_value_paired_diff", c).is_none() && n("critical_reached_n01", c) + n("critical_reached_n10", c) == 0 && get("two_wheel_lift_mcnemar_p", c).is_none() {
+        if get("critical_value_paired_diff", c).is_none()
+            && n("critical_reached_n01", c) + n("critical_reached_n10", c) == 0
+            && get("two_wheel_lift_mcnemar_p", c).is_none()
+        {
             continue;
         }
         let r = n("paired_reference", c) as usize;

@@ -45,7 +45,12 @@ impl Finished {
             .map(|t| t.metric.clone())
             .chain(spec.sweep.iter().map(|s| s.metric.clone()))
             .chain(["peak_rcf1n".to_string(), "peak_rcf3".to_string()])
-            .chain(plan.study.critical.as_ref().map(|_| "critical_value".to_string()))
+            .chain(
+                plan.study
+                    .critical
+                    .as_ref()
+                    .map(|_| "critical_value".to_string()),
+            )
             // Without a [report] table the report shows every per-cell figure.
             .chain(
                 (spec == ReportSpec::default())

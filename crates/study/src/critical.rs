@@ -37,9 +37,9 @@ use rollsweep_road::{Road, RoadSpec};
 use crate::StudyError;
 use crate::job::JobRow;
 use crate::plan::{Cell, Plan};
-use crate::table::{Table, Values};
 use crate::scenario::{Scenario, set_path};
 use crate::spec::critical::{CriticalSpec, Event};
+use crate::table::{Table, Values};
 
 /// How a search ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -108,10 +108,7 @@ impl Outcome {
 
 /// Scans then bisects `event(x)` over the spec's bracket (see the module docs); an
 /// `Err` from `event` ends the search as `failed`.
-pub fn search(
-    spec: &CriticalSpec,
-    mut event: impl FnMut(f64) -> Result<bool, String>,
-) -> Outcome {
+pub fn search(spec: &CriticalSpec, mut event: impl FnMut(f64) -> Result<bool, String>) -> Outcome {
     let mut runs = 0u64;
     let mut eval = |x: f64| {
         runs += 1;
@@ -259,7 +256,12 @@ pub fn no_road(spec: &CriticalSpec, cell: &Cell) -> Outcome {
 /// Refuses a `[critical]` table whose parameter is not a number every cell accepts at
 /// both ends of the bracket (named by cell and value), and an adaptive study (whose
 /// batches stop on the forward runs' event, not on the search's).
-pub fn check_plan(spec: &CriticalSpec, plan_cells: &[Cell], study: &crate::StudyFile, origin: &str) -> Result<(), StudyError> {
+pub fn check_plan(
+    spec: &CriticalSpec,
+    plan_cells: &[Cell],
+    study: &crate::StudyFile,
+    origin: &str,
+) -> Result<(), StudyError> {
     let bad = |key: &str, value: String, reason: String| StudyError::Invalid {
         origin: origin.into(),
         key: format!("critical.{key}"),
@@ -358,17 +360,31 @@ pub fn push_job_columns(t: &mut Table, rows: &[JobRow]) {
         "critical_status",
         Values::Str(
             rows.iter()
-                .map(|r| Some(c(r).map_or(SearchStatus::Failed, |o| o.status).as_str().into()))
+                .map(|r| {
+                    Some(
+                        c(r).map_or(SearchStatus::Failed, |o| o.status)
+                            .as_str()
+                            .into(),
+                    )
+                })
                 .collect(),
         ),
     );
     t.push(
         "critical_multiple",
-        Values::Bool(rows.iter().map(|r| Some(c(r).is_some_and(|o| o.multiple))).collect()),
+        Values::Bool(
+            rows.iter()
+                .map(|r| Some(c(r).is_some_and(|o| o.multiple)))
+                .collect(),
+        ),
     );
     t.push(
         "critical_runs",
-        Values::U64(rows.iter().map(|r| Some(c(r).map_or(0, |o| o.runs))).collect()),
+        Values::U64(
+            rows.iter()
+                .map(|r| Some(c(r).map_or(0, |o| o.runs)))
+                .collect(),
+        ),
     );
 }
 
@@ -383,7 +399,11 @@ pub fn read_job_columns(
     Ok((0..b.num_rows())
         .map(|r| {
             let s = status[r].as_deref().and_then(SearchStatus::parse);
-            (value[r], s.unwrap_or(SearchStatus::Failed), multiple[r].unwrap_or(false))
+            (
+                value[r],
+                s.unwrap_or(SearchStatus::Failed),
+                multiple[r].unwrap_or(false),
+            )
         })
         .collect())
 }
@@ -427,7 +447,10 @@ pub fn cell_stats(searches: &[(Option<f64>, SearchStatus, bool)]) -> CriticalSta
     let count = |s: SearchStatus| searches.iter().filter(|x| x.1 == s).count() as u64;
     let mut found: Vec<f64> = searches.iter().filter_map(|x| x.0).collect();
     found.sort_by(f64::total_cmp);
-    let (n_below, n_none) = (count(SearchStatus::BelowBracket), count(SearchStatus::NoneInBracket));
+    let (n_below, n_none) = (
+        count(SearchStatus::BelowBracket),
+        count(SearchStatus::NoneInBracket),
+    );
     let n = n_below as usize + found.len() + n_none as usize;
     let quantiles = QUANTILES
         .iter()
@@ -438,9 +461,8 @@ pub fn cell_stats(searches: &[(Option<f64>, SearchStatus, bool)]) -> CriticalSta
             let h = (n - 1) as f64 * p;
             let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
             let b = n_below as usize;
-            (lo >= b && hi < b + found.len()).then(|| {
-                found[lo - b] + (h - lo as f64) * (found[hi - b] - found[lo - b])
-            })
+            (lo >= b && hi < b + found.len())
+                .then(|| found[lo - b] + (h - lo as f64) * (found[hi - b] - found[lo - b]))
         })
         .collect();
     CriticalStats {
@@ -466,7 +488,10 @@ pub fn push_cell_columns(t: &mut Table, stats: &[CriticalStats]) {
     t.push("critical_n_below_bracket", u(|s| s.n_below));
     t.push("critical_n_failed", u(|s| s.n_failed));
     t.push("critical_n_multiple", u(|s| s.n_multiple));
-    t.push("critical_mean", Values::F64(stats.iter().map(|s| s.mean).collect()));
+    t.push(
+        "critical_mean",
+        Values::F64(stats.iter().map(|s| s.mean).collect()),
+    );
     for (i, (_, name)) in QUANTILES.iter().enumerate() {
         t.push(
             format!("critical_{name}"),
@@ -528,9 +553,15 @@ mod tests {
     #[test]
     fn censored_and_multiple_crossings_are_their_own_outcomes() {
         let s = spec(0.0, 10.0, 11, 0.01);
-        assert_eq!(search(&s, |_| Ok(false)).status, SearchStatus::NoneInBracket);
+        assert_eq!(
+            search(&s, |_| Ok(false)).status,
+            SearchStatus::NoneInBracket
+        );
         let below = search(&s, |_| Ok(true));
-        assert_eq!((below.status, below.value), (SearchStatus::BelowBracket, None));
+        assert_eq!(
+            (below.status, below.value),
+            (SearchStatus::BelowBracket, None)
+        );
         // A window of events in [2.5, 4.5] and again from 8: the first crossing is
         // reported, and that there were more.
         let o = search(&s, |x| Ok((2.5..=4.5).contains(&x) || x >= 8.0));
@@ -538,6 +569,9 @@ mod tests {
         assert!(o.multiple);
         assert!((o.value.unwrap() - 2.5).abs() < 0.01);
         let f = search(&s, |x| if x > 5.0 { Err("no".into()) } else { Ok(false) });
-        assert_eq!((f.status, f.reason.as_deref()), (SearchStatus::Failed, Some("no")));
+        assert_eq!(
+            (f.status, f.reason.as_deref()),
+            (SearchStatus::Failed, Some("no"))
+        );
     }
 }

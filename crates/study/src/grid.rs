@@ -43,12 +43,19 @@ pub fn expand_range(t: &toml::Table) -> Result<Vec<toml::Value>, String> {
         match t.get(key) {
             Some(toml::Value::Integer(i)) => Ok((*i as f64, true)),
             Some(toml::Value::Float(x)) if x.is_finite() => Ok((*x, false)),
-            Some(other) => Err(format!("values = {shown}: `{key}` = {other} is not a finite number")),
+            Some(other) => Err(format!(
+                "values = {shown}: `{key}` = {other} is not a finite number"
+            )),
             None => Err(format!("values = {shown}: needs `from`, `to` and `step`")),
         }
     };
-    if let Some(k) = t.keys().find(|k| !["from", "to", "step"].contains(&k.as_str())) {
-        return Err(format!("values = {shown}: unknown key `{k}` (a range has from, to, step)"));
+    if let Some(k) = t
+        .keys()
+        .find(|k| !["from", "to", "step"].contains(&k.as_str()))
+    {
+        return Err(format!(
+            "values = {shown}: unknown key `{k}` (a range has from, to, step)"
+        ));
     }
     let ((from, fi), (to, ti), (step, si)) = (num("from")?, num("to")?, num("step")?);
     if step <= 0.0 {
@@ -72,7 +79,9 @@ pub fn expand_range(t: &toml::Table) -> Result<Vec<toml::Value>, String> {
     let count = n.round() as u64 + 1;
     if fi && ti && si {
         let (f, s) = (from as i64, step as i64);
-        return Ok((0..count as i64).map(|i| toml::Value::Integer(f + i * s)).collect());
+        return Ok((0..count as i64)
+            .map(|i| toml::Value::Integer(f + i * s))
+            .collect());
     }
     let digits = decimals(from).max(decimals(step));
     Ok((0..count)
@@ -175,7 +184,10 @@ mod tests {
     fn ranges_include_their_end_and_round_float_steps() {
         let v = range("from = 20\nto = 120\nstep = 10").unwrap();
         assert_eq!(v.len(), 11);
-        assert_eq!((v[0].as_integer(), v[10].as_integer()), (Some(20), Some(120)));
+        assert_eq!(
+            (v[0].as_integer(), v[10].as_integer()),
+            (Some(20), Some(120))
+        );
         let v = range("from = 0.0\nto = 1.0\nstep = 0.1").unwrap();
         assert_eq!(v.len(), 11);
         assert_eq!(v[3].as_float(), Some(0.3));

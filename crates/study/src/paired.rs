@@ -101,7 +101,9 @@ pub fn mcnemar_exact(n01: u64, n10: u64) -> f64 {
     // (pmf(i-1)/pmf(i) = i/(n-i+1)) so nothing underflows before the sum; ln pmf(k) =
     // ln C(n, k) - n ln 2.
     let (nf, kf) = (n as f64, k as f64);
-    let ln_choose: f64 = (1..=k).map(|j| ((nf - kf + j as f64) / j as f64).ln()).sum();
+    let ln_choose: f64 = (1..=k)
+        .map(|j| ((nf - kf + j as f64) / j as f64).ln())
+        .sum();
     let ln_pmf_k = ln_choose - nf * std::f64::consts::LN_2;
     let mut ratio = 1.0;
     let mut sum = 1.0;
@@ -195,9 +197,8 @@ pub fn compare(reference: usize, x: Sample, y: Sample) -> PairedStats {
             SearchStatus::NoneInBracket => Some(false),
             SearchStatus::Failed => None,
         };
-        let events = (x.critical.iter().enumerate()).filter_map(|(r, a)| {
-            Some((reached(a.1)?, reached(partner(y.critical, r)?.1)?))
-        });
+        let events = (x.critical.iter().enumerate())
+            .filter_map(|(r, a)| Some((reached(a.1)?, reached(partner(y.critical, r)?.1)?)));
         (describe(&pairs(&value, &base)), Discordant::of(events))
     });
     PairedStats {
@@ -225,11 +226,20 @@ pub fn push_cell_columns(t: &mut Table, stats: &[Option<PairedStats>], critical:
         "paired_reference",
         count(&|s| s.reference.unwrap_or_default() as u64),
     );
-    t.push("n_pairs", count(&|s| s.diff.first().map_or(0, |d| d.n as u64)));
+    t.push(
+        "n_pairs",
+        count(&|s| s.diff.first().map_or(0, |d| d.n as u64)),
+    );
     for (m, name) in CELL_FIGURES.iter().enumerate() {
         t.push(format!("{name}_paired_diff"), get(&|s| s.diff[m].mean));
-        t.push(format!("{name}_paired_diff_ci95_lo"), get(&|s| s.diff[m].ci95_lo));
-        t.push(format!("{name}_paired_diff_ci95_hi"), get(&|s| s.diff[m].ci95_hi));
+        t.push(
+            format!("{name}_paired_diff_ci95_lo"),
+            get(&|s| s.diff[m].ci95_lo),
+        );
+        t.push(
+            format!("{name}_paired_diff_ci95_hi"),
+            get(&|s| s.diff[m].ci95_hi),
+        );
     }
     t.push("two_wheel_lift_n01", count(&|s| s.lift.n01));
     t.push("two_wheel_lift_n10", count(&|s| s.lift.n10));
@@ -237,8 +247,14 @@ pub fn push_cell_columns(t: &mut Table, stats: &[Option<PairedStats>], critical:
     if critical {
         let c = |s: &PairedStats| s.critical.unwrap_or_default();
         t.push("critical_value_paired_diff", get(&|s| c(s).0.mean));
-        t.push("critical_value_paired_diff_ci95_lo", get(&|s| c(s).0.ci95_lo));
-        t.push("critical_value_paired_diff_ci95_hi", get(&|s| c(s).0.ci95_hi));
+        t.push(
+            "critical_value_paired_diff_ci95_lo",
+            get(&|s| c(s).0.ci95_lo),
+        );
+        t.push(
+            "critical_value_paired_diff_ci95_hi",
+            get(&|s| c(s).0.ci95_hi),
+        );
         t.push("critical_reached_n01", count(&|s| c(s).1.n01));
         t.push("critical_reached_n10", count(&|s| c(s).1.n10));
         t.push("critical_reached_mcnemar_p", get(&|s| Some(c(s).1.p)));
@@ -273,7 +289,10 @@ mod tests {
         // integer math.comb and fractions.Fraction (binomtest(40, 100).pvalue =
         // 0.05688793364098079, and 2^-2000 is below f64's range). Relative 1e-10: the
         // summed ratios lose a few ulps per term.
-        let exact = [(40, 100, 0.05688793364098079), (900, 2000, 8.457089535503927e-06)];
+        let exact = [
+            (40, 100, 0.05688793364098079),
+            (900, 2000, 8.457089535503927e-06),
+        ];
         for (k, n, want) in exact {
             let p = mcnemar_exact(k, n - k);
             assert!((p / want - 1.0).abs() < 1e-10, "{k} of {n}: {p}");

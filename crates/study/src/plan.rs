@@ -727,7 +727,12 @@ fn exclude_cells(
     };
     for (i, entry) in study.exclude.iter().enumerate() {
         if entry.is_empty() {
-            return Err(bad(i, String::new(), "{}".into(), "excludes every cell".into()));
+            return Err(bad(
+                i,
+                String::new(),
+                "{}".into(),
+                "excludes every cell".into(),
+            ));
         }
         if let Some((k, v)) = entry
             .iter()
@@ -737,10 +742,14 @@ fn exclude_cells(
                 i,
                 format!(".{k}"),
                 v.to_string(),
-                format!("is not one of the study's parameters ({})", param_paths.join(", ")),
+                format!(
+                    "is not one of the study's parameters ({})",
+                    param_paths.join(", ")
+                ),
             ));
         }
-        let hit = |c: &Cell| crate::grid::matches(entry, param_paths, &c.params, c.label.as_deref());
+        let hit =
+            |c: &Cell| crate::grid::matches(entry, param_paths, &c.params, c.label.as_deref());
         if !cells.iter().any(hit) {
             return Err(bad(
                 i,

@@ -297,7 +297,8 @@ fn finish(
         describe: describe_all,
         rel_change_pct: rel,
         risk: plan.study.risk.as_ref().map(|r| risk_stats(plan, r, acc)),
-        critical: (plan.study.critical.as_ref()).map(|_| crate::critical::cell_stats(&acc.critical)),
+        critical: (plan.study.critical.as_ref())
+            .map(|_| crate::critical::cell_stats(&acc.critical)),
         paired: reference.map(|y| crate::paired::compare(y.cell, acc.sample(), y.sample())),
     }
 }
@@ -385,8 +386,11 @@ pub fn finalize_chunks(
             .map_err(|(_, why)| StudyError::corrupt(out, format!("[paired]: {why}")))?,
         None => vec![None; plan.cells.len()],
     };
-    let wanted: std::collections::BTreeSet<usize> =
-        plan.baseline.into_iter().chain(references.iter().flatten().copied()).collect();
+    let wanted: std::collections::BTreeSet<usize> = plan
+        .baseline
+        .into_iter()
+        .chain(references.iter().flatten().copied())
+        .collect();
     let loaded = load_cells(plan, chunks, &wanted)?;
     let baseline = plan.baseline.map(|b| &loaded[&b]);
     let reference = |c: usize| references[c].map(|r| &loaded[&r]);
@@ -603,7 +607,10 @@ pub fn cells_table(plan: &Plan, stats: &[CellStats]) -> Table {
         push_risk_columns(&mut t, plan, risk, stats);
     }
     if plan.study.critical.is_some() {
-        let c: Vec<_> = stats.iter().map(|s| s.critical.clone().unwrap_or_default()).collect();
+        let c: Vec<_> = stats
+            .iter()
+            .map(|s| s.critical.clone().unwrap_or_default())
+            .collect();
         crate::critical::push_cell_columns(&mut t, &c);
     }
     if plan.study.paired.is_some() {

@@ -63,9 +63,9 @@ impl TryFrom<toml::Value> for Event {
             toml::Value::String(s) if s == "two_wheel_lift" => Ok(Event::TwoWheelLift),
             toml::Value::Table(t) => {
                 let metric = t.get("metric").and_then(toml::Value::as_str);
-                let threshold = t.get("threshold").and_then(|x| {
-                    x.as_float().or_else(|| x.as_integer().map(|i| i as f64))
-                });
+                let threshold = t
+                    .get("threshold")
+                    .and_then(|x| x.as_float().or_else(|| x.as_integer().map(|i| i as f64)));
                 match (metric, threshold, t.len()) {
                     (Some(m), Some(th), 2) => Ok(Event::Reaches {
                         metric: m.into(),

@@ -1,6 +1,7 @@
 //! The study file (TOML), the one owner of its schema: a base scenario, axes, explicit
 //! cells, replicates, baseline, and the optional `[risk]` ([`risk`]), `[regress]`
-//! ([`regress`]) and `[report]` ([`report`]) tables. Everything here is checked when
+//! ([`regress`]), `[report]` ([`report`]), `[critical]` ([`critical`]) and `[paired]`
+//! ([`paired`]) tables. Everything here is checked when
 //! the file is read, before anything runs.
 //!
 //! ```toml
@@ -20,7 +21,13 @@
 //! set = { road = { kind = "none" } }
 //! [[axis]]                       # optional grid axes; cells x axes, last axis fastest
 //! path = "speed_kmh"
-//! values = [36.0, 54.0, 72.0]
+//! values = [36.0, 54.0, 72.0]    # or a range { from = 36, to = 72, step = 18 } (crate::grid)
+//! [[axis]]
+//! zip = ["road.class", "road.coherence"]   # varied together: one row per point
+//! values = [["B", "coh2"], ["C", "coh3"]]
+//! # exclude = [{ "road.class" = "C", speed_kmh = 72 }]  (top level: cells dropped)
+//! # [critical]  a critical-value search per job (critical::CriticalSpec)
+//! # [paired]    every cell against a reference on the same roads (paired::PairedSpec)
 //! ```
 
 use std::collections::BTreeMap;
@@ -333,9 +340,14 @@ impl StudyFile {
                 }
                 seen.insert(canonical(v), j);
             }
-            let earlier: Vec<&str> =
-                self.axes[..i].iter().flat_map(crate::grid::axis_paths).collect();
-            if let Some(p) = crate::grid::axis_paths(a).iter().find(|p| earlier.contains(p)) {
+            let earlier: Vec<&str> = self.axes[..i]
+                .iter()
+                .flat_map(crate::grid::axis_paths)
+                .collect();
+            if let Some(p) = crate::grid::axis_paths(a)
+                .iter()
+                .find(|p| earlier.contains(p))
+            {
                 return Err(bad(
                     &format!("axis[{i}].path"),
                     p.to_string(),
