@@ -41,6 +41,7 @@ fn toml_examples_parse_with_defaults() {
             rear_delay: RearDelay::Pade,
             grid_dx_m: 0.02,
             envelope_m: 0.15,
+            scale: 1.0,
         })
     );
     // Every optional field defaults: class C, the paper's 0.01 Hz, coh3, paper mode,
@@ -115,6 +116,7 @@ fn round_trips_through_toml_and_json() {
             cutoff: Cutoff::SpatialCpm(0.011),
             coherence: CoherenceSpec::Custom(TfCoefficients::gain(0.5)),
             envelope_m: 0.0,
+            scale: 2.0,
             ..IsoSpec::default()
         }),
         RoadSpec::Iso(IsoSpec::default()),
