@@ -148,6 +148,14 @@ fn event_text(spec: &rollsweep_study::spec::critical::CriticalSpec) -> String {
     }
 }
 
+/// A p-value: four decimals, or two significant digits below 0.001.
+fn p_value(p: Option<f64>) -> String {
+    match p {
+        Some(p) if p < 1e-3 => format!("{p:.1e}"),
+        p => f4(p),
+    }
+}
+
 /// The "same roads, A vs B" table.
 fn same_roads(
     f: &Finished,
@@ -184,10 +192,10 @@ fn same_roads(
             f4(get("critical_value_paired_diff_ci95_hi", c)),
             n("critical_reached_n01", c),
             n("critical_reached_n10", c),
-            f4(get("critical_reached_mcnemar_p", c)),
+            p_value(get("critical_reached_mcnemar_p", c)),
             n("two_wheel_lift_n01", c),
             n("two_wheel_lift_n10", c),
-            f4(get("two_wheel_lift_mcnemar_p", c)),
+            p_value(get("two_wheel_lift_mcnemar_p", c)),
         );
     }
     md.push('\n');
