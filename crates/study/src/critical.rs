@@ -35,9 +35,8 @@ use rollsweep_model::{Run, SisMemo, Status};
 use rollsweep_road::{Road, RoadSpec};
 
 use crate::StudyError;
-use crate::job::JobRow;
 use crate::plan::{Cell, Plan};
-use crate::scenario::{Scenario, set_path};
+use crate::scenario::Scenario;
 use crate::spec::critical::{CriticalSpec, Event};
 use crate::table::{Table, Values};
 
@@ -195,13 +194,6 @@ fn road_inputs(s: &Scenario) -> (RoadSpec, u64, u64, u64) {
     )
 }
 
-/// The scenario `base` with the searched parameter set to `x`.
-pub fn scenario_at(spec: &CriticalSpec, tree: &toml::Value, x: f64) -> Result<Scenario, String> {
-    let mut tree = tree.clone();
-    set_path(&mut tree, &spec.parameter, toml::Value::Float(x))?;
-    Scenario::from_value(tree, "").map_err(|e| e.to_string())
-}
-
 /// Runs the search of one job: cell scenario `base` with road seed `seed`; `road` is
 /// the job's road, already generated for `base` (reused when the parameter leaves it
 /// unchanged).
@@ -213,7 +205,7 @@ pub fn search_job(spec: &CriticalSpec, base: &Scenario, seed: u64, road: Road) -
     let shared = road_inputs(base);
     let mut road = Some(road);
     search(spec, |x| {
-        let mut s = scenario_at(spec, &tree, x)?;
+        let mut s = spec.scenario_at(&tree, x)?;
         s.seed = seed;
         if spec.event == Event::TwoWheelLift {
             // The event is decided at lift-off: the rest of the run cannot undo it.
@@ -253,86 +245,6 @@ pub fn no_road(spec: &CriticalSpec, cell: &Cell) -> Outcome {
     search_job(spec, &s, 0, Road::flat())
 }
 
-/// Refuses a `[critical]` table whose parameter is not a number every cell accepts at
-/// both ends of the bracket (named by cell and value), and an adaptive study (whose
-/// batches stop on the forward runs' event, not on the search's).
-pub fn check_plan(
-    spec: &CriticalSpec,
-    plan_cells: &[Cell],
-    study: &crate::StudyFile,
-    origin: &str,
-) -> Result<(), StudyError> {
-    let bad = |key: &str, value: String, reason: String| StudyError::Invalid {
-        origin: origin.into(),
-        key: format!("critical.{key}"),
-        value,
-        reason,
-    };
-    if study.risk.as_ref().is_some_and(|r| r.adaptive.is_some()) {
-        return Err(bad(
-            "parameter",
-            spec.parameter.clone(),
-            "a critical search cannot be combined with [risk.adaptive]".into(),
-        ));
-    }
-    for cell in plan_cells {
-        let tree = cell.scenario.to_value()?;
-        match crate::plan::get_path(&tree, &spec.parameter) {
-            Some(toml::Value::Float(_) | toml::Value::Integer(_)) => {}
-            Some(other) => {
-                return Err(bad(
-                    "parameter",
-                    spec.parameter.clone(),
-                    format!("is {other} in cell {}, not a number", cell.key),
-                ));
-            }
-            // An optional key left unset (manoeuvre.amplitude_deg): accepted if the
-            // scenario reads a number there (checked below).
-            None => {}
-        }
-        for x in spec.bracket {
-            let s = scenario_at(spec, &tree, x).map_err(|e| {
-                bad(
-                    "bracket",
-                    x.to_string(),
-                    format!("{} = {x} in cell {}: {e}", spec.parameter, cell.key),
-                )
-            })?;
-            let refused = |e: String| {
-                bad(
-                    "bracket",
-                    x.to_string(),
-                    format!("{} = {x} in cell {}: {e}", spec.parameter, cell.key),
-                )
-            };
-            s.road.validate().map_err(|e| refused(e.to_string()))?;
-            if !s.case.allow_out_of_range {
-                rollsweep_model::range::check(&s.case).map_err(|e| refused(e.to_string()))?;
-            }
-            if !(s.case.speed_kmh.is_finite() && s.case.speed_kmh > 0.0) {
-                return Err(refused("speed must be > 0".into()));
-            }
-            let moved = crate::plan::get_path(&s.to_value()?, &spec.parameter)
-                .and_then(|v| v.as_float())
-                .is_some_and(|v| v == x);
-            if !moved {
-                return Err(refused(
-                    "the scenario does not read this key as a number".into(),
-                ));
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Runs of a job of `plan`: its own run plus the search's most.
-pub fn runs_per_job(plan_study: &crate::StudyFile) -> f64 {
-    plan_study
-        .critical
-        .as_ref()
-        .map_or(1.0, |c| 1.0 + c.max_runs() as f64)
-}
-
 /// The no-road reference of every cell of `plan` (in cell order; computed in parallel).
 pub fn no_road_values(plan: &Plan) -> Vec<Option<f64>> {
     use rayon::prelude::*;
@@ -348,9 +260,9 @@ pub fn no_road_values(plan: &Plan) -> Vec<Option<f64>> {
 /// The jobs.parquet columns of `[critical]` (appended after the figures):
 /// `critical_value` (null unless found), `critical_status`, `critical_multiple`,
 /// `critical_runs` (a job whose own run failed did no search: `failed`, 0 runs).
-pub fn push_job_columns(t: &mut Table, rows: &[JobRow]) {
-    fn c(r: &JobRow) -> Option<&Outcome> {
-        r.critical.as_ref()
+pub fn push_job_columns(t: &mut Table, rows: &[Option<&Outcome>]) {
+    fn c<'a>(r: &Option<&'a Outcome>) -> Option<&'a Outcome> {
+        *r
     }
     t.push(
         "critical_value",

@@ -216,7 +216,8 @@ pub fn jobs_table(plan: &Plan, rows: &[JobRow]) -> Table {
         );
     }
     if plan.study.critical.is_some() {
-        crate::critical::push_job_columns(&mut t, rows);
+        let searches: Vec<_> = rows.iter().map(|r| r.critical.as_ref()).collect();
+        crate::critical::push_job_columns(&mut t, &searches);
     }
     t
 }

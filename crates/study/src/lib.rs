@@ -3,10 +3,10 @@
 //! The study engine, at the edge where the pure model and road meet files, and the only
 //! writer of study folders:
 //!
-//! - [`spec`]: the study file (TOML), the one owner of its schema — base scenario, axes,
+//! - [`spec`]: the study file (TOML), the one owner of its schema — base scenario, axes
+//!   (with the grid expressions of [`spec::grid`]),
 //!   explicit cells, replicates, and the `[risk]`, `[regress]`, `[report]` tables.
 //! - [`scenario`]: one case plus its road and seed (what `simulate` and every job run).
-//! - [`grid`]: grid expressions (ranges, zipped axes, `exclude`).
 //! - [`plan`]: expansion into cells and jobs, validation, shards; job seeds ([`seed`]).
 //! - [`job`]: one job run, and the jobs.parquet row schema.
 //! - [`run`]: chunks of jobs on a rayon pool, written atomically; resume, shards, merge.
@@ -27,7 +27,6 @@
 
 pub mod critical;
 mod error;
-pub mod grid;
 pub mod input;
 pub mod job;
 pub mod paired;

@@ -17,9 +17,8 @@
 use rollsweep_model::figures::CELL_FIGURES;
 
 use crate::critical::SearchStatus;
-use crate::plan::{Plan, display_value};
+use crate::plan::Plan;
 use crate::spec::paired::PairedSpec;
-use crate::spec::same_value;
 use crate::stats::{Describe, describe};
 use crate::table::{Table, Values};
 
@@ -35,57 +34,16 @@ pub fn partner<T: Copy>(base: &[T], r: usize) -> Option<T> {
     }
 }
 
-/// The reference cell of every cell (None for the reference cells themselves), or the
-/// key (`axis`, `reference`) and why the `[paired]` table selects none.
+/// The reference cell of every cell of `plan` ([`crate::spec::paired::references`]).
 pub fn references(
     plan: &Plan,
     spec: &PairedSpec,
 ) -> Result<Vec<Option<usize>>, (&'static str, String)> {
-    let label = spec.axis == "label";
-    let p = plan.param_paths.iter().position(|q| *q == spec.axis);
-    if p.is_none() && !label {
-        return Err((
-            "axis",
-            format!(
-                "is not one of the study's parameters ({}, label)",
-                plan.param_paths.join(", ")
-            ),
-        ));
-    }
-    let value = |c: &crate::Cell| match p {
-        Some(p) => c.params[p].clone(),
-        None => toml::Value::String(c.label.clone().unwrap_or_default()),
-    };
-    // The cell without the paired parameter, as text.
-    let rest = |c: &crate::Cell| {
-        let params = (c.params.iter().enumerate())
-            .filter(|(i, _)| Some(*i) != p)
-            .map(|(_, v)| crate::spec::canonical(v))
-            .collect::<Vec<_>>();
-        let label = if label { None } else { c.label.clone() };
-        (label, params)
-    };
-    let mut refs = std::collections::HashMap::new();
-    for c in &plan.cells {
-        if same_value(&value(c), &spec.reference) {
-            refs.insert(rest(c), c.index);
-        }
-    }
-    if refs.is_empty() {
-        return Err((
-            "reference",
-            format!(
-                "no cell has {} = {}",
-                spec.axis,
-                display_value(&spec.reference)
-            ),
-        ));
-    }
-    Ok(plan
-        .cells
-        .iter()
-        .map(|c| refs.get(&rest(c)).copied().filter(|&r| r != c.index))
-        .collect())
+    crate::spec::paired::references(
+        &plan.param_paths,
+        &crate::plan::cell_view(&plan.cells),
+        spec,
+    )
 }
 
 /// McNemar's exact two-sided p-value for `n01` and `n10` discordant pairs: the

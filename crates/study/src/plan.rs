@@ -221,7 +221,11 @@ impl Plan {
         check_work(&study, &cells, origin)?;
         check_distinct(&cells, origin)?;
         if let Some(c) = &study.critical {
-            crate::critical::check_plan(c, &cells, &study, origin)?;
+            let scenarios: Vec<(&str, &Scenario)> = cells
+                .iter()
+                .map(|c| (c.key.as_str(), &c.scenario))
+                .collect();
+            c.check_cells(&scenarios, &study, origin)?;
         }
         let baseline = match &study.baseline {
             None => None,
@@ -257,13 +261,14 @@ impl Plan {
             report,
         };
         if let Some(p) = &plan.study.paired {
-            crate::paired::references(&plan, p).map_err(|(key, reason)| {
-                let value = match key {
-                    "axis" => p.axis.clone(),
-                    _ => p.reference.to_string(),
-                };
-                bad(format!("paired.{key}"), value, reason)
-            })?;
+            crate::spec::paired::references(&plan.param_paths, &cell_view(&plan.cells), p)
+                .map_err(|(key, reason)| {
+                    let value = match key {
+                        "axis" => p.axis.clone(),
+                        _ => p.reference.to_string(),
+                    };
+                    bad(format!("paired.{key}"), value, reason)
+                })?;
         }
         Ok(plan)
     }
@@ -338,6 +343,13 @@ impl Plan {
     pub fn param_column(path: &str) -> String {
         path.replace('.', "_")
     }
+}
+
+/// Each cell's label and parameters (what `[paired]` matches cells by).
+pub fn cell_view(cells: &[Cell]) -> Vec<(Option<&str>, &[toml::Value])> {
+    (cells.iter())
+        .map(|c| (c.label.as_deref(), c.params.as_slice()))
+        .collect()
 }
 
 /// Reads a dotted path in a TOML tree.
@@ -423,7 +435,7 @@ impl Plan {
                 .axes
                 .iter()
                 .map(|a| {
-                    let path = crate::grid::axis_paths(a).join("+");
+                    let path = crate::spec::grid::axis_paths(a).join("+");
                     (path, a.values.iter().map(display_value).collect())
                 })
                 .collect(),
@@ -443,7 +455,7 @@ fn param_paths(study: &StudyFile) -> Vec<String> {
         }
     }
     param_paths.sort();
-    for path in study.axes.iter().flat_map(crate::grid::axis_paths) {
+    for path in study.axes.iter().flat_map(crate::spec::grid::axis_paths) {
         if !param_paths.iter().any(|p| p == path) {
             param_paths.push(path.to_string());
         }
@@ -451,9 +463,7 @@ fn param_paths(study: &StudyFile) -> Vec<String> {
     param_paths
 }
 
-/// The most cells a plan may hold: each is planned (its scenario built and checked) and
-/// held in memory, about 1 kB and 2 us of one core apiece.
-pub const MAX_CELLS: u64 = 1_000_000;
+pub use crate::spec::grid::MAX_CELLS;
 
 /// The number of cells a study's grid asks for, in words (it may not fit in a u64).
 fn cell_count_text(study: &StudyFile) -> String {
@@ -533,7 +543,7 @@ fn check_work(study: &StudyFile, cells: &[Cell], origin: &str) -> Result<(), Stu
         .iter()
         .map(|c| {
             let i = c.scenario.case.integration_on(c.scenario.surface());
-            let runs = c.jobs as f64 * crate::critical::runs_per_job(study);
+            let runs = c.jobs as f64 * crate::spec::critical::runs_per_job(study);
             runs * (i.duration_s / i.dt_s).round().max(1.0)
         })
         .sum();
@@ -748,8 +758,9 @@ fn exclude_cells(
                 ),
             ));
         }
-        let hit =
-            |c: &Cell| crate::grid::matches(entry, param_paths, &c.params, c.label.as_deref());
+        let hit = |c: &Cell| {
+            crate::spec::grid::matches(entry, param_paths, &c.params, c.label.as_deref())
+        };
         if !cells.iter().any(hit) {
             return Err(bad(
                 i,
@@ -797,7 +808,7 @@ fn grid_cell(
     let mut tree = tree0.clone();
     let mut fast = true;
     for (a, &k) in study.axes.iter().zip(&picks) {
-        for (path, v) in crate::grid::assignments(a, k) {
+        for (path, v) in crate::spec::grid::assignments(a, k) {
             fast &= crate::scenario::set_path(&mut tree, path, v.clone()).is_ok();
             parts.push(format!("{path}={}", display_value(v)));
         }
@@ -812,7 +823,7 @@ fn grid_cell(
         None => {
             let mut s = s0.clone();
             for (a, &k) in study.axes.iter().zip(&picks) {
-                for (path, v) in crate::grid::assignments(a, k) {
+                for (path, v) in crate::spec::grid::assignments(a, k) {
                     let at = format!("{origin}: axis {path}");
                     s = s.with_override(path, v.clone(), &at)?;
                 }

@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use rollsweep_model::figures::CELL_FIGURES;
 
 use crate::StudyError;
+use crate::scenario::{Scenario, set_path};
 
 /// The `[critical]` table of a study file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -183,4 +184,99 @@ impl CriticalSpec {
     pub fn max_runs(&self) -> u64 {
         self.scan as u64 + self.bisections() as u64
     }
+
+    /// The scenario `base` with the searched parameter set to `x`.
+    pub fn scenario_at(&self, tree: &toml::Value, x: f64) -> Result<Scenario, String> {
+        let spec = self;
+        let mut tree = tree.clone();
+        set_path(&mut tree, &spec.parameter, toml::Value::Float(x))?;
+        Scenario::from_value(tree, "").map_err(|e| e.to_string())
+    }
+
+    /// Refuses a `[critical]` table whose parameter is not a number every cell accepts at
+    /// both ends of the bracket (named by cell and value), and an adaptive study (whose
+    /// batches stop on the forward runs' event, not on the search's).
+    pub fn check_cells(
+        &self,
+        cells: &[(&str, &Scenario)],
+        study: &crate::StudyFile,
+        origin: &str,
+    ) -> Result<(), StudyError> {
+        let spec = self;
+        let bad = |key: &str, value: String, reason: String| StudyError::Invalid {
+            origin: origin.into(),
+            key: format!("critical.{key}"),
+            value,
+            reason,
+        };
+        if study.risk.as_ref().is_some_and(|r| r.adaptive.is_some()) {
+            return Err(bad(
+                "parameter",
+                spec.parameter.clone(),
+                "a critical search cannot be combined with [risk.adaptive]".into(),
+            ));
+        }
+        for (key, scenario) in cells {
+            let tree = scenario.to_value()?;
+            match get_path(&tree, &spec.parameter) {
+                Some(toml::Value::Float(_) | toml::Value::Integer(_)) => {}
+                Some(other) => {
+                    return Err(bad(
+                        "parameter",
+                        spec.parameter.clone(),
+                        format!("is {other} in cell {}, not a number", key),
+                    ));
+                }
+                // An optional key left unset (manoeuvre.amplitude_deg): accepted if the
+                // scenario reads a number there (checked below).
+                None => {}
+            }
+            for x in spec.bracket {
+                let s = spec.scenario_at(&tree, x).map_err(|e| {
+                    bad(
+                        "bracket",
+                        x.to_string(),
+                        format!("{} = {x} in cell {}: {e}", spec.parameter, key),
+                    )
+                })?;
+                let refused = |e: String| {
+                    bad(
+                        "bracket",
+                        x.to_string(),
+                        format!("{} = {x} in cell {}: {e}", spec.parameter, key),
+                    )
+                };
+                s.road.validate().map_err(|e| refused(e.to_string()))?;
+                if !s.case.allow_out_of_range {
+                    rollsweep_model::range::check(&s.case).map_err(|e| refused(e.to_string()))?;
+                }
+                if !(s.case.speed_kmh.is_finite() && s.case.speed_kmh > 0.0) {
+                    return Err(refused("speed must be > 0".into()));
+                }
+                let moved = get_path(&s.to_value()?, &spec.parameter)
+                    .and_then(|v| v.as_float())
+                    .is_some_and(|v| v == x);
+                if !moved {
+                    return Err(refused(
+                        "the scenario does not read this key as a number".into(),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Runs of a job of `plan`: its own run plus the search's most.
+pub fn runs_per_job(plan_study: &crate::StudyFile) -> f64 {
+    plan_study
+        .critical
+        .as_ref()
+        .map_or(1.0, |c| 1.0 + c.max_runs() as f64)
+}
+
+/// Reads a dotted path in a TOML tree (as `crate::plan::get_path`, which this layer
+/// sits below).
+fn get_path<'a>(tree: &'a toml::Value, path: &str) -> Option<&'a toml::Value> {
+    path.split('.').try_fold(tree, |node, part| node.get(part))
 }

@@ -21,7 +21,7 @@
 //! set = { road = { kind = "none" } }
 //! [[axis]]                       # optional grid axes; cells x axes, last axis fastest
 //! path = "speed_kmh"
-//! values = [36.0, 54.0, 72.0]    # or a range { from = 36, to = 72, step = 18 } (crate::grid)
+//! values = [36.0, 54.0, 72.0]    # or a range { from = 36, to = 72, step = 18 } (spec::grid)
 //! [[axis]]
 //! zip = ["road.class", "road.coherence"]   # varied together: one row per point
 //! values = [["B", "coh2"], ["C", "coh3"]]
@@ -40,6 +40,7 @@ use crate::StudyError;
 use crate::scenario::Scenario;
 
 pub mod critical;
+pub mod grid;
 pub mod paired;
 pub mod regress;
 pub mod report;
@@ -102,12 +103,12 @@ pub struct Axis {
     /// `road.phase_deg`, `speed_kmh`, `vehicle.cg_height_m`, ... (empty for a zipped axis).
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub path: String,
-    /// Paths varied together, one row of `values` per point ([`crate::grid`]).
+    /// Paths varied together, one row of `values` per point ([`grid`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub zip: Vec<String>,
     /// Values, in order (non-empty, no duplicates): a list, or a range
-    /// `{ from, to, step }` expanded to its list when read ([`crate::grid`]).
-    #[serde(deserialize_with = "crate::grid::deserialize_values")]
+    /// `{ from, to, step }` expanded to its list when read ([`grid`]).
+    #[serde(deserialize_with = "crate::spec::grid::deserialize_values")]
     pub values: Vec<toml::Value>,
 }
 
@@ -166,7 +167,7 @@ pub struct StudyFile {
     #[serde(default, rename = "axis", skip_serializing_if = "Vec::is_empty")]
     pub axes: Vec<Axis>,
     /// Cells dropped from the grid: every cell whose parameters match all keys of one
-    /// entry ([`crate::grid`]).
+    /// entry ([`grid`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub exclude: Vec<toml::Table>,
     /// Report annotations (published values etc.), kept verbatim for `rollsweep report`.
@@ -313,8 +314,8 @@ impl StudyFile {
             }
         }
         for (i, a) in self.axes.iter().enumerate() {
-            crate::grid::check_axis(i, a).map_err(|(k, v, r)| bad(&k, v, &r))?;
-            for path in crate::grid::axis_paths(a) {
+            crate::spec::grid::check_axis(i, a).map_err(|(k, v, r)| bad(&k, v, &r))?;
+            for path in crate::spec::grid::axis_paths(a) {
                 let key = if a.zip.is_empty() { "path" } else { "zip" };
                 check_path(path)
                     .map_err(|r| bad(&format!("axis[{i}].{key}"), path.to_string(), &r))?;
@@ -342,9 +343,9 @@ impl StudyFile {
             }
             let earlier: Vec<&str> = self.axes[..i]
                 .iter()
-                .flat_map(crate::grid::axis_paths)
+                .flat_map(crate::spec::grid::axis_paths)
                 .collect();
-            if let Some(p) = crate::grid::axis_paths(a)
+            if let Some(p) = crate::spec::grid::axis_paths(a)
                 .iter()
                 .find(|p| earlier.contains(p))
             {

@@ -19,8 +19,11 @@
 
 use serde::Deserialize;
 
-use crate::plan::MAX_CELLS;
 use crate::spec::{Axis, same_value};
+
+/// The most cells a plan may hold: each is planned (its scenario built and checked) and
+/// held in memory, about 1 kB and 2 us of one core apiece (re-exported by the planner).
+pub const MAX_CELLS: u64 = 1_000_000;
 
 /// Reads an axis's `values`: a list, or a range `{ from, to, step }` expanded to one.
 pub fn deserialize_values<'de, D: serde::Deserializer<'de>>(
