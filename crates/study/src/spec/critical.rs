@@ -96,7 +96,7 @@ impl From<Event> for toml::Value {
 
 impl CriticalSpec {
     /// Checks the table's own constraints (the parameter is checked against every cell
-    /// by the planner, [`crate::critical::check_plan`]).
+    /// by the planner, [`CriticalSpec::check_cells`]).
     pub fn validate(&self, origin: &str, axis_paths: &[&str]) -> Result<(), StudyError> {
         let bad = |key: &str, value: String, reason: &str| StudyError::Invalid {
             origin: origin.into(),
