@@ -41,6 +41,8 @@ pub struct JobRow {
     pub amplitude_deg: f64,
     /// Figures (None for a failed job).
     pub summary: Option<Summary>,
+    /// The critical-value search (studies with `[critical]` only).
+    pub critical: Option<crate::critical::Outcome>,
 }
 
 /// Runs `job` of `plan` on its cell's resolved case. Never panics: a panic inside the
@@ -68,6 +70,7 @@ pub fn run_job_on(
         t_end_s: None,
         amplitude_deg: case.amplitude_deg,
         summary: None,
+        critical: None,
     };
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         let c = &cell.scenario.case;
@@ -92,10 +95,12 @@ pub fn run_job_on(
             }
             None => case.run_on(|t| road.heights(t), &mut ()),
         };
-        Ok::<_, String>(run)
+        let critical = (plan.study.critical.as_ref())
+            .map(|spec| crate::critical::search_job(spec, &cell.scenario, job.seed, road));
+        Ok::<_, String>((run, critical))
     }));
     match outcome {
-        Ok(Ok(run)) => {
+        Ok(Ok((run, critical))) => {
             let r = RunReport::new(&run);
             JobRow {
                 job,
@@ -104,6 +109,7 @@ pub fn run_job_on(
                 t_end_s: r.t_end_s,
                 amplitude_deg: case.amplitude_deg,
                 summary: Some(r.summary),
+                critical,
             }
         }
         Ok(Err(reason)) => failed(reason),
@@ -245,6 +251,10 @@ pub fn jobs_table(plan: &Plan, rows: &[JobRow]) -> Table {
                     .collect(),
             ),
         );
+    }
+    if plan.study.critical.is_some() {
+        let searches: Vec<_> = rows.iter().map(|r| r.critical.as_ref()).collect();
+        crate::critical::push_job_columns(&mut t, &searches);
     }
     t
 }

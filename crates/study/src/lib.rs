@@ -3,14 +3,17 @@
 //! The study engine, at the edge where the pure model and road meet files, and the only
 //! writer of study folders:
 //!
-//! - [`spec`]: the study file (TOML), the one owner of its schema — base scenario, axes,
+//! - [`spec`]: the study file (TOML), the one owner of its schema — base scenario, axes
+//!   (with the grid expressions of [`spec::grid`]),
 //!   explicit cells, replicates, and the `[risk]`, `[regress]`, `[report]` tables.
 //! - [`scenario`]: one case plus its road and seed (what `simulate` and every job run).
 //! - [`plan`]: expansion into cells and jobs, validation, shards; job seeds ([`seed`]).
 //! - [`job`]: one job run, and the jobs.parquet row schema.
 //! - [`run`]: chunks of jobs on a rayon pool, written atomically; resume, shards, merge.
+//! - [`critical`]: the critical-value search of `[critical]` (scan, then bisection).
 //! - [`risk`]: the event counts and the adaptive stopping rule.
 //! - [`rare`]: rare-event probabilities by subset simulation (generic, pure numerics).
+//! - [`paired`]: paired comparisons on the same roads (`[paired]`): differences, McNemar.
 //! - [`reduce`]: chunk files to `jobs.parquet`, `cells.parquet`, `study.json`.
 //! - [`store`]: the output folder's layout, its lock, and the reader of a finished study.
 //! - [`stats`]: means, quantiles, t and Wilson intervals.
@@ -23,9 +26,11 @@
 
 #![warn(missing_docs)]
 
+pub mod critical;
 mod error;
 pub mod input;
 pub mod job;
+pub mod paired;
 pub mod plan;
 pub mod progress;
 pub mod rare;

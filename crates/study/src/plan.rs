@@ -220,6 +220,13 @@ impl Plan {
         check_chunks(&study, &cells, total_jobs, adaptive.as_ref(), origin)?;
         check_work(&study, &cells, origin)?;
         check_distinct(&cells, origin)?;
+        if let Some(c) = &study.critical {
+            let scenarios: Vec<(&str, &Scenario)> = cells
+                .iter()
+                .map(|c| (c.key.as_str(), &c.scenario))
+                .collect();
+            c.check_cells(&scenarios, &study, origin)?;
+        }
         let baseline = match &study.baseline {
             None => None,
             Some(b) => Some(find_baseline(&cells, &param_paths, b).map_err(|reason| {
@@ -242,7 +249,7 @@ impl Plan {
         let batches = adaptive
             .as_ref()
             .map(|a| Batches::of(&cells, study.replicates, a, total_jobs));
-        Ok(Self {
+        let plan = Self {
             study,
             origin: origin.into(),
             cells,
@@ -252,7 +259,18 @@ impl Plan {
             study_id,
             batches,
             report,
-        })
+        };
+        if let Some(p) = &plan.study.paired {
+            crate::spec::paired::references(&plan.param_paths, &cell_view(&plan.cells), p)
+                .map_err(|(key, reason)| {
+                    let value = match key {
+                        "axis" => p.axis.clone(),
+                        _ => p.reference.to_string(),
+                    };
+                    bad(format!("paired.{key}"), value, reason)
+                })?;
+        }
+        Ok(plan)
     }
 
     /// Resolves every cell's case (NHTSA amplitude by SIS), in parallel, in cell order.
@@ -325,6 +343,13 @@ impl Plan {
     pub fn param_column(path: &str) -> String {
         path.replace('.', "_")
     }
+}
+
+/// Each cell's label and parameters (what `[paired]` matches cells by).
+pub fn cell_view(cells: &[Cell]) -> Vec<(Option<&str>, &[toml::Value])> {
+    (cells.iter())
+        .map(|c| (c.label.as_deref(), c.params.as_slice()))
+        .collect()
 }
 
 /// Reads a dotted path in a TOML tree.
@@ -409,7 +434,10 @@ impl Plan {
                 .study
                 .axes
                 .iter()
-                .map(|a| (a.path.clone(), a.values.iter().map(display_value).collect()))
+                .map(|a| {
+                    let path = crate::spec::grid::axis_paths(a).join("+");
+                    (path, a.values.iter().map(display_value).collect())
+                })
                 .collect(),
             labels: self.study.cells.iter().map(|c| c.label.clone()).collect(),
             baseline: self.baseline.map(|b| self.cells[b].key.clone()),
@@ -427,17 +455,15 @@ fn param_paths(study: &StudyFile) -> Vec<String> {
         }
     }
     param_paths.sort();
-    for a in &study.axes {
-        if !param_paths.contains(&a.path) {
-            param_paths.push(a.path.clone());
+    for path in study.axes.iter().flat_map(crate::spec::grid::axis_paths) {
+        if !param_paths.iter().any(|p| p == path) {
+            param_paths.push(path.to_string());
         }
     }
     param_paths
 }
 
-/// The most cells a plan may hold: each is planned (its scenario built and checked) and
-/// held in memory, about 1 kB and 2 us of one core apiece.
-pub const MAX_CELLS: u64 = 1_000_000;
+pub use crate::spec::grid::MAX_CELLS;
 
 /// The number of cells a study's grid asks for, in words (it may not fit in a u64).
 fn cell_count_text(study: &StudyFile) -> String {
@@ -517,7 +543,8 @@ fn check_work(study: &StudyFile, cells: &[Cell], origin: &str) -> Result<(), Stu
         .iter()
         .map(|c| {
             let i = c.scenario.case.integration_on(c.scenario.surface());
-            c.jobs as f64 * (i.duration_s / i.dt_s).round().max(1.0)
+            let runs = c.jobs as f64 * crate::spec::critical::runs_per_job(study);
+            runs * (i.duration_s / i.dt_s).round().max(1.0)
         })
         .sum();
     let mut sis_tests = std::collections::HashMap::new();
@@ -678,6 +705,7 @@ fn expand_cells(
             cells.push(cell?);
         }
     }
+    exclude_cells(study, origin, param_paths, &mut cells)?;
     let mut first_job = 0u64;
     for (index, c) in cells.iter_mut().enumerate() {
         c.index = index;
@@ -691,6 +719,67 @@ fn expand_cells(
         first_job = first_job.saturating_add(c.jobs);
     }
     Ok(cells)
+}
+
+/// Drops the cells an `exclude` entry matches; refuses an entry that names no
+/// parameter of the study, matches no cell, or leaves no cell.
+fn exclude_cells(
+    study: &StudyFile,
+    origin: &str,
+    param_paths: &[String],
+    cells: &mut Vec<Cell>,
+) -> Result<(), StudyError> {
+    let bad = |i: usize, key: String, value: String, reason: String| StudyError::Invalid {
+        origin: origin.into(),
+        key: format!("exclude[{i}]{key}"),
+        value,
+        reason,
+    };
+    for (i, entry) in study.exclude.iter().enumerate() {
+        if entry.is_empty() {
+            return Err(bad(
+                i,
+                String::new(),
+                "{}".into(),
+                "excludes every cell".into(),
+            ));
+        }
+        if let Some((k, v)) = entry
+            .iter()
+            .find(|(k, _)| *k != "label" && !param_paths.contains(k))
+        {
+            return Err(bad(
+                i,
+                format!(".{k}"),
+                v.to_string(),
+                format!(
+                    "is not one of the study's parameters ({})",
+                    param_paths.join(", ")
+                ),
+            ));
+        }
+        let hit = |c: &Cell| {
+            crate::spec::grid::matches(entry, param_paths, &c.params, c.label.as_deref())
+        };
+        if !cells.iter().any(hit) {
+            return Err(bad(
+                i,
+                String::new(),
+                toml::Value::Table(entry.clone()).to_string(),
+                "matches no cell".into(),
+            ));
+        }
+        cells.retain(|c| !hit(c));
+        if cells.is_empty() {
+            return Err(bad(
+                i,
+                String::new(),
+                toml::Value::Table(entry.clone()).to_string(),
+                "leaves no cell".into(),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Cell number `combo` of the grid under explicit cell `spec` (scenario `s0`, as a tree
@@ -719,9 +808,10 @@ fn grid_cell(
     let mut tree = tree0.clone();
     let mut fast = true;
     for (a, &k) in study.axes.iter().zip(&picks) {
-        let v = &a.values[k];
-        fast &= crate::scenario::set_path(&mut tree, &a.path, v.clone()).is_ok();
-        parts.push(format!("{}={}", a.path, display_value(v)));
+        for (path, v) in crate::spec::grid::assignments(a, k) {
+            fast &= crate::scenario::set_path(&mut tree, path, v.clone()).is_ok();
+            parts.push(format!("{path}={}", display_value(v)));
+        }
     }
     let read = if fast {
         Scenario::from_value(tree, origin).ok()
@@ -733,8 +823,10 @@ fn grid_cell(
         None => {
             let mut s = s0.clone();
             for (a, &k) in study.axes.iter().zip(&picks) {
-                let at = format!("{origin}: axis {}", a.path);
-                s = s.with_override(&a.path, a.values[k].clone(), &at)?;
+                for (path, v) in crate::spec::grid::assignments(a, k) {
+                    let at = format!("{origin}: axis {path}");
+                    s = s.with_override(path, v.clone(), &at)?;
+                }
             }
             s
         }

@@ -1,6 +1,7 @@
 //! The study file (TOML), the one owner of its schema: a base scenario, axes, explicit
 //! cells, replicates, baseline, and the optional `[risk]` ([`risk`]), `[rare]`
-//! ([`rare`]), `[regress]` ([`regress`]) and `[report]` ([`report`]) tables. Everything here is checked when
+//! ([`rare`]), `[regress]` ([`regress`]), `[report]` ([`report`]), `[critical]`
+//! ([`critical`]) and `[paired]` ([`paired`]) tables. Everything here is checked when
 //! the file is read, before anything runs.
 //!
 //! ```toml
@@ -20,7 +21,13 @@
 //! set = { road = { kind = "none" } }
 //! [[axis]]                       # optional grid axes; cells x axes, last axis fastest
 //! path = "speed_kmh"
-//! values = [36.0, 54.0, 72.0]
+//! values = [36.0, 54.0, 72.0]    # or a range { from = 36, to = 72, step = 18 } (spec::grid)
+//! [[axis]]
+//! zip = ["road.class", "road.coherence"]   # varied together: one row per point
+//! values = [["B", "coh2"], ["C", "coh3"]]
+//! # exclude = [{ "road.class" = "C", speed_kmh = 72 }]  (top level: cells dropped)
+//! # [critical]  a critical-value search per job (critical::CriticalSpec)
+//! # [paired]    every cell against a reference on the same roads (paired::PairedSpec)
 //! [rare]                         # optional: P(metric > threshold) by subset simulation
 //! metric = "max_abs_roll_deg"    # (replicates = samples_per_level; see rare::RareSpec)
 //! threshold = 2.7
@@ -36,6 +43,9 @@ use rollsweep_model::figures::FIGURES;
 use crate::StudyError;
 use crate::scenario::Scenario;
 
+pub mod critical;
+pub mod grid;
+pub mod paired;
 pub mod rare;
 pub mod regress;
 pub mod report;
@@ -95,9 +105,15 @@ pub struct CellSpec {
 #[serde(deny_unknown_fields)]
 pub struct Axis {
     /// Dotted path into the scenario: `tyre`, `road.class`, `road.coherence`,
-    /// `road.phase_deg`, `speed_kmh`, `vehicle.cg_height_m`, ...
+    /// `road.phase_deg`, `speed_kmh`, `vehicle.cg_height_m`, ... (empty for a zipped axis).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub path: String,
-    /// Values, in order (non-empty, no duplicates).
+    /// Paths varied together, one row of `values` per point ([`grid`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub zip: Vec<String>,
+    /// Values, in order (non-empty, no duplicates): a list, or a range
+    /// `{ from, to, step }` expanded to its list when read ([`grid`]).
+    #[serde(deserialize_with = "crate::spec::grid::deserialize_values")]
     pub values: Vec<toml::Value>,
 }
 
@@ -155,6 +171,10 @@ pub struct StudyFile {
     /// Grid axes.
     #[serde(default, rename = "axis", skip_serializing_if = "Vec::is_empty")]
     pub axes: Vec<Axis>,
+    /// Cells dropped from the grid: every cell whose parameters match all keys of one
+    /// entry ([`grid`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub exclude: Vec<toml::Table>,
     /// Report annotations (published values etc.), kept verbatim for `rollsweep report`.
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub report: toml::Table,
@@ -170,6 +190,14 @@ pub struct StudyFile {
     /// the serialised study when not given, so existing study ids do not change.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rare: Option<rare::RareSpec>,
+    /// Critical-value search per job ([`critical::CriticalSpec`]). Absent from the
+    /// serialised study when not given, so existing study ids do not change.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub critical: Option<critical::CriticalSpec>,
+    /// Paired comparisons on the same roads ([`paired::PairedSpec`]). Absent from the
+    /// serialised study when not given, so existing study ids do not change.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paired: Option<paired::PairedSpec>,
 }
 
 fn one() -> u64 {
@@ -270,6 +298,13 @@ impl StudyFile {
             r.validate(origin)?;
             self.validate_rare(r, origin)?;
         }
+        if let Some(c) = &self.critical {
+            let set: Vec<&str> = (self.cells.iter().flat_map(|c| c.set.keys()))
+                .chain(self.axes.iter().map(|a| &a.path))
+                .map(String::as_str)
+                .collect();
+            c.validate(origin, &set)?;
+        }
         let mut labels = std::collections::BTreeSet::new();
         for (i, c) in self.cells.iter().enumerate() {
             if c.label.chars().any(char::is_control) || c.label.trim().is_empty() {
@@ -292,7 +327,12 @@ impl StudyFile {
             }
         }
         for (i, a) in self.axes.iter().enumerate() {
-            check_path(&a.path).map_err(|r| bad(&format!("axis[{i}].path"), a.path.clone(), &r))?;
+            crate::spec::grid::check_axis(i, a).map_err(|(k, v, r)| bad(&k, v, &r))?;
+            for path in crate::spec::grid::axis_paths(a) {
+                let key = if a.zip.is_empty() { "path" } else { "zip" };
+                check_path(path)
+                    .map_err(|r| bad(&format!("axis[{i}].{key}"), path.to_string(), &r))?;
+            }
             if a.values.is_empty() {
                 return Err(bad(
                     &format!("axis[{i}].values"),
@@ -314,10 +354,17 @@ impl StudyFile {
                 }
                 seen.insert(canonical(v), j);
             }
-            if self.axes[..i].iter().any(|b| b.path == a.path) {
+            let earlier: Vec<&str> = self.axes[..i]
+                .iter()
+                .flat_map(crate::spec::grid::axis_paths)
+                .collect();
+            if let Some(p) = crate::spec::grid::axis_paths(a)
+                .iter()
+                .find(|p| earlier.contains(p))
+            {
                 return Err(bad(
                     &format!("axis[{i}].path"),
-                    a.path.clone(),
+                    p.to_string(),
                     "two axes over the same path",
                 ));
             }
