@@ -23,6 +23,7 @@
 #![warn(missing_docs)]
 
 mod error;
+pub mod design;
 pub mod input;
 pub mod job;
 pub mod plan;
