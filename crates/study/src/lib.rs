@@ -33,6 +33,7 @@ pub mod risk;
 pub mod run;
 pub mod scenario;
 pub mod seed;
+pub mod sensitivity;
 pub mod spec;
 pub mod stats;
 pub mod store;
