@@ -67,6 +67,8 @@ pub enum Command {
     Slurm(cmd::slurm::SlurmArgs),
     /// Show which shards of a study folder are done, running, failed or missing.
     Status(cmd::slurm::StatusArgs),
+    /// Export a study's sample matrix of uncertain parameters (SALib's layout).
+    Design(cmd::design::DesignArgs),
 }
 
 /// Runs the parsed command.
@@ -87,6 +89,7 @@ fn dispatch(command: Command) -> exit::CmdResult {
         Command::Regress(a) => cmd::regress::run(&a),
         Command::Slurm(a) => cmd::slurm::slurm(&a),
         Command::Status(a) => cmd::slurm::status(&a),
+        Command::Design(a) => cmd::design::run(&a),
     }
 }
 

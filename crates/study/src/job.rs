@@ -48,7 +48,25 @@ pub struct JobRow {
 /// the full trace is written there as `cell-CCCCC-rep-RRRRR.parquet`.
 pub fn run_job(plan: &Plan, cases: &[ResolvedCase], job: Job, trace_dir: Option<&Path>) -> JobRow {
     let cell = &plan.cells[job.cell];
-    let case = &cases[job.cell];
+    // A study with drawn parameters resolves every job's own case.
+    let drawn;
+    let (scenario, case) = match plan.draws.as_ref().map(|_| plan.job_case(cases, job)) {
+        None => (&cell.scenario, &cases[job.cell]),
+        Some(Ok(x)) => {
+            drawn = x;
+            (&drawn.0, &drawn.1)
+        }
+        Some(Err(reason)) => {
+            return JobRow {
+                job,
+                status: "failed".into(),
+                reason: Some(reason),
+                t_end_s: None,
+                amplitude_deg: f64::NAN,
+                summary: None,
+            };
+        }
+    };
     let failed = |reason: String| JobRow {
         job,
         status: "failed".into(),
@@ -58,9 +76,9 @@ pub fn run_job(plan: &Plan, cases: &[ResolvedCase], job: Job, trace_dir: Option<
         summary: None,
     };
     let outcome = catch_unwind(AssertUnwindSafe(|| {
-        let c = &cell.scenario.case;
+        let c = &scenario.case;
         let road = Road::generate(
-            &cell.scenario.road,
+            &scenario.road,
             c.speed_kmh / 3.6,
             c.vehicle.wheelbase_m(),
             c.duration_s,
@@ -134,7 +152,8 @@ pub fn param_values(plan: &Plan, p: usize, cells: impl Iterator<Item = usize>) -
 ///
 /// Columns: job, cell, cell_key, label, the parameter columns, replicate, seed, status,
 /// reason, t_end_s, amplitude_deg, two_wheel_lift, then every figure of
-/// [`FIGURES`] in its order.
+/// [`FIGURES`] in its order; in a study with drawn parameters, then the drawn values
+/// ([`crate::uncertain::push_drawn_columns`]).
 pub fn jobs_table(plan: &Plan, rows: &[JobRow]) -> Table {
     let mut t = Table::default();
     t.push(
@@ -208,6 +227,9 @@ pub fn jobs_table(plan: &Plan, rows: &[JobRow]) -> Table {
                     .collect(),
             ),
         );
+    }
+    if let Some(d) = &plan.draws {
+        crate::uncertain::push_drawn_columns(&mut t, d, rows.iter().map(|r| r.job.replicate));
     }
     t
 }

@@ -22,8 +22,8 @@
 
 #![warn(missing_docs)]
 
-mod error;
 pub mod design;
+mod error;
 pub mod input;
 pub mod job;
 pub mod plan;
@@ -39,6 +39,7 @@ pub mod stats;
 pub mod store;
 pub mod table;
 pub mod trace;
+pub mod uncertain;
 
 pub use error::StudyError;
 pub use plan::{Cell, Job, Plan, Shard};

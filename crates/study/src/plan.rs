@@ -117,6 +117,8 @@ pub struct Plan {
     pub batches: Option<Batches>,
     /// The study's `[report]` table, read and checked (metrics, plots, sweep axes).
     pub report: crate::spec::report::ReportSpec,
+    /// Drawn parameters (`[[uncertain]]`, `[design] file`), when the study has them.
+    pub draws: Option<crate::uncertain::Draws>,
 }
 
 /// The batch layout of an adaptive study (one chunk per batch of a cell).
@@ -205,7 +207,8 @@ impl Plan {
         }
 
         let param_paths = param_paths(&study);
-        let cells = expand_cells(&study, origin, &param_paths, grid, adaptive.as_ref())?;
+        let mut cells = expand_cells(&study, origin, &param_paths, grid, adaptive.as_ref())?;
+        let draws = crate::uncertain::Draws::plan(&mut study, origin, &mut cells)?;
         let total_jobs = count_jobs(&cells).filter(|&n| n <= study.max_jobs);
         let Some(total_jobs) = total_jobs else {
             return Err(bad(
@@ -252,6 +255,7 @@ impl Plan {
             study_id,
             batches,
             report,
+            draws,
         })
     }
 
@@ -295,7 +299,11 @@ impl Plan {
             index: j,
             cell,
             replicate,
-            seed: job_seed(self.study.seed, replicate, ROAD_STREAM),
+            seed: self
+                .draws
+                .as_ref()
+                .and_then(|d| d.road_seed(replicate))
+                .unwrap_or_else(|| job_seed(self.study.seed, replicate, ROAD_STREAM)),
         }
     }
 
@@ -393,6 +401,10 @@ pub struct PlanSummary {
     pub labels: Vec<String>,
     /// Baseline cell key.
     pub baseline: Option<String>,
+    /// What a user should know about the study's parameters
+    /// ([`crate::uncertain::notes`]); absent when none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 impl Plan {
@@ -413,6 +425,7 @@ impl Plan {
                 .collect(),
             labels: self.study.cells.iter().map(|c| c.label.clone()).collect(),
             baseline: self.baseline.map(|b| self.cells[b].key.clone()),
+            notes: crate::uncertain::notes(self),
         }
     }
 }
@@ -513,6 +526,7 @@ fn check_chunks(
 /// plus the SIS tests that set the amplitudes (one per distinct vehicle, tyre and SIS
 /// rule, up to 45 deg of road-wheel angle each).
 fn check_work(study: &StudyFile, cells: &[Cell], origin: &str) -> Result<(), StudyError> {
+    let drawn = study.design.is_some() || !study.uncertain.is_empty();
     let runs: f64 = cells
         .iter()
         .map(|c| {
@@ -523,23 +537,16 @@ fn check_work(study: &StudyFile, cells: &[Cell], origin: &str) -> Result<(), Stu
     let mut sis_tests = std::collections::HashMap::new();
     for c in cells {
         let case = &c.scenario.case;
-        let m = &case.manoeuvre;
-        if m.amplitude_deg.is_some() || !m.kind.has_amplitude() {
+        let Some(key) = crate::uncertain::sis_key(case) else {
             continue;
-        }
-        let key = serde_json::to_string(&(
-            &case.vehicle,
-            &case.tyre,
-            case.tyre_grip_scale,
-            (case.contact, case.roll_equation, case.slip_angle),
-            &m.sis,
-            m.steering_ratio,
-            case.dt_s,
-        ))
-        .unwrap_or_default();
+        };
+        let m = &case.manoeuvre;
         let dt = case.step_on(rollsweep_model::Surface::Smooth);
         let steps = 45.0 / (m.sis.rate_dps / m.steering_ratio) / dt;
-        sis_tests.insert(key, if steps.is_finite() { steps } else { 0.0 });
+        let steps = if steps.is_finite() { steps } else { 0.0 };
+        // Drawn vehicles run one SIS test per job (at most; see crate::uncertain).
+        let per_job = if drawn { c.jobs as f64 } else { 1.0 };
+        sis_tests.insert(key, steps * per_job);
     }
     let sis_steps = sis_tests.values().sum::<f64>();
     let steps = runs + sis_steps;

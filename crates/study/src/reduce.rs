@@ -426,10 +426,13 @@ pub fn finalize_chunks(
     cells_table(plan, &stats).write_parquet(&cells_path)?;
     let jobs_failed = stats.iter().map(|s| s.n_failed).sum::<u64>();
     let jobs_diverged = stats.iter().map(|s| s.n_diverged).sum::<u64>();
-    let outputs = vec![
+    let mut outputs = vec![
         output_file(&jobs_path, rows)?,
         output_file(&cells_path, plan.cells.len() as u64)?,
     ];
+    if let Some((path, n)) = crate::uncertain::write_sensitivity(plan, out)? {
+        outputs.push(output_file(&path, n)?);
+    }
     let mut h = Sha256::new();
     for o in &outputs {
         h.update(o.sha256.as_bytes());

@@ -184,15 +184,14 @@ pub fn morris_indices(
     if n == 0 {
         return None;
     }
-    let mean_abs =
-        |rows: &mut dyn Iterator<Item = usize>, i: usize| -> f64 {
-            let (mut s, mut c) = (0.0, 0.0);
-            for j in rows {
-                s += effects[j][i].abs();
-                c += 1.0;
-            }
-            s / c
-        };
+    let mean_abs = |rows: &mut dyn Iterator<Item = usize>, i: usize| -> f64 {
+        let (mut s, mut c) = (0.0, 0.0);
+        for j in rows {
+            s += effects[j][i].abs();
+            c += 1.0;
+        }
+        s / c
+    };
     let draws = resamples(n, boot, seed);
     let mu_star = (0..k)
         .map(|i| {
@@ -274,7 +273,11 @@ mod tests {
         let s1 = [v1 / v, v2 / v, 0.0];
         let st = [(v1 + v13) / v, v2 / v, v13 / v];
         // The analytic values are the published ones to their three decimals.
-        for (x, p) in s1.iter().chain(&st).zip([0.314, 0.442, 0.0, 0.558, 0.442, 0.244]) {
+        for (x, p) in s1
+            .iter()
+            .chain(&st)
+            .zip([0.314, 0.442, 0.0, 0.558, 0.442, 0.244])
+        {
             assert!((x - p).abs() < 5e-4, "{x} vs published {p}");
         }
         let y = radial_outputs(ishigami, 1 << 13, 3);
@@ -301,10 +304,21 @@ mod tests {
             let want = c[i] * c[i] / 14.0;
             // Jansen's total index of an additive model is exact row by row up to the
             // variance estimate; 0.02 covers the first-order estimator's noise at n=4096.
-            assert!((idx.first[i].value - want).abs() < 0.02, "{:?}", idx.first[i]);
-            assert!((idx.total[i].value - want).abs() < 0.02, "{:?}", idx.total[i]);
+            assert!(
+                (idx.first[i].value - want).abs() < 0.02,
+                "{:?}",
+                idx.first[i]
+            );
+            assert!(
+                (idx.total[i].value - want).abs() < 0.02,
+                "{:?}",
+                idx.total[i]
+            );
         }
-        assert!(sobol_indices(&[1.0; 10], 3, 10, 0).is_none(), "constant output");
+        assert!(
+            sobol_indices(&[1.0; 10], 3, 10, 0).is_none(),
+            "constant output"
+        );
     }
 
     /// The elementary effects of a linear model are its coefficients exactly (mu = mu* =
@@ -315,7 +329,11 @@ mod tests {
         let ts = morris_trajectories(1, 12, 0, 3, 4);
         let y: Vec<f64> = ts
             .iter()
-            .flat_map(|t| t.points.iter().map(|x| x.iter().zip(&c).map(|(x, c)| x * c).sum()))
+            .flat_map(|t| {
+                t.points
+                    .iter()
+                    .map(|x| x.iter().zip(&c).map(|(x, c)| x * c).sum())
+            })
             .collect();
         let m = morris_indices(&ts, &y, 100, 0).unwrap();
         for i in 0..3 {
@@ -338,7 +356,10 @@ mod tests {
                 .product::<f64>()
         };
         let ts = morris_trajectories(7, 40, 160, 8, 4);
-        let y: Vec<f64> = ts.iter().flat_map(|t| t.points.iter().map(|x| g(x))).collect();
+        let y: Vec<f64> = ts
+            .iter()
+            .flat_map(|t| t.points.iter().map(|x| g(x)))
+            .collect();
         let m = morris_indices(&ts, &y, 200, 0).unwrap();
         let mu: Vec<f64> = m.mu_star.iter().map(|e| e.value).collect();
         assert!(mu[0] > mu[1] && mu[1] > mu[2] && mu[2] > mu[3], "{mu:?}");

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod calibrate;
+pub mod design;
 pub mod linear;
 pub mod regress;
 pub mod report;

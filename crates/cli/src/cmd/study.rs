@@ -117,6 +117,9 @@ pub fn plan(args: &PlanArgs) -> CmdResult {
     if let Some(b) = &s.baseline {
         println!("  baseline cell: {b}");
     }
+    for n in &s.notes {
+        println!("  note: {n}");
+    }
     println!(
         "  estimated run time on {threads} thread(s): {} ({:.2} ms of {basis} per job on {} sample job(s); an estimate: jobs differ, and other programs on the cores slow the run)",
         human(estimate),

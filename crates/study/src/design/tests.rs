@@ -105,7 +105,9 @@ fn centred_discrepancy2(points: &[Vec<f64>]) -> f64 {
             pairs += p
                 .iter()
                 .zip(q)
-                .map(|(&x, &y)| 1.0 + 0.5 * (x - 0.5).abs() + 0.5 * (y - 0.5).abs() - 0.5 * (x - y).abs())
+                .map(|(&x, &y)| {
+                    1.0 + 0.5 * (x - 0.5).abs() + 0.5 * (y - 0.5).abs() - 0.5 * (x - y).abs()
+                })
                 .product::<f64>();
         }
     }

@@ -35,6 +35,7 @@ use crate::scenario::Scenario;
 pub mod regress;
 pub mod report;
 pub mod risk;
+pub mod uncertain;
 
 /// The jobs.parquet column of the handwheel amplitude \[deg\]: the one numeric per-job
 /// column that is not a figure of the run's summary.
@@ -161,6 +162,18 @@ pub struct StudyFile {
     /// serialised study when not given, so existing study ids do not change.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub risk: Option<risk::RiskSpec>,
+    /// Parameter distributions ([`uncertain::Uncertain`]); absent from the serialised
+    /// study when empty, so existing study ids do not change.
+    #[serde(default, rename = "uncertain", skip_serializing_if = "Vec::is_empty")]
+    pub uncertain: Vec<uncertain::Uncertain>,
+    /// How uncertain values are drawn (`"random"`, `"lhs"`, `"sobol"`) or an external
+    /// design file ([`uncertain::DesignSpec`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub design: Option<uncertain::DesignSpec>,
+    /// Global sensitivity analysis over the uncertain parameters and the road
+    /// ([`uncertain::SensitivitySpec`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensitivity: Option<uncertain::SensitivitySpec>,
 }
 
 fn one() -> u64 {
@@ -257,6 +270,7 @@ impl StudyFile {
         if let Some(r) = &self.risk {
             r.validate(origin)?;
         }
+        uncertain::validate(self, origin)?;
         let mut labels = std::collections::BTreeSet::new();
         for (i, c) in self.cells.iter().enumerate() {
             if c.label.chars().any(char::is_control) || c.label.trim().is_empty() {
