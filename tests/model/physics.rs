@@ -643,3 +643,35 @@ fn peak_scales_line_up_with_the_peaks() {
         "{w}"
     );
 }
+
+/// `vehicle.cg_height_m` enters only the criteria (docs/model.md section 5): the
+/// equations of motion use the roll arm d, not h. So a taller CG leaves every state,
+/// tyre load (RCF3) and the SIS amplitude bit-identical, scales RCF2 = |4 h ay / ((m+n)
+/// g)| by exactly h'/h, and lowers RCF1 (raises RCF1n). What `rollsweep plan` notes
+/// (rollsweep_study::uncertain::CRITERIA_ONLY).
+#[test]
+fn cg_height_enters_only_the_criteria() {
+    let run = |h: f64| {
+        let mut case = Case::default();
+        case.vehicle.cg_height_m = h;
+        let r = case.resolve().unwrap();
+        (r.amplitude_deg, r.run_on(|_| [0.0; 4], &mut ()).summary)
+    };
+    let (a0, s0) = run(0.506);
+    let (a1, s1) = run(0.6);
+    assert_eq!(a0.to_bits(), a1.to_bits(), "SIS amplitude");
+    assert_eq!(s0.peak_rcf3.to_bits(), s1.peak_rcf3.to_bits());
+    assert_eq!(s0.max_abs_roll_deg.to_bits(), s1.max_abs_roll_deg.to_bits());
+    assert_eq!(s0.max_abs_ay_mps2.to_bits(), s1.max_abs_ay_mps2.to_bits());
+    assert_eq!(s0.min_fz_n, s1.min_fz_n);
+    assert_eq!(s0.max_fz_n, s1.max_fz_n);
+    assert_eq!(s0.final_y_m.to_bits(), s1.final_y_m.to_bits());
+    // RCF2 is linear in h at the same ay peak: the ratio to rounding (1e-12).
+    assert!((s1.peak_rcf2 / s0.peak_rcf2 - 0.6 / 0.506).abs() < 1e-12);
+    assert!(
+        s1.peak_rcf1n > s0.peak_rcf1n + 0.01,
+        "{} {}",
+        s0.peak_rcf1n,
+        s1.peak_rcf1n
+    );
+}

@@ -8,3 +8,4 @@ mod common;
 mod engine;
 mod fuzz;
 mod integrity;
+mod uncertain;

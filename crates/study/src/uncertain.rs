@@ -778,7 +778,7 @@ pub fn notes(plan: &Plan) -> Vec<String> {
     for p in plan.param_paths.iter().chain(&drawn) {
         if CRITERIA_ONLY.contains(&p.as_str()) {
             notes.push(format!(
-                "{p} enters only the rollover criteria (RCF1 (17), RCF2 (19)), not the equations of motion: it changes no tyre load, state or RCF3, and no SIS amplitude (the roll moment arm is vehicle.roll_arm_m)"
+                "{p} enters only the rollover criteria RCF1 and RCF2 (eqs. (17)-(21)), not the equations of motion: it changes no tyre load, state or RCF3, and no SIS amplitude (the roll moment arm is vehicle.roll_arm_m)"
             ));
         }
     }
