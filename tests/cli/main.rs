@@ -13,5 +13,6 @@ mod commands;
 mod python_readers;
 mod readme;
 mod regress;
+mod salib;
 mod slurm;
 mod study;
