@@ -29,8 +29,24 @@ fn external_salib_reproduces_the_sobol_indices() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     };
     let s = |p: &std::path::Path| p.to_str().unwrap().to_string();
-    run(&["run", &s(&study), "--out", &s(&out), "--replicates", "16", "--quiet"]);
-    run(&["design", "export", &s(&study), "--out", &s(&design), "--replicates", "16"]);
+    run(&[
+        "run",
+        &s(&study),
+        "--out",
+        &s(&out),
+        "--replicates",
+        "16",
+        "--quiet",
+    ]);
+    run(&[
+        "design",
+        "export",
+        &s(&study),
+        "--out",
+        &s(&design),
+        "--replicates",
+        "16",
+    ]);
     let o = Command::new(&python)
         .arg(root.join("scripts/check_salib.py"))
         .arg(&out)

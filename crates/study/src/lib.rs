@@ -12,6 +12,8 @@
 //! - [`risk`]: the event counts and the adaptive stopping rule.
 //! - [`reduce`]: chunk files to `jobs.parquet`, `cells.parquet`, `study.json`.
 //! - [`store`]: the output folder's layout, its lock, and the reader of a finished study.
+//! - [`uncertain`]: drawn parameters per job, and sensitivity.parquet; its pure parts are
+//!   [`design`] (Sobol', LHS, Morris points) and [`sensitivity`] (Sobol'/Morris indices).
 //! - [`stats`]: means, quantiles, t and Wilson intervals.
 //! - [`table`], [`trace`]: Parquet/CSV tables and run traces.
 //! - [`input`]: reading users' text files (size limit, UTF-8 errors located).

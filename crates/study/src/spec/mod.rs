@@ -1,6 +1,7 @@
 //! The study file (TOML), the one owner of its schema: a base scenario, axes, explicit
 //! cells, replicates, baseline, and the optional `[risk]` ([`risk`]), `[regress]`
-//! ([`regress`]) and `[report]` ([`report`]) tables. Everything here is checked when
+//! ([`regress`]), `[report]` ([`report`]) and `[[uncertain]]`/`design`/`[sensitivity]`
+//! ([`uncertain`]) tables. Everything here is checked when
 //! the file is read, before anything runs.
 //!
 //! ```toml
@@ -22,6 +23,11 @@
 //! path = "speed_kmh"
 //! values = [36.0, 54.0, 72.0]
 //! ```
+//!
+//! Uncertain parameters ([`uncertain`]): `design = "random" | "lhs" | "sobol"` or
+//! `[design] file = "points.csv"`, `[[uncertain]]` tables (`path`, `dist`, its
+//! parameters, `unit`) and `[sensitivity]` (`method = "sobol" | "morris"`, `metrics`,
+//! `bootstrap`, `levels`, `pool`).
 
 use std::collections::BTreeMap;
 
