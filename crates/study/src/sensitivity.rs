@@ -233,6 +233,7 @@ pub fn morris_indices(
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // indices name the parameters
 mod tests {
     use super::*;
     use crate::design::{morris_trajectories, scrambled_sobol};

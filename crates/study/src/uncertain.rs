@@ -427,7 +427,7 @@ impl Plan {
         }
         let mut case = s.case.resolve_on(s.surface()).map_err(|e| e.to_string())?;
         if same_sis {
-            case.amplitude_source = own.amplitude_source.clone();
+            case.amplitude_source = own.amplitude_source;
             s.case.manoeuvre.amplitude_deg = saved;
         }
         Ok((s, case))

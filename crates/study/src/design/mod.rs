@@ -94,7 +94,7 @@ pub fn owen_scramble(x: u32, seed: u32) -> u32 {
 
 /// The scrambling seed of dimension `dim` under study seed `seed`.
 fn dim_seed(seed: u64, dim: usize) -> u32 {
-    (mix(seed ^ mix(0x534F_424F_4C ^ dim as u64)) >> 32) as u32 // "SOBOL"
+    (mix(seed ^ mix(0x0053_4F42_4F4C ^ dim as u64)) >> 32) as u32 // "SOBOL"
 }
 
 /// Coordinate `dim` of scrambled Sobol' point `index` in the open interval (0, 1): the
@@ -127,7 +127,7 @@ impl LatinHypercube {
         let perms = (0..dims)
             .map(|d| {
                 let mut p: Vec<u32> = (0..n as u32).collect();
-                let mut state = mix(seed ^ mix(0x4C48_53 ^ d as u64)); // "LHS"
+                let mut state = mix(seed ^ mix(0x004C_4853 ^ d as u64)); // "LHS"
                 for i in (1..p.len()).rev() {
                     state = mix(state);
                     // Lemire's multiply-shift: unbiased enough for n << 2^32.

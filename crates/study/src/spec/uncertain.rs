@@ -111,6 +111,8 @@ pub fn normal_cdf(x: f64) -> f64 {
 }
 
 /// Standard normal quantile, Wichura (1988) AS 241 PPND16 (relative error about 1e-16).
+// The coefficients as published, all their digits.
+#[allow(clippy::excessive_precision)]
 pub fn normal_quantile(p: f64) -> f64 {
     if p <= 0.0 {
         return f64::NEG_INFINITY;
