@@ -7,15 +7,12 @@
 
 use std::process::Command;
 
-use crate::python_readers::python_from;
+use crate::python_readers::{python_from, workspace_root};
 
 #[test]
 #[ignore = "needs a Python with SALib and pyarrow: cargo test -p rollsweep --test cli -- --ignored external_"]
 fn external_salib_reproduces_the_sobol_indices() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .unwrap();
+    let root = workspace_root();
     let python = python_from(std::env::var("ROLLSWEEP_PYTHON").ok().as_deref(), &root);
     let tmp = std::env::temp_dir().join(format!("rollsweep-salib-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
