@@ -84,5 +84,5 @@ fn every_ignored_cli_test_is_an_external_test_with_a_reason() {
             );
         }
     }
-    assert_eq!(found, 3, "the python reader and the two Slurm tests");
+    assert_eq!(found, 4, "the python reader, SALib and the two Slurm tests");
 }
