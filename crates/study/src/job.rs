@@ -153,7 +153,7 @@ pub fn param_values(plan: &Plan, p: usize, cells: impl Iterator<Item = usize>) -
 /// Columns: job, cell, cell_key, label, the parameter columns, replicate, seed, status,
 /// reason, t_end_s, amplitude_deg, two_wheel_lift, then every figure of
 /// [`FIGURES`] in its order; in a study with drawn parameters, then the drawn values
-/// ([`crate::uncertain::push_drawn_columns`]).
+/// ([`crate::drawn::push_drawn_columns`]).
 pub fn jobs_table(plan: &Plan, rows: &[JobRow]) -> Table {
     let mut t = Table::default();
     t.push(
@@ -229,7 +229,7 @@ pub fn jobs_table(plan: &Plan, rows: &[JobRow]) -> Table {
         );
     }
     if let Some(d) = &plan.draws {
-        crate::uncertain::push_drawn_columns(&mut t, d, rows.iter().map(|r| r.job.replicate));
+        crate::drawn::push_drawn_columns(&mut t, d, rows.iter().map(|r| r.job.replicate));
     }
     t
 }

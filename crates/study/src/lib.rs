@@ -25,6 +25,7 @@
 #![warn(missing_docs)]
 
 pub mod design;
+pub mod drawn;
 mod error;
 pub mod input;
 pub mod job;

@@ -208,7 +208,17 @@ impl Plan {
 
         let param_paths = param_paths(&study);
         let mut cells = expand_cells(&study, origin, &param_paths, grid, adaptive.as_ref())?;
-        let draws = crate::uncertain::Draws::plan(&mut study, origin, &mut cells)?;
+        let iso = cells.iter().any(|c| c.stochastic);
+        let draws = crate::uncertain::Draws::plan(&mut study, origin, iso)?;
+        if let Some(d) = &draws {
+            let mut first = 0u64;
+            for c in cells.iter_mut() {
+                c.stochastic = true;
+                c.jobs = d.jobs_per_cell;
+                c.first_job = first;
+                first = first.saturating_add(d.jobs_per_cell);
+            }
+        }
         let total_jobs = count_jobs(&cells).filter(|&n| n <= study.max_jobs);
         let Some(total_jobs) = total_jobs else {
             return Err(bad(
@@ -425,7 +435,7 @@ impl Plan {
                 .collect(),
             labels: self.study.cells.iter().map(|c| c.label.clone()).collect(),
             baseline: self.baseline.map(|b| self.cells[b].key.clone()),
-            notes: crate::uncertain::notes(self),
+            notes: crate::drawn::notes(self),
         }
     }
 }

@@ -430,7 +430,7 @@ pub fn finalize_chunks(
         output_file(&jobs_path, rows)?,
         output_file(&cells_path, plan.cells.len() as u64)?,
     ];
-    if let Some((path, n)) = crate::uncertain::write_sensitivity(plan, out)? {
+    if let Some((path, n)) = crate::drawn::write_sensitivity(plan, out)? {
         outputs.push(output_file(&path, n)?);
     }
     let mut h = Sha256::new();
