@@ -394,19 +394,7 @@ pub fn sis_key(case: &Case) -> Option<String> {
     .ok()
 }
 
-/// An external design as read: scenario keys, rows of their values, and the road
-/// seeds of an optional `seed` column.
-#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DesignTable {
-    /// Scenario keys.
-    pub columns: Vec<String>,
-    /// Rows of values, one per job of a cell.
-    pub rows: Vec<Vec<f64>>,
-    /// Road seeds, one per row.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub seeds: Option<Vec<u64>>,
-}
+pub use crate::spec::uncertain::DesignTable;
 
 /// Most rows of a design file.
 pub const MAX_DESIGN_ROWS: usize = 1_000_000;

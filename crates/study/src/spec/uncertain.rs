@@ -450,8 +450,22 @@ pub enum DesignSpec {
         /// Its content, read by the planner and kept in the study (so the study id
         /// covers it, and a run folder's lock re-plans without the file).
         #[serde(default, skip_serializing_if = "Option::is_none")]
-        points: Option<crate::uncertain::DesignTable>,
+        points: Option<DesignTable>,
     },
+}
+
+/// An external design as read: scenario keys, rows of their values, and the road
+/// seeds of an optional `seed` column.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DesignTable {
+    /// Scenario keys.
+    pub columns: Vec<String>,
+    /// Rows of values, one per job of a cell.
+    pub rows: Vec<Vec<f64>>,
+    /// Road seeds, one per row.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seeds: Option<Vec<u64>>,
 }
 
 /// The point sets.
