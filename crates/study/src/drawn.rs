@@ -9,7 +9,7 @@ use rollsweep_model::ResolvedCase;
 use crate::StudyError;
 use crate::plan::Plan;
 use crate::scenario::Scenario;
-use crate::uncertain::{CRITERIA_ONLY, Draws, sis_key};
+use crate::uncertain::{Draws, sis_key};
 
 impl Plan {
     /// The scenario and resolved case of `job`: its cell's, or with drawn values set
@@ -261,46 +261,4 @@ pub fn write_sensitivity(
     let path = dir.join(SENSITIVITY_FILE);
     t.write_parquet(&path)?;
     Ok(Some((path, out.len() as u64)))
-}
-
-/// Notes for `rollsweep plan`: a varied or drawn key that enters only the rollover
-/// criteria ([`CRITERIA_ONLY`]), the SIS cost of drawn vehicles, and a Sobol' design
-/// whose base rows are not a power of two (its balance is then lost).
-pub fn notes(plan: &Plan) -> Vec<String> {
-    let mut notes = Vec::new();
-    let drawn = plan
-        .draws
-        .as_ref()
-        .map(|d| d.paths.clone())
-        .unwrap_or_default();
-    for p in plan.param_paths.iter().chain(&drawn) {
-        if CRITERIA_ONLY.contains(&p.as_str()) {
-            notes.push(format!(
-                "{p} enters only the rollover criteria RCF1 and RCF2 (eqs. (17)-(21)), not the equations of motion: it changes no tyre load, state or RCF3, and no SIS amplitude (the roll moment arm is vehicle.roll_arm_m)"
-            ));
-        }
-    }
-    let Some(d) = &plan.draws else {
-        return notes;
-    };
-    let sis = plan
-        .cells
-        .iter()
-        .any(|c| sis_key(&c.scenario.case).is_some());
-    if sis
-        && d.paths
-            .iter()
-            .any(|p| !CRITERIA_ONLY.contains(&p.as_str()) && !p.starts_with("road."))
-    {
-        notes.push("the NHTSA amplitude follows every drawn vehicle: a job whose draws change the vehicle, tyre or SIS rule runs its own SIS test (set manoeuvre.amplitude_deg to fix the amplitude instead)".into());
-    }
-    if matches!(plan.study.design, Some(crate::spec::uncertain::DesignSpec::Points(ref s)) if s == "sobol")
-        && !plan.study.replicates.is_power_of_two()
-    {
-        notes.push(format!(
-            "design = \"sobol\" with {} points: a power of two keeps the scrambled Sobol' set balanced",
-            plan.study.replicates
-        ));
-    }
-    notes
 }

@@ -412,7 +412,7 @@ pub struct PlanSummary {
     /// Baseline cell key.
     pub baseline: Option<String>,
     /// What a user should know about the study's parameters
-    /// ([`crate::uncertain::notes`]); absent when none.
+    /// ([`notes`]); absent when none.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub notes: Vec<String>,
 }
@@ -435,7 +435,7 @@ impl Plan {
                 .collect(),
             labels: self.study.cells.iter().map(|c| c.label.clone()).collect(),
             baseline: self.baseline.map(|b| self.cells[b].key.clone()),
-            notes: crate::drawn::notes(self),
+            notes: notes(self),
         }
     }
 }
@@ -853,4 +853,46 @@ impl Batches {
         starts.push(total_jobs);
         Batches { starts, cell_first }
     }
+}
+
+/// Notes for `rollsweep plan`: a varied or drawn key that enters only the rollover
+/// criteria ([`crate::uncertain::CRITERIA_ONLY`]), the SIS cost of drawn vehicles, and a Sobol' design
+/// whose base rows are not a power of two (its balance is then lost).
+pub fn notes(plan: &Plan) -> Vec<String> {
+    let mut notes = Vec::new();
+    let drawn = plan
+        .draws
+        .as_ref()
+        .map(|d| d.paths.clone())
+        .unwrap_or_default();
+    for p in plan.param_paths.iter().chain(&drawn) {
+        if crate::uncertain::CRITERIA_ONLY.contains(&p.as_str()) {
+            notes.push(format!(
+                "{p} enters only the rollover criteria RCF1 and RCF2 (eqs. (17)-(21)), not the equations of motion: it changes no tyre load, state or RCF3, and no SIS amplitude (the roll moment arm is vehicle.roll_arm_m)"
+            ));
+        }
+    }
+    let Some(d) = &plan.draws else {
+        return notes;
+    };
+    let sis = plan
+        .cells
+        .iter()
+        .any(|c| crate::uncertain::sis_key(&c.scenario.case).is_some());
+    if sis
+        && d.paths.iter().any(|p| {
+            !crate::uncertain::CRITERIA_ONLY.contains(&p.as_str()) && !p.starts_with("road.")
+        })
+    {
+        notes.push("the NHTSA amplitude follows every drawn vehicle: a job whose draws change the vehicle, tyre or SIS rule runs its own SIS test (set manoeuvre.amplitude_deg to fix the amplitude instead)".into());
+    }
+    if matches!(plan.study.design, Some(crate::spec::uncertain::DesignSpec::Points(ref s)) if s == "sobol")
+        && !plan.study.replicates.is_power_of_two()
+    {
+        notes.push(format!(
+            "design = \"sobol\" with {} points: a power of two keeps the scrambled Sobol' set balanced",
+            plan.study.replicates
+        ));
+    }
+    notes
 }
