@@ -10,3 +10,4 @@ mod engine;
 mod fuzz;
 mod integrity;
 mod rare;
+mod uncertain;

@@ -62,7 +62,26 @@ pub fn run_job_on(
     trace_dir: Option<&Path>,
 ) -> JobRow {
     let cell = &plan.cells[job.cell];
-    let case = &cases[job.cell];
+    // A study with drawn parameters resolves every job's own case.
+    let drawn;
+    let (scenario, case) = match plan.draws.as_ref().map(|_| plan.job_case(cases, job)) {
+        None => (&cell.scenario, &cases[job.cell]),
+        Some(Ok(x)) => {
+            drawn = x;
+            (&drawn.0, &drawn.1)
+        }
+        Some(Err(reason)) => {
+            return JobRow {
+                job,
+                status: "failed".into(),
+                reason: Some(reason),
+                t_end_s: None,
+                amplitude_deg: f64::NAN,
+                summary: None,
+                critical: None,
+            };
+        }
+    };
     let failed = |reason: String| JobRow {
         job,
         status: "failed".into(),
@@ -73,9 +92,9 @@ pub fn run_job_on(
         critical: None,
     };
     let outcome = catch_unwind(AssertUnwindSafe(|| {
-        let c = &cell.scenario.case;
+        let c = &scenario.case;
         let road = Road::generate_from(
-            &cell.scenario.road,
+            &scenario.road,
             c.speed_kmh / 3.6,
             c.vehicle.wheelbase_m(),
             c.duration_s,
@@ -96,7 +115,7 @@ pub fn run_job_on(
             None => case.run_on(|t| road.heights(t), &mut ()),
         };
         let critical = (plan.study.critical.as_ref())
-            .map(|spec| crate::critical::search_job(spec, &cell.scenario, job.seed, road));
+            .map(|spec| crate::critical::search_job(spec, scenario, job.seed, road));
         Ok::<_, String>((run, critical))
     }));
     match outcome {
@@ -161,7 +180,9 @@ pub fn param_values(plan: &Plan, p: usize, cells: impl Iterator<Item = usize>) -
 /// Columns: job, cell, cell_key, label, the parameter columns, replicate, seed, status,
 /// reason, t_end_s, amplitude_deg, two_wheel_lift, validity (`ok` or the first
 /// assumption the run left before two-wheel lift, [`rollsweep_model::validity`]),
-/// t_invalid_s (when), then every figure of [`FIGURES`] in its order.
+/// t_invalid_s (when), then every figure of [`FIGURES`] in its order; then the columns
+/// of `[critical]` and, in a study with drawn parameters, the drawn values
+/// ([`crate::drawn::push_drawn_columns`]).
 pub fn jobs_table(plan: &Plan, rows: &[JobRow]) -> Table {
     let mut t = Table::default();
     t.push(
@@ -255,6 +276,9 @@ pub fn jobs_table(plan: &Plan, rows: &[JobRow]) -> Table {
     if plan.study.critical.is_some() {
         let searches: Vec<_> = rows.iter().map(|r| r.critical.as_ref()).collect();
         crate::critical::push_job_columns(&mut t, &searches);
+    }
+    if let Some(d) = &plan.draws {
+        crate::drawn::push_drawn_columns(&mut t, d, rows.iter().map(|r| r.job.replicate));
     }
     t
 }

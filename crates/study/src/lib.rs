@@ -16,6 +16,8 @@
 //! - [`paired`]: paired comparisons on the same roads (`[paired]`): differences, McNemar.
 //! - [`reduce`]: chunk files to `jobs.parquet`, `cells.parquet`, `study.json`.
 //! - [`store`]: the output folder's layout, its lock, and the reader of a finished study.
+//! - [`uncertain`]: drawn parameters per job, and sensitivity.parquet; its pure parts are
+//!   [`design`] (Sobol', LHS, Morris points) and [`sensitivity`] (Sobol'/Morris indices).
 //! - [`stats`]: means, quantiles, t and Wilson intervals.
 //! - [`table`], [`trace`]: Parquet/CSV tables and run traces.
 //! - [`input`]: reading users' text files (size limit, UTF-8 errors located).
@@ -27,6 +29,8 @@
 #![warn(missing_docs)]
 
 pub mod critical;
+pub mod design;
+pub mod drawn;
 mod error;
 pub mod input;
 pub mod job;
@@ -39,11 +43,13 @@ pub mod risk;
 pub mod run;
 pub mod scenario;
 pub mod seed;
+pub mod sensitivity;
 pub mod spec;
 pub mod stats;
 pub mod store;
 pub mod table;
 pub mod trace;
+pub mod uncertain;
 
 pub use error::StudyError;
 pub use plan::{Cell, Job, Plan, Shard};

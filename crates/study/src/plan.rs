@@ -117,6 +117,8 @@ pub struct Plan {
     pub batches: Option<Batches>,
     /// The study's `[report]` table, read and checked (metrics, plots, sweep axes).
     pub report: crate::spec::report::ReportSpec,
+    /// Drawn parameters (`[[uncertain]]`, `[design] file`), when the study has them.
+    pub draws: Option<crate::uncertain::Draws>,
 }
 
 /// The batch layout of an adaptive study (one chunk per batch of a cell).
@@ -205,7 +207,18 @@ impl Plan {
         }
 
         let param_paths = param_paths(&study);
-        let cells = expand_cells(&study, origin, &param_paths, grid, adaptive.as_ref())?;
+        let mut cells = expand_cells(&study, origin, &param_paths, grid, adaptive.as_ref())?;
+        let iso = cells.iter().any(|c| c.stochastic);
+        let draws = crate::uncertain::Draws::plan(&mut study, origin, iso)?;
+        if let Some(d) = &draws {
+            let mut first = 0u64;
+            for c in cells.iter_mut() {
+                c.stochastic = true;
+                c.jobs = d.jobs_per_cell;
+                c.first_job = first;
+                first = first.saturating_add(d.jobs_per_cell);
+            }
+        }
         let total_jobs = count_jobs(&cells).filter(|&n| n <= study.max_jobs);
         let Some(total_jobs) = total_jobs else {
             return Err(bad(
@@ -259,6 +272,7 @@ impl Plan {
             study_id,
             batches,
             report,
+            draws,
         };
         if let Some(p) = &plan.study.paired {
             crate::spec::paired::references(&plan.param_paths, &cell_view(&plan.cells), p)
@@ -313,7 +327,11 @@ impl Plan {
             index: j,
             cell,
             replicate,
-            seed: job_seed(self.study.seed, replicate, ROAD_STREAM),
+            seed: self
+                .draws
+                .as_ref()
+                .and_then(|d| d.road_seed(replicate))
+                .unwrap_or_else(|| job_seed(self.study.seed, replicate, ROAD_STREAM)),
         }
     }
 
@@ -418,6 +436,10 @@ pub struct PlanSummary {
     pub labels: Vec<String>,
     /// Baseline cell key.
     pub baseline: Option<String>,
+    /// What a user should know about the study's parameters
+    /// ([`notes`]); absent when none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 impl Plan {
@@ -441,6 +463,7 @@ impl Plan {
                 .collect(),
             labels: self.study.cells.iter().map(|c| c.label.clone()).collect(),
             baseline: self.baseline.map(|b| self.cells[b].key.clone()),
+            notes: notes(self),
         }
     }
 }
@@ -539,6 +562,7 @@ fn check_chunks(
 /// plus the SIS tests that set the amplitudes (one per distinct vehicle, tyre and SIS
 /// rule, up to 45 deg of road-wheel angle each).
 fn check_work(study: &StudyFile, cells: &[Cell], origin: &str) -> Result<(), StudyError> {
+    let drawn = study.design.is_some() || !study.uncertain.is_empty();
     let runs: f64 = cells
         .iter()
         .map(|c| {
@@ -550,23 +574,16 @@ fn check_work(study: &StudyFile, cells: &[Cell], origin: &str) -> Result<(), Stu
     let mut sis_tests = std::collections::HashMap::new();
     for c in cells {
         let case = &c.scenario.case;
-        let m = &case.manoeuvre;
-        if m.amplitude_deg.is_some() || !m.kind.has_amplitude() {
+        let Some(key) = crate::uncertain::sis_key(case) else {
             continue;
-        }
-        let key = serde_json::to_string(&(
-            &case.vehicle,
-            &case.tyre,
-            case.tyre_grip_scale,
-            (case.contact, case.roll_equation, case.slip_angle),
-            &m.sis,
-            m.steering_ratio,
-            case.dt_s,
-        ))
-        .unwrap_or_default();
+        };
+        let m = &case.manoeuvre;
         let dt = case.step_on(rollsweep_model::Surface::Smooth);
         let steps = 45.0 / (m.sis.rate_dps / m.steering_ratio) / dt;
-        sis_tests.insert(key, if steps.is_finite() { steps } else { 0.0 });
+        let steps = if steps.is_finite() { steps } else { 0.0 };
+        // Drawn vehicles run one SIS test per job (at most; see crate::uncertain).
+        let per_job = if drawn { c.jobs as f64 } else { 1.0 };
+        sis_tests.insert(key, steps * per_job);
     }
     let sis_steps = sis_tests.values().sum::<f64>();
     let steps = runs + sis_steps;
@@ -928,4 +945,46 @@ impl Batches {
         starts.push(total_jobs);
         Batches { starts, cell_first }
     }
+}
+
+/// Notes for `rollsweep plan`: a varied or drawn key that enters only the rollover
+/// criteria ([`crate::uncertain::CRITERIA_ONLY`]), the SIS cost of drawn vehicles, and a Sobol' design
+/// whose base rows are not a power of two (its balance is then lost).
+pub fn notes(plan: &Plan) -> Vec<String> {
+    let mut notes = Vec::new();
+    let drawn = plan
+        .draws
+        .as_ref()
+        .map(|d| d.paths.clone())
+        .unwrap_or_default();
+    for p in plan.param_paths.iter().chain(&drawn) {
+        if crate::uncertain::CRITERIA_ONLY.contains(&p.as_str()) {
+            notes.push(format!(
+                "{p} enters only the rollover criteria RCF1 and RCF2 (eqs. (17)-(21)), not the equations of motion: it changes no tyre load, state or RCF3, and no SIS amplitude (the roll moment arm is vehicle.roll_arm_m)"
+            ));
+        }
+    }
+    let Some(d) = &plan.draws else {
+        return notes;
+    };
+    let sis = plan
+        .cells
+        .iter()
+        .any(|c| crate::uncertain::sis_key(&c.scenario.case).is_some());
+    if sis
+        && d.paths.iter().any(|p| {
+            !crate::uncertain::CRITERIA_ONLY.contains(&p.as_str()) && !p.starts_with("road.")
+        })
+    {
+        notes.push("the NHTSA amplitude follows every drawn vehicle: a job whose draws change the vehicle, tyre or SIS rule runs its own SIS test (set manoeuvre.amplitude_deg to fix the amplitude instead)".into());
+    }
+    if matches!(plan.study.design, Some(crate::spec::uncertain::DesignSpec::Points(ref s)) if s == "sobol")
+        && !plan.study.replicates.is_power_of_two()
+    {
+        notes.push(format!(
+            "design = \"sobol\" with {} points: a power of two keeps the scrambled Sobol' set balanced",
+            plan.study.replicates
+        ));
+    }
+    notes
 }

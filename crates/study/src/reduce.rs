@@ -580,6 +580,9 @@ pub fn finalize_chunks(
             r.level_rows(),
         )?);
     }
+    if let Some((path, n)) = crate::drawn::write_sensitivity(plan, out)? {
+        outputs.push(output_file(&path, n)?);
+    }
     let mut h = Sha256::new();
     for o in &outputs {
         h.update(o.sha256.as_bytes());

@@ -1,7 +1,8 @@
 //! The study file (TOML), the one owner of its schema: a base scenario, axes, explicit
 //! cells, replicates, baseline, and the optional `[risk]` ([`risk`]), `[rare]`
 //! ([`rare`]), `[regress]` ([`regress`]), `[report]` ([`report`]), `[critical]`
-//! ([`critical`]) and `[paired]` ([`paired`]) tables. Everything here is checked when
+//! ([`critical`]), `[paired]` ([`paired`]) and `[[uncertain]]`/`design`/`[sensitivity]`
+//! ([`uncertain`]) tables. Everything here is checked when
 //! the file is read, before anything runs.
 //!
 //! ```toml
@@ -33,6 +34,11 @@
 //! threshold = 2.7
 //! samples_per_level = 1700
 //! ```
+//!
+//! Uncertain parameters ([`uncertain`]): `design = "random" | "lhs" | "sobol"` or
+//! `[design] file = "points.csv"`, `[[uncertain]]` tables (`path`, `dist`, its
+//! parameters, `unit`) and `[sensitivity]` (`method = "sobol" | "morris"`, `metrics`,
+//! `bootstrap`, `levels`, `pool`).
 
 use std::collections::BTreeMap;
 
@@ -50,6 +56,7 @@ pub mod rare;
 pub mod regress;
 pub mod report;
 pub mod risk;
+pub mod uncertain;
 
 /// The jobs.parquet column of the handwheel amplitude \[deg\]: the one numeric per-job
 /// column that is not a figure of the run's summary.
@@ -198,6 +205,18 @@ pub struct StudyFile {
     /// serialised study when not given, so existing study ids do not change.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub paired: Option<paired::PairedSpec>,
+    /// Parameter distributions ([`uncertain::Uncertain`]); absent from the serialised
+    /// study when empty, so existing study ids do not change.
+    #[serde(default, rename = "uncertain", skip_serializing_if = "Vec::is_empty")]
+    pub uncertain: Vec<uncertain::Uncertain>,
+    /// How uncertain values are drawn (`"random"`, `"lhs"`, `"sobol"`) or an external
+    /// design file ([`uncertain::DesignSpec`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub design: Option<uncertain::DesignSpec>,
+    /// Global sensitivity analysis over the uncertain parameters and the road
+    /// ([`uncertain::SensitivitySpec`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensitivity: Option<uncertain::SensitivitySpec>,
 }
 
 fn one() -> u64 {
@@ -305,6 +324,7 @@ impl StudyFile {
                 .collect();
             c.validate(origin, &set)?;
         }
+        uncertain::validate(self, origin)?;
         let mut labels = std::collections::BTreeSet::new();
         for (i, c) in self.cells.iter().enumerate() {
             if c.label.chars().any(char::is_control) || c.label.trim().is_empty() {
@@ -395,6 +415,22 @@ impl StudyFile {
                 value: a.target.clone(),
                 reason: "cannot be combined with [rare] (which fixes the replicates of level 0)"
                     .into(),
+            });
+        }
+        // A subset simulation moves one cell's road; a job of its own vehicle (drawn
+        // parameters) or a search over a parameter per job is not a limit state of
+        // the road alone.
+        let other = [
+            ("uncertain", !self.uncertain.is_empty()),
+            ("critical", self.critical.is_some()),
+            ("design", self.design.is_some()),
+        ];
+        if let Some((key, _)) = other.iter().find(|(_, set)| *set) {
+            return Err(StudyError::Invalid {
+                origin: origin.into(),
+                key: (*key).into(),
+                value: "(given)".into(),
+                reason: "cannot be combined with [rare]: subset simulation moves the road of one cell's scenario, not a job's own vehicle or a per-job search".into(),
             });
         }
         Ok(())
