@@ -209,6 +209,9 @@ chunk_size = 7
 duration_s = 3.0
 tyre = "A"
 speed_kmh = 60.0
+# Wheels leave the road on class D: with the linear spring most runs would leave
+# the model's range (contact tension) and not count.
+contact = "unilateral"
 [base.manoeuvre]
 kind = "fishhook"
 [base.road]
@@ -222,7 +225,7 @@ label = "smooth"
 set = { "road.class" = "A" }
 [[cell]]
 label = "rough"
-set = { "road.class" = "D" }
+set = { "road.class" = "C" }
 [risk]
 thresholds = [T]
 "#;
@@ -299,7 +302,8 @@ fn jobs_outside_the_models_range_are_counted_apart_and_marked() {
         );
         let lifted = valid.iter().filter(|&&i| lift[i] == Some(true)).count() as u64;
         assert_eq!(n_lift[c], lifted);
-        assert_eq!(p_lift[c], Some(lifted as f64 / valid.len() as f64));
+        let want = (!valid.is_empty()).then(|| lifted as f64 / valid.len() as f64);
+        assert_eq!(p_lift[c], want, "cell {c}");
         let outside = (n_invalid[c] + n_div[c]) as f64 / (n_jobs[c] - n_failed[c]) as f64;
         assert_eq!(marked[c], Some(outside > 0.05), "cell {c}: {outside}");
     }

@@ -147,3 +147,128 @@ fn no_road_rows_are_deterministic_and_equal_simulate() {
     );
     assert_eq!(again[0].deterministic, flat.deterministic);
 }
+
+/// Runs a study given as text into a fresh folder and writes its report.
+fn report_of(name: &str, text: &str) -> (PathBuf, String) {
+    let study = StudyFile::from_toml(text, name).unwrap();
+    let plan = Plan::new(study, name, None).unwrap();
+    let dir = crate::common::fresh("report", name);
+    execute(&plan, &dir, &RunOptions::default(), &Silent).unwrap();
+    let md = write_report(&dir).unwrap();
+    (dir, md)
+}
+
+fn svgs(dir: &Path, part: &str) -> Vec<String> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir.join("plots"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().contains(part))
+        .collect();
+    v.sort();
+    v.iter()
+        .map(|p| std::fs::read_to_string(p).unwrap())
+        .collect()
+}
+
+#[test]
+fn sensitivity_indices_are_drawn_as_bars_with_their_intervals() {
+    // Two drawn vehicle parameters and the road, 8 base rows: a Sobol' study.
+    let text = r#"
+name = "sens-report"
+seed = 3
+replicates = 8
+design = "sobol"
+[base]
+duration_s = 2.0
+[base.manoeuvre]
+kind = "fishhook"
+[base.road]
+kind = "iso"
+class = "C"
+[[uncertain]]
+path = "vehicle.cg_height_m"
+dist = "uniform"
+lo = 0.48
+hi = 0.53
+[[uncertain]]
+path = "vehicle.sprung_mass_kg"
+dist = "uniform"
+lo = 1340.0
+hi = 1460.0
+[sensitivity]
+method = "sobol"
+metrics = ["peak_rcf1n"]
+bootstrap = 40
+"#;
+    let (dir, md) = report_of("sens-report", text);
+    assert!(
+        md.contains("### Sensitivity") && md.contains("S1 [95 %]"),
+        "{md}"
+    );
+    let charts = svgs(&dir, "-sensitivity-");
+    assert_eq!(charts.len(), 1, "one chart per cell and metric");
+    // Three groups (two parameters and the road) x two indices: six bars, one
+    // whisker each where the bootstrap gave an interval.
+    let bars = charts[0].matches("<rect class=\"data\"").count();
+    assert_eq!(bars, 6, "{}", charts[0]);
+    assert!(charts[0].matches("<path class=\"data\"").count() >= 1);
+    assert!(charts[0].contains(">road<"), "the road is one of the bars");
+}
+
+#[test]
+fn paired_critical_values_are_scattered_against_their_reference() {
+    let text = r#"
+name = "paired-report"
+seed = 7
+replicates = 3
+[base]
+duration_s = 6.0
+[base.manoeuvre]
+kind = "fishhook"
+[base.road]
+kind = "iso"
+class = "D"
+[[axis]]
+path = "tyre"
+values = ["A", "B"]
+[critical]
+parameter = "speed_kmh"
+bracket = [30.0, 120.0]
+event = "two_wheel_lift"
+tolerance = 1.0
+scan = 7
+[paired]
+axis = "tyre"
+reference = "B"
+"#;
+    let (dir, md) = report_of("paired-report", text);
+    assert!(md.contains("### Same roads, A vs B"), "{md}");
+    let jobs = read_parquet(&dir.join("jobs.parquet")).unwrap();
+    let (cell, value): (Vec<u64>, Vec<Option<f64>>) = (
+        jobs.iter()
+            .flat_map(|b| b.u64_col("cell").unwrap())
+            .collect(),
+        jobs.iter()
+            .flat_map(|b| b.f64_col("critical_value").unwrap())
+            .collect(),
+    );
+    // Replicate r of cell 0 (tyre A) pairs with replicate r of cell 1 (tyre B).
+    let of = |c: u64| -> Vec<Option<f64>> {
+        (0..cell.len())
+            .filter(|&i| cell[i] == c)
+            .map(|i| value[i])
+            .collect()
+    };
+    let pairs = of(0)
+        .iter()
+        .zip(of(1))
+        .filter(|(a, b)| a.is_some() && b.is_some())
+        .count();
+    let charts = svgs(&dir, "-same-roads-");
+    if pairs == 0 {
+        assert!(charts.is_empty());
+    } else {
+        assert_eq!(charts.len(), 1, "tyre A against its reference B");
+        assert_eq!(charts[0].matches("<circle class=\"data\"").count(), pairs);
+    }
+}

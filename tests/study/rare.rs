@@ -30,6 +30,9 @@ chunk_size = 250
 [base]
 duration_s = 2.0
 speed_kmh = 72.0
+# Unilateral: with the linear spring, wheel hop on class D takes most runs out of the
+# model's range (contact tension), and they would count in no event.
+contact = "unilateral"
 [base.manoeuvre]
 kind = "straight"
 [base.road]

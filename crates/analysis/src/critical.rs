@@ -25,7 +25,8 @@ const F64: [&str; 9] = [
     "critical_reached_mcnemar_p",
     "two_wheel_lift_mcnemar_p",
 ];
-const U64: [&str; 9] = [
+const U64: [&str; 10] = [
+    "n_pairs",
     "critical_n_found",
     "critical_n_none_in_bracket",
     "critical_n_below_bracket",
@@ -136,8 +137,72 @@ pub(crate) fn critical_section(f: &Finished, plots: &Plots) -> Result<String, St
     }
     if paired {
         md.push_str(&same_roads(f, &get, &n, p));
+        md.push_str(&same_roads_scatter(f, plots, &n, p)?);
     }
     Ok(md)
+}
+
+/// Per paired cell, its critical value against its reference's on the same roads (one
+/// point per replicate where both searches found one), with the diagonal: points below
+/// it are roads on which the cell reaches the event at a lower value.
+fn same_roads_scatter(
+    f: &Finished,
+    plots: &Plots,
+    n: &dyn Fn(&str, usize) -> u64,
+    p: &str,
+) -> Result<String, StudyError> {
+    let name = &f.plan.study.name;
+    let mut links = Vec::new();
+    for (c, cell) in f.plan.cells.iter().enumerate() {
+        let r = n("paired_reference", c) as usize;
+        if r == c || r >= f.plan.cells.len() || n("n_pairs", c) == 0 {
+            continue;
+        }
+        let (mine, theirs) = (f.values("critical_value", c), f.values("critical_value", r));
+        let (x, y): (Vec<f64>, Vec<f64>) = theirs
+            .iter()
+            .zip(&mine)
+            .filter_map(|(a, b)| Some(((*a)?, (*b)?)))
+            .unzip();
+        if x.is_empty() {
+            continue;
+        }
+        let lo = x.iter().chain(&y).copied().fold(f64::INFINITY, f64::min);
+        let hi = x
+            .iter()
+            .chain(&y)
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
+        let chart = Chart {
+            title: format!("Critical {p} on the same roads: {}", cell.key),
+            x_label: format!("{p}, reference {}", f.plan.cells[r].key),
+            y_label: format!("{p}, this cell"),
+            layers: vec![
+                Layer::Points {
+                    name: format!("{} roads", x.len()),
+                    x,
+                    y,
+                },
+                Layer::Line {
+                    name: "equal".into(),
+                    x: vec![lo, hi],
+                    y: vec![lo, hi],
+                },
+            ],
+            equal_aspect: true,
+            ..Chart::default()
+        };
+        let link = plots.write(
+            &format!("{name}-same-roads-{}-{c}.svg", slug(p)),
+            &chart.render(),
+        )?;
+        links.push(format!("![same roads, {}]({link})", cell.key));
+    }
+    Ok(if links.is_empty() {
+        String::new()
+    } else {
+        format!("{}\n\n", links.join(" "))
+    })
 }
 
 fn event_text(spec: &rollsweep_study::spec::critical::CriticalSpec) -> String {

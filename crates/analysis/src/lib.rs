@@ -19,6 +19,7 @@ mod rare;
 pub mod regress;
 pub mod report;
 pub mod risk;
+mod sensitivity;
 pub mod svg;
 mod text;
 

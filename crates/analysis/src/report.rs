@@ -270,6 +270,7 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
     }
     md.push_str(&crate::rare::rare_section(f, &plots)?);
     md.push_str(&crate::critical::critical_section(f, &plots)?);
+    md.push_str(&crate::sensitivity::sensitivity_section(f, &plots)?);
     let traces = kept_traces(f);
     let trace_plots: &[TracePlot] = if f.spec == ReportSpec::default() {
         &TracePlot::ALL

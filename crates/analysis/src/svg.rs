@@ -48,6 +48,31 @@ pub enum Layer {
         /// Position.
         x: f64,
     },
+    /// A scatter: one round marker per point.
+    Points {
+        /// Legend name.
+        name: String,
+        /// x values.
+        x: Vec<f64>,
+        /// y values.
+        y: Vec<f64>,
+    },
+    /// Bars from 0 to `y` centred at `x`, each with an interval whisker `lo..hi`
+    /// (non-finite: no whisker, no bar).
+    Bars {
+        /// Legend name.
+        name: String,
+        /// Bar centres.
+        x: Vec<f64>,
+        /// Bar heights.
+        y: Vec<f64>,
+        /// Lower ends of the intervals.
+        lo: Vec<f64>,
+        /// Upper ends of the intervals.
+        hi: Vec<f64>,
+        /// Bar width, in x units.
+        width: f64,
+    },
 }
 
 /// A chart with axes, ticks, labels and a legend.
@@ -260,6 +285,8 @@ impl Chart {
                 Layer::Band { lo, hi, .. } => lo.iter().chain(hi).for_each(|v| see(*v)),
                 Layer::Histogram { counts, .. } => counts.iter().for_each(|v| see(*v)),
                 Layer::VLine { .. } => {}
+                Layer::Points { y, .. } => y.iter().for_each(|v| see(*v)),
+                Layer::Bars { y, lo, hi, .. } => y.iter().chain(lo).chain(hi).for_each(|v| see(*v)),
             }
         }
         if min.is_finite() {
@@ -316,6 +343,22 @@ impl Chart {
                 Layer::VLine { x, .. } => {
                     has_marker = true;
                     see(*x, None);
+                }
+                Layer::Points { x, y, .. } => x.iter().zip(y).for_each(|(a, b)| see(*a, Some(*b))),
+                Layer::Bars {
+                    x,
+                    y,
+                    lo,
+                    hi,
+                    width,
+                    ..
+                } => {
+                    for i in 0..x.len() {
+                        see(x[i] - 0.5 * width, Some(y[i]));
+                        see(x[i] + 0.5 * width, Some(lo[i]));
+                        see(f64::NAN, Some(hi[i]));
+                    }
+                    see(f64::NAN, Some(0.0));
                 }
             }
         }
@@ -480,6 +523,78 @@ impl Chart {
                         colour: c,
                         filled: false,
                         dash: "6 3",
+                    });
+                }
+                Layer::Points { name, x, y } => {
+                    for (a, b) in x
+                        .iter()
+                        .zip(y)
+                        .filter(|(a, b)| a.is_finite() && b.is_finite())
+                    {
+                        let (cx, cy) = (px(*a), py(*b));
+                        drawn.boxes.push(Boxed {
+                            x0: cx - 2.5,
+                            y0: cy - 2.5,
+                            x1: cx + 2.5,
+                            y1: cy + 2.5,
+                        });
+                        let _ = writeln!(
+                            body,
+                            "<circle class=\"data\" cx=\"{cx:.2}\" cy=\"{cy:.2}\" r=\"2.5\" fill=\"{c}\" fill-opacity=\"0.6\" stroke=\"none\"/>"
+                        );
+                    }
+                    legend.push(Entry {
+                        name: name.clone(),
+                        colour: c,
+                        filled: true,
+                        dash: "",
+                    });
+                }
+                Layer::Bars {
+                    name,
+                    x,
+                    y,
+                    lo,
+                    hi,
+                    width,
+                } => {
+                    for i in 0..x.len() {
+                        if !(x[i].is_finite() && y[i].is_finite()) {
+                            continue;
+                        }
+                        let (a, b) = (px(x[i] - 0.5 * width), px(x[i] + 0.5 * width));
+                        let (top, base) = (py(y[i]).min(py(0.0)), py(y[i]).max(py(0.0)));
+                        drawn.boxes.push(Boxed {
+                            x0: a,
+                            y0: top,
+                            x1: b,
+                            y1: base,
+                        });
+                        let _ = writeln!(
+                            body,
+                            "<rect class=\"data\" x=\"{a:.2}\" y=\"{top:.2}\" width=\"{:.2}\" height=\"{:.2}\" fill=\"{c}\" fill-opacity=\"0.55\" stroke=\"{c}\"/>",
+                            (b - a).max(0.5),
+                            base - top
+                        );
+                        if lo[i].is_finite() && hi[i].is_finite() {
+                            let (xm, y0w, y1w) = (px(x[i]), py(lo[i]), py(hi[i]));
+                            let cap = 0.25 * (b - a);
+                            drawn.segments.push(((xm, y0w), (xm, y1w)));
+                            let _ = writeln!(
+                                body,
+                                "<path class=\"data\" d=\"M{xm:.2},{y0w:.2}V{y1w:.2}M{:.2},{y0w:.2}H{:.2}M{:.2},{y1w:.2}H{:.2}\" stroke=\"#202020\" stroke-width=\"1.2\" fill=\"none\"/>",
+                                xm - cap,
+                                xm + cap,
+                                xm - cap,
+                                xm + cap
+                            );
+                        }
+                    }
+                    legend.push(Entry {
+                        name: name.clone(),
+                        colour: c,
+                        filled: true,
+                        dash: "",
                     });
                 }
             }

@@ -148,8 +148,7 @@ pub fn validity_name(s: &Summary) -> &'static str {
     s.validity.map_or(VALID, |v| v.assumption.name())
 }
 
-/// The `validity` of a run that stayed in the model's range.
-pub const VALID: &str = "ok";
+pub use crate::risk::VALID;
 
 /// Parameter columns of a set of cells: numbers as f64, booleans as bool, else strings.
 pub fn param_values(plan: &Plan, p: usize, cells: impl Iterator<Item = usize>) -> Values {

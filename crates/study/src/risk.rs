@@ -51,12 +51,15 @@
 use crate::spec::risk::{Adaptive, Rule, Target};
 use crate::stats::wilson;
 
+/// The `validity` of a run that stayed in the model's range (jobs.parquet).
+pub const VALID: &str = "ok";
+
 /// Whether a job counts towards its cell's probabilities: it ran (`ok` or
 /// `stopped_at_lift_off`) and stayed in the model's range until it lifted two wheels
 /// (`validity` = `ok`, [`rollsweep_model::validity`]). Diverged, failed and invalid
 /// jobs are counted apart (cells.parquet `n_diverged`, `n_failed`, `n_invalid`).
 pub fn counts(status: Option<&str>, validity: Option<&str>) -> bool {
-    matches!(status, Some("ok" | "stopped_at_lift_off")) && validity == Some(crate::job::VALID)
+    matches!(status, Some("ok" | "stopped_at_lift_off")) && validity == Some(VALID)
 }
 
 /// The outcome of one job for `target`: `None` when it does not count ([`counts`], or
