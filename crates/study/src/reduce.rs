@@ -334,7 +334,7 @@ fn finish(
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))
         .collect();
-    outside_reasons.sort_by(|a, b| b.1.cmp(&a.1));
+    outside_reasons.sort_by_key(|r| std::cmp::Reverse(r.1));
     CellStats {
         n_jobs: acc.status.len() as u64,
         n_ok,
