@@ -3,7 +3,7 @@
 //!
 //! Needs a Python with pyarrow and duckdb, so the test is `#[ignore]`d: `cargo test`
 //! lists it as "ignored" instead of passing it unseen. Run it with
-//! `cargo test -p rollsweep --test cli -- --ignored external_` (.ci/run does); it takes
+//! `cargo test --workspace --test cli -- --ignored external_` (.ci/run does); it takes
 //! ROLLSWEEP_PYTHON, else the README's `.venv/bin/python`, and fails when neither runs.
 
 use std::path::{Path, PathBuf};
@@ -45,7 +45,7 @@ fn rollsweep_python_is_found_from_the_workspace_root() {
 }
 
 #[test]
-#[ignore = "needs a Python with pyarrow and duckdb (README set-up 2): cargo test -p rollsweep --test cli -- --ignored external_"]
+#[ignore = "needs a Python with pyarrow and duckdb (README set-up 2): cargo test --workspace --test cli -- --ignored external_"]
 fn external_pyarrow_and_duckdb_read_the_outputs() {
     let root = workspace_root();
     let python = python_from(std::env::var("ROLLSWEEP_PYTHON").ok().as_deref(), &root);

@@ -2,7 +2,7 @@
 //! outputs gives the engine's S1 and ST to 1e-9 (scripts/check_salib.py).
 //!
 //! Needs a Python with SALib and pyarrow, so the test is `#[ignore]`d and named
-//! `external_`: `cargo test -p rollsweep --test cli -- --ignored external_` (.ci/run
+//! `external_`: `cargo test --workspace --test cli -- --ignored external_` (.ci/run
 //! does, with SALib in its venv); it fails when the interpreter or a module is missing.
 
 use std::process::Command;
@@ -10,7 +10,7 @@ use std::process::Command;
 use crate::python_readers::{python_from, workspace_root};
 
 #[test]
-#[ignore = "needs a Python with SALib and pyarrow: cargo test -p rollsweep --test cli -- --ignored external_"]
+#[ignore = "needs a Python with SALib and pyarrow: cargo test --workspace --test cli -- --ignored external_"]
 fn external_salib_reproduces_the_sobol_indices() {
     let root = workspace_root();
     let python = python_from(std::env::var("ROLLSWEEP_PYTHON").ok().as_deref(), &root);

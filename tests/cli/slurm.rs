@@ -2,7 +2,7 @@
 //! Slurm (scripts/slurm-up.sh starts a single-node one), the others need none.
 //!
 //! The two that need a Slurm are `#[ignore]`d, so `cargo test` lists them as "ignored"
-//! rather than passing them unseen; `cargo test -p rollsweep --test cli -- --ignored
+//! rather than passing them unseen; `cargo test --workspace --test cli -- --ignored
 //! external_` runs them (.ci/run does, after scripts/slurm-up.sh), and there a missing
 //! Slurm is a failure, never a skip.
 
@@ -164,7 +164,7 @@ fn wait_for_queue(out: &Path, timeout: Duration) {
 }
 
 #[test]
-#[ignore = "needs a running Slurm (scripts/slurm-up.sh): cargo test -p rollsweep --test cli -- --ignored external_"]
+#[ignore = "needs a running Slurm (scripts/slurm-up.sh): cargo test --workspace --test cli -- --ignored external_"]
 fn external_four_shards_on_slurm_match_a_single_run() {
     let _guard = SLURM.lock().unwrap_or_else(|e| e.into_inner());
     need_slurm("external_four_shards_on_slurm_match_a_single_run");
@@ -231,7 +231,7 @@ fn external_four_shards_on_slurm_match_a_single_run() {
 }
 
 #[test]
-#[ignore = "needs a running Slurm (scripts/slurm-up.sh): cargo test -p rollsweep --test cli -- --ignored external_"]
+#[ignore = "needs a running Slurm (scripts/slurm-up.sh): cargo test --workspace --test cli -- --ignored external_"]
 fn external_a_cancelled_task_resubmitted_alone_gives_the_same_bytes() {
     let _guard = SLURM.lock().unwrap_or_else(|e| e.into_inner());
     need_slurm("external_a_cancelled_task_resubmitted_alone_gives_the_same_bytes");
