@@ -94,14 +94,11 @@ struct CellValues {
     cell: usize,
     values: Vec<Vec<Option<f64>>>,
     status: Vec<String>,
-    /// Whether the job counts towards the probabilities ([`crate::risk::counts`]).
-    counted: Vec<bool>,
     /// The assumption an ok job left (`validity` not `ok`).
     left: Vec<Option<String>>,
-    /// Counted and lifted two wheels.
-    lift: Vec<bool>,
-    /// Two-wheel lift per replicate where the job counts (paired McNemar tests).
-    lift_ok: Vec<Option<bool>>,
+    /// Two-wheel lift of each job that counts towards the probabilities, None for one
+    /// that does not ([`crate::risk::counts`]); the paired McNemar tests pair these.
+    lift: Vec<Option<bool>>,
     /// `[critical]` studies: value, status, multiple per replicate.
     critical: Vec<Search>,
 }
@@ -213,12 +210,9 @@ fn push(acc: &mut CellValues, job: JobOutcome) {
         acc.values[m].push(if ok { v } else { None });
     }
     acc.status.push(job.status.to_string());
-    acc.counted.push(counted);
     acc.left
         .push((ok && !counted).then(|| job.validity.unwrap_or("unknown").to_string()));
-    acc.lift.push(counted && job.lift);
-    // Paired events (McNemar) pair jobs that both count.
-    acc.lift_ok.push(counted.then_some(job.lift));
+    acc.lift.push(counted.then_some(job.lift));
 }
 
 fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
@@ -228,8 +222,8 @@ fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
         .unwrap_or(0);
     let finite: Vec<f64> = acc.values[m]
         .iter()
-        .zip(&acc.counted)
-        .filter_map(|(v, c)| v.filter(|x| *c && x.is_finite()))
+        .zip(&acc.lift)
+        .filter_map(|(v, l)| v.filter(|x| l.is_some() && x.is_finite()))
         .collect();
     let exceed = risk
         .thresholds
@@ -260,8 +254,8 @@ fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
                 event(
                     target,
                     &risk.thresholds,
-                    acc.counted[r],
-                    acc.lift[r],
+                    acc.lift[r].is_some(),
+                    acc.lift[r] == Some(true),
                     acc.values[m][r],
                 )
             })
@@ -338,12 +332,12 @@ fn finish(
     CellStats {
         n_jobs: acc.status.len() as u64,
         n_ok,
-        n_valid: acc.counted.iter().filter(|c| **c).count() as u64,
+        n_valid: acc.lift.iter().flatten().count() as u64,
         n_invalid: acc.left.iter().flatten().count() as u64,
         outside_reasons,
         n_diverged: count("diverged"),
         n_failed: count("failed"),
-        n_two_wheel_lift: acc.lift.iter().filter(|l| **l).count() as u64,
+        n_two_wheel_lift: acc.lift.iter().filter(|l| **l == Some(true)).count() as u64,
         describe: describe_all,
         rel_change_pct: rel,
         risk: plan.study.risk.as_ref().map(|r| risk_stats(plan, r, acc)),
@@ -354,11 +348,12 @@ fn finish(
 }
 
 impl CellValues {
-    /// The paired comparison's view: lift per replicate where ok, the searches.
+    /// The paired comparison's view: lift per replicate where the job counts, the
+    /// searches.
     fn sample(&self) -> crate::paired::Sample<'_> {
         crate::paired::Sample {
             values: &self.values,
-            lift: &self.lift_ok,
+            lift: &self.lift,
             critical: &self.critical,
         }
     }
