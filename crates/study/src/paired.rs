@@ -125,13 +125,17 @@ pub struct PairedStats {
     pub diff: Vec<Describe>,
     /// Two-wheel lift.
     pub lift: Discordant,
+    /// Per `[risk]` threshold event (figure > t), in the order given to [`compare`].
+    pub exceed: Vec<Discordant>,
     /// The critical value's paired differences and the event "a value in the bracket
     /// or below" (studies with `[critical]`).
     pub critical: Option<(Describe, Discordant)>,
 }
 
-/// Compares `x` (a cell) with `y` (its reference cell `reference`).
-pub fn compare(reference: usize, x: Sample, y: Sample) -> PairedStats {
+/// Compares `x` (a cell) with `y` (its reference cell `reference`). `events` are the
+/// threshold events (index into [`CELL_FIGURES`], t) of `[risk]`: "figure > t" on a
+/// job that counts (its `lift` is Some) and has a finite figure.
+pub fn compare(reference: usize, x: Sample, y: Sample, events: &[(usize, f64)]) -> PairedStats {
     let pairs = |a: &[Option<f64>], b: &[Option<f64>]| -> Vec<f64> {
         (a.iter().enumerate())
             .filter_map(|(r, x)| match (x, partner(b, r).flatten()) {
@@ -147,6 +151,21 @@ pub fn compare(reference: usize, x: Sample, y: Sample) -> PairedStats {
         (x.lift.iter().enumerate())
             .filter_map(|(r, a)| Some(((*a)?, partner(y.lift, r).flatten()?))),
     );
+    // Replicate r of a cell and its reference's partner replicate, as for the lift.
+    let exceeds = |s: &Sample, m: usize, t: f64, r: usize| -> Option<bool> {
+        partner(s.lift, r).flatten()?;
+        let v = partner(&s.values[m], r).flatten()?;
+        v.is_finite().then_some(v > t)
+    };
+    let exceed = events
+        .iter()
+        .map(|&(m, t)| {
+            Discordant::of(
+                (0..x.lift.len())
+                    .filter_map(|r| Some((exceeds(&x, m, t, r)?, exceeds(&y, m, t, r)?))),
+            )
+        })
+        .collect();
     let critical = (!x.critical.is_empty() && !y.critical.is_empty()).then(|| {
         let value: Vec<Option<f64>> = x.critical.iter().map(|c| c.0).collect();
         let base: Vec<Option<f64>> = y.critical.iter().map(|c| c.0).collect();
@@ -163,6 +182,7 @@ pub fn compare(reference: usize, x: Sample, y: Sample) -> PairedStats {
         reference: Some(reference),
         diff,
         lift,
+        exceed,
         critical,
     }
 }
@@ -172,8 +192,14 @@ pub fn compare(reference: usize, x: Sample, y: Sample) -> PairedStats {
 /// `n_pairs`, per figure `{name}_paired_diff`, `_ci95_lo`, `_ci95_hi`, then
 /// `two_wheel_lift_n01`, `_n10`, `_mcnemar_p`, and with `[critical]`
 /// `critical_value_paired_diff` (+ interval), `critical_reached_n01`, `_n10`,
-/// `_mcnemar_p`.
-pub fn push_cell_columns(t: &mut Table, stats: &[Option<PairedStats>], critical: bool) {
+/// `_mcnemar_p`, and per `[risk]` threshold event (its column stem `stems[i]`, e.g.
+/// `peak_rcf1n_gt_0p9`) `{stem}_n01`, `_n10`, `_mcnemar_p`.
+pub fn push_cell_columns(
+    t: &mut Table,
+    stats: &[Option<PairedStats>],
+    critical: bool,
+    stems: &[String],
+) {
     let get = |f: &dyn Fn(&PairedStats) -> Option<f64>| {
         Values::F64(stats.iter().map(|s| s.as_ref().and_then(f)).collect())
     };
@@ -216,6 +242,12 @@ pub fn push_cell_columns(t: &mut Table, stats: &[Option<PairedStats>], critical:
         t.push("critical_reached_n01", count(&|s| c(s).1.n01));
         t.push("critical_reached_n10", count(&|s| c(s).1.n10));
         t.push("critical_reached_mcnemar_p", get(&|s| Some(c(s).1.p)));
+    }
+    for (i, stem) in stems.iter().enumerate() {
+        let e = |s: &PairedStats| s.exceed.get(i).copied().unwrap_or_default();
+        t.push(format!("{stem}_n01"), count(&|s| e(s).n01));
+        t.push(format!("{stem}_n10"), count(&|s| e(s).n10));
+        t.push(format!("{stem}_mcnemar_p"), get(&|s| Some(e(s).p)));
     }
 }
 
@@ -260,6 +292,47 @@ mod tests {
     }
 
     #[test]
+    fn threshold_events_pair_only_jobs_that_count_in_both_cells() {
+        // Replicates 0..6; figure 0 in cell x and its reference y, t = 1.
+        let x = vec![vec![
+            Some(2.0),
+            Some(0.5),
+            Some(2.0),
+            Some(2.0),
+            None,
+            Some(2.0),
+        ]];
+        let y = vec![vec![
+            Some(0.5),
+            Some(2.0),
+            Some(2.0),
+            Some(0.5),
+            Some(2.0),
+            Some(0.5),
+        ]];
+        // Replicate 5 of x left the model's range (does not count): no pair.
+        let lx = vec![
+            Some(false),
+            Some(false),
+            Some(false),
+            Some(false),
+            Some(false),
+            None,
+        ];
+        let ly = vec![Some(false); 6];
+        let s = |v, l| Sample {
+            values: v,
+            lift: l,
+            critical: &[],
+        };
+        let st = compare(1, s(&x, &lx), s(&y, &ly), &[(0, 1.0)]);
+        // Pairs 0 (x only), 1 (y only), 2 (both), 3 (x only); 4: x has no figure.
+        let e = st.exceed[0];
+        assert_eq!((e.n01, e.n10), (2, 1));
+        assert_eq!(e.p, mcnemar_exact(2, 1));
+    }
+
+    #[test]
     fn paired_difference_interval_is_students_sleep_example() {
         // Student (1908) / Cushny & Peebles: extra hours of sleep under two drugs, ten
         // patients. R's t.test(extra ~ group, data = sleep, paired = TRUE) gives the mean
@@ -274,7 +347,7 @@ mod tests {
             lift: &lift,
             critical: &[],
         };
-        let d = compare(1, s(&a), s(&b)).diff[0];
+        let d = compare(1, s(&a), s(&b), &[]).diff[0];
         // t(0.975, 9) is tabulated to 1e-6: the ends agree to 1e-6.
         assert!((d.mean.unwrap() + 1.58).abs() < 1e-12);
         assert!((d.ci95_lo.unwrap() + 2.4598858).abs() < 1e-6, "{d:?}");

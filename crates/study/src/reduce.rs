@@ -113,6 +113,19 @@ struct JobOutcome<'a> {
     search: Option<Search>,
 }
 
+/// The `[risk]` threshold events as (index into [`CELL_FIGURES`], t), for the paired
+/// McNemar tests (empty without `[risk]`).
+fn risk_events(plan: &Plan) -> Vec<(usize, f64)> {
+    let Some(r) = &plan.study.risk else {
+        return Vec::new();
+    };
+    let m = CELL_FIGURES
+        .iter()
+        .position(|x| *x == r.metric)
+        .unwrap_or(0);
+    r.thresholds.iter().map(|&t| (m, t)).collect()
+}
+
 impl CellValues {
     fn new(cell: usize) -> Self {
         Self {
@@ -343,7 +356,8 @@ fn finish(
         risk: plan.study.risk.as_ref().map(|r| risk_stats(plan, r, acc)),
         critical: (plan.study.critical.as_ref())
             .map(|_| crate::critical::cell_stats(&acc.critical)),
-        paired: reference.map(|y| crate::paired::compare(y.cell, acc.sample(), y.sample())),
+        paired: reference
+            .map(|y| crate::paired::compare(y.cell, acc.sample(), y.sample(), &risk_events(plan))),
     }
 }
 
@@ -742,7 +756,15 @@ pub fn cells_table(plan: &Plan, stats: &[CellStats]) -> Table {
     }
     if plan.study.paired.is_some() {
         let p: Vec<_> = stats.iter().map(|s| s.paired.clone()).collect();
-        crate::paired::push_cell_columns(&mut t, &p, plan.study.critical.is_some());
+        let stems: Vec<String> = (plan.study.risk.iter())
+            .flat_map(|r| {
+                r.thresholds
+                    .iter()
+                    .map(|&t| probability_column(&r.metric, t))
+            })
+            .map(|c| c["p_".len()..].to_string())
+            .collect();
+        crate::paired::push_cell_columns(&mut t, &p, plan.study.critical.is_some(), &stems);
     }
     t
 }
