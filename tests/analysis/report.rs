@@ -272,3 +272,34 @@ reference = "B"
         assert_eq!(charts[0].matches("<circle class=\"data\"").count(), pairs);
     }
 }
+
+#[test]
+fn a_paired_study_without_a_search_compares_peak_rcf1n_on_the_same_roads() {
+    let text = r#"
+name = "paired-only"
+seed = 9
+replicates = 4
+[base]
+duration_s = 3.0
+[base.manoeuvre]
+kind = "fishhook"
+[base.road]
+kind = "iso"
+class = "C"
+[[axis]]
+path = "tyre"
+values = ["A", "B"]
+[paired]
+axis = "tyre"
+reference = "B"
+"#;
+    let (dir, md) = report_of("paired-only", text);
+    assert!(
+        md.contains("### Same roads, A vs B") && md.contains("peak RCF1n diff"),
+        "{md}"
+    );
+    let charts = svgs(&dir, "-same-roads-");
+    assert_eq!(charts.len(), 1, "tyre A against its reference B");
+    // Every replicate ran: one point per road.
+    assert_eq!(charts[0].matches("<circle class=\"data\"").count(), 4);
+}

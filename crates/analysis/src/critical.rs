@@ -14,7 +14,10 @@ use crate::svg::{Chart, Layer};
 use crate::text::{f4, slug};
 
 /// The cells.parquet columns the section reads (f64 or u64 read as f64).
-const F64: [&str; 9] = [
+const F64: [&str; 12] = [
+    "peak_rcf1n_paired_diff",
+    "peak_rcf1n_paired_diff_ci95_lo",
+    "peak_rcf1n_paired_diff_ci95_hi",
     "critical_p05",
     "critical_p50",
     "critical_p95",
@@ -38,13 +41,9 @@ const U64: [&str; 10] = [
     "two_wheel_lift_n10",
 ];
 
-/// The section, or "" for a study without `[critical]`.
-pub(crate) fn critical_section(f: &Finished, plots: &Plots) -> Result<String, StudyError> {
-    let Some(spec) = &f.plan.study.critical else {
-        return Ok(String::new());
-    };
-    let paired = f.plan.study.paired.is_some();
-    let mut col: BTreeMap<&str, Vec<Option<f64>>> = BTreeMap::new();
+/// The columns of [`F64`] and [`U64`] that cells.parquet holds, as f64 by cell.
+fn cell_columns(f: &Finished) -> Result<BTreeMap<&'static str, Vec<Option<f64>>>, StudyError> {
+    let mut col: BTreeMap<&'static str, Vec<Option<f64>>> = BTreeMap::new();
     for b in read_parquet(&f.layout.cells())? {
         for c in F64 {
             if b.column_by_name(c).is_some() {
@@ -58,6 +57,60 @@ pub(crate) fn critical_section(f: &Finished, plots: &Plots) -> Result<String, St
             }
         }
     }
+    Ok(col)
+}
+
+/// A `[paired]` study without `[critical]`: each cell against its reference on the
+/// same roads, by peak RCF1n (paired difference, scatter) and two-wheel lift (McNemar).
+fn paired_section(f: &Finished, plots: &Plots) -> Result<String, StudyError> {
+    if f.plan.study.paired.is_none() {
+        return Ok(String::new());
+    }
+    let col = cell_columns(f)?;
+    let get = |c: &str, cell: usize| col.get(c).and_then(|v| v.get(cell).copied().flatten());
+    let n = |c: &str, cell: usize| get(c, cell).map_or(0, |x| x as u64);
+    let mut md = String::new();
+    let _ = writeln!(md, "### Same roads, A vs B\n");
+    let _ = writeln!(
+        md,
+        "Each cell against its reference on the same road realisations: the mean paired difference of peak RCF1n (cell minus reference) with its 95 % t interval, and McNemar's exact test on two-wheel lift's discordant pairs (n01 = in the cell only, n10 = in the reference only; pairs of jobs inside the model's range).\n"
+    );
+    let _ = writeln!(
+        md,
+        "| cell | reference | pairs | peak RCF1n diff [95 %] | lift n01 / n10 | McNemar p |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    for (c, cell) in f.plan.cells.iter().enumerate() {
+        let r = n("paired_reference", c) as usize;
+        if r == c || r >= f.plan.cells.len() {
+            continue;
+        }
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} [{}, {}] | {} / {} | {} |",
+            cell.key,
+            f.plan.cells[r].key,
+            n("n_pairs", c),
+            f4(get("peak_rcf1n_paired_diff", c)),
+            f4(get("peak_rcf1n_paired_diff_ci95_lo", c)),
+            f4(get("peak_rcf1n_paired_diff_ci95_hi", c)),
+            n("two_wheel_lift_n01", c),
+            n("two_wheel_lift_n10", c),
+            p_value(get("two_wheel_lift_mcnemar_p", c)),
+        );
+    }
+    md.push('\n');
+    md.push_str(&same_roads_scatter(f, plots, &n, "peak_rcf1n")?);
+    Ok(md)
+}
+
+/// The section, or "" for a study without `[critical]` or `[paired]`.
+pub(crate) fn critical_section(f: &Finished, plots: &Plots) -> Result<String, StudyError> {
+    let Some(spec) = &f.plan.study.critical else {
+        return paired_section(f, plots);
+    };
+    let paired = f.plan.study.paired.is_some();
+    let col = cell_columns(f)?;
     let get = |c: &str, cell: usize| col.get(c).and_then(|v| v.get(cell).copied().flatten());
     let n = |c: &str, cell: usize| get(c, cell).map_or(0, |x| x as u64);
     let p = &spec.parameter;
@@ -137,14 +190,15 @@ pub(crate) fn critical_section(f: &Finished, plots: &Plots) -> Result<String, St
     }
     if paired {
         md.push_str(&same_roads(f, &get, &n, p));
-        md.push_str(&same_roads_scatter(f, plots, &n, p)?);
+        md.push_str(&same_roads_scatter(f, plots, &n, "critical_value")?);
     }
     Ok(md)
 }
 
-/// Per paired cell, its critical value against its reference's on the same roads (one
-/// point per replicate where both searches found one), with the diagonal: points below
-/// it are roads on which the cell reaches the event at a lower value.
+/// Per paired cell, the per-job `figure` (a jobs.parquet column the report loads:
+/// `critical_value`, `peak_rcf1n`) against its reference's on the same roads, one point
+/// per replicate where both have it, with the diagonal: points below it are roads on
+/// which the cell's value is lower.
 fn same_roads_scatter(
     f: &Finished,
     plots: &Plots,
@@ -158,7 +212,7 @@ fn same_roads_scatter(
         if r == c || r >= f.plan.cells.len() || n("n_pairs", c) == 0 {
             continue;
         }
-        let (mine, theirs) = (f.values("critical_value", c), f.values("critical_value", r));
+        let (mine, theirs) = (f.values(p, c), f.values(p, r));
         let (x, y): (Vec<f64>, Vec<f64>) = theirs
             .iter()
             .zip(&mine)
@@ -174,7 +228,7 @@ fn same_roads_scatter(
             .copied()
             .fold(f64::NEG_INFINITY, f64::max);
         let chart = Chart {
-            title: format!("Critical {p} on the same roads: {}", cell.key),
+            title: format!("{p} on the same roads: {}", cell.key),
             x_label: format!("{p}, reference {}", f.plan.cells[r].key),
             y_label: format!("{p}, this cell"),
             layers: vec![
