@@ -210,7 +210,8 @@ pub struct FrequencyResponse {
     pub input: Input,
     /// Output.
     pub output: Output,
-    /// Frequency of the largest magnitude \[Hz\].
+    /// Frequency of the largest magnitude \[Hz\]: the refined resonance where the
+    /// largest is an interior maximum, else the grid's end point.
     pub peak_hz: f64,
     /// Largest magnitude, in [`FrequencyResponse::magnitude_unit`].
     pub peak_magnitude: f64,
@@ -218,7 +219,9 @@ pub struct FrequencyResponse {
     pub magnitude_unit: &'static str,
     /// Every local maximum of the magnitude above round-off
     /// ([`ROUND_OFF_MAGNITUDE`]) \[Hz\], ascending: none for an output the input
-    /// does not excite (roll on an in-phase road).
+    /// does not excite (roll on an in-phase road). Each is found on the grid and
+    /// refined by golden-section search on the response between its grid
+    /// neighbours ([`refine_maximum`]), so it does not depend on the grid's density.
     pub resonances_hz: Vec<f64>,
     /// Frequencies \[Hz\], log-spaced.
     pub frequency_hz: Vec<f64>,
@@ -294,6 +297,33 @@ impl<'a> From<&'a FrequencyResponse> for ResponseReport<'a> {
     }
 }
 
+/// The maximum of a function `g` unimodal on \[lo, hi\] (Hz), by golden-section search
+/// on log f (the grid is log-spaced) to a relative width of 1e-10: (f, g(f)).
+pub fn refine_maximum(g: &impl Fn(f64) -> f64, lo: f64, hi: f64) -> (f64, f64) {
+    let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut a, mut b) = (lo.ln(), hi.ln());
+    let mut c = b - inv_phi * (b - a);
+    let mut d = a + inv_phi * (b - a);
+    let (mut gc, mut gd) = (g(c.exp()), g(d.exp()));
+    while b - a > 1e-10 {
+        if gc >= gd {
+            b = d;
+            d = c;
+            gd = gc;
+            c = b - inv_phi * (b - a);
+            gc = g(c.exp());
+        } else {
+            a = c;
+            c = d;
+            gc = gd;
+            d = a + inv_phi * (b - a);
+            gd = g(d.exp());
+        }
+    }
+    let f = (0.5 * (a + b)).exp();
+    (f, g(f))
+}
+
 /// Frequency responses of roll and wheel bounce to `input`, `points` log-spaced
 /// frequencies over [f_min, f_max] Hz.
 pub fn frequency_responses(
@@ -316,16 +346,27 @@ pub fn frequency_responses(
         .map(|(output, dof)| {
             let magnitude: Vec<f64> = q.iter().map(|x| x[dof].norm()).collect();
             let phase_deg = q.iter().map(|x| x[dof].arg().to_degrees()).collect();
-            let (ipk, &peak_magnitude) = magnitude
+            let dof_magnitude = |f: f64| response(&mats, v, input, f)[dof].norm();
+            // Grid local maxima above round-off, each refined on the response itself.
+            let resonances: Vec<(f64, f64)> = (1..magnitude.len().saturating_sub(1))
+                .filter(|&i| magnitude[i] > magnitude[i - 1] && magnitude[i] >= magnitude[i + 1])
+                .filter(|&i| magnitude[i] > ROUND_OFF_MAGNITUDE)
+                .map(|i| refine_maximum(&dof_magnitude, freqs[i - 1], freqs[i + 1]))
+                .collect();
+            let resonances_hz = resonances.iter().map(|r| r.0).collect();
+            let (ipk, &grid_peak) = magnitude
                 .iter()
                 .enumerate()
                 .max_by(|a, b| a.1.total_cmp(b.1))
                 .unwrap_or((0, &0.0));
-            let resonances_hz = (1..magnitude.len().saturating_sub(1))
-                .filter(|&i| magnitude[i] > magnitude[i - 1] && magnitude[i] >= magnitude[i + 1])
-                .filter(|&i| magnitude[i] > ROUND_OFF_MAGNITUDE)
-                .map(|i| freqs[i])
-                .collect();
+            // The largest refined resonance, or the grid's largest point where the
+            // largest magnitude is at an end of the grid (no interior maximum beats it).
+            let (peak_hz, peak_magnitude) = resonances
+                .iter()
+                .copied()
+                .filter(|r| r.1 >= grid_peak)
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .unwrap_or((freqs[ipk], grid_peak));
             let magnitude_unit = match (input, output) {
                 (Input::LateralAcceleration, Output::Roll) => "rad/(m/s^2)",
                 (Input::LateralAcceleration, Output::WheelBounce) => "m/(m/s^2)",
@@ -335,7 +376,7 @@ pub fn frequency_responses(
             FrequencyResponse {
                 input,
                 output,
-                peak_hz: freqs[ipk],
+                peak_hz,
                 peak_magnitude,
                 magnitude_unit,
                 resonances_hz,
@@ -429,6 +470,40 @@ mod tests {
                 && up.phi.abs() < 1e-12
         );
         assert_eq!(static_equilibrium(&v, &[0.0; 4]), State::default());
+    }
+
+    #[test]
+    fn golden_section_finds_a_known_maximum() {
+        // A unit-mass oscillator's displacement to force: the maximum of
+        // 1/sqrt((k - w^2)^2 + (c w)^2) is at w^2 = k - c^2/2.
+        let (k, c) = (40.0_f64, 1.5_f64);
+        let g = |f: f64| {
+            let w = std::f64::consts::TAU * f;
+            1.0 / ((k - w * w).powi(2) + (c * w).powi(2)).sqrt()
+        };
+        let want = (k - c * c / 2.0).sqrt() / std::f64::consts::TAU;
+        let (f, m) = refine_maximum(&g, 0.8, 1.3);
+        assert!((f / want - 1.0).abs() < 1e-8, "{f} vs {want}");
+        assert!(m >= g(want * (1.0 + 1e-6)) && m >= g(want * (1.0 - 1e-6)));
+    }
+
+    #[test]
+    fn refined_resonances_do_not_depend_on_the_grid() {
+        let v = Vehicle::default();
+        for input in [Input::LateralAcceleration, Input::Road { phase_deg: 180.0 }] {
+            let coarse = frequency_responses(&v, input, 0.1, 30.0, 60);
+            let fine = frequency_responses(&v, input, 0.1, 30.0, 6000);
+            for (a, b) in coarse.iter().zip(&fine) {
+                assert_eq!(a.resonances_hz.len(), b.resonances_hz.len(), "{input:?}");
+                for (x, y) in a.resonances_hz.iter().zip(&b.resonances_hz) {
+                    assert!((x / y - 1.0).abs() < 1e-7, "{input:?}: {x} vs {y}");
+                }
+                assert!((a.peak_hz / b.peak_hz - 1.0).abs() < 1e-7);
+                // The refined peak is at least the best grid point.
+                let grid_best = b.magnitude.iter().copied().fold(0.0, f64::max);
+                assert!(b.peak_magnitude >= grid_best);
+            }
+        }
     }
 
     #[test]

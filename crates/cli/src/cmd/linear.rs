@@ -134,7 +134,7 @@ pub fn freq_response(args: &FreqArgs) -> CmdResult {
             (Input::LateralAcceleration, _) => 1000.0,
             _ => 1.0,
         };
-        let res: Vec<String> = r.resonances_hz.iter().map(|f| format!("{f:.2}")).collect();
+        let res: Vec<String> = r.resonances_hz.iter().map(|f| format!("{f:.3}")).collect();
         println!();
         if r.peak_magnitude <= rollsweep_model::linear::ROUND_OFF_MAGNITUDE {
             println!(
@@ -144,7 +144,7 @@ pub fn freq_response(args: &FreqArgs) -> CmdResult {
             continue;
         }
         println!(
-            "{} <- {input}: peak {:.4} {unit} at {:.2} Hz; resonances [Hz]: {}",
+            "{} <- {input}: peak {:.4} {unit} at {:.3} Hz; resonances [Hz]: {}",
             super::input_name(&r.output),
             r.peak_magnitude * scale,
             r.peak_hz,
