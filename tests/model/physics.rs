@@ -274,6 +274,8 @@ fn summary_bits(s: &Summary) -> Vec<u64> {
         final_x_m,
         final_y_m,
         validity,
+        peak2_rcf1n,
+        t_peak2_rcf1n_s,
     } = s;
     let opt = |t: &Option<f64>| t.map_or(u64::MAX, f64::to_bits);
     let mut v: Vec<u64> = [
@@ -300,6 +302,7 @@ fn summary_bits(s: &Summary) -> Vec<u64> {
     }
     v.extend(t_lift_off_s.iter().map(opt));
     v.extend([u64::from(*two_wheel_lift), opt(t_two_wheel_lift_s)]);
+    v.extend([opt(peak2_rcf1n), opt(t_peak2_rcf1n_s)]);
     v.extend(validity.map_or([u64::MAX; 3], |x| {
         [x.assumption as u64, x.t_s.to_bits(), x.value.to_bits()]
     }));

@@ -368,6 +368,22 @@ pub const FIGURES: &[Figure] = &[
         None,
         false,
     ),
+    fig(
+        "peak2_rcf1n",
+        "-",
+        "second-largest local maximum of RCF1n, at least 0.5 s from the largest (Table 6, peak 2)",
+        |s| s.peak2_rcf1n,
+        None,
+        false,
+    ),
+    fig(
+        "t_peak2_rcf1n_s",
+        "s",
+        "time of peak 2 of RCF1n",
+        |s| s.t_peak2_rcf1n_s,
+        None,
+        false,
+    ),
 ];
 
 /// The figures cells.parquet summarises per cell, in that table's order (grouped by
@@ -577,6 +593,8 @@ mod tests {
                 "final_heading_deg",
                 "final_x_m",
                 "final_y_m",
+                "peak2_rcf1n",
+                "t_peak2_rcf1n_s",
             ]
             .map(String::from),
         );
@@ -684,6 +702,8 @@ mod tests {
         s.final_heading_deg = next();
         s.final_x_m = next();
         s.final_y_m = next();
+        s.peak2_rcf1n = Some(next());
+        s.t_peak2_rcf1n_s = Some(next());
         let mut want = vec![
             ("peak_rcf1n".to_string(), s.peak_rcf1n),
             ("min_rcf1_mps2".into(), s.min_rcf1_mps2),
@@ -705,7 +725,7 @@ mod tests {
         let all: Vec<Option<f64>> = FIGURES.iter().map(|f| f.value(&s)).collect();
         let mut want: Vec<Option<f64>> = (1..=27).map(|v| Some(v as f64)).collect();
         want.extend([Some(28.0), None, Some(29.0), None]);
-        want.extend((30..=33).map(|v| Some(v as f64)));
+        want.extend((30..=35).map(|v| Some(v as f64)));
         assert_eq!(all, want);
     }
 

@@ -61,6 +61,92 @@ pub struct Summary {
     /// (None: the run stayed in the model's range; [`crate::validity`]).
     #[serde(default)]
     pub validity: Option<Violation>,
+    /// The second-largest local maximum of the RCF1n history at least
+    /// [`SECOND_PEAK_SEPARATION_S`] from the largest (Table 6's "peak 2") [-]; None
+    /// when there is none.
+    #[serde(default)]
+    pub peak2_rcf1n: Option<f64>,
+    /// Its time \[s\].
+    #[serde(default)]
+    pub t_peak2_rcf1n_s: Option<f64>,
+}
+
+/// Minimum time between Table 6's "peak 1" and "peak 2" \[s\]: about half the roll
+/// period (1 / 1.19 Hz = 0.84 s), so the road's ripples on the flanks of the largest
+/// peak are not counted as a second one.
+pub const SECOND_PEAK_SEPARATION_S: f64 = 0.5;
+
+/// The local maxima of one signal sampled in time order, reduced to the largest and
+/// the largest at least [`SECOND_PEAK_SEPARATION_S`] from it, without keeping the
+/// history: the record-setting maxima (increasing values, so the best one before any
+/// time is the last record before it) and the best maximum after the current best.
+#[derive(Debug, Clone, Default)]
+pub(super) struct SecondPeak {
+    /// The last three samples (t, value), oldest first.
+    last: [(f64, f64); 3],
+    seen: usize,
+    /// Local maxima that beat every earlier one, in time order.
+    records: Vec<(f64, f64)>,
+    /// The best local maximum at least the separation after the last record.
+    after: Option<(f64, f64)>,
+}
+
+impl SecondPeak {
+    /// Folds the next sample (t \[s\], value) in.
+    #[inline(always)]
+    pub(super) fn fold(&mut self, t: f64, v: f64) {
+        self.last = [self.last[1], self.last[2], (t, v)];
+        self.seen += 1;
+        let [(t0, y0), (t1, y1), (t2, y2)] = self.last;
+        if self.seen < 3 || !(y1 > y0 && y1 >= y2) || !(t0 < t1 && t1 < t2) {
+            return;
+        }
+        let (tm, ym) = vertex((t0, y0), (t1, y1), (t2, y2));
+        match self.records.last() {
+            Some(&(_, best)) if ym <= best => {
+                let t_best = self.records[self.records.len() - 1].0;
+                if tm - t_best >= SECOND_PEAK_SEPARATION_S && self.after.is_none_or(|(_, a)| ym > a)
+                {
+                    self.after = Some((tm, ym));
+                }
+            }
+            _ => {
+                self.records.push((tm, ym));
+                self.after = None;
+            }
+        }
+    }
+
+    /// (time, value) of the second peak, if there is one.
+    pub(super) fn second(&self) -> Option<(f64, f64)> {
+        let &(t_best, _) = self.records.last()?;
+        let before = self
+            .records
+            .iter()
+            .rev()
+            .find(|(t, _)| t_best - t >= SECOND_PEAK_SEPARATION_S)
+            .copied();
+        match (before, self.after) {
+            (Some(b), Some(a)) => Some(if a.1 > b.1 { a } else { b }),
+            (b, a) => b.or(a),
+        }
+    }
+}
+
+/// The vertex of the parabola through three samples with t0 < t1 < t2 and a middle
+/// value not below either side, clamped to [t0, t2] (the middle sample where the three
+/// are collinear).
+fn vertex((t0, y0): (f64, f64), (t1, y1): (f64, f64), (t2, y2): (f64, f64)) -> (f64, f64) {
+    let (d0, d2) = (t0 - t1, t2 - t1);
+    let (s0, s2) = ((y0 - y1) / d0, (y2 - y1) / d2);
+    // y = y1 + b (t - t1) + a (t - t1)^2 through the three points.
+    let a = (s2 - s0) / (d2 - d0);
+    let b = s0 - a * d0;
+    if !(a < 0.0) {
+        return (t1, y1);
+    }
+    let dt = (-b / (2.0 * a)).clamp(d0, d2);
+    (t1 + dt, y1 + b * dt + a * dt * dt)
 }
 
 impl Summary {
@@ -88,6 +174,8 @@ impl Summary {
             final_x_m: 0.0,
             final_y_m: 0.0,
             validity: None,
+            peak2_rcf1n: None,
+            t_peak2_rcf1n_s: None,
         }
     }
 
@@ -108,6 +196,8 @@ impl Summary {
             ("final_heading_deg", self.final_heading_deg),
             ("final_x_m", self.final_x_m),
             ("final_y_m", self.final_y_m),
+            ("peak2_rcf1n", self.peak2_rcf1n.unwrap_or(0.0)),
+            ("t_peak2_rcf1n_s", self.t_peak2_rcf1n_s.unwrap_or(0.0)),
         ];
         let per_tyre = [
             ("min_fz_n", self.min_fz_n),
@@ -208,6 +298,7 @@ pub(super) struct Reduction {
     pub(super) summary: Summary,
     peaks: PeakTracker,
     limits: Limits,
+    second: SecondPeak,
 }
 
 impl Reduction {
@@ -216,6 +307,7 @@ impl Reduction {
             summary: Summary::new(),
             peaks: PeakTracker::new(spacing, breakpoints),
             limits,
+            second: SecondPeak::default(),
         }
     }
 
@@ -242,7 +334,9 @@ impl Reduction {
                 peak_signals(&at)
             })
         };
-        self.peaks.fold(s.t, peak_signals(s), &mut signals);
+        let v = peak_signals(s);
+        self.second.fold(s.t, v[0]);
+        self.peaks.fold(s.t, v, &mut signals);
         self.summary.update_lift_off(s);
         self.summary.update_validity(s, &self.limits);
     }
@@ -250,6 +344,10 @@ impl Reduction {
     /// The Summary of a run that ended in state `last`.
     pub(super) fn finish(mut self, last: &State) -> Summary {
         self.summary.finish(&self.peaks, last);
+        if let Some((t, v)) = self.second.second() {
+            self.summary.peak2_rcf1n = Some(v);
+            self.summary.t_peak2_rcf1n_s = Some(t);
+        }
         self.summary
     }
 }
@@ -278,5 +376,57 @@ impl Run {
             (status, None) => status,
         };
         Self { status, summary }
+    }
+}
+
+#[cfg(test)]
+mod second_peak_tests {
+    use super::*;
+
+    fn second_of(samples: &[(f64, f64)]) -> Option<(f64, f64)> {
+        let mut p = SecondPeak::default();
+        for &(t, v) in samples {
+            p.fold(t, v);
+        }
+        p.second()
+    }
+
+    #[test]
+    fn parabola_vertex_is_exact_on_a_parabola() {
+        let f = |t: f64| 0.9 - 3.0 * (t - 2.013) * (t - 2.013);
+        let (t, v) = vertex((1.99, f(1.99)), (2.0, f(2.0)), (2.02, f(2.02)));
+        assert!((t - 2.013).abs() < 1e-12 && (v - 0.9).abs() < 1e-12);
+    }
+
+    #[test]
+    fn second_peak_is_the_largest_local_maximum_far_enough_from_the_first() {
+        // Two humps: 1.0 at 3 s and 0.8 at 6 s, a ripple 0.99 at 3.2 s (too close).
+        let signal = |t: f64| {
+            let hump = |c: f64, h: f64| h * (-(t - c) * (t - c) / 0.08).exp();
+            let ripple = 0.99 * (-(t - 3.2) * (t - 3.2) / 0.0004).exp();
+            hump(3.0, 1.0).max(hump(6.0, 0.8)).max(ripple)
+        };
+        let samples: Vec<(f64, f64)> = (0..1000)
+            .map(|i| (i as f64 * 0.01, signal(i as f64 * 0.01)))
+            .collect();
+        let (t, v) = second_of(&samples).unwrap();
+        assert!((t - 6.0).abs() < 0.01 && (v - 0.8).abs() < 1e-4, "{t} {v}");
+        // The second peak before the first: the same answer mirrored in time.
+        let mirrored: Vec<(f64, f64)> = (0..1000)
+            .map(|i| (i as f64 * 0.01, signal(9.99 - i as f64 * 0.01)))
+            .collect();
+        let (t, v) = second_of(&mirrored).unwrap();
+        assert!((t - 3.99).abs() < 0.01 && (v - 0.8).abs() < 1e-4, "{t} {v}");
+    }
+
+    #[test]
+    fn a_single_hump_has_no_second_peak() {
+        let samples: Vec<(f64, f64)> = (0..500)
+            .map(|i| {
+                let t = i as f64 * 0.01;
+                (t, (-(t - 2.5) * (t - 2.5)).exp())
+            })
+            .collect();
+        assert_eq!(second_of(&samples), None);
     }
 }
