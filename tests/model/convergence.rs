@@ -485,6 +485,8 @@ fn case_with_amplitude(amplitude_deg: f64, dt_s: f64, rough: bool) -> ResolvedCa
         ..Case::default()
     };
     case.manoeuvre.amplitude_deg = Some(amplitude_deg);
+    // NHTSA's 720 deg/s: the breakpoint positions below are worked out for it.
+    case.manoeuvre.rate_dps = Some(720.0);
     let surface = if rough {
         Surface::CLASS_C
     } else {
@@ -540,6 +542,7 @@ fn a_breakpoint_on_a_dense_sample_adds_no_false_peak() {
             ..Case::default()
         };
         case.manoeuvre.amplitude_deg = Some(270.0);
+        case.manoeuvre.rate_dps = Some(720.0);
         let case = case.resolve_on(Surface::CLASS_C).unwrap();
         assert!(
             case.steer.breakpoints().contains(&1.375),
@@ -566,6 +569,7 @@ fn two_breakpoints_in_one_quarter_step_both_count() {
     let case = |dt_s: Option<f64>| {
         let mut c = rough_case(54.0, dt_s);
         c.manoeuvre.amplitude_deg = Some(150.0);
+        c.manoeuvre.rate_dps = Some(720.0);
         c.manoeuvre.dwell_s = Some(1e-3);
         c.resolve_on(Surface::CLASS_C).unwrap()
     };

@@ -207,9 +207,15 @@ pub struct FreqArgs {
 /// `calibrate`.
 #[derive(Debug, Args)]
 pub struct CalibrateArgs {
-    /// Write the regenerated tyre file here (normally crates/model/data/tyres.toml).
-    #[arg(long, value_name = "FILE")]
+    /// Write the regenerated tyres.toml and calibration.toml into this folder
+    /// (normally crates/model/data).
+    #[arg(long, value_name = "DIR")]
     pub write: Option<PathBuf>,
+    /// The parameters to fit: grip (tyre grip scale), sis (fishhook SIS multiplier),
+    /// rate (fishhook handwheel rate), ratio (steering ratio; the shipped fit keeps it
+    /// at 16: for the fishhook, a ratio is equivalent to a rate, see calibrate.rs).
+    #[arg(long, value_delimiter = ',', default_value = "grip,sis,rate")]
+    pub free: Vec<String>,
     /// JSON output.
     #[arg(long)]
     pub json: bool,

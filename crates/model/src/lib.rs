@@ -18,7 +18,8 @@
 //! - [`range`]: the documented range of every physical parameter.
 //! - [`case`]: a user-level case and its resolution (NHTSA amplitude rule).
 //! - [`linear`]: modal analysis (16) and frequency responses of the ride/roll model.
-//! - [`calibrate`]: the grip calibration that makes the reference case hit Table 6.
+//! - [`calibrate`]: the joint calibration of grip and fishhook to every published no-road
+//!   figure; [`reference`]: its shipped result, data/calibration.toml, which the defaults read.
 //! - [`math`]: platform-stable, branch-free `atan` and `sin` for the tyre hot loop.
 //! - [`road_response`]: the wheels' exact road response, for rough roads at a long step.
 //! - [`adams`]: the Adams-Bashforth 4 scheme of rough roads and its stability check.
@@ -34,6 +35,7 @@ pub mod figures;
 pub mod linear;
 pub mod manoeuvre;
 pub mod math;
+pub mod reference;
 pub mod road_response;
 pub mod simulate;
 pub mod tyre;

@@ -31,10 +31,11 @@ pub enum ManoeuvreKind {
 }
 
 impl ManoeuvreKind {
-    /// Handwheel rate default [deg/s].
+    /// Handwheel rate default [deg/s]: the fishhook's calibrated one
+    /// (data/calibration.toml; NHTSA: 720), NHTSA's or ISO's elsewhere.
     pub fn default_rate_dps(self) -> f64 {
         match self {
-            Self::Fishhook => 720.0,
+            Self::Fishhook => crate::reference::fishhook_rate_dps(),
             Self::Sis => 13.5,
             Self::JTurn => 1000.0,
             Self::StepSteer => 500.0,
@@ -42,10 +43,20 @@ impl ManoeuvreKind {
         }
     }
 
+    /// The default amplitude multiplier on the SIS handwheel angle at 0.3 g: the
+    /// fishhook's calibrated one (data/calibration.toml, [`crate::calibrate`]), NHTSA's
+    /// elsewhere ([`ManoeuvreKind::nhtsa_sis_multiplier`]).
+    pub fn default_sis_multiplier(self) -> f64 {
+        match self {
+            Self::Fishhook => crate::reference::fishhook_sis_multiplier(),
+            other => other.nhtsa_sis_multiplier(),
+        }
+    }
+
     /// NHTSA-style amplitude multiplier on the SIS handwheel angle at 0.3 g:
     /// 6.5 fishhook and sine with dwell's largest step, 8 J-turn; 1 elsewhere (a
     /// nominal 0.3 g steer).
-    pub fn default_sis_multiplier(self) -> f64 {
+    pub fn nhtsa_sis_multiplier(self) -> f64 {
         match self {
             Self::Fishhook | Self::SineWithDwell => 6.5,
             Self::JTurn => 8.0,
@@ -144,7 +155,8 @@ pub struct Manoeuvre {
     #[serde(default)]
     pub sis: SisRule,
     /// Handwheel rate [deg/s] of the ramps (fishhook, J-turn, step, SIS); `None` takes
-    /// the kind's default (720, 1000, 500, 13.5).
+    /// the kind's default (fishhook: calibrated, data/calibration.toml; J-turn 1000,
+    /// step 500, SIS 13.5).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rate_dps: Option<f64>,
     /// Fishhook dwell after the first steer, T1 \[s\]. Default 0.25.
@@ -566,9 +578,11 @@ impl SteerShape {
 mod tests {
     use super::*;
 
+    /// NHTSA's fishhook 1a timing (720 deg/s), which these tests check.
     fn fishhook(amplitude_deg: f64) -> Steer {
         Manoeuvre {
             amplitude_deg: Some(amplitude_deg),
+            rate_dps: Some(720.0),
             ..Manoeuvre::fishhook()
         }
         .resolve(amplitude_deg)

@@ -265,7 +265,8 @@ struct PresetFile {
 /// The shipped tyre presets (data/tyres.toml), embedded at compile time.
 pub const PRESETS_TOML: &str = include_str!("../data/tyres.toml");
 
-/// All shipped presets: "A" (default, grip-calibrated), "A-table2", "B".
+/// All shipped presets: "A" and "B" (grip-calibrated, A the default), "A-table2" and
+/// "B-table2" (Table 2 exactly).
 pub fn presets() -> Vec<TyrePreset> {
     // Parsed once per process: every cell of a plan looks its tyre up (a million-cell
     // plan spent a third of its time re-reading this file).
@@ -352,7 +353,7 @@ mod tests {
     #[test]
     fn table2_peaks_are_met() {
         let fz = Vehicle::default().static_loads_n()[0];
-        for (name, slip_deg, mu) in [("A-table2", 8.0, 0.9064), ("B", 12.0, 0.6564)] {
+        for (name, slip_deg, mu) in [("A-table2", 8.0, 0.9064), ("B-table2", 12.0, 0.6564)] {
             let t = preset(name).unwrap().coefficients;
             let (a, f) = numeric_peak(&t, fz);
             assert!(

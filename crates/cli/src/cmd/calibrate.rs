@@ -1,52 +1,98 @@
-//! `rollsweep calibrate`: re-derives tyre A's grip scale and, with --write, the tyre file.
+//! `rollsweep calibrate`: the joint fit of the parameters the paper leaves open to its
+//! no-road figures; with --write, the regenerated tyres.toml and calibration.toml.
 
 use std::process::ExitCode;
 
+use rollsweep_model::Case;
 use rollsweep_model::calibrate::{
-    TABLE6_REFERENCE_PEAK_RCF1N, build_presets, calibrate_grip, presets_toml, shipped_grip_scale,
+    CalibrationFile, Knob, build_presets, calibrate, presets_toml, shipped,
 };
-use rollsweep_model::{Case, Surface};
 use rollsweep_study::StudyError;
 
 use crate::cli::CalibrateArgs;
-use crate::exit::CmdResult;
+use crate::exit::{CmdResult, Failure};
 
 pub fn run(args: &CalibrateArgs) -> CmdResult {
-    let cal = calibrate_grip(&Case::default(), TABLE6_REFERENCE_PEAK_RCF1N)?;
-    let shipped = shipped_grip_scale();
+    let free = args
+        .free
+        .iter()
+        .map(|name| {
+            Knob::from_cli(name).ok_or_else(|| {
+                Failure::Input(format!(
+                    "--free {name}: unknown parameter (known: grip, sis, rate, ratio)"
+                ))
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let cal = calibrate(&Case::default(), &free)?;
+    let file = CalibrationFile::from_calibration(&cal);
     if args.json {
         println!(
             "{}",
             serde_json::to_string_pretty(
-                &serde_json::json!({ "calibration": cal, "shipped_grip_scale": shipped })
+                &serde_json::json!({ "calibration": cal, "shipped": shipped() })
             )?
         );
     } else {
-        let step = Case::default().step_on(Surface::Smooth);
+        let p = cal.params;
+        println!("Joint calibration of the reference case (tyre A, 54 km/h, fishhook 1a, no road)");
         println!(
-            "Reference case: tyre A, 54 km/h, fishhook 1a (NHTSA SIS amplitude), no road, dt {} ms",
-            step * 1e3
-        );
-        println!("  target peak RCF1n (Table 6)        {:.4}", cal.target);
-        println!(
-            "  with the Table 2 tyre (grip x1)    {:.4}",
-            cal.peak_rcf1n_table2
-        );
-        println!(
-            "  grip scale found                   {:.6}  ({:+.2} % peak force and cornering stiffness)",
-            cal.grip_scale,
-            (cal.grip_scale - 1.0) * 100.0
+            "  free: {}; weighted least squares, cost {:.4} (uncalibrated {:.4}), {} iterations",
+            free.iter()
+                .map(|k| k.cli_name())
+                .collect::<Vec<_>>()
+                .join(", "),
+            cal.cost,
+            cal.cost_uncalibrated,
+            cal.iterations
         );
         println!(
-            "  peak RCF1n with it                 {:.4}",
-            cal.peak_rcf1n_calibrated
+            "  grip scale {:.6} ({:+.2} %), SIS multiplier {:.4} (NHTSA 6.5), fishhook rate {:.1} deg/s (NHTSA 720; {:.2} deg/s at the road wheels), steering ratio {:.3}, amplitude {:.1} deg",
+            p.grip_scale,
+            (p.grip_scale - 1.0) * 100.0,
+            p.sis_multiplier,
+            p.fishhook_rate_dps,
+            p.fishhook_rate_dps / p.steering_ratio,
+            p.steering_ratio,
+            cal.amplitude_deg
         );
-        println!("  shipped grip scale (data/tyres.toml) {shipped:.6}");
+        println!(
+            "  {:<16} {:>10} {:>10} {:>10} {:>9} {:>8}  source",
+            "figure", "paper", "sigma", "engine", "rel. %", "resid."
+        );
+        for r in &cal.residuals {
+            println!(
+                "  {:<16} {:>10.4} {:>10.4} {:>10.4} {:>+9.2} {:>+8.2}  {}",
+                r.target.figure,
+                r.target.value,
+                r.target.sigma,
+                r.predicted,
+                r.relative_pct,
+                r.weighted,
+                r.target.source
+            );
+        }
+        let s = shipped();
+        println!(
+            "  shipped (crates/model/data/calibration.toml): grip {:.6}, SIS multiplier {:.6}, fishhook rate {}, ratio {}",
+            s.params.grip_scale,
+            s.params.sis_multiplier,
+            s.params.fishhook_rate_dps,
+            s.params.steering_ratio
+        );
     }
-    if let Some(path) = &args.write {
-        std::fs::write(path, presets_toml(&build_presets(cal.grip_scale)))
-            .map_err(StudyError::io(path))?;
-        eprintln!("wrote {}", path.display());
+    if let Some(dir) = &args.write {
+        for (name, text) in [
+            (
+                "tyres.toml",
+                presets_toml(&build_presets(file.params.grip_scale)),
+            ),
+            ("calibration.toml", file.to_toml()),
+        ] {
+            let path = dir.join(name);
+            std::fs::write(&path, text).map_err(StudyError::io(&path))?;
+            eprintln!("wrote {}", path.display());
+        }
     }
     Ok(ExitCode::SUCCESS)
 }
