@@ -42,6 +42,9 @@ pub struct Outside {
     pub reasons: String,
 }
 
+/// A run whose slip angle passes this spun out \[deg\].
+pub const SPIN_OUT_SLIP_DEG: f64 = 90.0;
+
 /// The mark of a cell outside the model's range, in every table of the report.
 pub const OUTSIDE_MARK: &str = " †";
 
@@ -59,8 +62,21 @@ impl Finished {
             .table
             .iter()
             .map(|t| t.metric.clone())
+            .chain(
+                spec.table
+                    .iter()
+                    .filter_map(|t| t.rel_change_against.clone()),
+            )
             .chain(spec.sweep.iter().map(|s| s.metric.clone()))
-            .chain(["peak_rcf1n".to_string(), "peak_rcf3".to_string()])
+            .chain(
+                [
+                    "peak_rcf1n",
+                    "peak_rcf3",
+                    "max_abs_alpha_front_deg",
+                    "max_abs_alpha_rear_deg",
+                ]
+                .map(String::from),
+            )
             .chain(
                 plan.study
                     .critical
@@ -148,10 +164,11 @@ impl Finished {
         }
     }
 
-    /// Paired relative change [%] of `metric` in `cell` against the baseline.
-    pub fn rel_change(&self, metric: &str, cell: usize) -> Option<Describe> {
+    /// Paired relative change [%] of `metric` in `cell` against the baseline's
+    /// `against` (normally the same metric).
+    pub fn rel_change(&self, metric: &str, against: &str, cell: usize) -> Option<Describe> {
         let b = self.plan.baseline?;
-        let (v, base) = (self.values(metric, cell), self.values(metric, b));
+        let (v, base) = (self.values(metric, cell), self.values(against, b));
         let d: Vec<f64> = v
             .iter()
             .enumerate()
@@ -203,6 +220,44 @@ impl Finished {
             100.0 * validity::LINEARISATION_ERROR,
             validity::VERTICAL_LOAD_FACTOR,
             marked.join("\n")
+        )
+    }
+
+    /// The report's paragraph naming the cells with runs that spun out (a slip angle
+    /// past [`SPIN_OUT_SLIP_DEG`]), "" if none: the Magic Formula's pure lateral slip
+    /// and the small-angle kinematics mean nothing there.
+    pub fn spin_paragraph(&self) -> String {
+        let (front, rear) = (
+            &self.columns["max_abs_alpha_front_deg"],
+            &self.columns["max_abs_alpha_rear_deg"],
+        );
+        let mut per_cell = vec![0usize; self.plan.cells.len()];
+        for i in 0..self.cell.len() {
+            let spun = [front[i], rear[i]]
+                .iter()
+                .any(|a| a.is_some_and(|a| a > SPIN_OUT_SLIP_DEG));
+            if self.ok[i] && spun {
+                per_cell[self.cell[i]] += 1;
+            }
+        }
+        let named: Vec<String> = per_cell
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| **n > 0)
+            .map(|(c, n)| {
+                format!(
+                    "`{}` ({n} of {})",
+                    self.row_label(c),
+                    self.plan.cells[c].jobs
+                )
+            })
+            .collect();
+        if named.is_empty() {
+            return String::new();
+        }
+        format!(
+            "**Spin-outs.** Runs whose front or rear slip angle passed {SPIN_OUT_SLIP_DEG} deg spun out: the vehicle turned broadside, beyond any tyre data or the model's small-angle kinematics, and their peaks say nothing about rollover. Cells with such runs: {}.\n\n",
+            named.join(", ")
         )
     }
 

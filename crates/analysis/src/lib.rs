@@ -4,7 +4,8 @@
 //! (through [`rollsweep_study::FinishedStudy`]) and never runs a job:
 //!
 //! - [`report`]: the study against the paper's published values, Markdown with SVG
-//!   plots ([`svg`], [`plots`]); its risk section is [`risk`], its data [`finished`].
+//!   plots ([`svg`], [`plots`]); its risk section is [`risk`], its data [`finished`],
+//!   its verdicts, per-table readings and opening summary [`fidelity`].
 //! - [`regress`]: a finished study against a baseline (nightly drift check): per-job
 //!   tolerances, cell statistics, and distributions by the [`ks`] test with Holm's
 //!   procedure.
@@ -12,6 +13,7 @@
 #![warn(missing_docs)]
 
 mod critical;
+pub mod fidelity;
 pub mod finished;
 pub mod ks;
 pub mod plots;

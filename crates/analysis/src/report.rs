@@ -26,8 +26,8 @@ use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
 use rollsweep_study::StudyError;
-use rollsweep_study::spec::report::{ReportSpec, SweepSpec, TableKind, TableSpec, TracePlot};
-use rollsweep_study::stats::{Describe, describe, percentile_of};
+use rollsweep_study::spec::report::{ReportSpec, SweepSpec, TableKind, TracePlot};
+use rollsweep_study::stats::{Describe, describe};
 use rollsweep_study::store::Layout;
 use rollsweep_study::table::{BatchExt, atomic_write_bytes, read_parquet};
 
@@ -37,84 +37,7 @@ use crate::risk::risk_section;
 use crate::svg::{Chart, Layer, histogram_clipped};
 use crate::text::{f4, slug};
 
-/// One row of a compared table (what the report prints, for tests and JSON).
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Row {
-    /// Cell label or key.
-    pub row: String,
-    /// Published value.
-    pub paper: Option<f64>,
-    /// Deterministic value (cells off a stochastic road).
-    pub deterministic: Option<f64>,
-    /// Distribution over replicates.
-    pub stats: Describe,
-    /// Percentile of the paper's value in the distribution [%].
-    pub paper_percentile: Option<f64>,
-    /// Paired relative change [%].
-    pub rel_change: Option<Describe>,
-    /// Published relative change [%].
-    pub paper_rel_change: Option<f64>,
-    /// Plain verdict.
-    pub verdict: String,
-    /// More than 5 % of the cell's jobs left the model's range.
-    pub outside_range: bool,
-}
-
-/// The rows of table `t`.
-pub fn table_rows(f: &Finished, t: &TableSpec) -> Vec<Row> {
-    (0..f.plan.cells.len())
-        .map(|c| {
-            let v = f.figure(t, c);
-            let stats = describe(&v);
-            let stochastic = f.plan.cells[c].stochastic;
-            let paper = f.published(&t.published, c);
-            let deterministic = if stochastic { None } else { stats.mean };
-            let paper_percentile = paper
-                .filter(|_| stochastic)
-                .and_then(|p| percentile_of(&v, p));
-            let verdict = verdict(paper, deterministic, &stats, paper_percentile);
-            Row {
-                row: f.row_label(c),
-                paper,
-                deterministic,
-                stats,
-                paper_percentile,
-                rel_change: if t.kind == TableKind::Value {
-                    f.rel_change(&t.metric, c)
-                } else {
-                    None
-                },
-                paper_rel_change: f.published(&t.published_rel_change_pct, c),
-                verdict,
-                outside_range: !f.mark(c).is_empty(),
-            }
-        })
-        .collect()
-}
-
-fn verdict(paper: Option<f64>, det: Option<f64>, s: &Describe, pct: Option<f64>) -> String {
-    let Some(p) = paper else { return "-".into() };
-    if let Some(d) = det {
-        let rel = 100.0 * (d / p - 1.0);
-        return if rel.abs() <= 1.0 {
-            format!("matches ({rel:+.2} %)")
-        } else {
-            format!("differs by {rel:+.1} %")
-        };
-    }
-    match (s.p05, s.p95, pct) {
-        (Some(lo), Some(hi), Some(q)) if (lo..=hi).contains(&p) => {
-            format!("within the distribution (paper at p{q:.0})")
-        }
-        (Some(_), Some(hi), Some(q)) if p > hi => {
-            format!("outside: {:.3} above p95 (paper at p{q:.1})", p - hi)
-        }
-        (Some(lo), Some(_), Some(q)) => {
-            format!("outside: {:.3} below p05 (paper at p{q:.1})", lo - p)
-        }
-        _ => "no ok jobs".into(),
-    }
-}
+pub use crate::fidelity::{Row, table_rows};
 
 /// Writes the plots of `f` into `plots_dir` and returns the report's Markdown (plot
 /// links relative to `link_prefix`).
@@ -152,6 +75,7 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
             .unwrap_or_default()
     );
     md.push_str(&f.outside_paragraph());
+    md.push_str(&f.spin_paragraph());
     let write_svg = |file: &str, chart: &Chart| plots.write(file, &chart.render());
     for t in &f.spec.table {
         let rows = table_rows(f, t);
@@ -167,13 +91,16 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
         }
         let _ = writeln!(
             md,
-            "| row | paper | engine (deterministic) | mean | p05 | p50 | p95 | 95 % CI of mean | paper percentile | rel. change % (paired, 95 % CI) | paper rel. change % | verdict |"
+            "| row | paper | engine (deterministic) | mean | p05 | p50 | p95 | 95 % CI of mean | paper percentile | rel. change % (paired, 95 % CI) | paper rel. change % | role | verdict |"
         );
-        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         for r in &rows {
             let s = &r.stats;
             let stoch = r.deterministic.is_none();
+            // A cell outside the model's range shows no mean: its jobs describe the
+            // equations (class E's RCF3 "mean" of 12,536 % is no vehicle's).
             let ci = match (s.ci95_lo, s.ci95_hi) {
+                _ if r.outside_range => "†".into(),
                 (Some(a), Some(b)) => format!("[{a:.4}, {b:.4}]"),
                 _ => "-".into(),
             };
@@ -187,25 +114,40 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
                     })
                 })
                 .unwrap_or("-".into());
+            let rel = if r.outside_range && rel != "-" {
+                "†".into()
+            } else {
+                rel
+            };
             let dist = |x: Option<f64>| if stoch { f4(x) } else { "-".into() };
+            let mean = if r.outside_range {
+                "†".into()
+            } else {
+                dist(s.mean)
+            };
             let _ = writeln!(
                 md,
-                "| {}{} | {} | {} | {} | {} | {} | {} | {ci} | {} | {rel} | {} | {} |",
+                "| {}{} | {} | {} | {mean} | {} | {} | {} | {ci} | {} | {rel} | {} | {} | {} |",
                 r.row,
                 if r.outside_range { OUTSIDE_MARK } else { "" },
                 f4(r.paper),
                 f4(r.deterministic),
-                dist(s.mean),
                 dist(s.p05),
                 dist(s.p50),
                 dist(s.p95),
                 r.paper_percentile.map_or("-".into(), |p| format!("{p:.1}")),
                 r.paper_rel_change
                     .map_or("-".into(), |p| format!("{p:+.2}")),
+                match (r.paper, r.role) {
+                    (None, _) => "-",
+                    (_, crate::fidelity::Role::CalibrationTarget) => "calibration target",
+                    (_, crate::fidelity::Role::Prediction) => "prediction",
+                },
                 r.verdict
             );
         }
         md.push('\n');
+        md.push_str(&crate::fidelity::table_paragraph(f, t, &rows));
         let axis = match t.kind {
             TableKind::RatioToBaselinePct => {
                 format!("{}, % of the baseline cell's", metric_label(&t.metric))
@@ -264,6 +206,7 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
             &sweep_chart(f, s)?,
         )?;
         let _ = writeln!(md, "![{} against {}]({link})\n", s.metric, s.x);
+        md.push_str(&sweep_reading(f, s)?);
     }
     if f.plan.study.risk.is_some() {
         md.push_str(&risk_section(f, &plots)?);
@@ -417,7 +360,8 @@ fn by_cell_section(f: &Finished, plots: &Plots) -> Result<String, StudyError> {
     Ok(md)
 }
 
-fn sweep_chart(f: &Finished, s: &SweepSpec) -> Result<Chart, StudyError> {
+/// The values of a sweep's metric grouped by its x parameter: (x, values), ascending.
+fn sweep_groups(f: &Finished, s: &SweepSpec) -> Result<Vec<(f64, Vec<f64>)>, StudyError> {
     let px = f
         .plan
         .param_paths
@@ -442,9 +386,73 @@ fn sweep_chart(f: &Finished, s: &SweepSpec) -> Result<Chart, StudyError> {
             .1
             .extend(vals);
     }
-    let xs: Vec<f64> = by_x.values().map(|v| v.0).collect();
+    Ok(by_x.into_values().collect())
+}
+
+/// The numbers behind a sweep plot: a table of mean, min and max per x, where the
+/// mean is largest and smallest, how much x and the reduced-over parameter each move
+/// it; for the left/right phase difference of a periodic road, the check against the
+/// road's roll excitation, which grows as |sin(sigma / 2)| (largest at 180 deg).
+fn sweep_reading(f: &Finished, s: &SweepSpec) -> Result<String, StudyError> {
+    let groups = sweep_groups(f, s)?;
+    let rows: Vec<(f64, Describe)> = groups.iter().map(|(x, v)| (*x, describe(v))).collect();
+    let valid: Vec<(f64, f64, f64, f64)> = rows
+        .iter()
+        .filter_map(|(x, d)| Some((*x, d.mean?, d.min?, d.max?)))
+        .collect();
+    if valid.is_empty() {
+        return Ok(String::new());
+    }
+    let over = s.over.clone().unwrap_or_else(|| "replicates".into());
+    let mut md = format!(
+        "| {} | mean {} | min over {over} | max over {over} |\n|---|---|---|---|\n",
+        s.x, s.metric
+    );
+    for (x, mean, lo, hi) in &valid {
+        let _ = writeln!(md, "| {x} | {mean:.4} | {lo:.4} | {hi:.4} |");
+    }
+    let by_mean = |a: &&(f64, f64, f64, f64), b: &&(f64, f64, f64, f64)| a.1.total_cmp(&b.1);
+    let (Some(top), Some(bottom)) = (valid.iter().max_by(by_mean), valid.iter().min_by(by_mean))
+    else {
+        return Ok(md);
+    };
+    let spread = valid.iter().map(|v| v.3 - v.2).fold(0.0, f64::max);
+    let _ = write!(
+        md,
+        "\n**Reading.** The mean {} is largest at {} = {} ({:.4}) and smallest at {} ({:.4}): {} moves it by {:+.1} %. At one {}, {over} moves it by up to {spread:.4}.",
+        s.metric,
+        s.x,
+        top.0,
+        top.1,
+        bottom.0,
+        bottom.1,
+        s.x,
+        100.0 * (top.1 / bottom.1 - 1.0),
+        s.x,
+    );
+    if s.x == "road.phase_deg" {
+        let anti = (top.0.rem_euclid(360.0) - 180.0).abs() <= 30.0;
+        let _ = write!(
+            md,
+            " Check: a periodic road's roll input grows as |sin(sigma / 2)|, largest at 180 deg out of phase and zero in phase; the engine's maximum at {} deg {}.",
+            top.0,
+            if anti {
+                "agrees (within 30 deg of 180)"
+            } else {
+                "does not (more than 30 deg from 180): the steer-road timing dominates the phase difference here"
+            }
+        );
+    }
+    md.push_str("\n\n");
+    Ok(md)
+}
+
+fn sweep_chart(f: &Finished, s: &SweepSpec) -> Result<Chart, StudyError> {
+    let groups = sweep_groups(f, s)?;
+    let xs: Vec<f64> = groups.iter().map(|v| v.0).collect();
     let stat = |g: fn(&Describe) -> Option<f64>| {
-        by_x.values()
+        groups
+            .iter()
             .map(|v| g(&describe(&v.1)).unwrap_or(f64::NAN))
             .collect::<Vec<f64>>()
     };
@@ -626,7 +634,8 @@ pub fn write_report(dir: &Path) -> Result<String, StudyError> {
     let f = Finished::load(dir)?;
     let layout = Layout::new(dir);
     let md = format!(
-        "# rollsweep report\n\n{}",
+        "# rollsweep report\n\n{}{}",
+        crate::fidelity::summary_section(&crate::fidelity::summary_lines(&f)),
         render(&f, &layout.plots_dir(), "plots/")?
     );
     atomic_write_bytes(&layout.report(), md.as_bytes())?;

@@ -8,6 +8,7 @@ use std::time::Instant;
 use clap::Args;
 
 use rollsweep_analysis::Finished;
+use rollsweep_analysis::fidelity::{summary_lines, summary_section};
 use rollsweep_analysis::report::{render, trace_chart, write_report};
 use rollsweep_study::StudyError;
 use rollsweep_study::run::execute;
@@ -204,14 +205,19 @@ pub fn reproduce(args: &ReproduceArgs) -> CmdResult {
         env!("CARGO_PKG_VERSION")
     );
     let plots = args.out.join("plots");
+    let (mut sections, mut lines) = (String::new(), Vec::new());
     for (name, text) in PAPER_STUDIES {
         let dir = args.out.join(name);
         run_embedded(name, text, &dir, args.replicates, &pool)?;
         let f = Finished::load(&dir)?;
-        md.push_str(&render(&f, &plots, "plots/")?);
+        lines.extend(summary_lines(&f));
+        sections.push_str(&render(&f, &plots, "plots/")?);
         // Each study folder also gets its own report.
         write_report(&dir)?;
     }
+    // The summary opens the report: every published figure, reproduced or not.
+    md.push_str(&summary_section(&lines));
+    md.push_str(&sections);
     let report = args.out.join("report.md");
     rollsweep_study::table::atomic_write_bytes(&report, md.as_bytes())?;
     if !args.quiet {

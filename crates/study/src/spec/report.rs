@@ -36,6 +36,10 @@ pub struct TableSpec {
     /// Published relative changes [%] by cell label or key.
     #[serde(default)]
     pub published_rel_change_pct: BTreeMap<String, f64>,
+    /// The baseline cell's metric the relative change is taken against (default: the
+    /// same metric). Table 6's "peak 2" is relative to the no-road run's peak 1.
+    #[serde(default)]
+    pub rel_change_against: Option<String>,
 }
 
 /// A metric against one parameter, min/mean/max over another.
@@ -131,7 +135,11 @@ impl ReportSpec {
             .table
             .iter()
             .enumerate()
-            .map(|(i, t)| (format!("report.table[{i}].metric"), &t.metric));
+            .map(|(i, t)| (format!("report.table[{i}].metric"), &t.metric))
+            .chain(spec.table.iter().enumerate().filter_map(|(i, t)| {
+                let m = t.rel_change_against.as_ref()?;
+                Some((format!("report.table[{i}].rel_change_against"), m))
+            }));
         let sweeps = spec
             .sweep
             .iter()
