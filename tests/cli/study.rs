@@ -561,3 +561,33 @@ fn bad_input_exits_2_naming_it_and_writes_nothing() {
         assert!(!out.exists());
     }
 }
+
+/// A reducer that spills every cell to sorted runs (a buffer of 3 values per figure,
+/// forced by the test hook) writes the same bytes as the one that holds each cell in
+/// memory: the statistics, the risk tails and counts, the relative changes against a
+/// baseline and the paired comparisons, and leaves no run behind.
+#[test]
+fn a_spilling_reducer_writes_the_same_bytes() {
+    let text = format!(
+        "{}[risk]\nmetric = \"peak_rcf1n\"\nthresholds = [0.3, 0.5]\n[paired]\naxis = \"speed_kmh\"\nreference = 45.0\n",
+        STUDY
+            .replace("replicates = 24", "replicates = 40")
+            .replace(
+                "chunk_size = 3",
+                "chunk_size = 7\nbaseline = { speed_kmh = 45.0 }"
+            )
+            .replace("values = [45.0, 60.0]", "values = [45.0, 60.0, 75.0]")
+    );
+    let f = study_file("spill", &text);
+    let (a, b) = (dir("spill-memory"), dir("spill-runs"));
+    let o = rollsweep(&["run", s(&f), "--out", s(&a), "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = bin()
+        .args(["run", s(&f), "--out", s(&b), "--quiet"])
+        .env("ROLLSWEEP_REDUCE_SPILL_CAP", "3")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(outputs(&a), outputs(&b));
+    assert!(!b.join(".reduce-spill").exists());
+}

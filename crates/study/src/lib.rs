@@ -45,6 +45,7 @@ pub mod scenario;
 pub mod seed;
 pub mod sensitivity;
 pub mod spec;
+pub mod spill;
 pub mod stats;
 pub mod store;
 pub mod table;

@@ -16,7 +16,8 @@ use crate::job::param_values;
 use crate::plan::Plan;
 use crate::risk::{Stop, event, half_width, stopping_point};
 use crate::spec::risk::{RiskSpec, probability_column};
-use crate::stats::{Describe, Proportion, describe, quantile_sorted, wilson};
+use crate::spill::Spill;
+use crate::stats::{Describe, Proportion, wilson};
 use crate::store::Layout;
 use crate::table::{
     BatchExt, Table, Values, atomic_write, atomic_write_bytes, parquet_writer, read_parquet,
@@ -60,11 +61,14 @@ pub struct RiskStats {
     /// P(metric > t) per threshold, with its Wilson interval.
     pub exceed: Vec<Proportion>,
     /// Tail quantiles (p01, p99) of the risk metric and of peak RCF3, by column stem.
-    pub tails: Vec<(String, Option<f64>, Option<f64>)>,
+    pub tails: Vec<Tail>,
     /// Adaptive studies: why the cell stopped (None for a deterministic cell, which
     /// runs once), the target's events and counted jobs, and its Wilson half-width.
     pub adaptive: Option<AdaptiveStop>,
 }
+
+/// A metric's tail quantiles: column stem, p01, p99.
+pub type Tail = (String, Option<f64>, Option<f64>);
 
 /// Where an adaptive cell stopped.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -88,19 +92,100 @@ pub fn tail_metrics(risk: &RiskSpec) -> Vec<&str> {
     v
 }
 
-/// Values of one cell by replicate (None where the job was not ok).
+/// A cell's jobs by replicate, for the comparisons that pair replicates: the baseline's
+/// relative changes, `[paired]` (both cells), `[critical]` (the searches). 16 bytes per
+/// replicate and figure of [`CELL_FIGURES`] where the values are kept, 1 byte for the
+/// lift, 24 for a search.
 #[derive(Debug, Clone, Default)]
-struct CellValues {
-    cell: usize,
+struct PerJob {
+    /// Per figure, per replicate (None where the job was not ok); empty when not kept.
     values: Vec<Vec<Option<f64>>>,
-    status: Vec<String>,
-    /// The assumption an ok job left (`validity` not `ok`).
-    left: Vec<Option<String>>,
     /// Two-wheel lift of each job that counts towards the probabilities, None for one
     /// that does not ([`crate::risk::counts`]); the paired McNemar tests pair these.
     lift: Vec<Option<bool>>,
     /// `[critical]` studies: value, status, multiple per replicate.
     critical: Vec<Search>,
+}
+
+impl PerJob {
+    fn push(&mut self, job: &JobOutcome, keep_values: bool) {
+        self.critical.extend(job.search);
+        if keep_values {
+            if self.values.is_empty() {
+                self.values = vec![Vec::new(); CELL_FIGURES.len()];
+            }
+            let ok = job.ok();
+            for (m, v) in job.values.iter().enumerate() {
+                self.values[m].push(if ok { *v } else { None });
+            }
+            self.lift.push(job.counted().then_some(job.lift));
+        }
+    }
+
+    /// The paired comparison's view: lift per replicate where the job counts, the
+    /// searches.
+    fn sample(&self) -> crate::paired::Sample<'_> {
+        crate::paired::Sample {
+            values: &self.values,
+            lift: &self.lift,
+            critical: &self.critical,
+        }
+    }
+}
+
+/// What the reducer keeps of the cell whose jobs are streaming past: counts, each
+/// figure's finite values in a [`Spill`] (bounded memory, exact statistics), and the
+/// per-replicate vectors only where a comparison pairs replicates ([`PerJob`]) or an
+/// adaptive cell replays its stopping rule (1 byte per replicate).
+#[derive(Debug)]
+struct CellAcc {
+    cell: usize,
+    n_jobs: u64,
+    n_ok: u64,
+    n_diverged: u64,
+    n_failed: u64,
+    n_valid: u64,
+    n_invalid: u64,
+    n_two_wheel_lift: u64,
+    /// Ok jobs that left the model's range, per assumption.
+    left: std::collections::BTreeMap<String, u64>,
+    /// Per figure: the ok jobs' finite values.
+    values: Vec<Spill>,
+    /// Per figure: the paired relative change against the baseline [%] (empty without
+    /// a baseline).
+    rel: Vec<Spill>,
+    /// `[risk]`: counted jobs with a finite risk metric, and how many exceed each
+    /// threshold.
+    risk_n: usize,
+    risk_k: Vec<usize>,
+    /// Adaptive studies: each job's target event ([`event`]).
+    events: Vec<Option<bool>>,
+    per_job: PerJob,
+}
+
+/// The reducer's view of the study while it streams the cells.
+struct Reducer<'a> {
+    plan: &'a Plan,
+    /// The baseline cell's jobs (studies with a baseline).
+    baseline: Option<&'a PerJob>,
+    /// The `[paired]` reference of every cell, and the reference cells' jobs.
+    references: &'a [Option<usize>],
+    loaded: &'a std::collections::BTreeMap<usize, PerJob>,
+    /// Where cells larger than `cap` values per figure spill their sorted runs.
+    spill_dir: std::sync::Arc<Path>,
+    cap: usize,
+    /// `[risk]`: the metric's index in [`CELL_FIGURES`] and the spec.
+    risk: Option<(usize, &'a RiskSpec)>,
+}
+
+impl JobOutcome<'_> {
+    fn ok(&self) -> bool {
+        self.status == "ok" || self.status == "stopped_at_lift_off"
+    }
+
+    fn counted(&self) -> bool {
+        crate::risk::counts(Some(self.status), self.validity)
+    }
 }
 
 /// One jobs.parquet row as the reducer reads it.
@@ -126,16 +211,6 @@ fn risk_events(plan: &Plan) -> Vec<(usize, f64)> {
     r.thresholds.iter().map(|&t| (m, t)).collect()
 }
 
-impl CellValues {
-    fn new(cell: usize) -> Self {
-        Self {
-            cell,
-            values: vec![Vec::new(); CELL_FIGURES.len()],
-            ..Self::default()
-        }
-    }
-}
-
 /// Reads chunk `k` of `plan` at `path`, after checking it against its record
 /// ([`Layout::verify_chunk`]) and that its rows are the chunk's jobs in order, feeding
 /// every row to `sink`.
@@ -143,7 +218,7 @@ fn read_chunk_into(
     plan: &Plan,
     k: u64,
     path: &Path,
-    mut sink: impl FnMut(JobOutcome),
+    mut sink: impl FnMut(JobOutcome) -> Result<(), StudyError>,
 ) -> Result<Vec<arrow_array::RecordBatch>, StudyError> {
     let folder = path
         .parent()
@@ -206,7 +281,7 @@ fn read_chunk_into(
                 lift: lift[row].unwrap_or(false),
                 values: cols.iter().map(|c| c[row]).collect(),
                 search: searches.as_ref().map(|s| s[row]),
-            });
+            })?;
         }
     }
     Ok(batches)
@@ -215,161 +290,204 @@ fn read_chunk_into(
 /// One job's critical search as read back: value, status, multiple.
 type Search = (Option<f64>, crate::critical::SearchStatus, bool);
 
-fn push(acc: &mut CellValues, job: JobOutcome) {
-    acc.critical.extend(job.search);
-    let ok = job.status == "ok" || job.status == "stopped_at_lift_off";
-    let counted = crate::risk::counts(Some(job.status), job.validity);
-    for (m, v) in job.values.into_iter().enumerate() {
-        acc.values[m].push(if ok { v } else { None });
+impl Reducer<'_> {
+    fn new_cell(&self, cell: usize) -> CellAcc {
+        let spills = |kind: u64| -> Vec<Spill> {
+            (0..CELL_FIGURES.len() as u64)
+                .map(|m| {
+                    Spill::new(
+                        self.spill_dir.clone(),
+                        (cell as u64 * 2 + kind) * 64 + m,
+                        self.cap,
+                    )
+                })
+                .collect()
+        };
+        CellAcc {
+            cell,
+            n_jobs: 0,
+            n_ok: 0,
+            n_diverged: 0,
+            n_failed: 0,
+            n_valid: 0,
+            n_invalid: 0,
+            n_two_wheel_lift: 0,
+            left: Default::default(),
+            values: spills(0),
+            rel: if self.baseline.is_some() {
+                spills(1)
+            } else {
+                Vec::new()
+            },
+            risk_n: 0,
+            risk_k: vec![0; self.risk.map_or(0, |(_, r)| r.thresholds.len())],
+            events: Vec::new(),
+            per_job: PerJob::default(),
+        }
     }
-    acc.status.push(job.status.to_string());
-    acc.left
-        .push((ok && !counted).then(|| job.validity.unwrap_or("unknown").to_string()));
-    acc.lift.push(counted.then_some(job.lift));
-}
 
-fn risk_stats(plan: &Plan, risk: &RiskSpec, acc: &CellValues) -> RiskStats {
-    let m = CELL_FIGURES
-        .iter()
-        .position(|x| *x == risk.metric)
-        .unwrap_or(0);
-    let finite: Vec<f64> = acc.values[m]
-        .iter()
-        .zip(&acc.lift)
-        .filter_map(|(v, l)| v.filter(|x| l.is_some() && x.is_finite()))
-        .collect();
-    let exceed = risk
-        .thresholds
-        .iter()
-        .map(|&t| wilson(finite.iter().filter(|&&x| x > t).count(), finite.len()))
-        .collect();
-    let tails = tail_metrics(risk)
-        .into_iter()
-        .map(|name| {
-            let i = CELL_FIGURES.iter().position(|x| *x == name).unwrap_or(0);
-            let mut v: Vec<f64> = acc.values[i]
-                .iter()
-                .flatten()
-                .copied()
-                .filter(|x| x.is_finite())
-                .collect();
-            v.sort_by(f64::total_cmp);
-            let q = |p: f64| (!v.is_empty()).then(|| quantile_sorted(&v, p));
-            (name.to_string(), q(0.01), q(0.99))
-        })
-        .collect();
-    let adaptive = plan.adaptive().map(|a| {
-        let target = risk
-            .target()
-            .unwrap_or(crate::spec::risk::Target::TwoWheelLift);
-        let events: Vec<Option<bool>> = (0..acc.status.len())
-            .map(|r| {
-                event(
+    fn push(&self, acc: &mut CellAcc, job: JobOutcome) -> Result<(), StudyError> {
+        let r = acc.n_jobs as usize;
+        acc.n_jobs += 1;
+        let ok = job.ok();
+        let counted = job.counted();
+        match job.status {
+            "ok" | "stopped_at_lift_off" => acc.n_ok += 1,
+            "diverged" => acc.n_diverged += 1,
+            "failed" => acc.n_failed += 1,
+            _ => {}
+        }
+        if ok && !counted {
+            acc.n_invalid += 1;
+            *acc.left
+                .entry(job.validity.unwrap_or("unknown").to_string())
+                .or_default() += 1;
+        }
+        if counted {
+            acc.n_valid += 1;
+            acc.n_two_wheel_lift += u64::from(job.lift);
+        }
+        let value = |m: usize| if ok { job.values[m] } else { None };
+        for m in 0..CELL_FIGURES.len() {
+            if let Some(x) = value(m) {
+                acc.values[m].push(x)?;
+            }
+            if let Some(b) = self.baseline {
+                let y = crate::paired::partner(&b.values[m], r).flatten();
+                if let (Some(x), Some(y)) = (value(m), y)
+                    && y != 0.0
+                {
+                    acc.rel[m].push(100.0 * (x / y - 1.0))?;
+                }
+            }
+        }
+        if let Some((m, risk)) = self.risk {
+            if let Some(x) = value(m).filter(|x| counted && x.is_finite()) {
+                acc.risk_n += 1;
+                for (k, &t) in acc.risk_k.iter_mut().zip(&risk.thresholds) {
+                    *k += usize::from(x > t);
+                }
+            }
+            if self.plan.adaptive().is_some() {
+                let target = risk
+                    .target()
+                    .unwrap_or(crate::spec::risk::Target::TwoWheelLift);
+                acc.events.push(event(
                     target,
                     &risk.thresholds,
-                    acc.lift[r].is_some(),
-                    acc.lift[r] == Some(true),
-                    acc.values[m][r],
-                )
-            })
-            .collect();
-        let (k, n) = (
-            events.iter().flatten().filter(|e| **e).count(),
-            events.iter().flatten().count(),
-        );
-        let stop = plan.cells[acc.cell]
-            .stochastic
-            .then(|| stopping_point(&events, plan.study.replicates, a).1);
-        AdaptiveStop {
-            stop,
-            k,
-            n,
-            half_width: half_width(k, n),
-        }
-    });
-    RiskStats {
-        exceed,
-        tails,
-        adaptive,
-    }
-}
-
-fn finish(
-    plan: &Plan,
-    acc: &CellValues,
-    baseline: Option<&CellValues>,
-    reference: Option<&CellValues>,
-) -> CellStats {
-    let count = |s: &str| acc.status.iter().filter(|x| *x == s).count() as u64;
-    let n_ok = count("ok") + count("stopped_at_lift_off");
-    let describe_all = acc
-        .values
-        .iter()
-        .map(|v| describe(&v.iter().flatten().copied().collect::<Vec<_>>()))
-        .collect();
-    let rel = acc
-        .values
-        .iter()
-        .enumerate()
-        .map(|(m, v)| match baseline {
-            None => Describe::default(),
-            Some(b) => {
-                let base = &b.values[m];
-                let d: Vec<f64> = v
-                    .iter()
-                    .enumerate()
-                    .filter_map(|(r, x)| {
-                        let y = crate::paired::partner(base, r).flatten();
-                        match (x, y) {
-                            (Some(x), Some(y)) if y != 0.0 => Some(100.0 * (x / y - 1.0)),
-                            _ => None,
-                        }
-                    })
-                    .collect();
-                describe(&d)
+                    counted,
+                    counted && job.lift,
+                    value(m),
+                ));
             }
-        })
-        .collect();
-    let mut reasons: std::collections::BTreeMap<&str, u64> = Default::default();
-    for why in acc.left.iter().flatten() {
-        *reasons.entry(why.as_str()).or_default() += 1;
-    }
-    if count("diverged") > 0 {
-        reasons.insert("diverged", count("diverged"));
-    }
-    let mut outside_reasons: Vec<(String, u64)> = reasons
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect();
-    outside_reasons.sort_by_key(|r| std::cmp::Reverse(r.1));
-    CellStats {
-        n_jobs: acc.status.len() as u64,
-        n_ok,
-        n_valid: acc.lift.iter().flatten().count() as u64,
-        n_invalid: acc.left.iter().flatten().count() as u64,
-        outside_reasons,
-        n_diverged: count("diverged"),
-        n_failed: count("failed"),
-        n_two_wheel_lift: acc.lift.iter().filter(|l| **l == Some(true)).count() as u64,
-        describe: describe_all,
-        rel_change_pct: rel,
-        risk: plan.study.risk.as_ref().map(|r| risk_stats(plan, r, acc)),
-        critical: (plan.study.critical.as_ref())
-            .map(|_| crate::critical::cell_stats(&acc.critical)),
-        paired: reference
-            .map(|y| crate::paired::compare(y.cell, acc.sample(), y.sample(), &risk_events(plan))),
-    }
-}
-
-impl CellValues {
-    /// The paired comparison's view: lift per replicate where the job counts, the
-    /// searches.
-    fn sample(&self) -> crate::paired::Sample<'_> {
-        crate::paired::Sample {
-            values: &self.values,
-            lift: &self.lift,
-            critical: &self.critical,
         }
+        acc.per_job.push(&job, self.references[acc.cell].is_some());
+        Ok(())
+    }
+
+    fn risk_stats(&self, acc: &CellAcc, tails: Vec<Tail>) -> RiskStats {
+        let exceed = acc.risk_k.iter().map(|&k| wilson(k, acc.risk_n)).collect();
+        let adaptive = self.plan.adaptive().map(|a| {
+            let events = &acc.events;
+            let (k, n) = (
+                events.iter().flatten().filter(|e| **e).count(),
+                events.iter().flatten().count(),
+            );
+            let stop = self.plan.cells[acc.cell]
+                .stochastic
+                .then(|| stopping_point(events, self.plan.study.replicates, a).1);
+            AdaptiveStop {
+                stop,
+                k,
+                n,
+                half_width: half_width(k, n),
+            }
+        });
+        RiskStats {
+            exceed,
+            tails,
+            adaptive,
+        }
+    }
+
+    fn finish(&self, mut acc: CellAcc) -> Result<CellStats, StudyError> {
+        let plan = self.plan;
+        // The risk study's p01 / p99 come from the same sorted values as the figure's
+        // other statistics.
+        let tail_index: Vec<(String, usize)> = self.risk.map_or_else(Vec::new, |(_, r)| {
+            tail_metrics(r)
+                .into_iter()
+                .map(|name| {
+                    let i = CELL_FIGURES.iter().position(|x| *x == name).unwrap_or(0);
+                    (name.to_string(), i)
+                })
+                .collect()
+        });
+        let mut describe_all = Vec::with_capacity(CELL_FIGURES.len());
+        let mut tail_q: Vec<Option<(f64, f64)>> = vec![None; CELL_FIGURES.len()];
+        for (m, sample) in acc.values.iter_mut().enumerate() {
+            let extra: &[f64] = if tail_index.iter().any(|(_, i)| *i == m) {
+                &[0.01, 0.99]
+            } else {
+                &[]
+            };
+            let (d, q) = sample.describe(extra)?;
+            if let [lo, hi] = q[..] {
+                tail_q[m] = Some((lo, hi));
+            }
+            describe_all.push(d);
+        }
+        let rel = match self.baseline {
+            None => vec![Describe::default(); CELL_FIGURES.len()],
+            Some(_) => acc
+                .rel
+                .iter_mut()
+                .map(|s| s.describe(&[]).map(|d| d.0))
+                .collect::<Result<_, _>>()?,
+        };
+        let mut reasons: std::collections::BTreeMap<&str, u64> =
+            acc.left.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+        if acc.n_diverged > 0 {
+            reasons.insert("diverged", acc.n_diverged);
+        }
+        let mut outside_reasons: Vec<(String, u64)> = reasons
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), v))
+            .collect();
+        outside_reasons.sort_by_key(|r| std::cmp::Reverse(r.1));
+        let risk = plan.study.risk.as_ref().map(|_| {
+            let tails = tail_index
+                .iter()
+                .map(|(name, i)| {
+                    let q = tail_q[*i];
+                    (name.clone(), q.map(|q| q.0), q.map(|q| q.1))
+                })
+                .collect();
+            self.risk_stats(&acc, tails)
+        });
+        Ok(CellStats {
+            n_jobs: acc.n_jobs,
+            n_ok: acc.n_ok,
+            n_valid: acc.n_valid,
+            n_invalid: acc.n_invalid,
+            outside_reasons,
+            n_diverged: acc.n_diverged,
+            n_failed: acc.n_failed,
+            n_two_wheel_lift: acc.n_two_wheel_lift,
+            describe: describe_all,
+            rel_change_pct: rel,
+            risk,
+            critical: (plan.study.critical.as_ref())
+                .map(|_| crate::critical::cell_stats(&acc.per_job.critical)),
+            paired: self.references[acc.cell].map(|y| {
+                crate::paired::compare(
+                    y,
+                    acc.per_job.sample(),
+                    self.loaded[&y].sample(),
+                    &risk_events(plan),
+                )
+            }),
+        })
     }
 }
 
@@ -487,55 +605,28 @@ pub fn finalize_chunks(
         .chain(references.iter().flatten().copied())
         .collect();
     let loaded = load_cells(plan, chunks, &wanted)?;
-    let baseline = plan.baseline.map(|b| &loaded[&b]);
-    let reference = |c: usize| references[c].map(|r| &loaded[&r]);
-
     let layout = Layout::new(out);
+    let spill_dir = layout.reduce_spill_dir();
+    let reducer = Reducer {
+        plan,
+        baseline: plan.baseline.map(|b| &loaded[&b]),
+        references: &references,
+        loaded: &loaded,
+        spill_dir: std::sync::Arc::from(spill_dir.as_path()),
+        cap: spill_cap(),
+        risk: plan.study.risk.as_ref().map(|r| {
+            let m = CELL_FIGURES
+                .iter()
+                .position(|x| *x == r.metric)
+                .unwrap_or(0);
+            (m, r)
+        }),
+    };
+    let streamed = stream_cells(&reducer, chunks, &layout);
+    // The runs of every cell are gone with their samples; the folder goes too.
+    let _ = std::fs::remove_dir(&spill_dir);
+    let (mut stats, rows) = streamed?;
     let jobs_path = layout.jobs();
-    let mut stats: Vec<CellStats> = Vec::with_capacity(plan.cells.len());
-    let mut current = CellValues::new(0);
-    let mut rows = 0u64;
-    atomic_write(&jobs_path, |file| {
-        let mut writer = None;
-        for (k, path) in chunks {
-            let mut closed: Vec<CellValues> = Vec::new();
-            let batches = read_chunk_into(plan, *k, path, |job| {
-                if job.cell != current.cell {
-                    closed.push(std::mem::replace(&mut current, CellValues::new(job.cell)));
-                }
-                push(&mut current, job);
-            })?;
-            for acc in closed {
-                if acc.cell != stats.len() {
-                    return Err(StudyError::corrupt(path, "cells out of order"));
-                }
-                stats.push(finish(plan, &acc, baseline, reference(acc.cell)));
-            }
-            for b in &batches {
-                rows += b.num_rows() as u64;
-                let w = match &mut writer {
-                    Some(w) => w,
-                    None => {
-                        let file = file.try_clone().map_err(StudyError::io(&jobs_path))?;
-                        writer.insert(parquet_writer(file, b.schema(), &jobs_path)?)
-                    }
-                };
-                w.write(b).map_err(StudyError::parquet(&jobs_path))?;
-            }
-            if let Some(w) = &mut writer {
-                w.flush().map_err(StudyError::parquet(&jobs_path))?;
-            }
-        }
-        match writer {
-            Some(w) => w
-                .close()
-                .map(|_| ())
-                .map_err(StudyError::parquet(&jobs_path)),
-            // Never an empty jobs.parquet: a plan has at least one job.
-            None => Err(StudyError::corrupt(&jobs_path, "no chunk holds any job")),
-        }
-    })?;
-    stats.push(finish(plan, &current, baseline, reference(current.cell)));
     if plan.study.critical.is_some() {
         let no_road = crate::critical::no_road_values(plan);
         for (s, v) in stats.iter_mut().zip(no_road) {
@@ -622,14 +713,77 @@ pub fn finalize_chunks(
     Ok(manifest)
 }
 
+/// Values a cell holds in memory per figure before it spills a sorted run:
+/// [`crate::spill::DEFAULT_CAP`], or `ROLLSWEEP_REDUCE_SPILL_CAP` (a test hook that
+/// forces the spilling path on small cells; the outputs are the same either way).
+fn spill_cap() -> usize {
+    std::env::var("ROLLSWEEP_REDUCE_SPILL_CAP")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(crate::spill::DEFAULT_CAP)
+}
+
+/// Streams the chunks into `jobs.parquet` and every cell's statistics, one cell at a
+/// time (a cell is finished at its last job); returns the statistics and the rows.
+fn stream_cells(
+    reducer: &Reducer,
+    chunks: &[(u64, PathBuf)],
+    layout: &Layout,
+) -> Result<(Vec<CellStats>, u64), StudyError> {
+    let plan = reducer.plan;
+    let jobs_path = layout.jobs();
+    let mut stats: Vec<CellStats> = Vec::with_capacity(plan.cells.len());
+    let mut current = reducer.new_cell(0);
+    let mut rows = 0u64;
+    atomic_write(&jobs_path, |file| {
+        let mut writer = None;
+        for (k, path) in chunks {
+            let batches = read_chunk_into(plan, *k, path, |job| {
+                if job.cell != current.cell {
+                    let done = std::mem::replace(&mut current, reducer.new_cell(job.cell));
+                    if done.cell != stats.len() {
+                        return Err(StudyError::corrupt(path, "cells out of order"));
+                    }
+                    stats.push(reducer.finish(done)?);
+                }
+                reducer.push(&mut current, job)
+            })?;
+            for b in &batches {
+                rows += b.num_rows() as u64;
+                let w = match &mut writer {
+                    Some(w) => w,
+                    None => {
+                        let file = file.try_clone().map_err(StudyError::io(&jobs_path))?;
+                        writer.insert(parquet_writer(file, b.schema(), &jobs_path)?)
+                    }
+                };
+                w.write(b).map_err(StudyError::parquet(&jobs_path))?;
+            }
+            if let Some(w) = &mut writer {
+                w.flush().map_err(StudyError::parquet(&jobs_path))?;
+            }
+        }
+        match writer {
+            Some(w) => w
+                .close()
+                .map(|_| ())
+                .map_err(StudyError::parquet(&jobs_path)),
+            // Never an empty jobs.parquet: a plan has at least one job.
+            None => Err(StudyError::corrupt(&jobs_path, "no chunk holds any job")),
+        }
+    })?;
+    stats.push(reducer.finish(current)?);
+    Ok((stats, rows))
+}
+
 /// The values of the cells `wanted`, read from the chunks that hold their jobs.
 fn load_cells(
     plan: &Plan,
     chunks: &[(u64, PathBuf)],
     wanted: &std::collections::BTreeSet<usize>,
-) -> Result<std::collections::BTreeMap<usize, CellValues>, StudyError> {
-    let mut loaded: std::collections::BTreeMap<usize, CellValues> =
-        wanted.iter().map(|&c| (c, CellValues::new(c))).collect();
+) -> Result<std::collections::BTreeMap<usize, PerJob>, StudyError> {
+    let mut loaded: std::collections::BTreeMap<usize, PerJob> =
+        wanted.iter().map(|&c| (c, PerJob::default())).collect();
     let holds = |k: u64| {
         let r = plan.chunk_jobs(k);
         wanted.iter().any(|&c| {
@@ -640,8 +794,9 @@ fn load_cells(
     for (k, path) in chunks.iter().filter(|(k, _)| holds(*k)) {
         read_chunk_into(plan, *k, path, |job| {
             if let Some(acc) = loaded.get_mut(&job.cell) {
-                push(acc, job);
+                acc.push(&job, true);
             }
+            Ok(())
         })?;
     }
     Ok(loaded)

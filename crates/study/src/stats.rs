@@ -37,27 +37,66 @@ pub struct Describe {
 /// Describes `values` (non-finite values are ignored).
 pub fn describe(values: &[f64]) -> Describe {
     let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
-    let n = v.len();
-    if n == 0 {
-        return Describe::default();
-    }
     v.sort_by(f64::total_cmp);
-    let mean = mean(&v);
-    let std = (n > 1)
-        .then(|| (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt());
+    describe_sorted(v.len(), || v.iter().copied(), &[]).0
+}
+
+/// [`describe`] of `n` finite values that `pass` yields in ascending [`f64::total_cmp`]
+/// order, with the type-7 quantiles at `extra` probabilities too. `pass` is called at
+/// most twice (the mean, order statistics, then the spread), and every figure is the
+/// same arithmetic on the same sequence as for sorted data in memory: the sums run in
+/// the sorted order, so a spilled cell ([`crate::spill`]) gives the same bits.
+pub fn describe_sorted<I: Iterator<Item = f64>>(
+    n: usize,
+    mut pass: impl FnMut() -> I,
+    extra: &[f64],
+) -> (Describe, Vec<f64>) {
+    if n == 0 {
+        return (Describe::default(), Vec::new());
+    }
+    let probabilities: Vec<f64> = [0.05, 0.50, 0.95].iter().chain(extra).copied().collect();
+    // The order statistics every figure reads: min, max and both sides of each quantile.
+    let mut wanted: Vec<usize> = vec![0, n - 1];
+    for &p in &probabilities {
+        let (lo, hi, _) = quantile_position(n, p);
+        wanted.extend([lo, hi]);
+    }
+    wanted.sort_unstable();
+    wanted.dedup();
+    let mut picked = vec![0.0; wanted.len()];
+    let mut next = 0;
+    let mut seen = 0;
+    let sum = pass()
+        .inspect(|&x| {
+            while next < wanted.len() && wanted[next] == seen {
+                picked[next] = x;
+                next += 1;
+            }
+            seen += 1;
+        })
+        .sum::<f64>();
+    let at = |i: usize| picked[wanted.partition_point(|&w| w < i)];
+    let mean = sum / n as f64;
+    let std =
+        (n > 1).then(|| (pass().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt());
     let half = std.map(|s| t975(n - 1) * s / (n as f64).sqrt());
-    Describe {
+    let q = |p: f64| {
+        let (lo, hi, frac) = quantile_position(n, p);
+        at(lo) + frac * (at(hi) - at(lo))
+    };
+    let d = Describe {
         n,
         mean: Some(mean),
         std,
-        min: v.first().copied(),
-        p05: Some(quantile_sorted(&v, 0.05)),
-        p50: Some(quantile_sorted(&v, 0.50)),
-        p95: Some(quantile_sorted(&v, 0.95)),
-        max: v.last().copied(),
+        min: Some(at(0)),
+        p05: Some(q(0.05)),
+        p50: Some(q(0.50)),
+        p95: Some(q(0.95)),
+        max: Some(at(n - 1)),
         ci95_lo: half.map(|h| mean - h),
         ci95_hi: half.map(|h| mean + h),
-    }
+    };
+    (d, extra.iter().map(|&p| q(p)).collect())
 }
 
 /// Arithmetic mean, summed in the given order (callers pass sorted data, so the result
@@ -66,12 +105,19 @@ pub fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
 
+/// Where the type-7 quantile `p` of `n` sorted values sits: the order statistics
+/// (0-based) below and above it and the weight of the upper one.
+pub fn quantile_position(n: usize, p: f64) -> (usize, usize, f64) {
+    let h = (n - 1) as f64 * p;
+    let lo = h.floor() as usize;
+    let hi = (lo + 1).min(n - 1);
+    (lo, hi, h - lo as f64)
+}
+
 /// Type-7 quantile of sorted data.
 pub fn quantile_sorted(v: &[f64], p: f64) -> f64 {
-    let h = (v.len() - 1) as f64 * p;
-    let lo = h.floor() as usize;
-    let hi = (lo + 1).min(v.len() - 1);
-    v[lo] + (h - lo as f64) * (v[hi] - v[lo])
+    let (lo, hi, frac) = quantile_position(v.len(), p);
+    v[lo] + frac * (v[hi] - v[lo])
 }
 
 /// Empirical percentile rank [%] of `x` among `values`: the share below `x`, counting

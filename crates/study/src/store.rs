@@ -80,6 +80,12 @@ impl Layout {
         self.chunks_dir().join(format!("chunk-{k:08}.json"))
     }
 
+    /// `DIR/.reduce-spill`: the reducer's sorted runs of cells too large for memory
+    /// ([`crate::spill`]), removed when the outputs are written.
+    pub fn reduce_spill_dir(&self) -> PathBuf {
+        self.dir.join(".reduce-spill")
+    }
+
     /// `DIR/.run.lock`.
     pub fn run_lock(&self) -> PathBuf {
         self.dir.join(Self::RUN_LOCK)
