@@ -275,8 +275,8 @@ def main():
     ok = True
     if reference:
         _, e_rcf1n, e_ltr = reference
-        err = max(abs(rcf1n[0] / e_rcf1n - 1.0), abs(ltr[0] / e_ltr - 1.0))
-        ok = err <= args.tolerance
+        err = float(max(abs(rcf1n[0] / e_rcf1n - 1.0), abs(ltr[0] / e_ltr - 1.0)))
+        ok = bool(err <= args.tolerance)
         result.update(engine_peak_rcf1n=e_rcf1n, engine_peak_ltr=e_ltr, max_rel_err=err, guard_ok=ok)
     if args.json:
         print(json.dumps(result))
