@@ -43,9 +43,12 @@ VEHICLE = dict(
     mu=(MV - MS) / 4.0, iz=2340.0, iy=2131.0, ix=522.0, ks=20_000.0, cs=1_500.0,
     kt=200_000.0, g=10.0,
 )
-# Manoeuvre::fishhook() in crates/model/src/manoeuvre.rs: handwheel rate, dwell T1,
-# hold T2, start, steering ratio.
-FISHHOOK = dict(rate_dps=720.0, dwell_s=0.25, hold_s=3.0, start_s=1.0, ratio=16.0)
+# Manoeuvre::fishhook() in crates/model/src/manoeuvre.rs: handwheel rate (the calibrated
+# one of crates/model/data/calibration.toml; NHTSA: 720), dwell T1, hold T2, start,
+# steering ratio.
+_CALIBRATION = tomllib.loads((ROOT / "crates/model/data/calibration.toml").read_text())
+FISHHOOK = dict(rate_dps=_CALIBRATION["params"]["fishhook_rate_dps"], dwell_s=0.25, hold_s=3.0,
+                start_s=1.0, ratio=16.0)
 LF, LR, RF, RR = 0, 1, 2, 3
 
 
