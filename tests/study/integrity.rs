@@ -276,6 +276,30 @@ fn a_second_writer_another_build_and_planted_links_are_refused() {
     let e = merge(&[old], &tmp("old-merged")).unwrap_err().to_string();
     assert!(e.contains("must not be mixed"), "{e}");
 
+    // Nor one whose roads came from another seed -> road mapping (same build otherwise).
+    let other_roads = tmp("other-road-generator");
+    copy_dir(&d, &other_roads);
+    let lock_path = Layout::new(&other_roads).lock();
+    let text = std::fs::read_to_string(&lock_path).unwrap();
+    let mut lock: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(
+        lock["road_generator_version"],
+        rollsweep_road::ROAD_GENERATOR_VERSION
+    );
+    lock["road_generator_version"] = (rollsweep_road::ROAD_GENERATOR_VERSION + 1).into();
+    std::fs::write(&lock_path, lock.to_string()).unwrap();
+    let e = execute(&p, &other_roads, &shard_options(true), &Silent)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("road generator version") && e.contains("must not be mixed"),
+        "{e}"
+    );
+    let e = merge(&[other_roads], &tmp("other-roads-merged"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("must not be mixed"), "{e}");
+
     // A link planted at a temporary's name: the run writes its own file, never the target.
     let planted = tmp("planted");
     copy_dir(&d, &planted);

@@ -62,6 +62,13 @@ pub use envelope::{envelope_gain, envelope_psd_gain};
 pub use error::RoadError;
 pub use iso8608::{IsoClass, N0_CPM, iso_line, shaped_psd, track_sigma};
 pub use noise::Noise;
+
+/// Version of the seed -> road mapping ([`rng`], [`noise`], [`Road::generate_from`]):
+/// which road a seed gives. Bumped whenever a seed's road changes (a change of
+/// realisations, not of distributions); recorded in every study lock, and a folder of
+/// another version is neither resumed nor merged. Version 1: ChaCha8 streams and the
+/// `u64 -> N(0,1)` mapping of [`rng`].
+pub const ROAD_GENERATOR_VERSION: u32 = 1;
 pub use road::{Road, RoadGrid, RoadSample};
 pub use spec::{
     CoherenceMode, CoherenceSpec, Cutoff, IsoSpec, PeriodicRear, PeriodicSpec, RearDelay, RoadSpec,

@@ -318,6 +318,10 @@ pub struct Lock {
     /// The model fingerprint of that build ([`crate::scenario::model_fingerprint`]).
     #[serde(default)]
     pub model_fingerprint: String,
+    /// The seed -> road mapping of that build
+    /// ([`rollsweep_road::ROAD_GENERATOR_VERSION`]; 0: written before it was recorded).
+    #[serde(default)]
+    pub road_generator_version: u32,
 }
 
 impl Lock {
@@ -330,22 +334,28 @@ impl Lock {
             shard,
             tool_version: TOOL_VERSION.into(),
             model_fingerprint: crate::scenario::model_fingerprint().into(),
+            road_generator_version: rollsweep_road::ROAD_GENERATOR_VERSION,
         })
     }
 
-    /// Refuses to add to a folder written by another build (another version, or a
-    /// model whose numbers differ): its results and this build's must not be mixed.
+    /// Refuses to add to a folder written by another build (another version, a model
+    /// whose numbers differ, or another seed -> road mapping): its results and this
+    /// build's must not be mixed.
     pub fn check_same_build(&self, dir: &Path) -> Result<(), StudyError> {
         let here = crate::scenario::model_fingerprint();
-        if self.tool_version == TOOL_VERSION && self.model_fingerprint == here {
+        let roads = rollsweep_road::ROAD_GENERATOR_VERSION;
+        if self.tool_version == TOOL_VERSION
+            && self.model_fingerprint == here
+            && self.road_generator_version == roads
+        {
             return Ok(());
         }
         let written = if self.tool_version.is_empty() {
             "an earlier rollsweep that recorded no version".to_string()
         } else {
             format!(
-                "rollsweep {} (model fingerprint {})",
-                self.tool_version, self.model_fingerprint
+                "rollsweep {} (model fingerprint {}, road generator version {})",
+                self.tool_version, self.model_fingerprint, self.road_generator_version
             )
         };
         Err(StudyError::Invalid {
@@ -353,7 +363,7 @@ impl Lock {
             key: "--out".into(),
             value: dir.display().to_string(),
             reason: format!(
-                "was written by {written}, this is rollsweep {TOOL_VERSION} (model fingerprint {here}): results of two builds must not be mixed; run into a new folder, or delete this one"
+                "was written by {written}, this is rollsweep {TOOL_VERSION} (model fingerprint {here}, road generator version {roads}): results of two builds must not be mixed; run into a new folder, or delete this one"
             ),
         })
     }
