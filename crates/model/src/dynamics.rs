@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::ModelError;
+use crate::lanes::Real;
 use crate::tyre::MagicFormula;
 use crate::vehicle::{LF, LR, RF, RR, Vehicle, is_front};
 
@@ -60,49 +61,50 @@ pub const N_STATES: usize = 19;
 /// `[f(0), .., f(N-1)]`. Used instead of `std::array::from_fn` in the hot loop, whose
 /// closure the compiler does not always inline (measured: 4 % of a run in `try_from_fn`).
 #[inline(always)]
-fn lanes<const N: usize>(f: impl Fn(usize) -> f64) -> [f64; N] {
-    let mut a = [0.0; N];
-    for (i, v) in a.iter_mut().enumerate() {
+fn lanes<T: Copy, const N: usize>(f: impl Fn(usize) -> T) -> [T; N] {
+    let mut a = [f(0); N];
+    for (i, v) in a.iter_mut().enumerate().skip(1) {
         *v = f(i);
     }
     a
 }
 
-/// The integrated state. SI units; angles in rad.
+/// The integrated state. SI units; angles in rad. `T` is `f64`, or `W` runs in lanes
+/// ([`crate::lanes`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct State {
+pub struct State<T = f64> {
     /// Lateral velocity of the CG in the body frame [m/s].
-    pub vy: f64,
+    pub vy: T,
     /// Yaw rate r [rad/s] (the paper's gamma-dot).
-    pub r: f64,
+    pub r: T,
     /// Heading psi \[rad\].
-    pub psi: f64,
+    pub psi: T,
     /// Ground position X \[m\].
-    pub x: f64,
+    pub x: T,
     /// Ground position Y \[m\] (left positive).
-    pub y: f64,
+    pub y: T,
     /// Sprung-mass bounce z \[m\], up positive, from static equilibrium.
-    pub z: f64,
+    pub z: T,
     /// dz/dt [m/s].
-    pub z_dot: f64,
+    pub z_dot: T,
     /// Pitch theta \[rad\] (front down for theta > 0, since zs_front = z - a theta).
-    pub theta: f64,
+    pub theta: T,
     /// d theta/dt [rad/s].
-    pub theta_dot: f64,
+    pub theta_dot: T,
     /// Roll phi \[rad\], > 0 lifts the left side.
-    pub phi: f64,
+    pub phi: T,
     /// d phi/dt [rad/s].
-    pub phi_dot: f64,
+    pub phi_dot: T,
     /// Unsprung displacements zu_i \[m\], up positive, from static equilibrium.
-    pub zu: [f64; 4],
+    pub zu: [T; 4],
     /// dzu_i/dt [m/s].
-    pub zu_dot: [f64; 4],
+    pub zu_dot: [T; 4],
 }
 
-impl State {
+impl<T: Real> State<T> {
     /// Flattens to the integrator's vector.
     #[inline(always)]
-    pub fn to_array(&self) -> [f64; N_STATES] {
+    pub fn to_array(&self) -> [T; N_STATES] {
         let [u0, u1, u2, u3] = self.zu;
         let [w0, w1, w2, w3] = self.zu_dot;
         [
@@ -130,7 +132,7 @@ impl State {
 
     /// Inverse of [`State::to_array`].
     #[inline(always)]
-    pub fn from_array(a: &[f64; N_STATES]) -> Self {
+    pub fn from_array(a: &[T; N_STATES]) -> Self {
         Self {
             vy: a[0],
             r: a[1],
@@ -152,9 +154,11 @@ impl State {
     #[inline(always)]
     pub(crate) fn add_scaled(&self, rate: &Self, h: f64) -> Self {
         let (a, b) = (self.to_array(), rate.to_array());
-        Self::from_array(&lanes(|i| a[i] + h * b[i]))
+        Self::from_array(&lanes(|i| a[i] + T::splat(h) * b[i]))
     }
+}
 
+impl State {
     /// True when every component is finite. `v * 0` is 0 for a finite `v` and NaN for
     /// an infinite or NaN one, so the sum is 0 exactly when all are finite (one
     /// branch-free pass instead of 19 tests).
@@ -164,21 +168,21 @@ impl State {
     }
 }
 
-/// Quantities computed with the state derivative, at one instant.
+/// Quantities computed with the state derivative, at one instant (`T` as for [`State`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Outputs {
+pub struct Outputs<T = f64> {
     /// Lateral acceleration ay = dvy/dt + vx r [m/s^2] (4).
-    pub ay: f64,
+    pub ay: T,
     /// Front slip angle alpha1 \[rad\] (tyres 1 and 3).
-    pub alpha_front: f64,
+    pub alpha_front: T,
     /// Rear slip angle alpha2 \[rad\] (tyres 2 and 4).
-    pub alpha_rear: f64,
+    pub alpha_rear: T,
     /// Tyre loads Fz_i \[N\] (13), as the linear spring gives them (may be < 0).
-    pub fz: [f64; 4],
+    pub fz: [T; 4],
     /// Lateral tyre forces Fy_i \[N\].
-    pub fy: [f64; 4],
+    pub fy: [T; 4],
     /// Roll acceleration d2phi/dt2 [rad/s^2].
-    pub phi_ddot: f64,
+    pub phi_ddot: T,
 }
 
 /// The coupled model at one forward speed, with every constant precomputed.
@@ -208,15 +212,16 @@ pub struct Model {
 
 /// The inputs of one derivative evaluation that depend on time only: road-wheel steer
 /// delta1 \[rad\], its cosine, and the four road heights \[m\]. Computed once per distinct
-/// time of an RK4 step (the end of one step is the start of the next).
+/// time of an RK4 step (the end of one step is the start of the next). The steer is
+/// shared by runs in lanes, the road heights (`T` as for [`State`]) are per run.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Inputs {
+pub struct Inputs<T = f64> {
     /// Road-wheel angle delta1 \[rad\].
     pub delta: f64,
     /// cos(delta1).
     pub cos_delta: f64,
     /// Road heights zg_i \[m\].
-    pub zg: [f64; 4],
+    pub zg: [T; 4],
 }
 
 impl Inputs {
@@ -295,72 +300,90 @@ impl Model {
     /// that it is compiled for the instruction set of the loop that calls it.
     #[inline(always)]
     pub fn derivative_at(&self, x: &State, inputs: &Inputs) -> (State, Outputs) {
+        self.derivative_l(x, inputs)
+    }
+
+    /// [`Model::derivative_at`] on any [`Real`]: lane `j` has the bits of the run of
+    /// lane `j` alone.
+    #[inline(always)]
+    pub fn derivative_l<T: Real>(
+        &self,
+        x: &State<T>,
+        inputs: &Inputs<T>,
+    ) -> (State<T>, Outputs<T>) {
         let v = &self.vehicle;
+        let s = T::splat;
         let vx = self.speed_mps;
         let (delta, zg) = (inputs.delta, &inputs.zg);
 
         // Tyre loads (13) and slip angles.
         let kt = &v.tyre_vertical_stiffness_n_per_m.0;
-        let fz: [f64; 4] = lanes(|i| self.fzs[i] + kt[i] * (zg[i] - x.zu[i]));
+        let fz: [T; 4] = lanes(|i| s(self.fzs[i]) + s(kt[i]) * (zg[i] - x.zu[i]));
         let (front_kin, rear_kin) = (
-            (x.vy + v.a_m * x.r) * self.inv_vx,
-            (x.vy - v.b_m * x.r) * self.inv_vx,
+            (x.vy + s(v.a_m) * x.r) * s(self.inv_vx),
+            (x.vy - s(v.b_m) * x.r) * s(self.inv_vx),
         );
         let (alpha_front, alpha_rear) = match self.options.slip_angle {
-            SlipAngle::SmallAngle => (delta - front_kin, -rear_kin),
-            SlipAngle::Atan => (delta - front_kin.atan(), -rear_kin.atan()),
+            SlipAngle::SmallAngle => (s(delta) - front_kin, -rear_kin),
+            SlipAngle::Atan => (
+                s(delta) - front_kin.map(f64::atan),
+                -rear_kin.map(f64::atan),
+            ),
         };
-        let alpha: [f64; 4] = lanes(|i| if is_front(i) { alpha_front } else { alpha_rear });
-        let fy = self.tyre.lateral_forces(alpha, fz);
+        let alpha: [T; 4] = lanes(|i| if is_front(i) { alpha_front } else { alpha_rear });
+        let fy = self.tyre.lateral_forces_l(alpha, fz);
 
         // Steering model (2)-(4).
-        let front = (fy[LF] + fy[RF]) * inputs.cos_delta;
+        let front = (fy[LF] + fy[RF]) * s(inputs.cos_delta);
         let rear = fy[LR] + fy[RR];
-        let ay = (front + rear) * self.inv_mass;
-        let vy_dot = ay - vx * x.r;
-        let r_dot = (v.a_m * front - v.b_m * rear) * self.inv_yaw;
-        let (sin_psi, cos_psi) = crate::math::sin_cos(x.psi);
+        let ay = (front + rear) * s(self.inv_mass);
+        let vy_dot = ay - s(vx) * x.r;
+        let r_dot = (s(v.a_m) * front - s(v.b_m) * rear) * s(self.inv_yaw);
+        let (sin_psi, cos_psi) = crate::math::sin_cos_l(x.psi);
 
         // Suspension forces on the body (9), with zs = H [z theta phi] (14).
         let ks = &v.suspension_stiffness_n_per_m.0;
         let cs = &v.suspension_damping_ns_per_m.0;
-        let mut fs = [0.0; 4];
+        let mut fs = [s(0.0); 4];
         for i in 0..4 {
-            let [hz, ht, hp] = self.geometry[i];
+            let [hz, ht, hp] = self.geometry[i].map(s);
             let zs = hz * x.z + ht * x.theta + hp * x.phi;
             let zs_dot = hz * x.z_dot + ht * x.theta_dot + hp * x.phi_dot;
-            fs[i] = cs[i] * (x.zu_dot[i] - zs_dot) + ks[i] * (x.zu[i] - zs);
+            fs[i] = s(cs[i]) * (x.zu_dot[i] - zs_dot) + s(ks[i]) * (x.zu[i] - zs);
         }
-        let z_ddot = (fs[LF] + fs[LR] + fs[RF] + fs[RR]) * self.inv_ms;
-        let theta_ddot = ((fs[LR] + fs[RR]) * v.b_m - (fs[LF] + fs[RF]) * v.a_m) * self.inv_pitch;
-        let g = v.gravity_mps2;
+        let z_ddot = (fs[LF] + fs[LR] + fs[RF] + fs[RR]) * s(self.inv_ms);
+        let theta_ddot =
+            ((fs[LR] + fs[RR]) * s(v.b_m) - (fs[LF] + fs[RF]) * s(v.a_m)) * s(self.inv_pitch);
+        let g = s(v.gravity_mps2);
         let roll_moment = match self.options.roll_equation {
-            RollEquation::SmallAngle => self.ms_d * (ay + g * x.phi),
-            RollEquation::Full => self.ms_d * (ay * x.phi.cos() + g * x.phi.sin()),
+            RollEquation::SmallAngle => s(self.ms_d) * (ay + g * x.phi),
+            RollEquation::Full => {
+                s(self.ms_d) * (ay * x.phi.map(f64::cos) + g * x.phi.map(f64::sin))
+            }
         };
-        let phi_ddot = ((fs[LF] - fs[RF]) * 0.5 * v.track_front_m
-            + (fs[LR] - fs[RR]) * 0.5 * v.track_rear_m
+        let phi_ddot = ((fs[LF] - fs[RF]) * s(0.5) * s(v.track_front_m)
+            + (fs[LR] - fs[RR]) * s(0.5) * s(v.track_rear_m)
             + roll_moment)
-            * self.inv_roll;
+            * s(self.inv_roll);
 
         // Unsprung masses: tyre force up, suspension force (reaction of fs) down.
-        let zu_ddot: [f64; 4] = lanes(|i| {
+        let zu_ddot: [T; 4] = lanes(|i| {
             // Tyre force minus its static part: kt (zg - zu), or for a lifted wheel
-            // under unilateral contact max(Fz, 0) - Fzs = -Fzs.
-            let spring = kt[i] * (zg[i] - x.zu[i]);
+            // under unilateral contact max(Fz, 0) - Fzs = -Fzs (a select).
+            let spring = s(kt[i]) * (zg[i] - x.zu[i]);
             let tyre = match self.options.contact {
-                Contact::Unilateral if fz[i] <= 0.0 => -self.fzs[i],
-                _ => spring,
+                Contact::Unilateral => T::select(fz[i].le(s(0.0)), s(-self.fzs[i]), spring),
+                Contact::Linear => spring,
             };
-            (tyre - fs[i]) * self.inv_mu[i]
+            (tyre - fs[i]) * s(self.inv_mu[i])
         });
 
         let rate = State {
             vy: vy_dot,
             r: r_dot,
             psi: x.r,
-            x: vx * cos_psi - x.vy * sin_psi,
-            y: vx * sin_psi + x.vy * cos_psi,
+            x: s(vx) * cos_psi - x.vy * sin_psi,
+            y: s(vx) * sin_psi + x.vy * cos_psi,
             z: x.z_dot,
             z_dot: z_ddot,
             theta: x.theta_dot,
@@ -411,16 +434,29 @@ impl Model {
     /// precomputed (the caller reuses `end` for the next step's first stage).
     #[inline(always)]
     pub fn rk4_step_at(&self, x: &State, k1: &State, h: f64, mid: &Inputs, end: &Inputs) -> State {
-        let (k2, _) = self.derivative_at(&x.add_scaled(k1, 0.5 * h), mid);
-        let (k3, _) = self.derivative_at(&x.add_scaled(&k2, 0.5 * h), mid);
-        let (k4, _) = self.derivative_at(&x.add_scaled(&k3, h), end);
+        self.rk4_step_l(x, k1, h, mid, end)
+    }
+
+    /// [`Model::rk4_step_at`] on any [`Real`] (one step size for every lane).
+    #[inline(always)]
+    pub fn rk4_step_l<T: Real>(
+        &self,
+        x: &State<T>,
+        k1: &State<T>,
+        h: f64,
+        mid: &Inputs<T>,
+        end: &Inputs<T>,
+    ) -> State<T> {
+        let (k2, _) = self.derivative_l(&x.add_scaled(k1, 0.5 * h), mid);
+        let (k3, _) = self.derivative_l(&x.add_scaled(&k2, 0.5 * h), mid);
+        let (k4, _) = self.derivative_l(&x.add_scaled(&k3, h), end);
         rk4_combine(x, h, [k1, &k2, &k3, &k4])
     }
 }
 
 /// The RK4 update `x + h/6 (k1 + 2 (k2 + k3) + k4)`.
 #[inline(always)]
-pub(crate) fn rk4_combine(x: &State, h: f64, k: [&State; 4]) -> State {
+pub(crate) fn rk4_combine<T: Real>(x: &State<T>, h: f64, k: [&State<T>; 4]) -> State<T> {
     let (a, b1, b2, b3, b4) = (
         x.to_array(),
         k[0].to_array(),
@@ -429,7 +465,7 @@ pub(crate) fn rk4_combine(x: &State, h: f64, k: [&State; 4]) -> State {
         k[3].to_array(),
     );
     State::from_array(&lanes(|i| {
-        a[i] + h / 6.0 * (b1[i] + 2.0 * (b2[i] + b3[i]) + b4[i])
+        a[i] + T::splat(h / 6.0) * (b1[i] + T::splat(2.0) * (b2[i] + b3[i]) + b4[i])
     }))
 }
 

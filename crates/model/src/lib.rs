@@ -19,6 +19,8 @@
 //! - [`case`]: a user-level case and its resolution (NHTSA amplitude rule).
 //! - [`linear`]: modal analysis (16) and frequency responses of the ride/roll model.
 //! - [`calibrate`]: the grip calibration that makes the reference case hit Table 6.
+//! - [`lanes`]: [`lanes::Real`], the number type the per-step numerics run on: `f64` or
+//!   `W` runs in SIMD lanes.
 //! - [`math`]: platform-stable, branch-free `atan` and `sin` for the tyre hot loop.
 //! - [`road_response`]: the wheels' exact road response, for rough roads at a long step.
 //! - [`adams`]: the Adams-Bashforth 4 scheme of rough roads and its stability check.
@@ -31,6 +33,7 @@ pub mod case;
 pub mod dynamics;
 mod error;
 pub mod figures;
+pub mod lanes;
 pub mod linear;
 pub mod manoeuvre;
 pub mod math;

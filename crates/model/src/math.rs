@@ -33,6 +33,8 @@
 //! Measured error against the (correctly rounded) glibc functions: at most 2 ulp for
 //! both, see the tests.
 
+use crate::lanes::Real;
+
 /// tan(pi/8).
 const TAN_PI_8: f64 = 0.414_213_562_373_095_05;
 /// tan(3 pi/8).
@@ -80,16 +82,17 @@ const SIN_S: [f64; 8] = [
 /// combined with `x^2`, `x^4`, `x^8`, so the dependency chain is about 4 multiply-adds
 /// deep instead of `N - 1` (the hot loop is latency-bound). Up to degree 15.
 #[inline(always)]
-fn estrin<const N: usize>(c: &[f64; N], x: f64) -> f64 {
+fn estrin<T: Real, const N: usize>(c: &[f64; N], x: T) -> T {
     // Lowest degree first, padded with zeros to 16 coefficients.
     let mut p = [0.0; 16];
     for (k, &ck) in c.iter().rev().enumerate() {
         p[k] = ck;
     }
+    let p = p.map(T::splat);
     let x2 = x * x;
     let x4 = x2 * x2;
     let x8 = x4 * x4;
-    let q: [f64; 8] = [
+    let q: [T; 8] = [
         p[0] + p[1] * x,
         p[2] + p[3] * x,
         p[4] + p[5] * x,
@@ -113,14 +116,21 @@ fn estrin<const N: usize>(c: &[f64; N], x: f64) -> f64 {
 /// +-pi/2`, NaN in, NaN out. Branch-free (the range choice is a select).
 #[inline(always)]
 pub fn atan(x: f64) -> f64 {
+    atan_l(x)
+}
+
+/// [`atan`] on any [`Real`] (lane by lane the same bits).
+#[inline(always)]
+pub fn atan_l<T: Real>(x: T) -> T {
     let a = x.abs();
-    let (num, den, hi, lo) = if a > TAN_3PI_8 {
-        (-1.0, a, PI_2_HI, PI_2_LO)
-    } else if a > TAN_PI_8 {
-        (a - 1.0, a + 1.0, PI_4_HI, PI_4_LO)
-    } else {
-        (a, 1.0, 0.0, 0.0)
+    let (big, mid) = (a.gt(T::splat(TAN_3PI_8)), a.gt(T::splat(TAN_PI_8)));
+    let one = T::splat(1.0);
+    let pick = |b: f64, m: f64, s: f64| {
+        T::select(big, T::splat(b), T::select(mid, T::splat(m), T::splat(s)))
     };
+    let num = T::select(big, -one, T::select(mid, a - one, a));
+    let den = T::select(big, a, T::select(mid, a + one, one));
+    let (hi, lo) = (pick(PI_2_HI, PI_4_HI, 0.0), pick(PI_2_LO, PI_4_LO, 0.0));
     let t = num / den;
     let u = t * t;
     let r = hi + (t + (t * u * estrin(&ATAN_P, u) + lo));
@@ -132,9 +142,19 @@ pub fn atan(x: f64) -> f64 {
 /// pi`). Branch-free.
 #[inline(always)]
 pub fn sin_pi(y: f64) -> f64 {
+    sin_pi_l(y)
+}
+
+/// [`sin_pi`] on any [`Real`].
+#[inline(always)]
+pub fn sin_pi_l<T: Real>(y: T) -> T {
     let a = y.abs();
     // Reflect (pi/2, pi] onto [0, pi/2): sin(a) = sin(pi - a).
-    let s = if a > PI_2_HI { (PI_HI - a) + PI_LO } else { a };
+    let s = T::select(
+        a.gt(T::splat(PI_2_HI)),
+        (T::splat(PI_HI) - a) + T::splat(PI_LO),
+        a,
+    );
     let v = s * s;
     let r = s + s * v * estrin(&SIN_S, v);
     r.copysign(y)
@@ -176,29 +196,33 @@ const KCOS: [f64; 6] = [
 /// apart from the quadrant select. Used for the heading and the steer angle.
 #[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    let k = (x * std::f64::consts::FRAC_2_PI + ROUND_MAGIC) - ROUND_MAGIC;
-    let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
+    sin_cos_l(x)
+}
+
+/// [`sin_cos`] on any [`Real`].
+#[inline(always)]
+pub fn sin_cos_l<T: Real>(x: T) -> (T, T) {
+    let magic = T::splat(ROUND_MAGIC);
+    let k = (x * T::splat(std::f64::consts::FRAC_2_PI) + magic) - magic;
+    let r = ((x - k * T::splat(PIO2_1)) - k * T::splat(PIO2_2)) - k * T::splat(PIO2_3);
     let z = r * r;
-    let ps = KSIN[0] + z * (KSIN[1] + z * (KSIN[2] + z * (KSIN[3] + z * (KSIN[4] + z * KSIN[5]))));
+    let c = KSIN.map(T::splat);
+    let ps = c[0] + z * (c[1] + z * (c[2] + z * (c[3] + z * (c[4] + z * c[5]))));
     let s = r + r * z * ps;
     let c = cos_kernel(z);
-    // Quadrant k mod 4 (two's complement keeps negative k right).
-    match (k as i64) & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    // Quadrant k mod 4.
+    T::quadrant(k, s, c)
 }
 
 /// fdlibm's `__kernel_cos` at `z = r^2`, `|r| <= pi/4`.
 #[inline(always)]
-fn cos_kernel(z: f64) -> f64 {
-    let pc =
-        z * (KCOS[0] + z * (KCOS[1] + z * (KCOS[2] + z * (KCOS[3] + z * (KCOS[4] + z * KCOS[5])))));
-    let hz = 0.5 * z;
-    let w = 1.0 - hz;
-    w + (((1.0 - w) - hz) + z * pc)
+fn cos_kernel<T: Real>(z: T) -> T {
+    let c = KCOS.map(T::splat);
+    let pc = z * (c[0] + z * (c[1] + z * (c[2] + z * (c[3] + z * (c[4] + z * c[5])))));
+    let hz = T::splat(0.5) * z;
+    let one = T::splat(1.0);
+    let w = one - hz;
+    w + (((one - w) - hz) + z * pc)
 }
 
 /// Below this `|x|` \[rad\], `x 2/pi` rounds to 0 (with room for its rounding error),

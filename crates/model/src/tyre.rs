@@ -16,6 +16,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::ModelError;
+use crate::lanes::Real;
 use crate::math;
 
 /// One Magic Formula lateral coefficient set (units in the module docs).
@@ -63,19 +64,36 @@ impl MagicFormula {
         fy
     }
 
+    /// [`MagicFormula::lateral_forces`] on any [`Real`].
+    #[inline(always)]
+    pub(crate) fn lateral_forces_l<T: Real>(&self, alpha_rad: [T; 4], fz_n: [T; 4]) -> [T; 4] {
+        let mut fy = alpha_rad;
+        for i in 0..4 {
+            fy[i] = self.lateral_force_l(alpha_rad[i], fz_n[i]);
+        }
+        fy
+    }
+
     #[inline(always)]
     fn lateral_force_lane(&self, alpha_rad: f64, fz_n: f64) -> f64 {
-        let fz = fz_n * 1e-3;
-        let c = self.b0;
-        let d = (self.b1 * fz + self.b2) * fz;
-        let x = fz / self.b4;
+        self.lateral_force_l(alpha_rad, fz_n)
+    }
+
+    /// One tyre's lateral force \[N\] on any [`Real`] (lane by lane the bits of
+    /// [`MagicFormula::lateral_forces`]).
+    #[inline(always)]
+    pub(crate) fn lateral_force_l<T: Real>(&self, alpha_rad: T, fz_n: T) -> T {
+        let fz = fz_n * T::splat(1e-3);
+        let c = T::splat(self.b0);
+        let d = (T::splat(self.b1) * fz + T::splat(self.b2)) * fz;
+        let x = fz / T::splat(self.b4);
         // B = BCD / (C D), BCD = b3 2x / (1 + x^2): one division on the latency chain.
-        let b = (self.b3 * 2.0 * x) / ((1.0 + x * x) * (c * d));
-        let e = self.b5 * fz + self.b6;
+        let b = (T::splat(self.b3 * 2.0) * x) / ((T::splat(1.0) + x * x) * (c * d));
+        let e = T::splat(self.b5) * fz + T::splat(self.b6);
         let ba = b * alpha_rad;
-        let fy = d * math::sin_pi(c * math::atan(ba - e * (ba - math::atan(ba))));
+        let fy = d * math::sin_pi_l(c * math::atan_l(ba - e * (ba - math::atan_l(ba))));
         // A lifted (or unloaded) tyre carries no force; a select, not a branch.
-        if fz_n > 0.0 { fy } else { 0.0 }
+        T::select(fz_n.gt(T::splat(0.0)), fy, T::splat(0.0))
     }
 
     /// Peak lateral force D \[N\] at load `fz` \[N\].
