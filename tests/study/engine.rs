@@ -578,3 +578,51 @@ fn a_diverging_cell_does_not_stop_the_study() {
         .collect();
     assert!(reasons.iter().flatten().all(|r| r.contains("roll angle")));
 }
+
+/// Jobs in SIMD lanes change no byte: a study whose cells take the lane kernel (ISO
+/// roads on plain RK4, a flat cell) and one that does not (the Adams default), with
+/// chunks that cut the cells' batches, gives the same jobs.parquet, cells.parquet and
+/// study.json with lanes on and off, at 1 and 2 threads.
+#[test]
+fn lanes_on_and_off_give_the_same_bytes_at_any_thread_count() {
+    use rollsweep_study::job::set_lanes;
+    const LANES: &str = r#"
+name = "lanes"
+seed = 11
+replicates = 21
+chunk_size = 10
+[base]
+duration_s = 3.0
+stop_at_two_wheel_lift = true
+[base.road]
+kind = "iso"
+class = "D"
+[[cell]]
+label = "iso-plain"
+set = { scheme = "rk4", peak_samples = 1, road_response = false, dt_s = 0.005 }
+[[cell]]
+label = "iso-adams"
+[[cell]]
+label = "flat"
+set = { road = { kind = "none" } }
+"#;
+    let p = plan(LANES);
+    let cases = p.resolve_cells().unwrap();
+    assert!(rollsweep_model::simulate::lanes_apply(
+        &cases[0].integration
+    ));
+    assert!(!rollsweep_model::simulate::lanes_apply(
+        &cases[1].integration
+    ));
+    let mut all = Vec::new();
+    for (lanes, threads) in [(true, 1), (true, 2), (false, 1), (false, 2)] {
+        set_lanes(lanes);
+        let d = tmp(&format!("lanes-{lanes}-{threads}"));
+        run_in(&p, &d, threads);
+        all.push(((lanes, threads), outputs(&d)));
+    }
+    set_lanes(true);
+    for (what, o) in &all[1..] {
+        assert!(o == &all[0].1, "{what:?} differs from lanes on at 1 thread");
+    }
+}

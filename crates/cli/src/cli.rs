@@ -49,6 +49,19 @@ pub struct RunArgs {
     /// is a result like any other, counted in the summary line, and the exit code is 0.
     #[arg(long)]
     pub fail_on_diverged: bool,
+    /// Jobs of a cell in SIMD lanes (`on`; also `ROLLSWEEP_LANES=on`) or one by one
+    /// (`off`, the default): the same bytes either way.
+    #[arg(long, value_enum)]
+    pub lanes: Option<Lanes>,
+}
+
+/// `--lanes`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Lanes {
+    /// Jobs in SIMD lanes where their case has a lane kernel.
+    On,
+    /// One job at a time.
+    Off,
 }
 
 /// `merge`.

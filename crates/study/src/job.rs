@@ -119,28 +119,150 @@ pub fn run_job_on(
         Ok::<_, String>((run, critical))
     }));
     match outcome {
-        Ok(Ok((run, critical))) => {
-            let r = RunReport::new(&run);
-            JobRow {
-                job,
-                status: r.status.into(),
-                reason: r.reason,
-                t_end_s: r.t_end_s,
-                amplitude_deg: case.amplitude_deg,
-                summary: Some(r.summary),
-                critical,
-            }
-        }
+        Ok(Ok((run, critical))) => run_row(job, case, &run, critical),
         Ok(Err(reason)) => failed(reason),
-        Err(panic) => failed(format!(
-            "panic: {}",
-            panic
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| panic.downcast_ref::<&str>().map(|s| (*s).to_string()))
-                .unwrap_or_else(|| "unknown".into())
-        )),
+        Err(panic) => failed(format!("panic: {}", panic_message(&*panic))),
     }
+}
+
+/// The row of `job`, which ran on `case` to `run`.
+fn run_row(
+    job: Job,
+    case: &ResolvedCase,
+    run: &rollsweep_model::Run,
+    critical: Option<crate::critical::Outcome>,
+) -> JobRow {
+    let r = RunReport::new(run);
+    JobRow {
+        job,
+        status: r.status.into(),
+        reason: r.reason,
+        t_end_s: r.t_end_s,
+        amplitude_deg: case.amplitude_deg,
+        summary: Some(r.summary),
+        critical,
+    }
+}
+
+/// A caught panic's message.
+fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
+    panic
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| panic.downcast_ref::<&str>().map(|s| (*s).to_string()))
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Whether jobs share SIMD lanes ([`run_jobs`]); off unless `ROLLSWEEP_LANES=on` or
+/// [`set_lanes`]`(true)` (the lane kernel has not yet measured faster than one job at a
+/// time). Either way a job's row has the same bytes.
+static LANES: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(UNSET);
+const UNSET: u8 = 2;
+
+/// Turns lanes on or off for this process (`rollsweep bench` and tests compare both).
+pub fn set_lanes(on: bool) {
+    LANES.store(u8::from(on), std::sync::atomic::Ordering::Relaxed);
+}
+
+/// True when jobs share SIMD lanes: [`set_lanes`], else the environment
+/// (`ROLLSWEEP_LANES=on` turns them on).
+pub fn lanes_on() -> bool {
+    use std::sync::atomic::Ordering::Relaxed;
+    match LANES.load(Relaxed) {
+        UNSET => {
+            let on = std::env::var("ROLLSWEEP_LANES").is_ok_and(|v| v == "on");
+            let _ = LANES.compare_exchange(UNSET, u8::from(on), Relaxed, Relaxed);
+            LANES.load(Relaxed) == 1
+        }
+        v => v == 1,
+    }
+}
+
+/// Runs `jobs` (consecutive jobs of one chunk, in order) as [`run_job`] runs each:
+/// the same rows, byte for byte. Jobs of one cell whose case has a lane kernel
+/// ([`rollsweep_model::simulate::lanes_apply`]: smooth roads) run in batches sharing
+/// SIMD lanes, unless a job keeps a trace, the study draws per-job parameters or
+/// searches a critical value, or lanes are off ([`lanes_on`]); those run one by one.
+/// A batch in which anything panics is rerun job by job.
+pub fn run_jobs(
+    plan: &Plan,
+    cases: &[ResolvedCase],
+    jobs: &[Job],
+    trace_dir: Option<&Path>,
+) -> Vec<JobRow> {
+    let batched = |job: &Job| {
+        lanes_on()
+            && plan.draws.is_none()
+            && plan.study.critical.is_none()
+            && trace_dir.is_none_or(|_| job.replicate >= plan.study.keep.traces)
+            && rollsweep_model::simulate::lanes_apply(&cases[job.cell].integration)
+    };
+    let mut rows = Vec::with_capacity(jobs.len());
+    let mut i = 0;
+    while i < jobs.len() {
+        let start = i;
+        while i < jobs.len() && batched(&jobs[i]) && jobs[i].cell == jobs[start].cell {
+            i += 1;
+        }
+        if i == start {
+            let job = jobs[i];
+            let keep = trace_dir.filter(|_| job.replicate < plan.study.keep.traces);
+            rows.push(run_job(plan, cases, job, keep));
+            i += 1;
+        } else {
+            rows.extend(run_batch(plan, cases, &jobs[start..i]));
+        }
+    }
+    rows
+}
+
+/// Jobs of one cell on its shared case, in lanes (see [`run_jobs`]).
+fn run_batch(plan: &Plan, cases: &[ResolvedCase], jobs: &[Job]) -> Vec<JobRow> {
+    let cell = &plan.cells[jobs[0].cell];
+    let case = &cases[jobs[0].cell];
+    let c = &cell.scenario.case;
+    // Each job's road (a road the generator refuses is that job's failed row).
+    let roads: Vec<Result<Road, String>> = jobs
+        .iter()
+        .map(|job| {
+            catch_unwind(AssertUnwindSafe(|| {
+                Road::generate_from(
+                    &cell.scenario.road,
+                    c.speed_kmh / 3.6,
+                    c.vehicle.wheelbase_m(),
+                    c.duration_s,
+                    Noise::Seed(job.seed),
+                )
+                .map_err(|e| e.to_string())
+            }))
+            .unwrap_or_else(|p| Err(format!("panic: {}", panic_message(&*p))))
+        })
+        .collect();
+    let ok: Vec<&Road> = roads.iter().filter_map(|r| r.as_ref().ok()).collect();
+    let heights: Vec<_> = ok.iter().map(|r| move |t: f64| r.heights(t)).collect();
+    let runs = catch_unwind(AssertUnwindSafe(|| {
+        rollsweep_model::simulate::simulate_lanes(
+            &case.model,
+            &case.steer,
+            &heights,
+            &case.integration,
+        )
+    }));
+    let Ok(runs) = runs else {
+        return jobs
+            .iter()
+            .map(|&j| run_job(plan, cases, j, None))
+            .collect();
+    };
+    let mut runs = runs.iter();
+    jobs.iter()
+        .zip(&roads)
+        .map(|(&job, road)| match road.as_ref().ok().and(runs.next()) {
+            Some(run) => run_row(job, case, run, None),
+            // The road's refusal, as the job alone reports it.
+            None => run_job(plan, cases, job, None),
+        })
+        .collect()
 }
 
 /// The `validity` column's value of a run: `ok` or the assumption it left.

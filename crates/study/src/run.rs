@@ -22,8 +22,8 @@ use serde::Serialize;
 use rollsweep_model::ResolvedCase;
 
 use crate::StudyError;
-use crate::job::{JobRow, jobs_table, run_job};
-use crate::plan::{Plan, Shard};
+use crate::job::{JobRow, jobs_table, run_jobs};
+use crate::plan::{Job, Plan, Shard};
 use crate::progress::Progress;
 use crate::reduce::Manifest;
 use crate::spec::risk::Adaptive;
@@ -219,6 +219,10 @@ fn not_adaptive(plan: &Plan, reason: &str) -> StudyError {
     }
 }
 
+/// Jobs handed to one worker at a time: a multiple of every lane width (8), small
+/// enough that a chunk still spreads over the threads.
+const LANE_GROUP: usize = 16;
+
 /// Failed and diverged jobs among those computed, counted across worker threads.
 #[derive(Debug, Default)]
 struct Counts {
@@ -241,19 +245,19 @@ fn run_listed(
     };
     todo.par_iter().try_for_each(|&k| {
         // `None` once the run is cancelled: the chunk is then not written at all.
-        let rows: Option<Vec<JobRow>> = plan
-            .chunk_jobs(k)
-            .into_par_iter()
-            .map(|j| {
+        // Groups of LANE_GROUP consecutive jobs, each run in SIMD lanes where it can
+        // ([`run_jobs`]); rows in job order, whatever the grouping.
+        let jobs: Vec<Job> = plan.chunk_jobs(k).map(|j| plan.job(j)).collect();
+        let groups: Option<Vec<Vec<JobRow>>> = jobs
+            .par_chunks(LANE_GROUP)
+            .map(|group| {
                 if progress.cancelled() {
                     return None;
                 }
-                let job = plan.job(j);
-                let keep = trace_dir.filter(|_| job.replicate < plan.study.keep.traces);
-                Some(run_job(plan, cases, job, keep))
+                Some(run_jobs(plan, cases, group, trace_dir))
             })
             .collect();
-        let rows = rows.ok_or_else(interrupted)?;
+        let rows: Vec<JobRow> = groups.ok_or_else(interrupted)?.concat();
         let count = |status: &str| rows.iter().filter(|r| r.status == status).count() as u64;
         counts.failed.fetch_add(count("failed"), Ordering::Relaxed);
         counts

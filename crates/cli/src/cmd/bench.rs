@@ -30,6 +30,21 @@ pub struct BenchArgs {
     /// JSON output.
     #[arg(long)]
     pub json: bool,
+    /// Rows with jobs in SIMD lanes (`on`), one by one (`off`), or both, measured in the
+    /// same rounds so that their ratio is not skewed by a shared host's load.
+    #[arg(long, value_enum, default_value_t = LanesArg::Both)]
+    pub lanes: LanesArg,
+}
+
+/// `--lanes`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LanesArg {
+    /// Jobs in SIMD lanes where the case has a lane kernel.
+    On,
+    /// One job at a time.
+    Off,
+    /// A row of each.
+    Both,
 }
 
 #[derive(Debug, Serialize)]
@@ -37,6 +52,11 @@ struct CaseResult {
     name: &'static str,
     road: &'static str,
     threads: usize,
+    /// Runs per instruction stream: the lane width where the case has a lane kernel
+    /// and lanes are on, else 1.
+    lanes: usize,
+    /// True on the row measured with lanes forced off.
+    lanes_off: bool,
     runs: usize,
     /// Timed batches; `runs_per_s` is their median, `seconds` the median batch's time.
     repeats: usize,
@@ -108,6 +128,38 @@ fn job(s: &Scenario, case: &rollsweep_model::ResolvedCase, seed: u64) -> Result<
     Ok(case.run_on(|t| road.heights(t), &mut ()).summary)
 }
 
+/// Jobs `seeds` as the study runner batches them: roads generated per job, then
+/// simulated in SIMD lanes ([`rollsweep_model::simulate::simulate_lanes`]).
+fn lane_jobs(
+    s: &Scenario,
+    case: &rollsweep_model::ResolvedCase,
+    seeds: std::ops::Range<u64>,
+) -> Result<Vec<Summary>, Failure> {
+    let c = &s.case;
+    let roads = seeds
+        .map(|seed| {
+            Road::generate(
+                &s.road,
+                c.speed_kmh / 3.6,
+                c.vehicle.wheelbase_m(),
+                c.duration_s,
+                seed,
+            )
+        })
+        .collect::<Result<Vec<Road>, _>>()?;
+    let heights: Vec<_> = roads.iter().map(|r| move |t: f64| r.heights(t)).collect();
+    let runs = rollsweep_model::simulate::simulate_lanes(
+        &case.model,
+        &case.steer,
+        &heights,
+        &case.integration,
+    );
+    Ok(runs.into_iter().map(|r| r.summary).collect())
+}
+
+/// Jobs per lane batch in the bench, as the study runner groups them.
+const LANE_GROUP: u64 = 16;
+
 /// The median of `v` (not empty).
 fn median(v: &[f64]) -> f64 {
     let mut v = v.to_vec();
@@ -127,6 +179,8 @@ struct Row {
     scenario: Scenario,
     case: rollsweep_model::ResolvedCase,
     threads: usize,
+    /// Lanes on for this row.
+    lanes: bool,
     pool: rayon::ThreadPool,
     rates: Vec<f64>,
 }
@@ -135,11 +189,23 @@ impl Row {
     /// Times one batch of `runs` jobs [runs/s].
     fn time(&self, runs: usize) -> Result<f64, Failure> {
         let start = Instant::now();
+        let runs_u = runs as u64;
         let sink: f64 = self.pool.install(|| {
-            (0..runs as u64)
-                .into_par_iter()
-                .map(|i| job(&self.scenario, &self.case, i).map(|s| s.peak_rcf1n))
-                .sum::<Result<f64, Failure>>()
+            if self.lanes {
+                (0..runs_u.div_ceil(LANE_GROUP))
+                    .into_par_iter()
+                    .map(|g| {
+                        let seeds = g * LANE_GROUP..((g + 1) * LANE_GROUP).min(runs_u);
+                        lane_jobs(&self.scenario, &self.case, seeds)
+                            .map(|v| v.iter().map(|s| s.peak_rcf1n).sum::<f64>())
+                    })
+                    .sum::<Result<f64, Failure>>()
+            } else {
+                (0..runs_u)
+                    .into_par_iter()
+                    .map(|i| job(&self.scenario, &self.case, i).map(|s| s.peak_rcf1n))
+                    .sum::<Result<f64, Failure>>()
+            }
         })?;
         let seconds = start.elapsed().as_secs_f64();
         std::hint::black_box(sink);
@@ -167,15 +233,27 @@ pub fn run(args: &BenchArgs) -> CmdResult {
                     .into_par_iter()
                     .try_for_each(|i| job(&scenario, &case, i).map(drop))
             })?;
-            rows.push(Row {
-                name,
-                road,
-                scenario: scenario.clone(),
-                case: case.clone(),
-                threads,
-                pool,
-                rates: Vec::with_capacity(args.repeat),
-            });
+            let modes: &[bool] = match args.lanes {
+                LanesArg::On => &[true],
+                LanesArg::Off => &[false],
+                LanesArg::Both => &[true, false],
+            };
+            for &lanes in modes {
+                rows.push(Row {
+                    name,
+                    road,
+                    scenario: scenario.clone(),
+                    case: case.clone(),
+                    threads,
+                    lanes,
+                    pool: rayon::ThreadPoolBuilder::new()
+                        .num_threads(threads)
+                        .build()
+                        .map_err(|e| Failure::Other(e.to_string()))?,
+                    rates: Vec::with_capacity(args.repeat),
+                });
+            }
+            drop(pool);
         }
     }
     for _ in 0..args.repeat {
@@ -189,10 +267,17 @@ pub fn run(args: &BenchArgs) -> CmdResult {
         .map(|r| {
             let runs_per_s = median(&r.rates);
             let i = &r.case.integration;
+            let width = if r.lanes && rollsweep_model::simulate::lanes_apply(i) {
+                rollsweep_model::simulate::LaneKernel::best().width()
+            } else {
+                1
+            };
             CaseResult {
                 name: r.name,
                 road: r.road,
                 threads: r.threads,
+                lanes: width,
+                lanes_off: !r.lanes,
                 runs: args.runs,
                 repeats: args.repeat,
                 seconds: args.runs as f64 / runs_per_s,
@@ -251,8 +336,8 @@ pub fn run(args: &BenchArgs) -> CmdResult {
     );
     let range_header = if args.repeat > 1 { "range runs/s" } else { "" };
     println!(
-        "{:<22} {:>9} {:>8} {:>12} {:>16} {range_header:>13}  integration",
-        "case", "road", "threads", "runs/s", "runs/s per core"
+        "{:<22} {:>9} {:>8} {:>6} {:>12} {:>16} {range_header:>13}  integration",
+        "case", "road", "threads", "lanes", "runs/s", "runs/s per core"
     );
     for r in &results {
         let scheme = match r.scheme {
@@ -277,8 +362,13 @@ pub fn run(args: &BenchArgs) -> CmdResult {
         } else {
             String::new()
         };
+        let lanes = if r.lanes_off {
+            "off".to_string()
+        } else {
+            r.lanes.to_string()
+        };
         println!(
-            "{:<22} {:>9} {:>8} {:>12.0} {:>16.0} {range:>13}  {settings}",
+            "{:<22} {:>9} {:>8} {lanes:>6} {:>12.0} {:>16.0} {range:>13}  {settings}",
             r.name, r.road, r.threads, r.runs_per_s, r.runs_per_s_per_core
         );
     }

@@ -233,6 +233,9 @@ impl Progress for Reporter {
 
 pub fn run(args: &RunArgs) -> CmdResult {
     let plan = load(&args.study, args.replicates)?;
+    if let Some(lanes) = args.lanes {
+        rollsweep_study::job::set_lanes(lanes == crate::cli::Lanes::On);
+    }
     let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
     let options = RunOptions {
         resume: args.resume,
