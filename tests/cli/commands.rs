@@ -490,11 +490,31 @@ fn bench_json_has_the_cases_and_the_convergence() {
     let v = json_of(&["bench", "--runs", "2", "--threads", "1", "--json"]);
     let cases = v["cases"].as_array().unwrap();
     let roads: Vec<&str> = cases.iter().map(|c| c["road"].as_str().unwrap()).collect();
-    assert_eq!(roads, ["none", "iso", "periodic"]);
+    // A row in lanes and a lanes_off row per road kind.
+    assert_eq!(
+        roads,
+        ["none", "none", "iso", "iso", "periodic", "periodic"]
+    );
     for c in cases {
-        for key in ["name", "threads", "runs_per_s", "runs_per_s_per_core"] {
+        for key in [
+            "name",
+            "threads",
+            "runs_per_s",
+            "runs_per_s_per_core",
+            "lanes",
+        ] {
             assert!(c.get(key).is_some(), "missing {key}");
         }
+        let off = c["lanes_off"].as_bool().unwrap();
+        let width = c["lanes"].as_u64().unwrap();
+        assert!(
+            if off || c["road"] == "iso" {
+                width == 1
+            } else {
+                width >= 4
+            },
+            "{c}"
+        );
         let rough = c["road"] == "iso";
         assert_eq!(c["peak_samples"].as_u64(), Some(if rough { 4 } else { 1 }));
         assert_eq!(c["road_response"].as_bool(), Some(rough));
