@@ -20,6 +20,8 @@
 //! - [`linear`]: modal analysis (16) and frequency responses of the ride/roll model.
 //! - [`calibrate`]: the joint calibration of grip and fishhook to every published no-road
 //!   figure; [`reference`]: its shipped result, data/calibration.toml, which the defaults read.
+//! - [`lanes`]: [`lanes::Real`], the number type the per-step numerics run on: `f64` or
+//!   `W` runs in SIMD lanes.
 //! - [`math`]: platform-stable, branch-free `atan` and `sin` for the tyre hot loop.
 //! - [`road_response`]: the wheels' exact road response, for rough roads at a long step.
 //! - [`adams`]: the Adams-Bashforth 4 scheme of rough roads and its stability check.
@@ -32,6 +34,7 @@ pub mod case;
 pub mod dynamics;
 mod error;
 pub mod figures;
+pub mod lanes;
 pub mod linear;
 pub mod manoeuvre;
 pub mod math;
