@@ -697,10 +697,11 @@ fn a_run_has_the_same_bits_alone_and_in_any_batch_of_lanes() {
     use rollsweep_model::simulate::{LaneKernel, lanes_apply, simulate_lanes_with};
     use rollsweep_road::{CoherenceSpec, IsoClass, IsoSpec, Road, RoadSpec};
 
-    // Road of job `j`: sines scaled by `j`, with a per-job phase; job 5 turns NaN at 3 s.
+    // Road of job `j`: sines scaled by `j`, with a per-job phase; job 5 turns NaN at
+    // 1.5 s, before any lift-off, so it diverges in every configuration.
     let road = |j: usize| {
         move |t: f64| -> [f64; 4] {
-            if j == 5 && t > 3.0 {
+            if j == 5 && t > 1.5 {
                 return [f64::NAN; 4];
             }
             let (a, p) = (0.01 * (j % 7) as f64, 0.37 * j as f64);
