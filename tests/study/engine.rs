@@ -619,6 +619,13 @@ set = { road = { kind = "none" } }
         set_lanes(lanes);
         let d = tmp(&format!("lanes-{lanes}-{threads}"));
         run_in(&p, &d, threads);
+        // The manifest names the seed -> road mapping its roads came from.
+        let manifest: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(d.join("study.json")).unwrap()).unwrap();
+        assert_eq!(
+            manifest["road_generator_version"],
+            rollsweep_road::ROAD_GENERATOR_VERSION
+        );
         all.push(((lanes, threads), outputs(&d)));
     }
     set_lanes(true);

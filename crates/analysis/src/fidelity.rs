@@ -165,8 +165,22 @@ pub fn rel_change_verdict(r: &Row) -> Option<String> {
     } else {
         format!("outside: {:.2} points below p05", lo - paper)
     };
+    // The paper's one realisation can sit inside the spread while the average change
+    // is far from it: say which, from the mean's interval.
+    let mean_note = match (d.ci95_lo, d.ci95_hi) {
+        (Some(a), Some(b)) if (a..=b).contains(&paper) => {
+            "; the mean change's CI holds it".to_string()
+        }
+        (Some(_), Some(_)) if paper != 0.0 => {
+            format!(
+                "; the mean change is {:.2} x the paper's (its CI excludes it)",
+                mean / paper
+            )
+        }
+        _ => String::new(),
+    };
     Some(format!(
-        "paper {paper:+.2} %, engine {mean:+.2} %{ci}: {place}"
+        "paper {paper:+.2} %, engine {mean:+.2} %{ci}: {place}{mean_note}"
     ))
 }
 
@@ -274,7 +288,7 @@ fn deviation_size(r: &Row) -> f64 {
 pub struct SummaryLine {
     /// Study name.
     pub study: String,
-    /// Table caption or metric.
+    /// The table's metric.
     pub table: String,
     /// Row.
     pub row: String,
@@ -293,11 +307,7 @@ pub fn summary_lines(f: &Finished) -> Vec<SummaryLine> {
     let mut out = Vec::new();
     for t in &f.spec.table {
         let rows = table_rows(f, t);
-        let table = if t.caption.is_empty() {
-            t.metric.clone()
-        } else {
-            t.caption.clone()
-        };
+        let table = t.metric.clone();
         for (c, r) in rows.iter().enumerate() {
             let Some(paper) = r.paper else { continue };
             let engine = match (r.deterministic, r.outside_range) {
@@ -324,7 +334,7 @@ pub fn summary_lines(f: &Finished) -> Vec<SummaryLine> {
             if let (Some(p), Some(v)) = (r.paper_rel_change, rel_change_verdict(r)) {
                 out.push(SummaryLine {
                     study: f.plan.study.name.clone(),
-                    table: format!("{table}, relative change %"),
+                    table: format!("{table}: relative change %"),
                     row: r.row.clone(),
                     paper: p,
                     engine: r

@@ -439,7 +439,7 @@ fn sweep_reading(f: &Finished, s: &SweepSpec) -> Result<String, StudyError> {
             if anti {
                 "agrees (within 30 deg of 180)"
             } else {
-                "does not (more than 30 deg from 180): the steer-road timing dominates the phase difference here"
+                "does not (more than 30 deg from 180)"
             }
         );
     }

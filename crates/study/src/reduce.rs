@@ -537,6 +537,9 @@ pub struct Manifest {
     pub tool: &'static str,
     /// Tool version.
     pub version: &'static str,
+    /// The seed -> road mapping's version ([`rollsweep_road::ROAD_GENERATOR_VERSION`]):
+    /// the same seeds give the same roads only within one version.
+    pub road_generator_version: u32,
     /// Study name.
     pub name: String,
     /// Study id.
@@ -694,6 +697,7 @@ pub fn finalize_chunks(
     let manifest = Manifest {
         tool: "rollsweep",
         version: env!("CARGO_PKG_VERSION"),
+        road_generator_version: rollsweep_road::ROAD_GENERATOR_VERSION,
         name: plan.study.name.clone(),
         study_id: plan.study_id.clone(),
         cells: plan.cells.len(),
