@@ -19,7 +19,7 @@
 //! - [`case`]: a user-level case and its resolution (NHTSA amplitude rule).
 //! - [`linear`]: modal analysis (16) and frequency responses of the ride/roll model.
 //! - [`calibrate`]: the joint calibration of grip and fishhook to every published no-road
-//!   figure; [`reference`]: its shipped result, data/calibration.toml, which the defaults read.
+//!   figure; [`reference`](mod@reference): its shipped result, data/calibration.toml, which the defaults read.
 //! - [`lanes`]: [`lanes::Real`], the number type the per-step numerics run on: `f64` or
 //!   `W` runs in SIMD lanes.
 //! - [`math`]: platform-stable, branch-free `atan` and `sin` for the tyre hot loop.

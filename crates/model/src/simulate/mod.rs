@@ -42,7 +42,7 @@ pub use integration::{Integration, MAX_STEPS, Scheme};
 pub use peaks::{N_PEAKS, peak_signals};
 pub use run::{MAX_ROLL_RAD, Recorder, Sample, Status};
 pub use sis::{needs_amplitude, sis_road_wheel_deg};
-pub use summary::{Run, Summary};
+pub use summary::{Run, SECOND_PEAK_SEPARATION_S, Summary};
 
 use crate::dynamics::{Inputs, Outputs, State};
 use crate::lanes::F64x;

@@ -142,7 +142,8 @@ fn vertex((t0, y0): (f64, f64), (t1, y1): (f64, f64), (t2, y2): (f64, f64)) -> (
     // y = y1 + b (t - t1) + a (t - t1)^2 through the three points.
     let a = (s2 - s0) / (d2 - d0);
     let b = s0 - a * d0;
-    if !(a < 0.0) {
+    // Not a downward parabola (collinear samples, or NaN): the middle sample.
+    if a.is_nan() || a >= 0.0 {
         return (t1, y1);
     }
     let dt = (-b / (2.0 * a)).clamp(d0, d2);
