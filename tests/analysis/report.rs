@@ -303,3 +303,85 @@ reference = "B"
     // Every replicate ran: one point per road.
     assert_eq!(charts[0].matches("<circle class=\"data\"").count(), 4);
 }
+
+/// The report reads its results: the summary opens it, the no-road rows are calibration
+/// targets and every other published row a prediction, a cell outside the model's range
+/// shows no mean and is not judged, and each table gets its reading; the peak-2 row is
+/// the jobs' second local maximum, paired against the no-road run's peak 1.
+#[test]
+fn the_report_separates_targets_from_predictions_and_judges_only_in_range_cells() {
+    use rollsweep_analysis::fidelity::{Role, summary_lines};
+    let dir = run_small("table6", 40);
+    let f = Finished::load(&dir).unwrap();
+    let md = write_report(&dir).unwrap();
+    let summary = md.find("## Summary").expect("the summary");
+    let first_table = md.find("**Peak RCF1n per row").expect("the table");
+    assert!(summary < first_table, "the summary opens the report");
+    assert!(
+        md.contains("Verdicts: a deterministic row"),
+        "the rules are stated"
+    );
+    assert!(
+        md.matches("**Reading.**").count() >= 2,
+        "one reading per table"
+    );
+    let lines = summary_lines(&f);
+    let role = |row: &str, figure: &str| {
+        lines
+            .iter()
+            .find(|l| l.row == row && l.table == figure)
+            .unwrap_or_else(|| panic!("{row} {figure}"))
+            .role
+    };
+    assert_eq!(role("without road", "peak_rcf1n"), Role::CalibrationTarget);
+    assert_eq!(role("coh3, class B", "peak_rcf1n"), Role::Prediction);
+    // Class D: a linear tyre spring in tension in most runs, so outside the range.
+    let rows = table_rows(&f, &f.spec.table[0]);
+    let d = rows.iter().find(|r| r.row == "coh3, class D").unwrap();
+    assert!(
+        d.outside_range && d.verdict.starts_with("not judged"),
+        "{}",
+        d.verdict
+    );
+    let d_line = md
+        .lines()
+        .find(|l| l.starts_with("| coh3, class D †"))
+        .unwrap();
+    let cells: Vec<&str> = d_line.split('|').map(str::trim).collect();
+    assert_eq!(
+        cells[4], "†",
+        "no mean for a cell outside the range: {d_line}"
+    );
+    // Peak 2: below peak 1 in every job that has one, its change taken against the
+    // no-road peak 1 (the paper's +23.94 % is 0.8957 / 0.7227 - 1).
+    let peak2 = f
+        .spec
+        .table
+        .iter()
+        .find(|t| t.metric == "peak2_rcf1n")
+        .unwrap();
+    assert_eq!(peak2.rel_change_against.as_deref(), Some("peak_rcf1n"));
+    let c = f
+        .plan
+        .cells
+        .iter()
+        .position(|c| c.label.as_deref() == Some("coh3, class D"))
+        .unwrap();
+    let (p1, p2) = (f.values("peak_rcf1n", c), f.values("peak2_rcf1n", c));
+    assert!(p2.iter().flatten().count() > 0);
+    for (a, b) in p1.iter().zip(&p2) {
+        if let (Some(a), Some(b)) = (a, b) {
+            assert!(b <= a, "peak 2 {b} above peak 1 {a}");
+        }
+    }
+    let base = f.values("peak_rcf1n", f.plan.baseline.unwrap())[0].unwrap();
+    let rows2 = table_rows(&f, peak2);
+    let mean_change = rows2[c].rel_change.as_ref().unwrap().mean.unwrap();
+    let direct: Vec<f64> = p2
+        .iter()
+        .flatten()
+        .map(|b| 100.0 * (b / base - 1.0))
+        .collect();
+    let want = direct.iter().sum::<f64>() / direct.len() as f64;
+    assert!((mean_change - want).abs() < 1e-9, "{mean_change} vs {want}");
+}
