@@ -17,7 +17,7 @@ cd "$root"
 study="studies/nightly/nightly.toml"
 baseline="studies/nightly/baseline.toml"
 
-cargo build --release --locked --workspace --bins --benches
+cargo build --release --locked --workspace --bins
 bin="$root/target/release/rollsweep"
 
 work="$(mktemp -d "${TMPDIR:-/tmp}/rollsweep-nightly.XXXXXX")"

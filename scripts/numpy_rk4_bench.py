@@ -14,7 +14,7 @@ which this script does not use) and, as a correctness guard, run 0's peak RCF1n 
 LTR (RCF3) against the engine's `rollsweep simulate --json` of the same case; the guard
 fails (exit 1) beyond --tolerance (relative, default 1e-3: this script samples the
 peaks at the steps and steps across the steering breakpoints, the engine steps onto
-them and refines the peaks between samples; measured 5e-6 without road, 1.1e-4 on
+them and refines the peaks between samples; measured 2.2e-4 without road, 2.3e-4 on
 the periodic road). Both start at rest on the road under the wheels (docs/model.md 8).
 
     python3 scripts/numpy_rk4_bench.py --runs 1000 --dt 0.01 \

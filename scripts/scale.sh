@@ -28,7 +28,7 @@ class = "C"
 path = "tyre_grip_scale"
 values = [$values]
 TOML
-cargo build --release -q --workspace --bins --benches
+cargo build --release -q --workspace --bins
 python3 - "$work" "$BUDGET_MB" "${CARGO_TARGET_DIR:-target}/release/rollsweep" <<'PY'
 import resource, subprocess, sys, time, json
 work, budget, binary = sys.argv[1], float(sys.argv[2]), sys.argv[3]

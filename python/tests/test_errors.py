@@ -40,7 +40,7 @@ def test_an_unknown_key_in_a_study_names_file_and_key(cli: Path, tmp_path: Path)
 
 
 def test_a_bad_override_names_the_function_key_and_value() -> None:
-    with pytest.raises(rollsweep.InputError, match=r'^simulate\(\): tyre = "Z": unknown; known: A, A-table2, B$'):
+    with pytest.raises(rollsweep.InputError, match=r'^simulate\(\): tyre = "Z": unknown; known: A, A-table2, B, B-table2$'):
         rollsweep.simulate(tyre="Z")
     with pytest.raises(rollsweep.InputError, match="no_such_key"):
         rollsweep.simulate(no_such_key=1)
