@@ -148,17 +148,20 @@ pub fn agrees(r: &Row) -> Option<bool> {
 
 /// The verdict on a published relative change against the paired changes' 5-95 %
 /// range, with the engine's mean and its 95 % CI.
-pub fn rel_change_verdict(r: &Row) -> Option<String> {
+/// The second part says whether the paper's change agrees (`None`: not judged), as
+/// [`agrees`] does for values.
+pub fn rel_change_verdict(r: &Row) -> Option<(String, Option<bool>)> {
     let (paper, d) = (r.paper_rel_change?, r.rel_change.as_ref()?);
     if r.outside_range {
-        return Some("not judged (†)".into());
+        return Some(("not judged (†)".into(), None));
     }
     let (lo, hi, mean) = (d.p05?, d.p95?, d.mean?);
     let ci = match (d.ci95_lo, d.ci95_hi) {
         (Some(a), Some(b)) => format!(" [{a:+.2}, {b:+.2}]"),
         _ => String::new(),
     };
-    let place = if (lo..=hi).contains(&paper) {
+    let inside = (lo..=hi).contains(&paper);
+    let place = if inside {
         "within p05-p95".to_string()
     } else if paper > hi {
         format!("outside: {:.2} points above p95", paper - hi)
@@ -179,14 +182,15 @@ pub fn rel_change_verdict(r: &Row) -> Option<String> {
         }
         _ => String::new(),
     };
-    Some(format!(
-        "paper {paper:+.2} %, engine {mean:+.2} %{ci}: {place}{mean_note}"
+    Some((
+        format!("paper {paper:+.2} %, engine {mean:+.2} %{ci}: {place}{mean_note}"),
+        Some(inside),
     ))
 }
 
 /// The paragraph under a table: rows inside and outside, the largest deviations, the
 /// calibration targets apart from the predictions, the relative changes.
-pub fn table_paragraph(f: &Finished, t: &TableSpec, rows: &[Row]) -> String {
+pub fn table_paragraph(rows: &[Row]) -> String {
     let published: Vec<(usize, &Row)> = rows
         .iter()
         .enumerate()
@@ -197,7 +201,7 @@ pub fn table_paragraph(f: &Finished, t: &TableSpec, rows: &[Row]) -> String {
     }
     let (targets, predictions): (Vec<_>, Vec<_>) = published
         .iter()
-        .partition(|(c, _)| role(f, t, *c) == Role::CalibrationTarget);
+        .partition(|(_, r)| r.role == Role::CalibrationTarget);
     let mut out = String::new();
     let count = |rows: &[&(usize, &Row)]| {
         let agree = rows.iter().filter(|(_, r)| agrees(r) == Some(true)).count();
@@ -256,7 +260,7 @@ pub fn table_paragraph(f: &Finished, t: &TableSpec, rows: &[Row]) -> String {
     }
     let rels: Vec<String> = rows
         .iter()
-        .filter_map(|r| rel_change_verdict(r).map(|v| format!("`{}`: {v}", r.row)))
+        .filter_map(|r| rel_change_verdict(r).map(|(v, _)| format!("`{}`: {v}", r.row)))
         .collect();
     if !rels.is_empty() {
         let _ = write!(
@@ -300,6 +304,8 @@ pub struct SummaryLine {
     pub role: Role,
     /// The verdict.
     pub verdict: String,
+    /// Whether it agrees with the paper (`None`: not judged; [`agrees`]).
+    pub agrees: Option<bool>,
 }
 
 /// Every published figure of `f` as summary lines (values and relative changes).
@@ -308,7 +314,7 @@ pub fn summary_lines(f: &Finished) -> Vec<SummaryLine> {
     for t in &f.spec.table {
         let rows = table_rows(f, t);
         let table = t.metric.clone();
-        for (c, r) in rows.iter().enumerate() {
+        for r in &rows {
             let Some(paper) = r.paper else { continue };
             let engine = match (r.deterministic, r.outside_range) {
                 (_, true) => "† outside the model's range".to_string(),
@@ -324,14 +330,12 @@ pub fn summary_lines(f: &Finished) -> Vec<SummaryLine> {
                 row: r.row.clone(),
                 paper,
                 engine,
-                role: role(f, t, c),
-                verdict: if r.outside_range {
-                    "not judged (†)".into()
-                } else {
-                    r.verdict.clone()
-                },
+                role: r.role,
+                // table_rows already says "not judged (†)" for a cell outside the range.
+                verdict: r.verdict.clone(),
+                agrees: agrees(r),
             });
-            if let (Some(p), Some(v)) = (r.paper_rel_change, rel_change_verdict(r)) {
+            if let (Some(p), Some((v, agrees))) = (r.paper_rel_change, rel_change_verdict(r)) {
                 out.push(SummaryLine {
                     study: f.plan.study.name.clone(),
                     table: format!("{table}: relative change %"),
@@ -344,6 +348,7 @@ pub fn summary_lines(f: &Finished) -> Vec<SummaryLine> {
                         .map_or("-".into(), |m| format!("mean {m:+.2}")),
                     role: Role::Prediction,
                     verdict: v,
+                    agrees,
                 });
             }
         }
@@ -356,12 +361,6 @@ pub fn summary_section(lines: &[SummaryLine]) -> String {
     if lines.is_empty() {
         return String::new();
     }
-    let judged = |l: &SummaryLine| !l.verdict.starts_with("not judged");
-    let agree = |l: &SummaryLine| {
-        l.verdict.starts_with("matches")
-            || l.verdict.starts_with("within")
-            || l.verdict.contains(": within")
-    };
     let targets: Vec<&SummaryLine> = lines
         .iter()
         .filter(|l| l.role == Role::CalibrationTarget)
@@ -371,18 +370,18 @@ pub fn summary_section(lines: &[SummaryLine]) -> String {
         .filter(|l| l.role == Role::Prediction)
         .collect();
     let count =
-        |v: &[&SummaryLine], f: &dyn Fn(&SummaryLine) -> bool| v.iter().filter(|l| f(l)).count();
+        |v: &[&SummaryLine], want: Option<bool>| v.iter().filter(|l| l.agrees == want).count();
     let mut md = String::from("## Summary\n\n");
     let _ = writeln!(
         md,
         "{} published figures: {} calibration targets ({} within 1 %), {} predictions, of which {} agree, {} do not and {} are not judged (outside the model's range).\n",
         lines.len(),
         targets.len(),
-        count(&targets, &agree),
+        count(&targets, Some(true)),
         predictions.len(),
-        count(&predictions, &|l| judged(l) && agree(l)),
-        count(&predictions, &|l| judged(l) && !agree(l)),
-        count(&predictions, &|l| !judged(l)),
+        count(&predictions, Some(true)),
+        count(&predictions, Some(false)),
+        count(&predictions, None),
     );
     let _ = writeln!(md, "{VERDICT_RULES}\n");
     let _ = writeln!(

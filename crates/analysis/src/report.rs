@@ -147,7 +147,7 @@ pub fn render(f: &Finished, plots_dir: &Path, link_prefix: &str) -> Result<Strin
             );
         }
         md.push('\n');
-        md.push_str(&crate::fidelity::table_paragraph(f, t, &rows));
+        md.push_str(&crate::fidelity::table_paragraph(&rows));
         let axis = match t.kind {
             TableKind::RatioToBaselinePct => {
                 format!("{}, % of the baseline cell's", metric_label(&t.metric))

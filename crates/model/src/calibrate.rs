@@ -103,17 +103,12 @@ pub const TARGETS: [Target; 6] = [
     },
 ];
 
-/// The figure `name` of a run's summary (tyre 4 is the right rear, index 3).
+/// The figure `name` of a run's summary, through the figures table (NaN for a name
+/// it does not have or a figure the run did not produce).
 fn figure(s: &Summary, name: &str) -> f64 {
-    match name {
-        "peak_rcf1n" => s.peak_rcf1n,
-        "t_peak_rcf1n_s" => s.t_peak_rcf1n_s,
-        "max_fz4_n" => s.max_fz_n[3],
-        "min_fz4_n" => s.min_fz_n[3],
-        "max_fy4_n" => s.max_fy_n[3],
-        "min_fy4_n" => s.min_fy_n[3],
-        _ => f64::NAN,
-    }
+    crate::figures::figure(name)
+        .and_then(|f| f.value(s))
+        .unwrap_or(f64::NAN)
 }
 
 impl Params {
