@@ -69,6 +69,30 @@ fn lanes<T: Copy, const N: usize>(f: impl Fn(usize) -> T) -> [T; N] {
     a
 }
 
+/// `State { c: e }` for every component `c`, with `e` over the names `v..` bound to
+/// component `c` of the states `s..`: field by field, so that no state is copied into
+/// an array first (in lanes a state is 19 vectors, and the copies cost as much as the
+/// arithmetic).
+macro_rules! state_map {
+    (|$($v:ident),+| $e:expr; $($s:expr),+) => {{
+        State {
+            vy: { let ($($v,)+) = ($($s.vy,)+); $e },
+            r: { let ($($v,)+) = ($($s.r,)+); $e },
+            psi: { let ($($v,)+) = ($($s.psi,)+); $e },
+            x: { let ($($v,)+) = ($($s.x,)+); $e },
+            y: { let ($($v,)+) = ($($s.y,)+); $e },
+            z: { let ($($v,)+) = ($($s.z,)+); $e },
+            z_dot: { let ($($v,)+) = ($($s.z_dot,)+); $e },
+            theta: { let ($($v,)+) = ($($s.theta,)+); $e },
+            theta_dot: { let ($($v,)+) = ($($s.theta_dot,)+); $e },
+            phi: { let ($($v,)+) = ($($s.phi,)+); $e },
+            phi_dot: { let ($($v,)+) = ($($s.phi_dot,)+); $e },
+            zu: lanes(|i| { let ($($v,)+) = ($($s.zu[i],)+); $e }),
+            zu_dot: lanes(|i| { let ($($v,)+) = ($($s.zu_dot[i],)+); $e }),
+        }
+    }};
+}
+
 /// The integrated state. SI units; angles in rad. `T` is `f64`, or `W` runs in lanes
 /// ([`crate::lanes`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -153,8 +177,23 @@ impl<T: Real> State<T> {
     /// `self + h * rate`, component-wise.
     #[inline(always)]
     pub(crate) fn add_scaled(&self, rate: &Self, h: f64) -> Self {
-        let (a, b) = (self.to_array(), rate.to_array());
-        Self::from_array(&lanes(|i| a[i] + T::splat(h) * b[i]))
+        let h = T::splat(h);
+        state_map!(|a, b| a + h * b; self, rate)
+    }
+}
+
+impl<T: Real> State<T> {
+    /// Per lane, whether every component is finite and `|phi| <= max_abs_roll` (a
+    /// finite state's `v * 0` are zeros, a non-finite one's sum is NaN, and NaN
+    /// compares false): the divergence test of all lanes in one pass.
+    #[inline(always)]
+    pub(crate) fn within_l(&self, max_abs_roll: f64) -> T::Mask {
+        let a = self.to_array();
+        let mut zeros = a[0] * T::splat(0.0);
+        for v in &a[1..] {
+            zeros = zeros + *v * T::splat(0.0);
+        }
+        (zeros + self.phi.abs()).le(T::splat(max_abs_roll))
     }
 }
 
@@ -282,6 +321,12 @@ impl Model {
     #[inline(always)]
     pub fn rcf(&self, x: &State, out: &Outputs) -> Rcf {
         self.rcf.factors(x, out)
+    }
+
+    /// [`Model::rcf`] on any [`Real`].
+    #[inline(always)]
+    pub fn rcf_l<T: Real>(&self, x: &State<T>, out: &Outputs<T>) -> Rcf<T> {
+        self.rcf.factors_l(x, out)
     }
 
     /// Static tyre loads Fzs_i \[N\].
@@ -457,29 +502,22 @@ impl Model {
 /// The RK4 update `x + h/6 (k1 + 2 (k2 + k3) + k4)`.
 #[inline(always)]
 pub(crate) fn rk4_combine<T: Real>(x: &State<T>, h: f64, k: [&State<T>; 4]) -> State<T> {
-    let (a, b1, b2, b3, b4) = (
-        x.to_array(),
-        k[0].to_array(),
-        k[1].to_array(),
-        k[2].to_array(),
-        k[3].to_array(),
-    );
-    State::from_array(&lanes(|i| {
-        a[i] + T::splat(h / 6.0) * (b1[i] + T::splat(2.0) * (b2[i] + b3[i]) + b4[i])
-    }))
+    let (h6, two) = (T::splat(h / 6.0), T::splat(2.0));
+    let [k1, k2, k3, k4] = k;
+    state_map!(|a, b1, b2, b3, b4| a + h6 * (b1 + two * (b2 + b3) + b4); x, k1, k2, k3, k4)
 }
 
-/// Rollover critical factors (17)-(21) at one instant.
+/// Rollover critical factors (17)-(21) at one instant (`T` as for [`State`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Rcf {
+pub struct Rcf<T = f64> {
     /// RCF1 (17) [m/s^2]: g(m+n)/4 - |phi| d g - |ay| (h + z) - |phi''| Ix/ms.
-    pub rcf1: f64,
+    pub rcf1: T,
     /// RCF1n (21): 1 / (0.5 RCF1 / (g(m+n)/4) + 0.5) - 1; 0 at rest, 1 at RCF1 = 0.
-    pub rcf1n: f64,
+    pub rcf1n: T,
     /// RCF2: |4 h ay / ((m+n) g)|.
-    pub rcf2: f64,
+    pub rcf2: T,
     /// RCF3 = LTR: |(Fz1 + Fz2 - Fz3 - Fz4) / sum Fz|.
-    pub rcf3: f64,
+    pub rcf3: T,
 }
 
 impl Rcf {
@@ -523,12 +561,19 @@ impl RcfConstants {
     /// RCF1-3 (17)-(21) at state `x` with outputs `out`.
     #[inline(always)]
     pub(crate) fn factors(&self, x: &State, out: &Outputs) -> Rcf {
-        let rcf1 = self.reference
-            - x.phi.abs() * self.roll_arm_g
-            - out.ay.abs() * (self.cg_height + x.z)
-            - out.phi_ddot.abs() * self.roll_inertia_per_mass;
-        let rcf1n = 1.0 / (rcf1 * self.half_inv_reference + 0.5) - 1.0;
-        let rcf2 = (self.rcf2_gain * out.ay).abs();
+        self.factors_l(x, out)
+    }
+
+    /// [`RcfConstants::factors`] on any [`Real`] (lane by lane the same bits).
+    #[inline(always)]
+    pub(crate) fn factors_l<T: Real>(&self, x: &State<T>, out: &Outputs<T>) -> Rcf<T> {
+        let s = T::splat;
+        let rcf1 = s(self.reference)
+            - x.phi.abs() * s(self.roll_arm_g)
+            - out.ay.abs() * (s(self.cg_height) + x.z)
+            - out.phi_ddot.abs() * s(self.roll_inertia_per_mass);
+        let rcf1n = s(1.0) / (rcf1 * s(self.half_inv_reference) + s(0.5)) - s(1.0);
+        let rcf2 = (s(self.rcf2_gain) * out.ay).abs();
         let f = &out.fz;
         let rcf3 = ((f[LF] + f[LR] - f[RF] - f[RR]) / (f[LF] + f[LR] + f[RF] + f[RR])).abs();
         Rcf {

@@ -25,6 +25,24 @@ pub trait Real:
 {
     /// A comparison's result, one truth value per lane.
     type Mask: Copy;
+    /// Runs per value: 1 for `f64`, `W` for [`F64x<W>`].
+    const LANES: usize;
+    /// Lane `j`'s value.
+    fn lane(self, j: usize) -> f64;
+    /// Sets lane `j` to `v`.
+    fn set_lane(&mut self, j: usize, v: f64);
+    /// Lane `j` of a mask.
+    fn mask_lane(m: Self::Mask, j: usize) -> bool;
+    /// Whether any lane of `m` is set.
+    fn any(m: Self::Mask) -> bool;
+    /// Whether every lane of `m` is set.
+    fn all(m: Self::Mask) -> bool;
+    /// `a | b`, per lane.
+    fn mask_or(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    /// `a & b`, per lane.
+    fn mask_and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    /// `f64::max`, per lane.
+    fn max(self, other: Self) -> Self;
     /// `c` in every lane.
     fn splat(c: f64) -> Self;
     /// `|x|`.
@@ -49,6 +67,39 @@ pub trait Real:
 
 impl Real for f64 {
     type Mask = bool;
+    const LANES: usize = 1;
+    #[inline(always)]
+    fn lane(self, _: usize) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, _: usize, v: f64) {
+        *self = v;
+    }
+    #[inline(always)]
+    fn mask_lane(m: bool, _: usize) -> bool {
+        m
+    }
+    #[inline(always)]
+    fn any(m: bool) -> bool {
+        m
+    }
+    #[inline(always)]
+    fn all(m: bool) -> bool {
+        m
+    }
+    #[inline(always)]
+    fn mask_or(a: bool, b: bool) -> bool {
+        a | b
+    }
+    #[inline(always)]
+    fn mask_and(a: bool, b: bool) -> bool {
+        a & b
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        f64::max(self, other)
+    }
     #[inline(always)]
     fn splat(c: f64) -> Self {
         c
@@ -146,6 +197,59 @@ impl<const W: usize> Neg for F64x<W> {
 
 impl<const W: usize> Real for F64x<W> {
     type Mask = [bool; W];
+    const LANES: usize = W;
+    #[inline(always)]
+    fn lane(self, j: usize) -> f64 {
+        self.0[j]
+    }
+    #[inline(always)]
+    fn set_lane(&mut self, j: usize, v: f64) {
+        self.0[j] = v;
+    }
+    #[inline(always)]
+    fn mask_lane(m: [bool; W], j: usize) -> bool {
+        m[j]
+    }
+    #[inline(always)]
+    fn any(m: [bool; W]) -> bool {
+        let mut any = false;
+        for j in 0..W {
+            any |= m[j];
+        }
+        any
+    }
+    #[inline(always)]
+    fn all(m: [bool; W]) -> bool {
+        let mut all = true;
+        for j in 0..W {
+            all &= m[j];
+        }
+        all
+    }
+    #[inline(always)]
+    fn mask_or(a: [bool; W], b: [bool; W]) -> [bool; W] {
+        let mut m = a;
+        for j in 0..W {
+            m[j] |= b[j];
+        }
+        m
+    }
+    #[inline(always)]
+    fn mask_and(a: [bool; W], b: [bool; W]) -> [bool; W] {
+        let mut m = a;
+        for j in 0..W {
+            m[j] &= b[j];
+        }
+        m
+    }
+    #[inline(always)]
+    fn max(self, other: Self) -> Self {
+        let mut r = [0.0; W];
+        for j in 0..W {
+            r[j] = f64::max(self.0[j], other.0[j]);
+        }
+        Self(r)
+    }
     #[inline(always)]
     fn splat(c: f64) -> Self {
         Self([c; W])

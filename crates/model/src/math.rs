@@ -78,38 +78,50 @@ const SIN_S: [f64; 8] = [
     -0.166_666_666_666_666_66,
 ];
 
-/// Estrin evaluation of `c` (highest degree first) at `x`: pairs `c_{2k} + c_{2k+1} x`
-/// combined with `x^2`, `x^4`, `x^8`, so the dependency chain is about 4 multiply-adds
-/// deep instead of `N - 1` (the hot loop is latency-bound). Up to degree 15.
+/// Estrin evaluation of `c` (highest degree first) at `x >= 0`: pairs `c_{2k} +
+/// c_{2k+1} x` combined with `x^2`, `x^4`, `x^8`, so the dependency chain is about 4
+/// multiply-adds deep instead of `N - 1` (the hot loop is latency-bound). An odd one
+/// out at a level passes up unchanged: the bits of the same scheme on the coefficients
+/// padded with zeros to a power of two (for finite `x >= 0`, `0 x = +0` adds nothing),
+/// without the operations on the zeros, which IEEE arithmetic cannot fold away. Up to
+/// degree 15.
 #[inline(always)]
 fn estrin<T: Real, const N: usize>(c: &[f64; N], x: T) -> T {
-    // Lowest degree first, padded with zeros to 16 coefficients.
+    const { assert!(N >= 1 && N <= 16) };
+    // Lowest degree first, padded to 16 (the padding is never read).
     let mut p = [0.0; 16];
     for (k, &ck) in c.iter().rev().enumerate() {
         p[k] = ck;
     }
     let p = p.map(T::splat);
+    // `a + b x`, or `a` alone where `b` is padding (the flags are constants, so the
+    // tests fold away).
+    #[inline(always)]
+    fn pair<T: Real>(a: T, b: T, x: T, b_is_term: bool) -> T {
+        if b_is_term { a + b * x } else { a }
+    }
+    // Terms at each level: N, then ceil(N/2), ceil(N/4), ceil(N/8).
+    let (n1, n2) = (N.div_ceil(2), N.div_ceil(4));
     let x2 = x * x;
     let x4 = x2 * x2;
-    let x8 = x4 * x4;
     let q: [T; 8] = [
-        p[0] + p[1] * x,
-        p[2] + p[3] * x,
-        p[4] + p[5] * x,
-        p[6] + p[7] * x,
-        p[8] + p[9] * x,
-        p[10] + p[11] * x,
-        p[12] + p[13] * x,
-        p[14] + p[15] * x,
+        pair(p[0], p[1], x, 1 < N),
+        pair(p[2], p[3], x, 3 < N),
+        pair(p[4], p[5], x, 5 < N),
+        pair(p[6], p[7], x, 7 < N),
+        pair(p[8], p[9], x, 9 < N),
+        pair(p[10], p[11], x, 11 < N),
+        pair(p[12], p[13], x, 13 < N),
+        pair(p[14], p[15], x, 15 < N),
     ];
     let r = [
-        q[0] + q[1] * x2,
-        q[2] + q[3] * x2,
-        q[4] + q[5] * x2,
-        q[6] + q[7] * x2,
+        pair(q[0], q[1], x2, 1 < n1),
+        pair(q[2], q[3], x2, 3 < n1),
+        pair(q[4], q[5], x2, 5 < n1),
+        pair(q[6], q[7], x2, 7 < n1),
     ];
-    let s = [r[0] + r[1] * x4, r[2] + r[3] * x4];
-    s[0] + s[1] * x8
+    let s = [pair(r[0], r[1], x4, 1 < n2), pair(r[2], r[3], x4, 3 < n2)];
+    pair(s[0], s[1], x4 * x4, N > 8)
 }
 
 /// `atan(x)` \[rad\], within 2 ulp of the correctly rounded value; odd, `atan(+-inf) =

@@ -23,6 +23,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::{Contact, Model, RollEquation};
+use crate::lanes::Real;
 
 /// Tension a linear tyre spring may carry before a run leaves the model, as a fraction
 /// of the corner's static load.
@@ -100,6 +101,22 @@ impl Limits {
             max_abs_roll_rad: max_abs_roll_rad(model.options.roll_equation),
             total_fz_n: (weight / VERTICAL_LOAD_FACTOR, weight * VERTICAL_LOAD_FACTOR),
         }
+    }
+
+    /// Per lane, whether [`Limits::check`] finds a broken limit (on `f64`: `check(..)
+    /// .is_some()`), on any [`Real`]: the lanes' test in one pass.
+    #[inline(always)]
+    pub(crate) fn broken_l<T: Real>(&self, fz: &[T; 4], phi: T) -> T::Mask {
+        let total = fz[0] + fz[1] + fz[2] + fz[3];
+        let mut broken = phi.abs().gt(T::splat(self.max_abs_roll_rad));
+        for i in 0..4 {
+            broken = T::mask_or(broken, fz[i].lt(T::splat(self.min_fz_n[i])));
+        }
+        let load = T::mask_or(
+            total.lt(T::splat(self.total_fz_n.0)),
+            total.gt(T::splat(self.total_fz_n.1)),
+        );
+        T::mask_or(broken, load)
     }
 
     /// The first limit that tyre loads `fz` \[N\] and roll angle `phi` \[rad\] break.

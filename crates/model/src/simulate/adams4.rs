@@ -76,7 +76,7 @@ where
                 if m == 0 {
                     recorder.record(&sample);
                 }
-                if integration.stop_at_two_wheel_lift && reduction.summary.two_wheel_lift {
+                if integration.stop_at_two_wheel_lift && reduction.two_wheel_lift(0) {
                     status = Status::StoppedAtLiftOff { t_s: t };
                     break 'steps;
                 }

@@ -41,7 +41,7 @@ where
         let sample = sample_at(model, t, handwheel, &now, &x, &out);
         reduction.fold(&sample);
         recorder.record(&sample);
-        if integration.stop_at_two_wheel_lift && reduction.summary.two_wheel_lift {
+        if integration.stop_at_two_wheel_lift && reduction.two_wheel_lift(0) {
             status = Status::StoppedAtLiftOff { t_s: t };
             break;
         }

@@ -1,10 +1,11 @@
 //! [`run_plain_steps`](super::rk4_plain::run_plain_steps) for `W` runs in lanes: runs
 //! that share the model, the steer and the step grid and differ in their road. The
-//! derivative evaluations and RK4 stages run on [`F64x<W>`]; the samples, peaks,
-//! stops and divergence checks are per lane, on that lane's scalar values, so each lane
-//! folds the very samples its run alone would. A lane that stopped (lift-off,
-//! divergence) keeps computing, masked: its figures are frozen at its stop. The batch
-//! ends when every lane has stopped or the grid ends.
+//! derivative evaluations, the RK4 stages and the samples' reduction run on
+//! [`F64x<W>`] (the reduction's rare events, lane by lane: see
+//! [`Reduction`](super::summary::Reduction)); the stops and divergence checks are per
+//! lane, on that lane's scalar values, so each lane folds the very samples its run
+//! alone would. A lane that stopped (lift-off, divergence) keeps computing: its figures
+//! are taken at its stop. The batch ends when every lane has stopped or the grid ends.
 
 // Lane loops index several arrays by the lane number at once: an index reads clearer
 // than zipped iterators, and it is what the vectoriser is given.
@@ -12,10 +13,10 @@
 
 use super::breakpoints::Breakpoints;
 use super::integration::Integration;
-use super::run::{Status, divergence, sample_at};
-use super::summary::{Reduction, Run};
+use super::run::{MAX_ROLL_RAD, Status, divergence};
+use super::summary::{Reduction, Run, Summary};
 use crate::dynamics::{Inputs, Model, Outputs, State, rk4_combine};
-use crate::lanes::F64x;
+use crate::lanes::{F64x, Real};
 use crate::manoeuvre::Steer;
 use crate::validity::Limits;
 
@@ -23,29 +24,6 @@ use crate::validity::Limits;
 #[inline(always)]
 fn lane_state<const W: usize>(x: &State<F64x<W>>, j: usize) -> State {
     State::from_array(&x.to_array().map(|v| v.0[j]))
-}
-
-/// Lane `j` of outputs in lanes.
-#[inline(always)]
-fn lane_outputs<const W: usize>(o: &Outputs<F64x<W>>, j: usize) -> Outputs {
-    Outputs {
-        ay: o.ay.0[j],
-        alpha_front: o.alpha_front.0[j],
-        alpha_rear: o.alpha_rear.0[j],
-        fz: o.fz.map(|v| v.0[j]),
-        fy: o.fy.map(|v| v.0[j]),
-        phi_ddot: o.phi_ddot.0[j],
-    }
-}
-
-/// Lane `j` of inputs in lanes.
-#[inline(always)]
-fn lane_inputs<const W: usize>(i: &Inputs<F64x<W>>, j: usize) -> Inputs {
-    Inputs {
-        delta: i.delta,
-        cos_delta: i.cos_delta,
-        zg: i.zg.map(|v| v.0[j]),
-    }
 }
 
 /// A road as the lane kernel takes it (one indirect call per lane and time: small
@@ -104,27 +82,29 @@ pub(super) fn run_plain_steps_lanes<const W: usize>(
         F64x::from_fn(|j| x0[j].to_array()[i])
     }));
     let mut breakpoints = Breakpoints::new(steer.breakpoints(), h);
-    let mut reductions: Vec<Reduction> = (0..n_runs)
-        .map(|_| Reduction::new(h, breakpoints.times.clone(), Limits::of(model)))
-        .collect();
-    // A lane's end: its status and its last state, once it stopped.
-    let mut ended: Vec<Option<(Status, State)>> = vec![None; n_runs];
+    let mut reduction: Reduction<F64x<W>> =
+        Reduction::new(h, breakpoints.times.clone(), Limits::of(model));
+    // The sample at `t` of state `x` with outputs `out`, folded in for every lane.
+    let fold =
+        |reduction: &mut Reduction<F64x<W>>, t: f64, x: &State<F64x<W>>, out: &Outputs<F64x<W>>| {
+            let rcf = model.rcf_l(x, out);
+            reduction.fold_l(t, (x, out, &rcf), &mut |_, _| None);
+        };
+    // A lane's end: its status and its figures, once it stopped.
+    let mut ended: Vec<Option<(Status, Summary)>> = vec![None; n_runs];
     let mut running = n_runs;
-    let mut handwheel = steer.handwheel(0.0);
-    let mut now = inputs(handwheel / steer.ratio, 0.0);
+    let mut now = inputs(steer.handwheel(0.0) / steer.ratio, 0.0);
     'steps: for k in 0..=n {
         let t = k as f64 * h;
         let (k1, out) = derivative(model, &x, &now);
-        for j in 0..n_runs {
-            if ended[j].is_some() {
-                continue;
-            }
-            let (xj, nj) = (lane_state(&x, j), lane_inputs(&now, j));
-            let sample = sample_at(model, t, handwheel, &nj, &xj, &lane_outputs(&out, j));
-            reductions[j].fold(&sample);
-            if integration.stop_at_two_wheel_lift && reductions[j].summary.two_wheel_lift {
-                ended[j] = Some((Status::StoppedAtLiftOff { t_s: t }, xj));
-                running -= 1;
+        fold(&mut reduction, t, &x, &out);
+        if integration.stop_at_two_wheel_lift {
+            for j in 0..n_runs {
+                if ended[j].is_none() && reduction.two_wheel_lift(j) {
+                    let summary = reduction.finish_lane(j, &lane_state(&x, j));
+                    ended[j] = Some((Status::StoppedAtLiftOff { t_s: t }, summary));
+                    running -= 1;
+                }
             }
         }
         if running == 0 || k == n {
@@ -142,61 +122,59 @@ pub(super) fn run_plain_steps_lanes<const W: usize>(
             let hw_c = steer.handwheel(tc);
             let at_c = inputs(hw_c / steer.ratio, tc);
             let xc = rk4_step(model, derivative, (&xa, &fa), hs, &mid, &at_c);
-            for j in 0..n_runs {
-                if ended[j].is_some() {
-                    continue;
-                }
-                if let Some(s) = divergence(&lane_state(&xc, j), tc) {
-                    ended[j] = Some((s, lane_state(&x, j)));
-                    running -= 1;
-                }
-            }
+            diverged(&mut ended, &mut running, &reduction, &xc, tc, &x);
             if running == 0 {
                 break 'steps;
             }
             let (fc, oc) = derivative(model, &xc, &at_c);
-            for j in 0..n_runs {
-                if ended[j].is_none() {
-                    let (xj, aj) = (lane_state(&xc, j), lane_inputs(&at_c, j));
-                    reductions[j].fold(&sample_at(
-                        model,
-                        tc,
-                        hw_c,
-                        &aj,
-                        &xj,
-                        &lane_outputs(&oc, j),
-                    ));
-                }
-            }
+            fold(&mut reduction, tc, &xc, &oc);
             (xa, fa, ta) = (xc, fc, tc);
         }
         let hs = if ta == t { h } else { te - ta };
         let tm = ta + 0.5 * hs;
         let mid = inputs(steer.road_wheel(tm), tm);
         let next = rk4_step(model, derivative, (&xa, &fa), hs, &mid, &end);
-        for j in 0..n_runs {
-            if ended[j].is_some() {
-                continue;
-            }
-            if let Some(s) = divergence(&lane_state(&next, j), te) {
-                ended[j] = Some((s, lane_state(&x, j)));
-                running -= 1;
-            }
-        }
+        diverged(&mut ended, &mut running, &reduction, &next, te, &x);
         if running == 0 {
             break;
         }
         x = next;
-        handwheel = hw_end;
         now = end;
     }
-    reductions
+    ended
         .into_iter()
-        .zip(ended)
         .enumerate()
-        .map(|(j, (reduction, end))| {
-            let (status, last) = end.unwrap_or_else(|| (Status::Ok, lane_state(&x, j)));
-            Run::new(status, reduction.finish(&last), integration.duration_s)
+        .map(|(j, end)| {
+            let (status, summary) =
+                end.unwrap_or_else(|| (Status::Ok, reduction.finish_lane(j, &lane_state(&x, j))));
+            Run::new(status, summary, integration.duration_s)
         })
         .collect()
+}
+
+/// Ends the running lanes whose state `next` after a step to `t` \[s\] left the model,
+/// with their figures up to the step's start `x` (as their runs alone end).
+#[inline(always)]
+fn diverged<const W: usize>(
+    ended: &mut [Option<(Status, Summary)>],
+    running: &mut usize,
+    reduction: &Reduction<F64x<W>>,
+    next: &State<F64x<W>>,
+    t: f64,
+    x: &State<F64x<W>>,
+) {
+    // Nearly always every lane stays within: one test, and each lane's own only if not.
+    let within = next.within_l(MAX_ROLL_RAD);
+    if F64x::all(within) {
+        return;
+    }
+    for (j, end) in ended.iter_mut().enumerate() {
+        if end.is_none()
+            && !F64x::<W>::mask_lane(within, j)
+            && let Some(s) = divergence(&lane_state(next, j), t)
+        {
+            *end = Some((s, reduction.finish_lane(j, &lane_state(x, j))));
+            *running -= 1;
+        }
+    }
 }

@@ -2,9 +2,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::peaks::{PeakTracker, peak_signals};
+use super::peaks::{PeakTracker, peak_signals, peak_signals_l};
 use super::run::{Sample, Status};
-use crate::dynamics::State;
+use crate::dynamics::{Outputs, Rcf, State};
+use crate::lanes::Real;
 use crate::validity::{Limits, Violation};
 
 /// Peak figures of one run (the `simulate --json` keys). Tyre arrays in order 1..4.
@@ -79,29 +80,31 @@ pub const SECOND_PEAK_SEPARATION_S: f64 = 0.5;
 /// The local maxima of one signal sampled in time order, reduced to the largest and
 /// the largest at least [`SECOND_PEAK_SEPARATION_S`] from it, without keeping the
 /// history: the record-setting maxima (increasing values, so the best one before any
-/// time is the last record before it) and the best maximum after the current best.
-#[derive(Debug, Clone, Default)]
-pub(super) struct SecondPeak {
+/// time is the last record before it) and the best maximum after the current best. On
+/// [`F64x`](crate::lanes::F64x), one per lane of runs that share their sample times.
+#[derive(Debug, Clone)]
+pub(super) struct SecondPeak<T = f64> {
     /// The last three samples (t, value), oldest first.
-    last: [(f64, f64); 3],
+    last: [(f64, T); 3],
     seen: usize,
+    /// Per lane: the maxima found so far.
+    maxima: Vec<Maxima>,
+}
+
+/// One lane's maxima of a [`SecondPeak`].
+#[derive(Debug, Clone, Default)]
+struct Maxima {
     /// Local maxima that beat every earlier one, in time order.
     records: Vec<(f64, f64)>,
     /// The best local maximum at least the separation after the last record.
     after: Option<(f64, f64)>,
 }
 
-impl SecondPeak {
-    /// Folds the next sample (t \[s\], value) in.
+impl Maxima {
+    /// Folds in the local maximum of the three samples (t, value).
     #[inline(always)]
-    pub(super) fn fold(&mut self, t: f64, v: f64) {
-        self.last = [self.last[1], self.last[2], (t, v)];
-        self.seen += 1;
-        let [(t0, y0), (t1, y1), (t2, y2)] = self.last;
-        if self.seen < 3 || !(y1 > y0 && y1 >= y2) || !(t0 < t1 && t1 < t2) {
-            return;
-        }
-        let (tm, ym) = vertex((t0, y0), (t1, y1), (t2, y2));
+    fn fold(&mut self, p0: (f64, f64), p1: (f64, f64), p2: (f64, f64)) {
+        let (tm, ym) = vertex(p0, p1, p2);
         match self.records.last() {
             Some(&(_, best)) if ym <= best => {
                 let t_best = self.records[self.records.len() - 1].0;
@@ -118,7 +121,7 @@ impl SecondPeak {
     }
 
     /// (time, value) of the second peak, if there is one.
-    pub(super) fn second(&self) -> Option<(f64, f64)> {
+    fn second(&self) -> Option<(f64, f64)> {
         let &(t_best, _) = self.records.last()?;
         let before = self
             .records
@@ -130,6 +133,43 @@ impl SecondPeak {
             (Some(b), Some(a)) => Some(if a.1 > b.1 { a } else { b }),
             (b, a) => b.or(a),
         }
+    }
+}
+
+impl<T: Real> Default for SecondPeak<T> {
+    fn default() -> Self {
+        Self {
+            last: [(0.0, T::splat(0.0)); 3],
+            seen: 0,
+            maxima: vec![Maxima::default(); T::LANES],
+        }
+    }
+}
+
+impl<T: Real> SecondPeak<T> {
+    /// Folds the next sample (t \[s\], value) in.
+    #[inline(always)]
+    pub(super) fn fold(&mut self, t: f64, v: T) {
+        self.last = [self.last[1], self.last[2], (t, v)];
+        self.seen += 1;
+        let [(t0, y0), (t1, y1), (t2, y2)] = self.last;
+        if self.seen < 3 || !(t0 < t1 && t1 < t2) {
+            return;
+        }
+        let local_max = T::mask_and(y1.gt(y0), y2.le(y1));
+        if !T::any(local_max) {
+            return;
+        }
+        for (j, maxima) in self.maxima.iter_mut().enumerate() {
+            if T::mask_lane(local_max, j) {
+                maxima.fold((t0, y0.lane(j)), (t1, y1.lane(j)), (t2, y2.lane(j)));
+            }
+        }
+    }
+
+    /// (time, value) of lane `j`'s second peak, if there is one.
+    pub(super) fn second(&self, j: usize) -> Option<(f64, f64)> {
+        self.maxima[j].second()
     }
 }
 
@@ -225,17 +265,18 @@ impl Summary {
             })
     }
 
-    /// Folds one sample's lift-off state in (the peaks are tracked by [`PeakTracker`]).
+    /// Folds one sample's lift-off state in (at `t` \[s\], tyre loads `fz` \[N\]; the
+    /// peaks are tracked by [`PeakTracker`]).
     #[inline(always)]
-    pub(super) fn update_lift_off(&mut self, s: &Sample) {
-        let off = s.out.fz.map(|f| f <= 0.0);
+    pub(super) fn update_lift_off(&mut self, t: f64, fz: &[f64; 4]) {
+        let off = fz.map(|f| f <= 0.0);
         // All four on the ground, nearly always: one test instead of six.
         if !(off[0] | off[1] | off[2] | off[3]) {
             return;
         }
         // The earliest time, not the first seen: a refined sample at a parabola's
         // vertex can lie before the last sample folded.
-        let earliest = |t0: Option<f64>| Some(t0.map_or(s.t, |t0| t0.min(s.t)));
+        let earliest = |t0: Option<f64>| Some(t0.map_or(t, |t0| t0.min(t)));
         for (i, &o) in off.iter().enumerate() {
             if o {
                 self.t_lift_off_s[i] = earliest(self.t_lift_off_s[i]);
@@ -247,29 +288,41 @@ impl Summary {
         }
     }
 
-    /// Records the first limit of `limits` that sample `s` breaks, while the run has
-    /// not lifted two wheels (call after [`Summary::update_lift_off`]).
+    /// Records the first limit of `limits` that the sample at `t` \[s\] (tyre loads
+    /// `fz` \[N\], roll `phi` \[rad\]) breaks, while the run has not lifted two wheels
+    /// (call after [`Summary::update_lift_off`]).
     #[inline(always)]
-    pub(super) fn update_validity(&mut self, s: &Sample, limits: &Limits) {
+    pub(super) fn update_validity(&mut self, t: f64, fz: &[f64; 4], phi: f64, limits: &Limits) {
         if self.two_wheel_lift {
             return;
         }
-        if let Some((assumption, value)) = limits.check(&s.out.fz, s.state.phi) {
+        if let Some((assumption, value)) = limits.check(fz, phi) {
             // The earliest, as for lift-off: a refined vertex can precede the last
             // sample folded.
-            if self.validity.is_none_or(|v| s.t < v.t_s) {
+            if self.validity.is_none_or(|v| t < v.t_s) {
                 self.validity = Some(Violation {
                     assumption,
-                    t_s: s.t,
+                    t_s: t,
                     value,
                 });
             }
         }
     }
 
-    /// Writes the tracked peaks and the final state in (angles converted to degrees).
-    pub(super) fn finish(&mut self, peaks: &PeakTracker, last: &State) {
-        let (v, t) = (&peaks.best, &peaks.t_best);
+    /// Folds a whole sample's lift-off state and validity in.
+    #[inline(always)]
+    fn update_contact(&mut self, s: &Sample, limits: &Limits) {
+        self.update_lift_off(s.t, &s.out.fz);
+        self.update_validity(s.t, &s.out.fz, s.state.phi, limits);
+    }
+
+    /// Writes lane `j`'s tracked peaks and the final state in (angles converted to
+    /// degrees).
+    pub(super) fn finish<T: Real>(&mut self, peaks: &PeakTracker<T>, j: usize, last: &State) {
+        let (v, t) = (
+            peaks.best.map(|b| b.lane(j)),
+            peaks.t_best.map(|b| b.lane(j)),
+        );
         self.peak_rcf1n = v[0];
         self.t_peak_rcf1n_s = t[0];
         self.min_rcf1_mps2 = -v[1];
@@ -293,25 +346,83 @@ impl Summary {
     }
 }
 
-/// What a run folds its samples into: the peaks and the lift-off state.
+/// What a run folds its samples into: the peaks and the lift-off state. On
+/// [`F64x`](crate::lanes::F64x), those of runs in lanes that share their sample times:
+/// the peaks' running maxima and the tests for the rare events (a parabola that may beat
+/// them, a lifted wheel, a broken limit) run on all lanes at once, the events lane by
+/// lane, so each lane folds to the bits of its run alone.
 #[derive(Debug, Clone)]
-pub(super) struct Reduction {
-    pub(super) summary: Summary,
-    peaks: PeakTracker,
+pub(super) struct Reduction<T = f64> {
+    /// One per lane.
+    summaries: Vec<Summary>,
+    peaks: PeakTracker<T>,
     limits: Limits,
-    second: SecondPeak,
+    second: SecondPeak<T>,
 }
 
-impl Reduction {
+impl<T: Real> Reduction<T> {
     pub(super) fn new(spacing: f64, breakpoints: Vec<f64>, limits: Limits) -> Self {
         Self {
-            summary: Summary::new(),
+            summaries: vec![Summary::new(); T::LANES],
             peaks: PeakTracker::new(spacing, breakpoints),
             limits,
             second: SecondPeak::default(),
         }
     }
 
+    /// Whether lane `j` has lifted both wheels of one side.
+    #[inline(always)]
+    pub(super) fn two_wheel_lift(&self, j: usize) -> bool {
+        self.summaries[j].two_wheel_lift
+    }
+
+    /// Folds in the sample at `t` \[s\] of state `x`, its outputs and its RCFs, with
+    /// the samples that `refine(lane, tv)` evaluates at the parabola's vertices (see
+    /// [`PeakTracker::fold`]).
+    #[inline(always)]
+    pub(super) fn fold_l(
+        &mut self,
+        t: f64,
+        (x, out, rcf): (&State<T>, &Outputs<T>, &Rcf<T>),
+        refine: &mut impl FnMut(usize, f64) -> Option<Sample>,
+    ) {
+        let (limits, summaries) = (&self.limits, &mut self.summaries);
+        let mut signals = |j: usize, tv: f64| {
+            refine(j, tv).map(|at| {
+                summaries[j].update_contact(&at, limits);
+                peak_signals(&at)
+            })
+        };
+        let v = peak_signals_l(x, out, rcf);
+        self.second.fold(t, v[0]);
+        self.peaks.fold(t, v, &mut signals);
+        // Lift-off and limits: one test over the lanes, the work on a lane that hit.
+        let fz = &out.fz;
+        let zero = T::splat(0.0);
+        let lifted = (1..4).fold(fz[0].le(zero), |m, i| T::mask_or(m, fz[i].le(zero)));
+        let hits = T::mask_or(lifted, self.limits.broken_l(fz, x.phi));
+        if T::any(hits) {
+            for j in (0..T::LANES).filter(|&j| T::mask_lane(hits, j)) {
+                let fz_j = fz.map(|f| f.lane(j));
+                self.summaries[j].update_lift_off(t, &fz_j);
+                self.summaries[j].update_validity(t, &fz_j, x.phi.lane(j), &self.limits);
+            }
+        }
+    }
+
+    /// The Summary of lane `j`'s run, which ended in state `last`.
+    pub(super) fn finish_lane(&self, j: usize, last: &State) -> Summary {
+        let mut summary = self.summaries[j].clone();
+        summary.finish(&self.peaks, j, last);
+        if let Some((t, v)) = self.second.second(j) {
+            summary.peak2_rcf1n = Some(v);
+            summary.t_peak2_rcf1n_s = Some(t);
+        }
+        summary
+    }
+}
+
+impl Reduction {
     /// Folds one sample in (step points and dense samples alike), its peaks refined
     /// by the parabola's vertex value.
     #[inline(always)]
@@ -327,29 +438,12 @@ impl Reduction {
         s: &Sample,
         refine: &mut impl FnMut(f64) -> Option<Sample>,
     ) {
-        let limits = &self.limits;
-        let mut signals = |tv: f64| {
-            refine(tv).map(|at| {
-                self.summary.update_lift_off(&at);
-                self.summary.update_validity(&at, limits);
-                peak_signals(&at)
-            })
-        };
-        let v = peak_signals(s);
-        self.second.fold(s.t, v[0]);
-        self.peaks.fold(s.t, v, &mut signals);
-        self.summary.update_lift_off(s);
-        self.summary.update_validity(s, &self.limits);
+        self.fold_l(s.t, (&s.state, &s.out, &s.rcf), &mut |_, tv| refine(tv));
     }
 
     /// The Summary of a run that ended in state `last`.
-    pub(super) fn finish(mut self, last: &State) -> Summary {
-        self.summary.finish(&self.peaks, last);
-        if let Some((t, v)) = self.second.second() {
-            self.summary.peak2_rcf1n = Some(v);
-            self.summary.t_peak2_rcf1n_s = Some(t);
-        }
-        self.summary
+    pub(super) fn finish(self, last: &State) -> Summary {
+        self.finish_lane(0, last)
     }
 }
 
@@ -385,11 +479,11 @@ mod second_peak_tests {
     use super::*;
 
     fn second_of(samples: &[(f64, f64)]) -> Option<(f64, f64)> {
-        let mut p = SecondPeak::default();
+        let mut p = SecondPeak::<f64>::default();
         for &(t, v) in samples {
             p.fold(t, v);
         }
-        p.second()
+        p.second(0)
     }
 
     #[test]
