@@ -5,12 +5,13 @@
 //! rough-road settings studies use there (road response, four peak samples per step)
 //! and, for comparison, with plain steps. `iso_value_sampling_floor` is the cost of the
 //! ISO run's peak samples alone, without the integrator, and `iso_model_evaluations`
-//! that of its model evaluations alone (see their comments).
+//! that of its model evaluations alone (see their comments). `fishhook_10s_periodic_x16_*`
+//! runs a study's batch of 16 jobs in SIMD lanes and one by one.
 //! Run: `cargo bench -p rollsweep-model --bench fishhook`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rollsweep_model::dynamics::N_STATES;
-use rollsweep_model::simulate::{N_PEAKS, peak_signals};
+use rollsweep_model::simulate::{LaneKernel, N_PEAKS, peak_signals, simulate_lanes_with};
 use rollsweep_model::{Case, Inputs, Sample, Surface};
 use rollsweep_road::{CoherenceSpec, IsoClass, IsoSpec, Road, RoadSpec};
 use std::hint::black_box;
@@ -98,6 +99,26 @@ fn fishhook(c: &mut Criterion) {
             }
             black_box(sum)
         })
+    });
+    // Sixteen runs of one cell on periodic roads of different phases (a study's batch):
+    // in SIMD lanes at the CPU's widest kernel, and one by one. Divide by 16 for a run.
+    let phases: Vec<f64> = (0..16).map(|j| 0.4 * j as f64).collect();
+    let batch: Vec<_> = phases
+        .iter()
+        .map(|&p| {
+            move |t: f64| {
+                let w = std::f64::consts::TAU * 15.0 / 13.0;
+                let (l, r) = (0.02 * (w * t - p).sin(), 0.02 * (w * t).sin());
+                [l, l, r, r]
+            }
+        })
+        .collect();
+    let (m, s, i) = (&case.model, &case.steer, &case.integration);
+    c.bench_function("fishhook_10s_periodic_x16_lanes", |b| {
+        b.iter(|| black_box(simulate_lanes_with(LaneKernel::best(), m, s, &batch, i)))
+    });
+    c.bench_function("fishhook_10s_periodic_x16_one_by_one", |b| {
+        b.iter(|| black_box(simulate_lanes_with(LaneKernel::Off, m, s, &batch, i)))
     });
     c.bench_function("generate_iso_c_coh3_road_10s", |b| {
         b.iter(|| black_box(Road::generate(&iso, 15.0, 2.642, 10.0, 1)))

@@ -49,8 +49,8 @@ pub struct RunArgs {
     /// is a result like any other, counted in the summary line, and the exit code is 0.
     #[arg(long)]
     pub fail_on_diverged: bool,
-    /// Jobs of a cell in SIMD lanes (`on`; also `ROLLSWEEP_LANES=on`) or one by one
-    /// (`off`, the default): the same bytes either way.
+    /// Jobs of a cell in SIMD lanes (`on`, the default) or one by one (`off`; also
+    /// `ROLLSWEEP_LANES=off`): the same bytes either way.
     #[arg(long, value_enum)]
     pub lanes: Option<Lanes>,
 }

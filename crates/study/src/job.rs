@@ -153,9 +153,9 @@ fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
-/// Whether jobs share SIMD lanes ([`run_jobs`]); off unless `ROLLSWEEP_LANES=on` or
-/// [`set_lanes`]`(true)` (the lane kernel has not yet measured faster than one job at a
-/// time). Either way a job's row has the same bytes.
+/// Whether jobs share SIMD lanes ([`run_jobs`]); on unless `ROLLSWEEP_LANES=off` or
+/// [`set_lanes`]`(false)` (on smooth roads the lane kernel is 1.6-1.8x one job at a
+/// time, README Performance). Either way a job's row has the same bytes.
 static LANES: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(UNSET);
 const UNSET: u8 = 2;
 
@@ -165,12 +165,12 @@ pub fn set_lanes(on: bool) {
 }
 
 /// True when jobs share SIMD lanes: [`set_lanes`], else the environment
-/// (`ROLLSWEEP_LANES=on` turns them on).
+/// (`ROLLSWEEP_LANES=off` turns them off).
 pub fn lanes_on() -> bool {
     use std::sync::atomic::Ordering::Relaxed;
     match LANES.load(Relaxed) {
         UNSET => {
-            let on = std::env::var("ROLLSWEEP_LANES").is_ok_and(|v| v == "on");
+            let on = !std::env::var("ROLLSWEEP_LANES").is_ok_and(|v| v == "off");
             let _ = LANES.compare_exchange(UNSET, u8::from(on), Relaxed, Relaxed);
             LANES.load(Relaxed) == 1
         }

@@ -191,7 +191,8 @@ impl Row {
         let start = Instant::now();
         let runs_u = runs as u64;
         let sink: f64 = self.pool.install(|| {
-            if self.lanes {
+            // Lanes where the case has a lane kernel, as the study runner decides.
+            if self.lanes && rollsweep_model::simulate::lanes_apply(&self.case.integration) {
                 (0..runs_u.div_ceil(LANE_GROUP))
                     .into_par_iter()
                     .map(|g| {
