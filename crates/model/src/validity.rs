@@ -109,8 +109,8 @@ impl Limits {
     pub(crate) fn broken_l<T: Real>(&self, fz: &[T; 4], phi: T) -> T::Mask {
         let total = fz[0] + fz[1] + fz[2] + fz[3];
         let mut broken = phi.abs().gt(T::splat(self.max_abs_roll_rad));
-        for i in 0..4 {
-            broken = T::mask_or(broken, fz[i].lt(T::splat(self.min_fz_n[i])));
+        for (f, min) in fz.iter().zip(self.min_fz_n) {
+            broken = T::mask_or(broken, f.lt(T::splat(min)));
         }
         let load = T::mask_or(
             total.lt(T::splat(self.total_fz_n.0)),
