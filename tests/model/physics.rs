@@ -356,6 +356,18 @@ fn status_bits(s: &Status) -> (u8, u64, String) {
     }
 }
 
+/// The reference case with every model option off its default (unilateral contact, full
+/// roll equation, atan slip) at 80 km/h: the other half of the bit-identity tests.
+fn other_options_case() -> Case {
+    Case {
+        contact: Contact::Unilateral,
+        roll_equation: RollEquation::Full,
+        slip_angle: SlipAngle::Atan,
+        speed_kmh: 80.0,
+        ..Case::default()
+    }
+}
+
 /// The AVX2 copy of the run loop (the one `simulate` takes on CPUs that have AVX2) and
 /// the baseline copy (`simulate_portable`), each called explicitly, give the same bits:
 /// every field of the Summary, the status and every field of every recorded sample,
@@ -380,13 +392,7 @@ fn every_instruction_set_gives_the_same_bits() {
                 + 0.005 * (97.0 * t).cos()
         })
     };
-    let full = Case {
-        contact: Contact::Unilateral,
-        roll_equation: RollEquation::Full,
-        slip_angle: SlipAngle::Atan,
-        speed_kmh: 80.0,
-        ..Case::default()
-    };
+    let full = other_options_case();
     let mut compared = 0;
     for case in [Case::default(), full] {
         let options = (case.contact, case.roll_equation, case.slip_angle);
@@ -718,13 +724,7 @@ fn a_run_has_the_same_bits_alone_and_in_any_batch_of_lanes() {
         LaneKernel::Avx2,
         LaneKernel::Avx512,
     ];
-    let full = Case {
-        contact: Contact::Unilateral,
-        roll_equation: RollEquation::Full,
-        slip_angle: SlipAngle::Atan,
-        speed_kmh: 80.0,
-        ..Case::default()
-    };
+    let full = other_options_case();
     let (mut compared, mut stopped, mut diverged, mut skipped) = (0, 0, 0, Vec::new());
     for case in [Case::default(), full] {
         let resolved = case.resolve().unwrap();

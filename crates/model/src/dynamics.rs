@@ -183,27 +183,32 @@ impl<T: Real> State<T> {
 }
 
 impl<T: Real> State<T> {
-    /// Per lane, whether every component is finite and `|phi| <= max_abs_roll` (a
-    /// finite state's `v * 0` are zeros, a non-finite one's sum is NaN, and NaN
+    /// Per lane, whether every component is finite and `|phi| <= max_abs_roll` (NaN
     /// compares false): the divergence test of all lanes in one pass.
     #[inline(always)]
     pub(crate) fn within_l(&self, max_abs_roll: f64) -> T::Mask {
+        (self.zero_if_finite() + self.phi.abs()).le(T::splat(max_abs_roll))
+    }
+
+    /// The sum of `v * 0` over the components: 0 for a finite `v` and NaN for an
+    /// infinite or NaN one, so 0 exactly when all are finite (one branch-free pass
+    /// instead of 19 tests).
+    #[inline(always)]
+    fn zero_if_finite(&self) -> T {
         let a = self.to_array();
         let mut zeros = a[0] * T::splat(0.0);
         for v in &a[1..] {
             zeros = zeros + *v * T::splat(0.0);
         }
-        (zeros + self.phi.abs()).le(T::splat(max_abs_roll))
+        zeros
     }
 }
 
 impl State {
-    /// True when every component is finite. `v * 0` is 0 for a finite `v` and NaN for
-    /// an infinite or NaN one, so the sum is 0 exactly when all are finite (one
-    /// branch-free pass instead of 19 tests).
+    /// True when every component is finite.
     #[inline(always)]
     pub fn is_finite(&self) -> bool {
-        self.to_array().iter().map(|v| v * 0.0).sum::<f64>() == 0.0
+        self.zero_if_finite() == 0.0
     }
 }
 

@@ -103,8 +103,9 @@ impl Limits {
         }
     }
 
-    /// Per lane, whether [`Limits::check`] finds a broken limit (on `f64`: `check(..)
-    /// .is_some()`), on any [`Real`]: the lanes' test in one pass.
+    /// Per lane, whether tyre loads `fz` \[N\] and roll `phi` \[rad\] break a limit
+    /// (on `f64`: whether [`Limits::check`] finds one), on any [`Real`]: the lanes' test
+    /// in one pass.
     #[inline(always)]
     pub(crate) fn broken_l<T: Real>(&self, fz: &[T; 4], phi: T) -> T::Mask {
         let total = fz[0] + fz[1] + fz[2] + fz[3];
@@ -122,25 +123,17 @@ impl Limits {
     /// The first limit that tyre loads `fz` \[N\] and roll angle `phi` \[rad\] break.
     #[inline(always)]
     pub fn check(&self, fz: &[f64; 4], phi: f64) -> Option<(Assumption, f64)> {
-        let total = fz[0] + fz[1] + fz[2] + fz[3];
-        let tension = (fz[0] < self.min_fz_n[0])
-            | (fz[1] < self.min_fz_n[1])
-            | (fz[2] < self.min_fz_n[2])
-            | (fz[3] < self.min_fz_n[3]);
-        let roll = phi.abs() > self.max_abs_roll_rad;
-        // NaN compares false: a non-finite state is the divergence check's business.
-        let load = total < self.total_fz_n.0 || total > self.total_fz_n.1;
-        // Nearly always within range: one branch.
-        if !(tension | roll | load) {
+        // Nearly always within range: one branch. (NaN compares false: a non-finite
+        // state is the divergence check's business.)
+        if !self.broken_l(fz, phi) {
             return None;
         }
-        if tension {
-            let i = (0..4).find(|&i| fz[i] < self.min_fz_n[i]).unwrap_or(0);
+        if let Some(i) = (0..4).find(|&i| fz[i] < self.min_fz_n[i]) {
             Some((Assumption::ContactTension, fz[i]))
-        } else if roll {
+        } else if phi.abs() > self.max_abs_roll_rad {
             Some((Assumption::SmallAngleRoll, phi.to_degrees()))
         } else {
-            Some((Assumption::VerticalLoad, total))
+            Some((Assumption::VerticalLoad, fz[0] + fz[1] + fz[2] + fz[3]))
         }
     }
 }

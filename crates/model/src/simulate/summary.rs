@@ -268,7 +268,7 @@ impl Summary {
     /// Folds one sample's lift-off state in (at `t` \[s\], tyre loads `fz` \[N\]; the
     /// peaks are tracked by [`PeakTracker`]).
     #[inline(always)]
-    pub(super) fn update_lift_off(&mut self, t: f64, fz: &[f64; 4]) {
+    fn update_lift_off(&mut self, t: f64, fz: &[f64; 4]) {
         let off = fz.map(|f| f <= 0.0);
         // All four on the ground, nearly always: one test instead of six.
         if !(off[0] | off[1] | off[2] | off[3]) {
@@ -292,7 +292,7 @@ impl Summary {
     /// `fz` \[N\], roll `phi` \[rad\]) breaks, while the run has not lifted two wheels
     /// (call after [`Summary::update_lift_off`]).
     #[inline(always)]
-    pub(super) fn update_validity(&mut self, t: f64, fz: &[f64; 4], phi: f64, limits: &Limits) {
+    fn update_validity(&mut self, t: f64, fz: &[f64; 4], phi: f64, limits: &Limits) {
         if self.two_wheel_lift {
             return;
         }
@@ -309,11 +309,12 @@ impl Summary {
         }
     }
 
-    /// Folds a whole sample's lift-off state and validity in.
+    /// Folds a sample's lift-off state and validity in (at `t` \[s\], tyre loads `fz`
+    /// \[N\], roll `phi` \[rad\]).
     #[inline(always)]
-    fn update_contact(&mut self, s: &Sample, limits: &Limits) {
-        self.update_lift_off(s.t, &s.out.fz);
-        self.update_validity(s.t, &s.out.fz, s.state.phi, limits);
+    fn update_contact(&mut self, t: f64, fz: &[f64; 4], phi: f64, limits: &Limits) {
+        self.update_lift_off(t, fz);
+        self.update_validity(t, fz, phi, limits);
     }
 
     /// Writes lane `j`'s tracked peaks and the final state in (angles converted to
@@ -389,7 +390,7 @@ impl<T: Real> Reduction<T> {
         let (limits, summaries) = (&self.limits, &mut self.summaries);
         let mut signals = |j: usize, tv: f64| {
             refine(j, tv).map(|at| {
-                summaries[j].update_contact(&at, limits);
+                summaries[j].update_contact(at.t, &at.out.fz, at.state.phi, limits);
                 peak_signals(&at)
             })
         };
@@ -404,8 +405,7 @@ impl<T: Real> Reduction<T> {
         if T::any(hits) {
             for j in (0..T::LANES).filter(|&j| T::mask_lane(hits, j)) {
                 let fz_j = fz.map(|f| f.lane(j));
-                self.summaries[j].update_lift_off(t, &fz_j);
-                self.summaries[j].update_validity(t, &fz_j, x.phi.lane(j), &self.limits);
+                self.summaries[j].update_contact(t, &fz_j, x.phi.lane(j), &self.limits);
             }
         }
     }
