@@ -15,6 +15,7 @@ mod exit;
 
 fn main() -> ExitCode {
     quiet_on_closed_stdout();
+    rollsweep_study::alloc::keep_freed_memory();
     let args = Cli::parse();
     match dispatch(args.command) {
         Ok(code) => code,

@@ -294,6 +294,7 @@ fn report(py: Python<'_>, dir: PathBuf) -> PyResult<String> {
 /// The native module `rollsweep._native`.
 #[pymodule(name = "_native")]
 fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    rollsweep_study::alloc::keep_freed_memory();
     let py = m.py();
     m.add("RollsweepError", py.get_type::<RollsweepError>())?;
     m.add("InputError", py.get_type::<InputError>())?;

@@ -28,6 +28,7 @@
 
 #![warn(missing_docs)]
 
+pub mod alloc;
 pub mod critical;
 pub mod design;
 pub mod drawn;
