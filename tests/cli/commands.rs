@@ -507,14 +507,8 @@ fn bench_json_has_the_cases_and_the_convergence() {
         }
         let off = c["lanes_off"].as_bool().unwrap();
         let width = c["lanes"].as_u64().unwrap();
-        assert!(
-            if off || c["road"] == "iso" {
-                width == 1
-            } else {
-                width >= 4
-            },
-            "{c}"
-        );
+        // Every case's loop has a lane kernel (plain RK4 and Adams-Bashforth 4).
+        assert!(if off { width == 1 } else { width >= 4 }, "{c}");
         let rough = c["road"] == "iso";
         assert_eq!(c["peak_samples"].as_u64(), Some(if rough { 4 } else { 1 }));
         assert_eq!(c["road_response"].as_bool(), Some(rough));

@@ -692,120 +692,143 @@ fn cg_height_enters_only_the_criteria() {
 /// A run's bits do not depend on its batch: each job of a cell run alone
 /// (`simulate_portable`), in a batch of strangers at every lane kernel the CPU has
 /// (portable 4 and 8 lanes, AVX2 x 4, AVX-512 x 8), and alone in a batch of one, gives
-/// the same status and Summary, compared with `f64::to_bits`. The strangers differ in
-/// their road (flat to 6 cm sines, per-job phases), one stops at two-wheel lift where the
-/// others run on, and one road turns non-finite at 3 s so that run diverges mid-batch.
-/// With the default options and with unilateral contact, full roll and atan slip; with
-/// and without the stop at lift-off. The rough-road loops (Adams 4 and quarter RK4 on
-/// ISO C) have no lane kernel: the batch API runs them one by one, also checked here.
+/// the same status and Summary, compared with `f64::to_bits`. Both loops that have lane
+/// kernels: plain RK4 on smooth roads (flat to 6 cm sines with per-job phases) and
+/// Adams-Bashforth 4 on the quarter-step grid with the road response (the rough-road
+/// settings, on 12 ISO class C coh3 roads, so batches are ragged). In each set some
+/// runs stop at two-wheel lift where others run on, and one road turns non-finite at
+/// 1.5 s so that run diverges mid-batch. With the default options and with unilateral
+/// contact, full roll and atan slip; with and without the stop at lift-off. RK4 on the
+/// quarter-step grid has no lane kernel: the batch API runs it one by one, also checked.
 #[test]
 fn a_run_has_the_same_bits_alone_and_in_any_batch_of_lanes() {
-    use rollsweep_model::simulate::{LaneKernel, lanes_apply, simulate_lanes_with};
+    use rollsweep_model::simulate::{
+        LaneKernel, SteppingLoop, lanes_apply, simulate_lanes_with, stepping_loop,
+    };
     use rollsweep_road::{CoherenceSpec, IsoClass, IsoSpec, Road, RoadSpec};
 
-    // Road of job `j`: sines scaled by `j`, with a per-job phase; job 5 turns NaN at
-    // 1.5 s, before any lift-off, so it diverges in every configuration.
-    let road = |j: usize| {
-        move |t: f64| -> [f64; 4] {
-            if j == 5 && t > 1.5 {
-                return [f64::NAN; 4];
-            }
+    type BoxedRoad<'a> = Box<dyn Fn(f64) -> [f64; 4] + 'a>;
+    // Job 5 of each set turns NaN at 1.5 s, before any lift-off, so it diverges in
+    // every configuration.
+    let nan_after =
+        |j: usize, z: [f64; 4], t: f64| if j == 5 && t > 1.5 { [f64::NAN; 4] } else { z };
+    // Smooth road of job `j`: sines scaled by `j`, with a per-job phase.
+    let sines = |j: usize| -> BoxedRoad<'static> {
+        Box::new(move |t: f64| {
             let (a, p) = (0.01 * (j % 7) as f64, 0.37 * j as f64);
-            std::array::from_fn(|i| {
-                let k = i as f64 + p;
-                a * (7.3 * t + k).sin() + 0.5 * a * (41.0 * t + 2.0 * k).sin()
-            })
-        }
+            nan_after(
+                j,
+                std::array::from_fn(|i| {
+                    let k = i as f64 + p;
+                    a * (7.3 * t + k).sin() + 0.5 * a * (41.0 * t + 2.0 * k).sin()
+                }),
+                t,
+            )
+        })
     };
-    let roads: Vec<_> = (0..13).map(road).collect();
     let kernels = [
         LaneKernel::Portable(4),
         LaneKernel::Portable(8),
         LaneKernel::Avx2,
         LaneKernel::Avx512,
     ];
+    let spec = RoadSpec::Iso(IsoSpec {
+        class: IsoClass::C,
+        coherence: CoherenceSpec::Coh3,
+        ..IsoSpec::default()
+    });
     let full = other_options_case();
     let (mut compared, mut stopped, mut diverged, mut skipped) = (0, 0, 0, Vec::new());
     for case in [Case::default(), full] {
-        let resolved = case.resolve().unwrap();
-        for stop in [false, true] {
-            let integration = Integration {
-                stop_at_two_wheel_lift: stop,
-                ..resolved.integration
-            };
-            assert!(lanes_apply(&integration));
-            let (m, s) = (&resolved.model, &resolved.steer);
-            let alone: Vec<Run> = roads
-                .iter()
-                .map(|r| simulate_portable(m, s, r, &integration, &mut ()))
-                .collect();
-            stopped += alone
-                .iter()
-                .filter(|r| matches!(r.status, Status::StoppedAtLiftOff { .. }))
-                .count();
-            diverged += alone
-                .iter()
-                .filter(|r| matches!(r.status, Status::Diverged { .. }))
-                .count();
-            for kernel in kernels {
-                let Some(batched) = simulate_lanes_with(kernel, m, s, &roads, &integration) else {
-                    skipped.push(kernel);
-                    continue;
-                };
-                let singles: Vec<Run> = roads
-                    .iter()
-                    .flat_map(|r| {
-                        simulate_lanes_with(kernel, m, s, std::slice::from_ref(r), &integration)
-                            .unwrap()
-                    })
-                    .collect();
-                assert_eq!(batched.len(), roads.len());
-                for (j, ((a, b), c)) in alone.iter().zip(&batched).zip(&singles).enumerate() {
-                    let what = format!("job {j}, {kernel:?}, stop {stop}, {:?}", case.contact);
-                    assert_eq!(status_bits(&a.status), status_bits(&b.status), "{what}");
-                    assert_eq!(summary_bits(&a.summary), summary_bits(&b.summary), "{what}");
-                    assert_eq!(status_bits(&a.status), status_bits(&c.status), "{what}");
-                    assert_eq!(summary_bits(&a.summary), summary_bits(&c.summary), "{what}");
-                    compared += 1;
-                }
-            }
-        }
-        // The rough-road loops, one by one through the same API.
-        let spec = RoadSpec::Iso(IsoSpec {
-            class: IsoClass::C,
-            coherence: CoherenceSpec::Coh3,
-            ..IsoSpec::default()
-        });
+        let smooth = case.resolve().unwrap();
         let rough = case.resolve_on(Surface::CLASS_C).unwrap();
-        let isos: Vec<Road> = (1..4)
+        let isos: Vec<Road> = (1..13)
             .map(|seed| Road::generate(&spec, case.speed_kmh / 3.6, 2.642, 4.0, seed).unwrap())
             .collect();
-        let iso_roads: Vec<_> = isos.iter().map(|r| move |t: f64| r.heights(t)).collect();
-        let short = Integration {
+        let iso_road = |j: usize| -> BoxedRoad<'_> {
+            let road = &isos[j];
+            Box::new(move |t: f64| nan_after(j, road.heights(t), t))
+        };
+        let rough_4s = Integration {
             duration_s: 4.0,
             ..rough.integration
         };
-        let quarter = Integration {
-            scheme: Scheme::Rk4,
-            ..short
-        };
-        for integration in [short, quarter] {
-            assert!(!lanes_apply(&integration));
-            let (m, s) = (&rough.model, &rough.steer);
-            let batched =
-                simulate_lanes_with(LaneKernel::best(), m, s, &iso_roads, &integration).unwrap();
-            for (r, b) in iso_roads.iter().zip(&batched) {
-                let a = simulate_portable(m, s, r, &integration, &mut ());
-                assert_eq!(summary_bits(&a.summary), summary_bits(&b.summary));
+        let sets: [(&_, Integration, Vec<BoxedRoad<'_>>); 2] = [
+            (&smooth, smooth.integration, (0..13).map(sines).collect()),
+            (&rough, rough_4s, (0..12).map(iso_road).collect()),
+        ];
+        for (resolved, integration, roads) in &sets {
+            for stop in [false, true] {
+                let integration = Integration {
+                    stop_at_two_wheel_lift: stop,
+                    ..*integration
+                };
+                assert!(lanes_apply(&integration));
+                let (m, s) = (&resolved.model, &resolved.steer);
+                let alone: Vec<Run> = roads
+                    .iter()
+                    .map(|r| simulate_portable(m, s, r, &integration, &mut ()))
+                    .collect();
+                stopped += alone
+                    .iter()
+                    .filter(|r| matches!(r.status, Status::StoppedAtLiftOff { .. }))
+                    .count();
+                diverged += alone
+                    .iter()
+                    .filter(|r| matches!(r.status, Status::Diverged { .. }))
+                    .count();
+                for kernel in kernels {
+                    let Some(batched) = simulate_lanes_with(kernel, m, s, roads, &integration)
+                    else {
+                        skipped.push(kernel);
+                        continue;
+                    };
+                    let singles: Vec<Run> = roads
+                        .iter()
+                        .flat_map(|r| {
+                            simulate_lanes_with(kernel, m, s, std::slice::from_ref(r), &integration)
+                                .unwrap()
+                        })
+                        .collect();
+                    assert_eq!(batched.len(), roads.len());
+                    for (j, ((a, b), c)) in alone.iter().zip(&batched).zip(&singles).enumerate() {
+                        let what = format!(
+                            "job {j}, {kernel:?}, {:?}, stop {stop}, {:?}",
+                            stepping_loop(&integration),
+                            case.contact
+                        );
+                        assert_eq!(status_bits(&a.status), status_bits(&b.status), "{what}");
+                        assert_eq!(summary_bits(&a.summary), summary_bits(&b.summary), "{what}");
+                        assert_eq!(status_bits(&a.status), status_bits(&c.status), "{what}");
+                        assert_eq!(summary_bits(&a.summary), summary_bits(&c.summary), "{what}");
+                        compared += 1;
+                    }
+                }
             }
+        }
+        // RK4 on the quarter-step grid, one by one through the same API.
+        let (quarter, (m, s)) = (
+            Integration {
+                scheme: Scheme::Rk4,
+                ..rough_4s
+            },
+            (&rough.model, &rough.steer),
+        );
+        assert_eq!(stepping_loop(&quarter), SteppingLoop::Rk4Quarter);
+        assert!(!lanes_apply(&quarter));
+        let roads = &sets[1].2;
+        let batched = simulate_lanes_with(LaneKernel::best(), m, s, roads, &quarter).unwrap();
+        for (r, b) in roads.iter().zip(&batched) {
+            let a = simulate_portable(m, s, r, &quarter, &mut ());
+            assert_eq!(summary_bits(&a.summary), summary_bits(&b.summary));
         }
     }
     assert!(
-        stopped >= 2 && diverged >= 3,
+        stopped >= 4 && diverged >= 6,
         "{stopped} stopped, {diverged} diverged"
     );
     if !skipped.is_empty() {
         eprintln!("lanes: kernels not on this CPU, not compared: {skipped:?}");
     }
-    assert!(compared >= 3 * 4 * 13, "{compared}");
+    assert!(compared >= 2 * 2 * 2 * 2 * 12, "{compared}");
 }

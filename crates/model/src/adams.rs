@@ -33,6 +33,7 @@ use nalgebra::{Complex, SMatrix, Schur};
 
 use crate::ModelError;
 use crate::dynamics::{Inputs, Model, N_STATES, State};
+use crate::lanes::Real;
 
 /// AB4 weights of `f_j, f_{j-1}, f_{j-2}, f_{j-3}`, over 24.
 const WEIGHTS: [f64; 4] = [55.0, -59.0, 37.0, -9.0];
@@ -43,48 +44,34 @@ const WEIGHTS: [f64; 4] = [55.0, -59.0, 37.0, -9.0];
 pub const MARGIN: f64 = 1.5;
 
 /// The deviation's rates at the last four points, a ring: each rate is written once.
+/// `T` is `f64`, or `W` runs in lanes ([`crate::lanes`]).
 #[derive(Debug, Clone)]
-pub(crate) struct History {
-    rates: [[f64; N_STATES]; 4],
+pub(crate) struct History<T = f64> {
+    rates: [State<T>; 4],
     newest: usize,
 }
 
-impl History {
+impl<T: Real + Default> History<T> {
     pub(crate) fn new() -> Self {
         Self {
-            rates: [[0.0; N_STATES]; 4],
+            rates: [State::default(); 4],
             newest: 0,
         }
     }
 
     /// Makes `f` the newest rate, dropping the oldest.
     #[inline(always)]
-    pub(crate) fn push(&mut self, f: &State) {
+    pub(crate) fn push(&mut self, f: &State<T>) {
         self.newest = (self.newest + 1) & 3;
-        self.rates[self.newest] = f.to_array();
+        self.rates[self.newest] = *f;
     }
 
     /// One AB4 step of `d` \[s\] from `y`, the newest rate being the one at `y`.
     #[inline(always)]
-    pub(crate) fn step(&self, y: &State, d: f64) -> State {
+    pub(crate) fn step(&self, y: &State<T>, d: f64) -> State<T> {
         let j = self.newest;
-        let (f0, f1, f2, f3) = (
-            &self.rates[j],
-            &self.rates[(j + 3) & 3],
-            &self.rates[(j + 2) & 3],
-            &self.rates[(j + 1) & 3],
-        );
-        let a = y.to_array();
-        let c = d / 24.0;
-        let mut r = [0.0; N_STATES];
-        for i in 0..N_STATES {
-            r[i] = a[i]
-                + c * (WEIGHTS[0] * f0[i]
-                    + WEIGHTS[1] * f1[i]
-                    + WEIGHTS[2] * f2[i]
-                    + WEIGHTS[3] * f3[i]);
-        }
-        State::from_array(&r)
+        let rates = [0, 3, 2, 1].map(|back| &self.rates[(j + back) & 3]);
+        crate::dynamics::ab4_combine(y, d / 24.0, WEIGHTS, rates)
     }
 }
 

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::ModelError;
-use crate::lanes::Real;
+use crate::lanes::{F64x, Real};
 use crate::tyre::MagicFormula;
 use crate::vehicle::{LF, LR, RF, RR, Vehicle, is_front};
 
@@ -74,6 +74,17 @@ fn lanes<T: Copy, const N: usize>(f: impl Fn(usize) -> T) -> [T; N] {
 /// an array first (in lanes a state is 19 vectors, and the copies cost as much as the
 /// arithmetic).
 macro_rules! state_map {
+    // The four corners of field `$f`, written out: a closure here would be compiled
+    // apart from, and without the instruction set of, a lane kernel that does not
+    // inline it.
+    (@corners $f:ident |$($v:ident),+| $e:expr; $($s:expr),+) => {
+        [
+            { let ($($v,)+) = ($($s.$f[0],)+); $e },
+            { let ($($v,)+) = ($($s.$f[1],)+); $e },
+            { let ($($v,)+) = ($($s.$f[2],)+); $e },
+            { let ($($v,)+) = ($($s.$f[3],)+); $e },
+        ]
+    };
     (|$($v:ident),+| $e:expr; $($s:expr),+) => {{
         State {
             vy: { let ($($v,)+) = ($($s.vy,)+); $e },
@@ -87,8 +98,8 @@ macro_rules! state_map {
             theta_dot: { let ($($v,)+) = ($($s.theta_dot,)+); $e },
             phi: { let ($($v,)+) = ($($s.phi,)+); $e },
             phi_dot: { let ($($v,)+) = ($($s.phi_dot,)+); $e },
-            zu: lanes(|i| { let ($($v,)+) = ($($s.zu[i],)+); $e }),
-            zu_dot: lanes(|i| { let ($($v,)+) = ($($s.zu_dot[i],)+); $e }),
+            zu: state_map!(@corners zu |$($v),+| $e; $($s),+),
+            zu_dot: state_map!(@corners zu_dot |$($v),+| $e; $($s),+),
         }
     }};
 }
@@ -174,11 +185,26 @@ impl<T: Real> State<T> {
         }
     }
 
+    /// Lane `j`'s state.
+    #[inline(always)]
+    pub(crate) fn lane(&self, j: usize) -> State {
+        state_map!(|a| a.lane(j); self)
+    }
+
     /// `self + h * rate`, component-wise.
     #[inline(always)]
     pub(crate) fn add_scaled(&self, rate: &Self, h: f64) -> Self {
         let h = T::splat(h);
         state_map!(|a, b| a + h * b; self, rate)
+    }
+}
+
+impl<const W: usize> State<F64x<W>> {
+    /// The states `x(j)` of lanes `j = 0..W` as one.
+    #[inline(always)]
+    pub(crate) fn gather(x: impl Fn(usize) -> State) -> Self {
+        let xs: [[f64; N_STATES]; W] = std::array::from_fn(|j| x(j).to_array());
+        Self::from_array(&std::array::from_fn(|i| F64x::from_fn(|j| xs[j][i])))
     }
 }
 
@@ -510,6 +536,20 @@ pub(crate) fn rk4_combine<T: Real>(x: &State<T>, h: f64, k: [&State<T>; 4]) -> S
     let (h6, two) = (T::splat(h / 6.0), T::splat(2.0));
     let [k1, k2, k3, k4] = k;
     state_map!(|a, b1, b2, b3, b4| a + h6 * (b1 + two * (b2 + b3) + b4); x, k1, k2, k3, k4)
+}
+
+/// Adams-Bashforth's combination `y + c (w0 f0 + w1 f1 + w2 f2 + w3 f3)`,
+/// component-wise ([`crate::adams`]).
+#[inline(always)]
+pub(crate) fn ab4_combine<T: Real>(
+    y: &State<T>,
+    c: f64,
+    w: [f64; 4],
+    f: [&State<T>; 4],
+) -> State<T> {
+    let (c, [w0, w1, w2, w3]) = (T::splat(c), w.map(T::splat));
+    let [f0, f1, f2, f3] = f;
+    state_map!(|a, b0, b1, b2, b3| a + c * (w0 * b0 + w1 * b1 + w2 * b2 + w3 * b3); y, f0, f1, f2, f3)
 }
 
 /// Rollover critical factors (17)-(21) at one instant (`T` as for [`State`]).

@@ -195,8 +195,19 @@ impl<const W: usize> Neg for F64x<W> {
     }
 }
 
+/// A lane's truth value in a mask of [`F64x`]: all bits set for true, none for false
+/// (as SIMD compares give them, so that masks stay in vector registers: a `[bool; W]`
+/// mask cost a fifth of the rough-road lane kernel in byte shuffles).
+const TRUE: u64 = u64::MAX;
+
+/// `TRUE` where `c`, else 0.
+#[inline(always)]
+fn mask_of(c: bool) -> u64 {
+    0u64.wrapping_sub(u64::from(c))
+}
+
 impl<const W: usize> Real for F64x<W> {
-    type Mask = [bool; W];
+    type Mask = [u64; W];
     const LANES: usize = W;
     #[inline(always)]
     fn lane(self, j: usize) -> f64 {
@@ -207,27 +218,27 @@ impl<const W: usize> Real for F64x<W> {
         self.0[j] = v;
     }
     #[inline(always)]
-    fn mask_lane(m: [bool; W], j: usize) -> bool {
-        m[j]
+    fn mask_lane(m: [u64; W], j: usize) -> bool {
+        m[j] != 0
     }
     #[inline(always)]
-    fn any(m: [bool; W]) -> bool {
-        let mut any = false;
+    fn any(m: [u64; W]) -> bool {
+        let mut any = 0;
         for j in 0..W {
             any |= m[j];
         }
-        any
+        any != 0
     }
     #[inline(always)]
-    fn all(m: [bool; W]) -> bool {
-        let mut all = true;
+    fn all(m: [u64; W]) -> bool {
+        let mut all = TRUE;
         for j in 0..W {
             all &= m[j];
         }
-        all
+        all != 0
     }
     #[inline(always)]
-    fn mask_or(a: [bool; W], b: [bool; W]) -> [bool; W] {
+    fn mask_or(a: [u64; W], b: [u64; W]) -> [u64; W] {
         let mut m = a;
         for j in 0..W {
             m[j] |= b[j];
@@ -235,7 +246,7 @@ impl<const W: usize> Real for F64x<W> {
         m
     }
     #[inline(always)]
-    fn mask_and(a: [bool; W], b: [bool; W]) -> [bool; W] {
+    fn mask_and(a: [u64; W], b: [u64; W]) -> [u64; W] {
         let mut m = a;
         for j in 0..W {
             m[j] &= b[j];
@@ -267,34 +278,36 @@ impl<const W: usize> Real for F64x<W> {
         Self(r)
     }
     #[inline(always)]
-    fn gt(self, other: Self) -> [bool; W] {
-        let mut m = [false; W];
+    fn gt(self, other: Self) -> [u64; W] {
+        let mut m = [0; W];
         for j in 0..W {
-            m[j] = self.0[j] > other.0[j];
+            m[j] = mask_of(self.0[j] > other.0[j]);
         }
         m
     }
     #[inline(always)]
-    fn le(self, other: Self) -> [bool; W] {
-        let mut m = [false; W];
+    fn le(self, other: Self) -> [u64; W] {
+        let mut m = [0; W];
         for j in 0..W {
-            m[j] = self.0[j] <= other.0[j];
+            m[j] = mask_of(self.0[j] <= other.0[j]);
         }
         m
     }
     #[inline(always)]
-    fn lt(self, other: Self) -> [bool; W] {
-        let mut m = [false; W];
+    fn lt(self, other: Self) -> [u64; W] {
+        let mut m = [0; W];
         for j in 0..W {
-            m[j] = self.0[j] < other.0[j];
+            m[j] = mask_of(self.0[j] < other.0[j]);
         }
         m
     }
     #[inline(always)]
-    fn select(mask: [bool; W], a: Self, b: Self) -> Self {
+    fn select(mask: [u64; W], a: Self, b: Self) -> Self {
+        // Bitwise: the bits of `a` or of `b`, whole.
         let mut r = [0.0; W];
         for j in 0..W {
-            r[j] = if mask[j] { a.0[j] } else { b.0[j] };
+            let (a, b) = (a.0[j].to_bits(), b.0[j].to_bits());
+            r[j] = f64::from_bits((a & mask[j]) | (b & !mask[j]));
         }
         Self(r)
     }
@@ -332,7 +345,16 @@ mod tests {
             }
         }
         let m = a.gt(b);
-        assert_eq!(m, [true, false, false, true]);
-        assert_eq!(F64x::select(m, a, b).0[1], 2.0);
+        assert_eq!(m.map(|v| v != 0), [true, false, false, true]);
+        assert!(F64x::<4>::any(m) && !F64x::<4>::all(m));
+        let s = F64x::select(m, a, b);
+        for j in 0..4 {
+            let want = if F64x::<4>::mask_lane(m, j) {
+                a.0[j]
+            } else {
+                b.0[j]
+            };
+            assert_eq!(s.0[j].to_bits(), want.to_bits());
+        }
     }
 }

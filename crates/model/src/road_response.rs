@@ -40,6 +40,7 @@
 
 use nalgebra::{Matrix2, SMatrix, Vector2};
 
+use crate::lanes::{F64x, Real};
 use crate::vehicle::Vehicle;
 
 /// Exact one-sample propagator of the four corners' road-response filters.
@@ -179,15 +180,41 @@ pub(crate) fn grid_time(h: f64, j: usize) -> f64 {
     }
 }
 
-/// The wheels' road response at one instant (zero without the road response).
+/// The wheels' road response at one instant (zero without the road response); `T` is
+/// `f64`, or `W` runs in lanes ([`crate::lanes`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(crate) struct Response {
+pub(crate) struct Response<T = f64> {
     /// p \[m\].
-    pub p: [f64; 4],
+    pub p: [T; 4],
     /// p' [m/s].
-    pub pv: [f64; 4],
+    pub pv: [T; 4],
     /// p'' [m/s^2].
-    pub pa: [f64; 4],
+    pub pa: [T; 4],
+}
+
+impl<T: Real> Response<T> {
+    /// Lane `j`'s response.
+    #[inline(always)]
+    pub(crate) fn lane(&self, j: usize) -> Response {
+        let lane = |a: &[T; 4]| a.map(|v| v.lane(j));
+        Response {
+            p: lane(&self.p),
+            pv: lane(&self.pv),
+            pa: lane(&self.pa),
+        }
+    }
+}
+
+impl<const W: usize> Response<F64x<W>> {
+    /// Sets lane `j` to `r`.
+    #[inline(always)]
+    pub(crate) fn set_lane(&mut self, j: usize, r: &Response) {
+        for i in 0..4 {
+            self.p[i].0[j] = r.p[i];
+            self.pv[i].0[j] = r.pv[i];
+            self.pa[i].0[j] = r.pa[i];
+        }
+    }
 }
 
 /// Road heights and the wheels' road response at the five quarter-step points

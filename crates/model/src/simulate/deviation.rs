@@ -3,39 +3,32 @@
 //! and the quarter-step grid of the rough-road loops.
 
 use super::integration::Integration;
-use crate::dynamics::{Inputs, Model, State};
+use crate::dynamics::{Inputs, Model, Outputs, State};
+use crate::lanes::Real;
 use crate::manoeuvre::Steer;
 use crate::road_response::{QuarterGrid, Response, StepGrid, WheelFilter};
 
 /// `x` with the road response `r` added to (`sign` 1) or taken from (`sign` -1) its
 /// unsprung components.
 #[inline(always)]
-pub(super) fn shift(x: &State, r: &Response, sign: f64) -> State {
-    let mut s = *x;
+pub(super) fn shift<T: Real>(x: &State<T>, r: &Response<T>, sign: f64) -> State<T> {
+    let (mut s, sign) = (*x, T::splat(sign));
     for i in 0..4 {
-        s.zu[i] += sign * r.p[i];
-        s.zu_dot[i] += sign * r.pv[i];
+        s.zu[i] = s.zu[i] + sign * r.p[i];
+        s.zu_dot[i] = s.zu_dot[i] + sign * r.pv[i];
     }
     s
 }
 
 /// A state derivative minus the road response's derivative (at the same instant as `r`).
 #[inline(always)]
-pub(super) fn minus_response_rate(f: &State, r: &Response) -> State {
+pub(super) fn minus_response_rate<T: Real>(f: &State<T>, r: &Response<T>) -> State<T> {
     let mut s = *f;
     for i in 0..4 {
-        s.zu[i] -= r.pv[i];
-        s.zu_dot[i] -= r.pa[i];
+        s.zu[i] = s.zu[i] - r.pv[i];
+        s.zu_dot[i] = s.zu_dot[i] - r.pa[i];
     }
     s
-}
-
-/// `y'` of the deviation `y` where the road response is `r` (a function, not a closure,
-/// so that it is inlined into, and compiled for the instruction set of, the loop).
-#[inline(always)]
-pub(super) fn deviation_rate(model: &Model, y: &State, r: &Response, inputs: &Inputs) -> State {
-    let (f, _) = model.derivative_at(&shift(y, r, 1.0), inputs);
-    minus_response_rate(&f, r)
 }
 
 /// One RK4 step of the deviation `y`, whose rate `f` at the start is known, over `h`
@@ -46,12 +39,34 @@ pub(super) fn deviation_step(
     y: &State,
     f: &State,
     h: f64,
-    (r_mid, mid): (&Response, &Inputs),
-    (r_end, end): (&Response, &Inputs),
+    mid: (&Response, &Inputs),
+    end: (&Response, &Inputs),
 ) -> State {
-    let k2 = deviation_rate(model, &y.add_scaled(f, 0.5 * h), r_mid, mid);
-    let k3 = deviation_rate(model, &y.add_scaled(&k2, 0.5 * h), r_mid, mid);
-    let k4 = deviation_rate(model, &y.add_scaled(&k3, h), r_end, end);
+    deviation_step_with(|x, i| model.derivative_at(x, i), y, f, h, mid, end)
+}
+
+/// [`deviation_step`] on any number type, with `derivative` the model's (in lanes, a
+/// kernel's [`Model::derivative_l`]).
+#[inline(always)]
+pub(super) fn deviation_step_with<T, D>(
+    derivative: D,
+    y: &State<T>,
+    f: &State<T>,
+    h: f64,
+    (r_mid, mid): (&Response<T>, &Inputs<T>),
+    (r_end, end): (&Response<T>, &Inputs<T>),
+) -> State<T>
+where
+    T: Real,
+    D: Fn(&State<T>, &Inputs<T>) -> (State<T>, Outputs<T>),
+{
+    // y' of the deviation `y` where the road response is `r`.
+    let rate = |y: &State<T>, r: &Response<T>, inputs: &Inputs<T>| {
+        minus_response_rate(&derivative(&shift(y, r, 1.0), inputs).0, r)
+    };
+    let k2 = rate(&y.add_scaled(f, 0.5 * h), r_mid, mid);
+    let k3 = rate(&y.add_scaled(&k2, 0.5 * h), r_mid, mid);
+    let k4 = rate(&y.add_scaled(&k3, h), r_end, end);
     crate::dynamics::rk4_combine(y, h, [f, &k2, &k3, &k4])
 }
 
@@ -72,10 +87,10 @@ pub(super) fn hermite(y0: &State, f0: &State, y1: &State, f1: &State, h: f64, s:
 /// A point of the dense output inside a step split at steer breakpoints: time \[s\],
 /// the deviation `y` and its rate `y'`.
 #[derive(Debug, Clone, Copy, Default)]
-pub(super) struct Knot {
+pub(super) struct Knot<T = f64> {
     pub(super) t: f64,
-    pub(super) y: State,
-    pub(super) f: State,
+    pub(super) y: State<T>,
+    pub(super) f: State<T>,
 }
 
 /// The quarter-step grid of a run (its road samples and, with `road_response`, the

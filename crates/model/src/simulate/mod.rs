@@ -19,14 +19,15 @@
 //!   over its peaks, [`Summary::peaks`] and the like, are in [`crate::figures`].)
 //! - One file per stepping loop: `rk4_plain` (smooth roads), `rk4_quarter` (RK4 on the
 //!   quarter-step grid, the alternative scheme on rough roads) and `adams4` (the
-//!   rough-road default); `rk4_plain_lanes`, the smooth-road loop for runs in SIMD
-//!   lanes ([`simulate_lanes`]).
+//!   rough-road default); `rk4_plain_lanes` and `adams4_lanes`, the smooth-road and
+//!   the rough-road default loops for runs in SIMD lanes ([`simulate_lanes`]).
 //! - `sis`: the slowly increasing steer test.
 
 use crate::dynamics::Model;
 use crate::manoeuvre::Steer;
 
 mod adams4;
+mod adams4_lanes;
 mod breakpoints;
 mod deviation;
 mod integration;
@@ -47,6 +48,7 @@ pub use summary::{Run, SECOND_PEAK_SEPARATION_S, Summary};
 use crate::dynamics::{Inputs, Outputs, State};
 use crate::lanes::F64x;
 use adams4::run_adams_steps;
+use adams4_lanes::run_adams_steps_lanes;
 use rk4_plain::run_plain_steps;
 use rk4_plain_lanes::{DynRoad, LaneDerivative, run_plain_steps_lanes};
 use rk4_quarter::run_quarter_steps;
@@ -232,9 +234,13 @@ impl LaneKernel {
 }
 
 /// True when runs with `integration` can share lanes: the smooth-road loop (plain RK4,
-/// one peak sample per step). The other loops run one by one.
+/// one peak sample per step) and the rough-road default (Adams-Bashforth 4). RK4 on the
+/// quarter-step grid (an alternative scheme on rough roads) runs one by one.
 pub fn lanes_apply(integration: &Integration) -> bool {
-    stepping_loop(integration) == SteppingLoop::Rk4Plain
+    matches!(
+        stepping_loop(integration),
+        SteppingLoop::Rk4Plain | SteppingLoop::Adams4
+    )
 }
 
 /// Runs of one case on several roads (no recorder), in batches of the CPU's lane width
@@ -315,7 +321,7 @@ fn lane_batches(
     for batch in roads.chunks(w) {
         runs.extend(match kernel {
             LaneKernel::Portable(4) => {
-                run_plain_steps_lanes::<4>(model, derivative_portable, steer, batch, integration)
+                run_lanes::<4>(model, derivative_portable, steer, batch, integration)
             }
             #[cfg(target_arch = "x86_64")]
             LaneKernel::Avx2 => {
@@ -335,10 +341,26 @@ fn lane_batches(
                     lanes_avx512(model, steer, batch, integration)
                 }
             }
-            _ => run_plain_steps_lanes::<8>(model, derivative_portable, steer, batch, integration),
+            _ => run_lanes::<8>(model, derivative_portable, steer, batch, integration),
         });
     }
     Some(runs)
+}
+
+/// The lane kernel of the loop `integration` selects ([`lanes_apply`]), on `derivative`.
+#[inline(always)]
+fn run_lanes<const W: usize>(
+    model: &Model,
+    derivative: LaneDerivative<W>,
+    steer: &Steer,
+    roads: &[DynRoad<'_>],
+    integration: &Integration,
+) -> Vec<Run> {
+    if stepping_loop(integration) == SteppingLoop::Adams4 {
+        run_adams_steps_lanes::<W>(model, derivative, steer, roads, integration)
+    } else {
+        run_plain_steps_lanes::<W>(model, derivative, steer, roads, integration)
+    }
 }
 
 /// [`Model::derivative_l`] on the baseline instruction set, one copy per width.
@@ -384,7 +406,7 @@ fn lanes_avx2(
 ) -> Vec<Run> {
     // A closure here inherits the function's target features, so the call is safe.
     let derivative: LaneDerivative<4> = |m, x, i| derivative_avx2(m, x, i);
-    run_plain_steps_lanes::<4>(model, derivative, steer, roads, integration)
+    run_lanes::<4>(model, derivative, steer, roads, integration)
 }
 
 /// The 8-lane loop compiled with AVX-512F enabled, on [`derivative_avx512`].
@@ -398,5 +420,5 @@ fn lanes_avx512(
 ) -> Vec<Run> {
     // A closure here inherits the function's target features, so the call is safe.
     let derivative: LaneDerivative<8> = |m, x, i| derivative_avx512(m, x, i);
-    run_plain_steps_lanes::<8>(model, derivative, steer, roads, integration)
+    run_lanes::<8>(model, derivative, steer, roads, integration)
 }

@@ -238,23 +238,42 @@ impl<T: Real> PeakTracker<T> {
 
 /// The last three peak samples of the Adams loop (time, deviation, its rate, road
 /// response), a ring written once per sample: the three whose parabola
-/// [`PeakTracker::fold`] refines, the present one newest.
+/// [`PeakTracker::fold`] refines, the present one newest. `T` is `f64`, or `W` runs in
+/// lanes ([`crate::lanes`]), whose refinement takes one lane's ring
+/// ([`LastThree::lane`]).
 #[derive(Debug, Clone, Copy, Default)]
-pub(super) struct LastThree {
-    knots: [(Knot, Response); 3],
+pub(super) struct LastThree<T = f64> {
+    knots: [(Knot<T>, Response<T>); 3],
     newest: usize,
 }
 
-impl LastThree {
+impl<T: Real> LastThree<T> {
     /// Makes the sample at `t` the newest, dropping the oldest.
     #[inline(always)]
-    pub(super) fn put(&mut self, t: f64, y: &State, f: &State, r: &Response) {
+    pub(super) fn put(&mut self, t: f64, y: &State<T>, f: &State<T>, r: &Response<T>) {
         self.newest = (self.newest + 1) % 3;
         let slot = &mut self.knots[self.newest];
         slot.0 = Knot { t, y: *y, f: *f };
         slot.1 = *r;
     }
 
+    /// Lane `j`'s ring.
+    pub(super) fn lane(&self, j: usize) -> LastThree {
+        LastThree {
+            knots: self.knots.map(|(k, r)| {
+                let knot = Knot {
+                    t: k.t,
+                    y: k.y.lane(j),
+                    f: k.f.lane(j),
+                };
+                (knot, r.lane(j))
+            }),
+            newest: self.newest,
+        }
+    }
+}
+
+impl LastThree {
     /// The sample at `tv` \[s\], between two of the three samples (all on one smooth
     /// stretch): the deviation from the cubic Hermite of its values and rates, the
     /// road response from its own (see [`QuarterGrid::response_at`]), the road and the

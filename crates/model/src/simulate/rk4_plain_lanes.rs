@@ -13,18 +13,13 @@
 
 use super::breakpoints::Breakpoints;
 use super::integration::Integration;
+use super::run::Sample;
 use super::run::{MAX_ROLL_RAD, Status, divergence};
 use super::summary::{Reduction, Run, Summary};
 use crate::dynamics::{Inputs, Model, Outputs, State, rk4_combine};
 use crate::lanes::{F64x, Real};
 use crate::manoeuvre::Steer;
 use crate::validity::Limits;
-
-/// Lane `j` of a state in lanes.
-#[inline(always)]
-fn lane_state<const W: usize>(x: &State<F64x<W>>, j: usize) -> State {
-    State::from_array(&x.to_array().map(|v| v.0[j]))
-}
 
 /// A road as the lane kernel takes it (one indirect call per lane and time: small
 /// against the derivative, and it keeps the kernel compiled once, in this crate).
@@ -63,45 +58,26 @@ pub(super) fn run_plain_steps_lanes<const W: usize>(
     integration: &Integration,
 ) -> Vec<Run> {
     let n_runs = roads.len().min(W);
-    let road = |j: usize| &roads[j.min(n_runs - 1)];
-    // The four heights of every lane at `t`, as lanes.
-    let heights = |t: f64| -> [F64x<W>; 4] {
-        let z: [[f64; 4]; W] = std::array::from_fn(|j| road(j)(t));
-        std::array::from_fn(|i| F64x::from_fn(|j| z[j][i]))
-    };
-    let inputs = |delta: f64, t: f64| Inputs {
-        delta,
-        cos_delta: crate::math::cos(delta),
-        zg: heights(t),
-    };
     let h = integration.dt_s;
     let n = integration.steps();
-    let x0: [State; W] =
-        std::array::from_fn(|j| crate::linear::static_equilibrium(&model.vehicle, &road(j)(0.0)));
-    let mut x = State::from_array(&std::array::from_fn(|i| {
-        F64x::from_fn(|j| x0[j].to_array()[i])
-    }));
+    let mut x = State::gather(|j| {
+        crate::linear::static_equilibrium(&model.vehicle, &roads[j.min(n_runs - 1)](0.0))
+    });
     let mut breakpoints = Breakpoints::new(steer.breakpoints(), h);
     let mut reduction: Reduction<F64x<W>> =
         Reduction::new(h, breakpoints.times.clone(), Limits::of(model));
-    // The sample at `t` of state `x` with outputs `out`, folded in for every lane.
-    let fold =
-        |reduction: &mut Reduction<F64x<W>>, t: f64, x: &State<F64x<W>>, out: &Outputs<F64x<W>>| {
-            let rcf = model.rcf_l(x, out);
-            reduction.fold_l(t, (x, out, &rcf), &mut |_, _| None);
-        };
     // A lane's end: its status and its figures, once it stopped.
     let mut ended: Vec<Option<(Status, Summary)>> = vec![None; n_runs];
     let mut running = n_runs;
-    let mut now = inputs(steer.handwheel(0.0) / steer.ratio, 0.0);
+    let mut now = lane_inputs(steer.handwheel(0.0) / steer.ratio, heights(roads, 0.0));
     'steps: for k in 0..=n {
         let t = k as f64 * h;
         let (k1, out) = derivative(model, &x, &now);
-        fold(&mut reduction, t, &x, &out);
+        fold_sample(model, &mut reduction, t, (&x, &out), &mut |_, _| None);
         if integration.stop_at_two_wheel_lift {
             for j in 0..n_runs {
                 if ended[j].is_none() && reduction.two_wheel_lift(j) {
-                    let summary = reduction.finish_lane(j, &lane_state(&x, j));
+                    let summary = reduction.finish_lane(j, &x.lane(j));
                     ended[j] = Some((Status::StoppedAtLiftOff { t_s: t }, summary));
                     running -= 1;
                 }
@@ -112,27 +88,27 @@ pub(super) fn run_plain_steps_lanes<const W: usize>(
         }
         let te = (k + 1) as f64 * h;
         let hw_end = steer.handwheel(te);
-        let end = inputs(hw_end / steer.ratio, te);
+        let end = lane_inputs(hw_end / steer.ratio, heights(roads, te));
         // Sub-steps up to each breakpoint inside the step (shared by the lanes).
         let (mut xa, mut fa, mut ta) = (x, k1, t);
         while let Some(tc) = breakpoints.first_inside(ta, te) {
             let hs = tc - ta;
             let tm = ta + 0.5 * hs;
-            let mid = inputs(steer.road_wheel(tm), tm);
+            let mid = lane_inputs(steer.road_wheel(tm), heights(roads, tm));
             let hw_c = steer.handwheel(tc);
-            let at_c = inputs(hw_c / steer.ratio, tc);
+            let at_c = lane_inputs(hw_c / steer.ratio, heights(roads, tc));
             let xc = rk4_step(model, derivative, (&xa, &fa), hs, &mid, &at_c);
             diverged(&mut ended, &mut running, &reduction, &xc, tc, &x);
             if running == 0 {
                 break 'steps;
             }
             let (fc, oc) = derivative(model, &xc, &at_c);
-            fold(&mut reduction, tc, &xc, &oc);
+            fold_sample(model, &mut reduction, tc, (&xc, &oc), &mut |_, _| None);
             (xa, fa, ta) = (xc, fc, tc);
         }
         let hs = if ta == t { h } else { te - ta };
         let tm = ta + 0.5 * hs;
-        let mid = inputs(steer.road_wheel(tm), tm);
+        let mid = lane_inputs(steer.road_wheel(tm), heights(roads, tm));
         let next = rk4_step(model, derivative, (&xa, &fa), hs, &mid, &end);
         diverged(&mut ended, &mut running, &reduction, &next, te, &x);
         if running == 0 {
@@ -146,16 +122,59 @@ pub(super) fn run_plain_steps_lanes<const W: usize>(
         .enumerate()
         .map(|(j, end)| {
             let (status, summary) =
-                end.unwrap_or_else(|| (Status::Ok, reduction.finish_lane(j, &lane_state(&x, j))));
+                end.unwrap_or_else(|| (Status::Ok, reduction.finish_lane(j, &x.lane(j))));
             Run::new(status, summary, integration.duration_s)
         })
         .collect()
 }
 
+// The kernels' helpers are functions, not closures: a closure the compiler does not
+// inline is compiled apart from the kernel, without its instruction set (measured: the
+// samples' reduction ran on SSE2 in the AVX-512 kernel).
+
+/// The inputs of every lane at road-wheel steer `delta` \[rad\] and road heights `zg`
+/// \[m\] (the steer is shared).
+#[inline(always)]
+pub(super) fn lane_inputs<const W: usize>(delta: f64, zg: [F64x<W>; 4]) -> Inputs<F64x<W>> {
+    Inputs {
+        delta,
+        cos_delta: crate::math::cos(delta),
+        zg,
+    }
+}
+
+/// The four road heights \[m\] of every lane at `t` \[s\] (lanes past the last road
+/// repeat it).
+#[inline(always)]
+fn heights<const W: usize>(roads: &[DynRoad<'_>], t: f64) -> [F64x<W>; 4] {
+    let mut zg = [F64x::default(); 4];
+    for j in 0..W {
+        let z = roads[j.min(roads.len() - 1)](t);
+        for i in 0..4 {
+            zg[i].0[j] = z[i];
+        }
+    }
+    zg
+}
+
+/// Folds the sample at `t` \[s\] of state `x` with outputs `out` into `reduction` for
+/// every lane, `refine` evaluating a lane's parabola vertex.
+#[inline(always)]
+pub(super) fn fold_sample<const W: usize>(
+    model: &Model,
+    reduction: &mut Reduction<F64x<W>>,
+    t: f64,
+    (x, out): (&State<F64x<W>>, &Outputs<F64x<W>>),
+    refine: &mut impl FnMut(usize, f64) -> Option<Sample>,
+) {
+    let rcf = model.rcf_l(x, out);
+    reduction.fold_l(t, (x, out, &rcf), refine);
+}
+
 /// Ends the running lanes whose state `next` after a step to `t` \[s\] left the model,
 /// with their figures up to the step's start `x` (as their runs alone end).
 #[inline(always)]
-fn diverged<const W: usize>(
+pub(super) fn diverged<const W: usize>(
     ended: &mut [Option<(Status, Summary)>],
     running: &mut usize,
     reduction: &Reduction<F64x<W>>,
@@ -171,9 +190,9 @@ fn diverged<const W: usize>(
     for (j, end) in ended.iter_mut().enumerate() {
         if end.is_none()
             && !F64x::<W>::mask_lane(within, j)
-            && let Some(s) = divergence(&lane_state(next, j), t)
+            && let Some(s) = divergence(&next.lane(j), t)
         {
-            *end = Some((s, reduction.finish_lane(j, &lane_state(x, j))));
+            *end = Some((s, reduction.finish_lane(j, &x.lane(j))));
             *running -= 1;
         }
     }
