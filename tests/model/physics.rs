@@ -692,19 +692,17 @@ fn cg_height_enters_only_the_criteria() {
 /// A run's bits do not depend on its batch: each job of a cell run alone
 /// (`simulate_portable`), in a batch of strangers at every lane kernel the CPU has
 /// (portable 4 and 8 lanes, AVX2 x 4, AVX-512 x 8), and alone in a batch of one, gives
-/// the same status and Summary, compared with `f64::to_bits`. Both loops that have lane
-/// kernels: plain RK4 on smooth roads (flat to 6 cm sines with per-job phases) and
-/// Adams-Bashforth 4 on the quarter-step grid with the road response (the rough-road
-/// settings, on 12 ISO class C coh3 roads, so batches are ragged). In each set some
-/// runs stop at two-wheel lift where others run on, and one road turns non-finite at
-/// 1.5 s so that run diverges mid-batch. With the default options and with unilateral
-/// contact, full roll and atan slip; with and without the stop at lift-off. RK4 on the
-/// quarter-step grid has no lane kernel: the batch API runs it one by one, also checked.
+/// the same status and Summary, compared with `f64::to_bits`. All three stepping loops:
+/// plain RK4 on smooth roads (flat to 6 cm sines with per-job phases), Adams-Bashforth 4
+/// on the quarter-step grid with the road response (the rough-road settings, on 12 ISO
+/// class C coh3 roads, so batches are ragged) and RK4 on the quarter-step grid (the same
+/// roads, `scheme = "rk4"`: dense samples, breakpoint knots). In each set some runs stop
+/// at two-wheel lift where others run on, and one road turns non-finite at 1.5 s so
+/// that run diverges mid-batch. With the default options and with unilateral contact,
+/// full roll and atan slip; with and without the stop at lift-off.
 #[test]
 fn a_run_has_the_same_bits_alone_and_in_any_batch_of_lanes() {
-    use rollsweep_model::simulate::{
-        LaneKernel, SteppingLoop, lanes_apply, simulate_lanes_with, stepping_loop,
-    };
+    use rollsweep_model::simulate::{LaneKernel, SteppingLoop, simulate_lanes_with, stepping_loop};
     use rollsweep_road::{CoherenceSpec, IsoClass, IsoSpec, Road, RoadSpec};
 
     type BoxedRoad<'a> = Box<dyn Fn(f64) -> [f64; 4] + 'a>;
@@ -753,17 +751,30 @@ fn a_run_has_the_same_bits_alone_and_in_any_batch_of_lanes() {
             duration_s: 4.0,
             ..rough.integration
         };
-        let sets: [(&_, Integration, Vec<BoxedRoad<'_>>); 2] = [
+        let quarter = Integration {
+            scheme: Scheme::Rk4,
+            ..rough_4s
+        };
+        let sets: [(&_, Integration, Vec<BoxedRoad<'_>>); 3] = [
             (&smooth, smooth.integration, (0..13).map(sines).collect()),
             (&rough, rough_4s, (0..12).map(iso_road).collect()),
+            (&rough, quarter, (0..12).map(iso_road).collect()),
         ];
+        let loops = sets.each_ref().map(|(_, i, _)| stepping_loop(i));
+        assert_eq!(
+            loops,
+            [
+                SteppingLoop::Rk4Plain,
+                SteppingLoop::Adams4,
+                SteppingLoop::Rk4Quarter
+            ]
+        );
         for (resolved, integration, roads) in &sets {
             for stop in [false, true] {
                 let integration = Integration {
                     stop_at_two_wheel_lift: stop,
                     ..*integration
                 };
-                assert!(lanes_apply(&integration));
                 let (m, s) = (&resolved.model, &resolved.steer);
                 let alone: Vec<Run> = roads
                     .iter()
@@ -806,29 +817,13 @@ fn a_run_has_the_same_bits_alone_and_in_any_batch_of_lanes() {
                 }
             }
         }
-        // RK4 on the quarter-step grid, one by one through the same API.
-        let (quarter, (m, s)) = (
-            Integration {
-                scheme: Scheme::Rk4,
-                ..rough_4s
-            },
-            (&rough.model, &rough.steer),
-        );
-        assert_eq!(stepping_loop(&quarter), SteppingLoop::Rk4Quarter);
-        assert!(!lanes_apply(&quarter));
-        let roads = &sets[1].2;
-        let batched = simulate_lanes_with(LaneKernel::best(), m, s, roads, &quarter).unwrap();
-        for (r, b) in roads.iter().zip(&batched) {
-            let a = simulate_portable(m, s, r, &quarter, &mut ());
-            assert_eq!(summary_bits(&a.summary), summary_bits(&b.summary));
-        }
     }
     assert!(
-        stopped >= 4 && diverged >= 6,
+        stopped >= 6 && diverged >= 12,
         "{stopped} stopped, {diverged} diverged"
     );
     if !skipped.is_empty() {
         eprintln!("lanes: kernels not on this CPU, not compared: {skipped:?}");
     }
-    assert!(compared >= 2 * 2 * 2 * 2 * 12, "{compared}");
+    assert!(compared >= 3 * 2 * 2 * 2 * 12, "{compared}");
 }

@@ -579,10 +579,10 @@ fn a_diverging_cell_does_not_stop_the_study() {
     assert!(reasons.iter().flatten().all(|r| r.contains("roll angle")));
 }
 
-/// Jobs in SIMD lanes change no byte: a study whose cells take the lane kernel (ISO
-/// roads on plain RK4, a flat cell) and one that does not (the Adams default), with
-/// chunks that cut the cells' batches, gives the same jobs.parquet, cells.parquet and
-/// study.json with lanes on and off, at 1 and 2 threads.
+/// Jobs in SIMD lanes change no byte: a study whose cells take each of the three lane
+/// kernels (ISO roads on plain RK4, the Adams default, RK4 on the quarter-step grid)
+/// and a flat cell, with chunks that cut the cells' batches, gives the same
+/// jobs.parquet, cells.parquet and study.json with lanes on and off, at 1 and 2 threads.
 #[test]
 fn lanes_on_and_off_give_the_same_bytes_at_any_thread_count() {
     use rollsweep_study::job::set_lanes;
@@ -603,17 +603,28 @@ set = { scheme = "rk4", peak_samples = 1, road_response = false, dt_s = 0.005 }
 [[cell]]
 label = "iso-adams"
 [[cell]]
+label = "iso-quarter"
+set = { scheme = "rk4" }
+[[cell]]
 label = "flat"
 set = { road = { kind = "none" } }
 "#;
     let p = plan(LANES);
     let cases = p.resolve_cells().unwrap();
-    assert!(rollsweep_model::simulate::lanes_apply(
-        &cases[0].integration
-    ));
-    assert!(!rollsweep_model::simulate::lanes_apply(
-        &cases[1].integration
-    ));
+    use rollsweep_model::simulate::{SteppingLoop, stepping_loop};
+    let loops: Vec<_> = cases
+        .iter()
+        .map(|c| stepping_loop(&c.integration))
+        .collect();
+    assert_eq!(
+        loops[..3],
+        [
+            SteppingLoop::Rk4Plain,
+            SteppingLoop::Adams4,
+            SteppingLoop::Rk4Quarter
+        ],
+        "the cells cover the lane kernels"
+    );
     let mut all = Vec::new();
     for (lanes, threads) in [(true, 1), (true, 2), (false, 1), (false, 2)] {
         set_lanes(lanes);

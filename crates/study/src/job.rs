@@ -154,8 +154,9 @@ fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
 }
 
 /// Whether jobs share SIMD lanes ([`run_jobs`]); on unless `ROLLSWEEP_LANES=off` or
-/// [`set_lanes`]`(false)` (on smooth roads the lane kernel is 1.6-1.8x one job at a
-/// time, README Performance). Either way a job's row has the same bytes.
+/// [`set_lanes`]`(false)` (on smooth roads the lane kernel is about 1.6x one job at a
+/// time, on ISO roads about the same, README Performance). Either way a job's row has
+/// the same bytes.
 static LANES: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(UNSET);
 const UNSET: u8 = 2;
 
@@ -179,9 +180,9 @@ pub fn lanes_on() -> bool {
 }
 
 /// Runs `jobs` (consecutive jobs of one chunk, in order) as [`run_job`] runs each:
-/// the same rows, byte for byte. Jobs of one cell whose case has a lane kernel
-/// ([`rollsweep_model::simulate::lanes_apply`]: smooth roads) run in batches sharing
-/// SIMD lanes, unless a job keeps a trace, the study draws per-job parameters or
+/// the same rows, byte for byte. Consecutive jobs of one cell run in batches sharing
+/// SIMD lanes ([`rollsweep_model::simulate::simulate_lanes`]; every stepping loop has a
+/// lane kernel), unless a job keeps a trace, the study draws per-job parameters or
 /// searches a critical value, or lanes are off ([`lanes_on`]); those run one by one.
 /// A batch in which anything panics is rerun job by job.
 pub fn run_jobs(
@@ -195,7 +196,6 @@ pub fn run_jobs(
             && plan.draws.is_none()
             && plan.study.critical.is_none()
             && trace_dir.is_none_or(|_| job.replicate >= plan.study.keep.traces)
-            && rollsweep_model::simulate::lanes_apply(&cases[job.cell].integration)
     };
     let mut rows = Vec::with_capacity(jobs.len());
     let mut i = 0;

@@ -39,7 +39,7 @@ pub struct BenchArgs {
 /// `--lanes`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum LanesArg {
-    /// Jobs in SIMD lanes where the case has a lane kernel.
+    /// Jobs in SIMD lanes (every case's loop has a lane kernel).
     On,
     /// One job at a time.
     Off,
@@ -52,8 +52,7 @@ struct CaseResult {
     name: &'static str,
     road: &'static str,
     threads: usize,
-    /// Runs per instruction stream: the lane width where the case has a lane kernel
-    /// and lanes are on, else 1.
+    /// Runs per instruction stream: the lane width where lanes are on, else 1.
     lanes: usize,
     /// True on the row measured with lanes forced off.
     lanes_off: bool,
@@ -191,8 +190,8 @@ impl Row {
         let start = Instant::now();
         let runs_u = runs as u64;
         let sink: f64 = self.pool.install(|| {
-            // Lanes where the case has a lane kernel, as the study runner decides.
-            if self.lanes && rollsweep_model::simulate::lanes_apply(&self.case.integration) {
+            // In lane batches of LANE_GROUP jobs, as the study runner groups them.
+            if self.lanes {
                 (0..runs_u.div_ceil(LANE_GROUP))
                     .into_par_iter()
                     .map(|g| {
@@ -268,7 +267,7 @@ pub fn run(args: &BenchArgs) -> CmdResult {
         .map(|r| {
             let runs_per_s = median(&r.rates);
             let i = &r.case.integration;
-            let width = if r.lanes && rollsweep_model::simulate::lanes_apply(i) {
+            let width = if r.lanes {
                 rollsweep_model::simulate::LaneKernel::best().width()
             } else {
                 1

@@ -159,12 +159,12 @@ pub(super) fn run_adams_steps_lanes<const W: usize>(
 // its instruction set (see rk4_plain_lanes).
 
 /// The road heights and the road response at the five points of a step, in lanes.
-type StepLanes<const W: usize> = ([[F64x<W>; 4]; 5], [Response<F64x<W>>; 5]);
+pub(super) type StepLanes<const W: usize> = ([[F64x<W>; 4]; 5], [Response<F64x<W>>; 5]);
 
 /// Moves every lane's grid on to its next step, into `g`, and gathers that step's road
 /// heights and road response into lanes.
 #[inline(always)]
-fn next_step<const W: usize>(
+pub(super) fn next_step<const W: usize>(
     grids: &mut [QuarterGrid<'_, DynRoad<'_>>; W],
     g: &mut [StepGrid; W],
 ) -> StepLanes<W> {
@@ -187,7 +187,7 @@ fn next_step<const W: usize>(
 /// Every lane's inputs and road response at `tq` \[s\], off the grid points of the
 /// steps `g` that start at `t_step` \[s\] ([`off_grid`]; the RK4 restarts only).
 #[inline(always)]
-fn off_grid_lanes<const W: usize>(
+pub(super) fn off_grid_lanes<const W: usize>(
     grids: &[QuarterGrid<'_, DynRoad<'_>>; W],
     g: &[StepGrid; W],
     steer: &Steer,

@@ -73,11 +73,18 @@ where
 /// The cubic Hermite dense output at fraction `s` of a step `h` from `(y0, f0)` to
 /// `(y1, f1)`.
 #[inline(always)]
-pub(super) fn hermite(y0: &State, f0: &State, y1: &State, f1: &State, h: f64, s: f64) -> State {
+pub(super) fn hermite<T: Real>(
+    y0: &State<T>,
+    f0: &State<T>,
+    y1: &State<T>,
+    f1: &State<T>,
+    h: f64,
+    s: f64,
+) -> State<T> {
     let [h00, h10, h01, h11] = crate::math::hermite_basis(s);
-    let (h10, h11) = (h10 * h, h11 * h);
+    let [h00, h10, h01, h11] = [h00, h10 * h, h01, h11 * h].map(T::splat);
     let (a, b, c, d) = (y0.to_array(), f0.to_array(), y1.to_array(), f1.to_array());
-    let mut r = [0.0; crate::dynamics::N_STATES];
+    let mut r = [T::splat(0.0); crate::dynamics::N_STATES];
     for i in 0..r.len() {
         r[i] = h00 * a[i] + h10 * b[i] + h01 * c[i] + h11 * d[i];
     }

@@ -19,8 +19,8 @@
 //!   over its peaks, [`Summary::peaks`] and the like, are in [`crate::figures`].)
 //! - One file per stepping loop: `rk4_plain` (smooth roads), `rk4_quarter` (RK4 on the
 //!   quarter-step grid, the alternative scheme on rough roads) and `adams4` (the
-//!   rough-road default); `rk4_plain_lanes` and `adams4_lanes`, the smooth-road and
-//!   the rough-road default loops for runs in SIMD lanes ([`simulate_lanes`]).
+//!   rough-road default); `rk4_plain_lanes`, `adams4_lanes` and `rk4_quarter_lanes`,
+//!   the same three loops for runs in SIMD lanes ([`simulate_lanes`]).
 //! - `sis`: the slowly increasing steer test.
 
 use crate::dynamics::Model;
@@ -35,6 +35,7 @@ mod peaks;
 mod rk4_plain;
 mod rk4_plain_lanes;
 mod rk4_quarter;
+mod rk4_quarter_lanes;
 mod run;
 mod sis;
 mod summary;
@@ -52,6 +53,7 @@ use adams4_lanes::run_adams_steps_lanes;
 use rk4_plain::run_plain_steps;
 use rk4_plain_lanes::{DynRoad, LaneDerivative, run_plain_steps_lanes};
 use rk4_quarter::run_quarter_steps;
+use rk4_quarter_lanes::run_quarter_steps_lanes;
 
 /// Simulates one run from rest (static equilibrium on the road at t = 0) with steer
 /// `steer` and road heights `road(t)` \[m\], sampling every step into `recorder`.
@@ -233,18 +235,9 @@ impl LaneKernel {
     }
 }
 
-/// True when runs with `integration` can share lanes: the smooth-road loop (plain RK4,
-/// one peak sample per step) and the rough-road default (Adams-Bashforth 4). RK4 on the
-/// quarter-step grid (an alternative scheme on rough roads) runs one by one.
-pub fn lanes_apply(integration: &Integration) -> bool {
-    matches!(
-        stepping_loop(integration),
-        SteppingLoop::Rk4Plain | SteppingLoop::Adams4
-    )
-}
-
 /// Runs of one case on several roads (no recorder), in batches of the CPU's lane width
-/// ([`LaneKernel::best`]) where [`lanes_apply`], else one by one. Each run has the bits
+/// ([`LaneKernel::best`]), on the lane kernel of the loop `integration` selects (each of
+/// the three has one). Each run has the bits
 /// [`simulate`] gives it alone: the lane kernel does the same IEEE operations lane by
 /// lane (tested against the scalar loop for every kernel, tests/model/physics.rs).
 pub fn simulate_lanes<R>(
@@ -256,12 +249,7 @@ pub fn simulate_lanes<R>(
 where
     R: Fn(f64) -> [f64; 4],
 {
-    let kernel = if lanes_apply(integration) {
-        LaneKernel::best()
-    } else {
-        LaneKernel::Off
-    };
-    simulate_lanes_with(kernel, model, steer, roads, integration).unwrap_or_else(|| {
+    simulate_lanes_with(LaneKernel::best(), model, steer, roads, integration).unwrap_or_else(|| {
         roads
             .iter()
             .map(|r| simulate(model, steer, r, integration, &mut ()))
@@ -270,8 +258,8 @@ where
 }
 
 /// Test hook, not API: [`simulate_lanes`] on kernel `kernel`, in batches of its width;
-/// `None` where the CPU lacks its instruction set or the width is not 4 or 8. Runs
-/// whose loop has no lane kernel run one by one.
+/// `None` where the CPU lacks its instruction set or the width is not 4 or 8; `Off` runs
+/// them one by one.
 #[doc(hidden)]
 pub fn simulate_lanes_with<R>(
     kernel: LaneKernel,
@@ -283,7 +271,7 @@ pub fn simulate_lanes_with<R>(
 where
     R: Fn(f64) -> [f64; 4],
 {
-    if kernel == LaneKernel::Off || !lanes_apply(integration) {
+    if kernel == LaneKernel::Off {
         return Some(
             roads
                 .iter()
@@ -320,9 +308,7 @@ fn lane_batches(
     let mut runs = Vec::with_capacity(roads.len());
     for batch in roads.chunks(w) {
         runs.extend(match kernel {
-            LaneKernel::Portable(4) => {
-                run_lanes::<4>(model, derivative_portable, steer, batch, integration)
-            }
+            LaneKernel::Portable(4) => lanes_portable::<4>(model, steer, batch, integration),
             #[cfg(target_arch = "x86_64")]
             LaneKernel::Avx2 => {
                 // SAFETY: the CPU supports AVX2 (checked above), the only requirement of
@@ -341,26 +327,86 @@ fn lane_batches(
                     lanes_avx512(model, steer, batch, integration)
                 }
             }
-            _ => run_lanes::<8>(model, derivative_portable, steer, batch, integration),
+            _ => lanes_portable::<8>(model, steer, batch, integration),
         });
     }
     Some(runs)
 }
 
-/// The lane kernel of the loop `integration` selects ([`lanes_apply`]), on `derivative`.
-#[inline(always)]
-fn run_lanes<const W: usize>(
+/// The lane kernels, one compiled function per stepping loop and instruction set: each
+/// loop is inlined whole into its own function (one function holding all three loops
+/// took LLVM minutes to optimise). `[$attr]` is the set's target feature, `$w` the
+/// lanes, `$derivative` the set's [`Model::derivative_l`].
+macro_rules! lane_kernels {
+    ([$($attr:meta)*] $w:literal, $derivative:expr => $plain:ident, $adams:ident, $quarter:ident) => {
+        $(#[$attr])*
+        #[inline(never)]
+        fn $plain(m: &Model, s: &Steer, roads: &[DynRoad<'_>], i: &Integration) -> Vec<Run> {
+            run_plain_steps_lanes::<$w>(m, $derivative, s, roads, i)
+        }
+        $(#[$attr])*
+        #[inline(never)]
+        fn $adams(m: &Model, s: &Steer, roads: &[DynRoad<'_>], i: &Integration) -> Vec<Run> {
+            run_adams_steps_lanes::<$w>(m, $derivative, s, roads, i)
+        }
+        $(#[$attr])*
+        #[inline(never)]
+        fn $quarter(m: &Model, s: &Steer, roads: &[DynRoad<'_>], i: &Integration) -> Vec<Run> {
+            run_quarter_steps_lanes::<$w>(m, $derivative, s, roads, i)
+        }
+    };
+}
+
+/// The lane kernel of the loop `integration` selects ([`stepping_loop`]) on the
+/// baseline instruction set, `W` = 4 or 8.
+fn lanes_portable<const W: usize>(
     model: &Model,
-    derivative: LaneDerivative<W>,
     steer: &Steer,
     roads: &[DynRoad<'_>],
     integration: &Integration,
 ) -> Vec<Run> {
-    if stepping_loop(integration) == SteppingLoop::Adams4 {
-        run_adams_steps_lanes::<W>(model, derivative, steer, roads, integration)
-    } else {
-        run_plain_steps_lanes::<W>(model, derivative, steer, roads, integration)
+    let derivative: LaneDerivative<W> = derivative_portable::<W>;
+    match stepping_loop(integration) {
+        SteppingLoop::Rk4Plain => plain_portable(model, derivative, steer, roads, integration),
+        SteppingLoop::Adams4 => adams_portable(model, derivative, steer, roads, integration),
+        SteppingLoop::Rk4Quarter => quarter_portable(model, derivative, steer, roads, integration),
     }
+}
+
+/// [`run_plain_steps_lanes`] on the baseline instruction set.
+#[inline(never)]
+fn plain_portable<const W: usize>(
+    m: &Model,
+    d: LaneDerivative<W>,
+    s: &Steer,
+    roads: &[DynRoad<'_>],
+    i: &Integration,
+) -> Vec<Run> {
+    run_plain_steps_lanes::<W>(m, d, s, roads, i)
+}
+
+/// [`run_adams_steps_lanes`] on the baseline instruction set.
+#[inline(never)]
+fn adams_portable<const W: usize>(
+    m: &Model,
+    d: LaneDerivative<W>,
+    s: &Steer,
+    roads: &[DynRoad<'_>],
+    i: &Integration,
+) -> Vec<Run> {
+    run_adams_steps_lanes::<W>(m, d, s, roads, i)
+}
+
+/// [`run_quarter_steps_lanes`] on the baseline instruction set.
+#[inline(never)]
+fn quarter_portable<const W: usize>(
+    m: &Model,
+    d: LaneDerivative<W>,
+    s: &Steer,
+    roads: &[DynRoad<'_>],
+    i: &Integration,
+) -> Vec<Run> {
+    run_quarter_steps_lanes::<W>(m, d, s, roads, i)
 }
 
 /// [`Model::derivative_l`] on the baseline instruction set, one copy per width.
@@ -395,7 +441,17 @@ fn derivative_avx512(
     model.derivative_l(x, inputs)
 }
 
-/// The 4-lane loop compiled with AVX2 enabled, on [`derivative_avx2`].
+// A closure in a target-feature function inherits its features, so the calls to the
+// derivative are safe.
+#[cfg(target_arch = "x86_64")]
+lane_kernels!([target_feature(enable = "avx2")] 4, |m, x, i| derivative_avx2(m, x, i)
+    => plain_avx2, adams_avx2, quarter_avx2);
+#[cfg(target_arch = "x86_64")]
+lane_kernels!([target_feature(enable = "avx512f")] 8, |m, x, i| derivative_avx512(m, x, i)
+    => plain_avx512, adams_avx512, quarter_avx512);
+
+/// The 4-lane kernel of the loop `integration` selects, compiled with AVX2 enabled, on
+/// [`derivative_avx2`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn lanes_avx2(
@@ -404,12 +460,15 @@ fn lanes_avx2(
     roads: &[DynRoad<'_>],
     integration: &Integration,
 ) -> Vec<Run> {
-    // A closure here inherits the function's target features, so the call is safe.
-    let derivative: LaneDerivative<4> = |m, x, i| derivative_avx2(m, x, i);
-    run_lanes::<4>(model, derivative, steer, roads, integration)
+    match stepping_loop(integration) {
+        SteppingLoop::Rk4Plain => plain_avx2(model, steer, roads, integration),
+        SteppingLoop::Adams4 => adams_avx2(model, steer, roads, integration),
+        SteppingLoop::Rk4Quarter => quarter_avx2(model, steer, roads, integration),
+    }
 }
 
-/// The 8-lane loop compiled with AVX-512F enabled, on [`derivative_avx512`].
+/// The 8-lane kernel of the loop `integration` selects, compiled with AVX-512F enabled,
+/// on [`derivative_avx512`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn lanes_avx512(
@@ -418,7 +477,9 @@ fn lanes_avx512(
     roads: &[DynRoad<'_>],
     integration: &Integration,
 ) -> Vec<Run> {
-    // A closure here inherits the function's target features, so the call is safe.
-    let derivative: LaneDerivative<8> = |m, x, i| derivative_avx512(m, x, i);
-    run_lanes::<8>(model, derivative, steer, roads, integration)
+    match stepping_loop(integration) {
+        SteppingLoop::Rk4Plain => plain_avx512(model, steer, roads, integration),
+        SteppingLoop::Adams4 => adams_avx512(model, steer, roads, integration),
+        SteppingLoop::Rk4Quarter => quarter_avx512(model, steer, roads, integration),
+    }
 }

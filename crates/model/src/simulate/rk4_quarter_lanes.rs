@@ -1,0 +1,186 @@
+//! [`run_quarter_steps`](super::rk4_quarter::run_quarter_steps) for `W` runs in lanes:
+//! RK4 on the quarter-step grid (`scheme = "rk4"` on rough roads), its dense peak
+//! samples and its breakpoint sub-steps on [`F64x<W>`], each lane with its own
+//! quarter-step grid (as in [`adams4_lanes`](super::adams4_lanes)). A lane that stopped
+//! (lift-off, divergence) keeps computing with its figures taken at its stop, so each
+//! lane folds the very samples its run alone would.
+
+// Lane loops index several arrays by the lane number at once (see rk4_plain_lanes).
+#![allow(clippy::needless_range_loop)]
+
+use super::adams4_lanes::{next_step, off_grid_lanes};
+use super::breakpoints::Breakpoints;
+use super::deviation::{
+    Knot, deviation_step_with, hermite, minus_response_rate, quarter_grid, shift,
+};
+use super::integration::Integration;
+use super::rk4_plain_lanes::{DynRoad, LaneDerivative, diverged, fold_sample, lane_inputs};
+use super::run::Status;
+use super::summary::{Reduction, Run, Summary};
+use crate::dynamics::{Inputs, Model, Outputs, State};
+use crate::lanes::F64x;
+use crate::manoeuvre::Steer;
+use crate::road_response::{QuarterGrid, StepGrid, grid_time};
+use crate::validity::Limits;
+
+/// A breakpoint's sample in lanes, folded after the dense samples before it: time \[s\],
+/// state, outputs.
+type BreakSample<const W: usize> = (f64, State<F64x<W>>, Outputs<F64x<W>>);
+
+/// The runs on `roads` (1 to `W` of them; lanes past the last hold a copy of it, whose
+/// run is dropped), as [`run_quarter_steps`](super::rk4_quarter::run_quarter_steps)
+/// gives each alone (without a recorder), with `derivative` the kernel's
+/// [`Model::derivative_l`].
+#[inline(always)]
+pub(super) fn run_quarter_steps_lanes<const W: usize>(
+    model: &Model,
+    derivative: LaneDerivative<W>,
+    steer: &Steer,
+    roads: &[DynRoad<'_>],
+    integration: &Integration,
+) -> Vec<Run> {
+    let n_runs = roads.len().min(W);
+    let road = |j: usize| &roads[j.min(n_runs - 1)];
+    let (h, n, d) = (
+        integration.dt_s,
+        integration.steps(),
+        0.25 * integration.dt_s,
+    );
+    let derivative = |x: &State<F64x<W>>, inputs: &Inputs<F64x<W>>| derivative(model, x, inputs);
+    let no_refine = &mut |_: usize, _: f64| None;
+    let stride = quarter_grid(model, road(0), integration).1;
+    let mut grids: [QuarterGrid<'_, DynRoad<'_>>; W] =
+        std::array::from_fn(|j| quarter_grid(model, road(j), integration).0);
+    // This step's grids and the previous one's (their road heights and response as
+    // lanes), swapped each step.
+    let (mut g, mut g_prev) = ([StepGrid::default(); W], [StepGrid::default(); W]);
+    let (mut zg, mut r) = next_step(&mut grids, &mut g);
+    let (mut zg_prev, mut r_prev) = (zg, r);
+    let time = |k: usize, m: usize| grid_time(h, 4 * k + m);
+    let mut x = State::gather(|j| crate::linear::static_equilibrium(&model.vehicle, &g[j].zg[0]));
+    let mut y = shift(&x, &r[0], -1.0);
+    let mut breakpoints = Breakpoints::new(steer.breakpoints(), h);
+    let mut reduction: Reduction<F64x<W>> = Reduction::new(
+        stride as f64 * d,
+        breakpoints.times.clone(),
+        Limits::of(model),
+    );
+    let mut ended: Vec<Option<(Status, Summary)>> = vec![None; n_runs];
+    let mut running = n_runs;
+    let mut now = lane_inputs(steer.handwheel(0.0) / steer.ratio, zg[0]);
+    // As in the loop of one run: the previous step's start (y, y'), for its inner
+    // samples; when it was split, its breakpoints' knots and samples too.
+    let mut previous: Option<(State<F64x<W>>, State<F64x<W>>)> = None;
+    let (mut knots, mut breaks): (Vec<Knot<F64x<W>>>, Vec<BreakSample<W>>) =
+        (Vec::with_capacity(8), Vec::with_capacity(8));
+    'steps: for k in 0..=n {
+        let t = time(k, 0);
+        let (f, out) = derivative(&x, &now);
+        let ky = minus_response_rate(&f, &r[0]);
+        if let Some((y0, k0)) = &previous {
+            let mut pending = breaks.iter().peekable();
+            for m in (stride..4).step_by(stride) {
+                let tq = time(k - 1, m);
+                while let Some((tb, xb, ob)) = pending.next_if(|b| b.0 < tq) {
+                    fold_sample(model, &mut reduction, *tb, (xb, ob), no_refine);
+                }
+                let inputs = lane_inputs(steer.handwheel(tq) / steer.ratio, zg_prev[m]);
+                let yq = if knots.is_empty() {
+                    hermite(y0, k0, &y, &ky, h, m as f64 * 0.25)
+                } else {
+                    // The sub-step [a, b] that holds tq.
+                    let start = Knot {
+                        t: time(k - 1, 0),
+                        y: *y0,
+                        f: *k0,
+                    };
+                    let stop = Knot { t, y, f: ky };
+                    let i = knots.partition_point(|kn| kn.t <= tq);
+                    let a = if i == 0 { &start } else { &knots[i - 1] };
+                    let b = knots.get(i).unwrap_or(&stop);
+                    hermite(&a.y, &a.f, &b.y, &b.f, b.t - a.t, (tq - a.t) / (b.t - a.t))
+                };
+                let xq = shift(&yq, &r_prev[m], 1.0);
+                let (_, oq) = derivative(&xq, &inputs);
+                fold_sample(model, &mut reduction, tq, (&xq, &oq), no_refine);
+            }
+            for (tb, xb, ob) in pending {
+                fold_sample(model, &mut reduction, *tb, (xb, ob), no_refine);
+            }
+        }
+        fold_sample(model, &mut reduction, t, (&x, &out), no_refine);
+        if integration.stop_at_two_wheel_lift {
+            for j in 0..n_runs {
+                if ended[j].is_none() && reduction.two_wheel_lift(j) {
+                    let summary = reduction.finish_lane(j, &x.lane(j));
+                    ended[j] = Some((Status::StoppedAtLiftOff { t_s: t }, summary));
+                    running -= 1;
+                }
+            }
+        }
+        if running == 0 || k == n {
+            break;
+        }
+        let te = time(k, 4);
+        let hw_end = steer.handwheel(te);
+        let end = lane_inputs(hw_end / steer.ratio, zg[4]);
+        knots.clear();
+        breaks.clear();
+        // Sub-steps up to each breakpoint inside the step (shared by the lanes), whose
+        // samples are folded with the step's dense ones; inputs and road response off
+        // the grid points.
+        let at = |tq: f64| off_grid_lanes(&grids, &g, steer, t, tq);
+        let mut last: Option<(f64, State<F64x<W>>, State<F64x<W>>)> = None;
+        let mut ta = t;
+        while let Some(tc) = breakpoints.first_inside(ta, te) {
+            let (ya, fa) = last.as_ref().map_or((&y, &ky), |(_, ya, fa)| (ya, fa));
+            let ((mid, r_mid), (at_c, r_c)) = (at(ta + 0.5 * (tc - ta)), at(tc));
+            let (mid, at_c) = ((&r_mid, &mid), (&r_c, &at_c));
+            let yc = deviation_step_with(derivative, ya, fa, tc - ta, mid, at_c);
+            let xc = shift(&yc, &r_c, 1.0);
+            diverged(&mut ended, &mut running, &reduction, &xc, tc, &x);
+            if running == 0 {
+                break 'steps;
+            }
+            let (fc, oc) = derivative(&xc, at_c.1);
+            let fyc = minus_response_rate(&fc, &r_c);
+            knots.push(Knot {
+                t: tc,
+                y: yc,
+                f: fyc,
+            });
+            breaks.push((tc, xc, oc));
+            ta = tc;
+            last = Some((tc, yc, fyc));
+        }
+        let y_next = if let Some((ta, ya, fa)) = last {
+            let (mid, r_mid) = at(ta + 0.5 * (te - ta));
+            let (mid, end) = ((&r_mid, &mid), (&r[4], &end));
+            deviation_step_with(derivative, &ya, &fa, te - ta, mid, end)
+        } else {
+            let mid = lane_inputs(steer.road_wheel(time(k, 2)), zg[2]);
+            deviation_step_with(derivative, &y, &ky, h, (&r[2], &mid), (&r[4], &end))
+        };
+        let x_next = shift(&y_next, &r[4], 1.0);
+        diverged(&mut ended, &mut running, &reduction, &x_next, te, &x);
+        if running == 0 {
+            break;
+        }
+        previous = Some((y, ky));
+        std::mem::swap(&mut g, &mut g_prev);
+        (zg_prev, r_prev) = (zg, r);
+        (zg, r) = next_step(&mut grids, &mut g);
+        y = y_next;
+        x = x_next;
+        now = end;
+    }
+    ended
+        .into_iter()
+        .enumerate()
+        .map(|(j, end)| {
+            let (status, summary) =
+                end.unwrap_or_else(|| (Status::Ok, reduction.finish_lane(j, &x.lane(j))));
+            Run::new(status, summary, integration.duration_s)
+        })
+        .collect()
+}
