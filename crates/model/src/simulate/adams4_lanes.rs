@@ -15,9 +15,8 @@ use super::breakpoints::Breakpoints;
 use super::deviation::{deviation_step_with, minus_response_rate, off_grid, quarter_grid, shift};
 use super::integration::Integration;
 use super::peaks::LastThree;
-use super::rk4_plain_lanes::{DynRoad, LaneDerivative, diverged, fold_sample, lane_inputs};
-use super::run::Status;
-use super::summary::{Reduction, Run, Summary};
+use super::rk4_plain_lanes::{DynRoad, Ends, LaneDerivative, fold_sample, lane_inputs};
+use super::summary::{Reduction, Run};
 use crate::adams::History;
 use crate::dynamics::{Inputs, Model, Outputs, State};
 use crate::lanes::F64x;
@@ -59,8 +58,7 @@ pub(super) fn run_adams_steps_lanes<const W: usize>(
         breakpoints.times.clone(),
         Limits::of(model),
     );
-    let mut ended: Vec<Option<(Status, Summary)>> = vec![None; n_runs];
-    let mut running = n_runs;
+    let mut ends = Ends::new(n_runs);
     // As in the loop of one run: the AB4 history, the points on the present smooth
     // stretch, the last three peak samples.
     let mut history: History<F64x<W>> = History::new();
@@ -80,17 +78,9 @@ pub(super) fn run_adams_steps_lanes<const W: usize>(
             if m % stride == 0 {
                 let sample = ((&x, &y, &fy), (&out, &r[m]));
                 fold(model, lanes, &mut sampled, &mut reduction, t, sample);
-                if integration.stop_at_two_wheel_lift {
-                    for j in 0..n_runs {
-                        if ended[j].is_none() && reduction.two_wheel_lift(j) {
-                            let summary = reduction.finish_lane(j, &x.lane(j));
-                            ended[j] = Some((Status::StoppedAtLiftOff { t_s: t }, summary));
-                            running -= 1;
-                        }
-                    }
-                }
+                ends.lift_off(integration, &reduction, &x, t);
             }
-            if running == 0 || k == n {
+            if ends.all() || k == n {
                 break 'steps;
             }
             let te = time(k, m + 1);
@@ -99,25 +89,16 @@ pub(super) fn run_adams_steps_lanes<const W: usize>(
             let at = |tq: f64| off_grid_lanes(&grids, &g, steer, t_step, tq);
             // Sub-steps to the steer breakpoints inside the quarter step (shared by the
             // lanes), each sampled.
-            let mut last: Option<(f64, State<F64x<W>>, State<F64x<W>>)> = None;
-            let mut ta = t;
-            while let Some(tc) = breakpoints.first_inside(ta, te) {
-                let (ya, fa) = last.as_ref().map_or((&y, &fy), |(_, ya, fa)| (ya, fa));
-                let ((mid, r_mid), (at_c, r_c)) = (at(ta + 0.5 * (tc - ta)), at(tc));
-                let (mid, at_c) = ((&r_mid, &mid), (&r_c, &at_c));
-                let yc = deviation_step_with(derivative, ya, fa, tc - ta, mid, at_c);
-                let xc = shift(&yc, &r_c, 1.0);
-                diverged(&mut ended, &mut running, &reduction, &xc, tc, &x);
-                if running == 0 {
-                    break 'steps;
-                }
-                let (fc, oc) = derivative(&xc, at_c.1);
-                let fyc = minus_response_rate(&fc, &r_c);
-                let sample = ((&xc, &yc, &fyc), (&oc, &r_c));
-                fold(model, lanes, &mut sampled, &mut reduction, tc, sample);
-                ta = tc;
-                last = Some((tc, yc, fyc));
-            }
+            let Ok(last) = to_breakpoints_lanes(
+                derivative,
+                at,
+                &mut breakpoints,
+                ((t, &y, &fy), te),
+                (&mut ends, &mut reduction, &x),
+                |reduction, tc, sample| fold(model, lanes, &mut sampled, reduction, tc, sample),
+            ) else {
+                break 'steps;
+            };
             let y_next = if let Some((ta, ya, fa)) = last {
                 // The history restarts from the last breakpoint.
                 let (mid, r_mid) = at(ta + 0.5 * (te - ta));
@@ -136,23 +117,15 @@ pub(super) fn run_adams_steps_lanes<const W: usize>(
                 }
             };
             let x_next = shift(&y_next, &r[m + 1], 1.0);
-            diverged(&mut ended, &mut running, &reduction, &x_next, te, &x);
-            if running == 0 {
+            ends.diverged(&reduction, &x_next, te, &x);
+            if ends.all() {
                 break 'steps;
             }
             y = y_next;
             x = x_next;
         }
     }
-    ended
-        .into_iter()
-        .enumerate()
-        .map(|(j, end)| {
-            let (status, summary) =
-                end.unwrap_or_else(|| (Status::Ok, reduction.finish_lane(j, &x.lane(j))));
-            Run::new(status, summary, integration.duration_s)
-        })
-        .collect()
+    ends.runs(&reduction, &x, integration)
 }
 
 // The helpers are functions, not closures, so that they compile into the kernel with
@@ -206,6 +179,59 @@ pub(super) fn off_grid_lanes<const W: usize>(
     (lane_inputs(delta, zg), r)
 }
 
+/// A point of the deviation in lanes: time \[s\], deviation, its rate.
+pub(super) type LaneKnot<const W: usize> = (f64, State<F64x<W>>, State<F64x<W>>);
+
+/// Every lane has stopped.
+pub(super) struct AllStopped;
+
+/// A sample in lanes with its deviation: state, deviation and rate; outputs and road
+/// response.
+pub(super) type DeviationSample<'a, const W: usize> = (
+    Deviation<'a, W>,
+    (&'a Outputs<F64x<W>>, &'a Response<F64x<W>>),
+);
+
+/// RK4 sub-steps of the deviation in lanes from `(t, y, f)` (time \[s\], deviation,
+/// its rate) to each steer breakpoint strictly inside `(t, te)`, with the inputs and
+/// road response off the grid points from `at`, as
+/// [`to_breakpoints`](super::breakpoints::to_breakpoints) for one run: each
+/// breakpoint's sample goes to `at_breakpoint(reduction, tc, sample)`, and the lanes
+/// whose state leaves the model stop in `ends` with their figures up to `x`. The last
+/// breakpoint's knot (`None` when none lies inside), or [`AllStopped`].
+#[inline(always)]
+pub(super) fn to_breakpoints_lanes<const W: usize, D, A>(
+    derivative: D,
+    at: A,
+    breakpoints: &mut Breakpoints,
+    ((t, y, f), te): ((f64, &State<F64x<W>>, &State<F64x<W>>), f64),
+    (ends, reduction, x): (&mut Ends, &mut Reduction<F64x<W>>, &State<F64x<W>>),
+    mut at_breakpoint: impl FnMut(&mut Reduction<F64x<W>>, f64, DeviationSample<'_, W>),
+) -> Result<Option<LaneKnot<W>>, AllStopped>
+where
+    D: Fn(&State<F64x<W>>, &Inputs<F64x<W>>) -> (State<F64x<W>>, Outputs<F64x<W>>) + Copy,
+    A: Fn(f64) -> (Inputs<F64x<W>>, Response<F64x<W>>),
+{
+    let mut last: Option<LaneKnot<W>> = None;
+    let mut ta = t;
+    while let Some(tc) = breakpoints.first_inside(ta, te) {
+        let (ya, fa) = last.as_ref().map_or((y, f), |(_, ya, fa)| (ya, fa));
+        let ((mid, r_mid), (at_c, r_c)) = (at(ta + 0.5 * (tc - ta)), at(tc));
+        let yc = deviation_step_with(derivative, ya, fa, tc - ta, (&r_mid, &mid), (&r_c, &at_c));
+        let xc = shift(&yc, &r_c, 1.0);
+        ends.diverged(reduction, &xc, tc, x);
+        if ends.all() {
+            return Err(AllStopped);
+        }
+        let (fc, oc) = derivative(&xc, &at_c);
+        let fyc = minus_response_rate(&fc, &r_c);
+        at_breakpoint(reduction, tc, ((&xc, &yc, &fyc), (&oc, &r_c)));
+        ta = tc;
+        last = Some((tc, yc, fyc));
+    }
+    Ok(last)
+}
+
 /// A state in lanes, its deviation and the deviation's rate.
 type Deviation<'a, const W: usize> = (&'a State<F64x<W>>, &'a State<F64x<W>>, &'a State<F64x<W>>);
 
@@ -219,7 +245,7 @@ fn fold<const W: usize>(
     sampled: &mut LastThree<F64x<W>>,
     reduction: &mut Reduction<F64x<W>>,
     t: f64,
-    ((x, y, f), (out, r)): (Deviation<'_, W>, (&Outputs<F64x<W>>, &Response<F64x<W>>)),
+    ((x, y, f), (out, r)): DeviationSample<'_, W>,
 ) {
     sampled.put(t, y, f, r);
     let road = |j: usize| &roads[j.min(roads.len() - 1)];

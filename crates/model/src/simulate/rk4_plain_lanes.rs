@@ -66,24 +66,14 @@ pub(super) fn run_plain_steps_lanes<const W: usize>(
     let mut breakpoints = Breakpoints::new(steer.breakpoints(), h);
     let mut reduction: Reduction<F64x<W>> =
         Reduction::new(h, breakpoints.times.clone(), Limits::of(model));
-    // A lane's end: its status and its figures, once it stopped.
-    let mut ended: Vec<Option<(Status, Summary)>> = vec![None; n_runs];
-    let mut running = n_runs;
+    let mut ends = Ends::new(n_runs);
     let mut now = lane_inputs(steer.handwheel(0.0) / steer.ratio, heights(roads, 0.0));
     'steps: for k in 0..=n {
         let t = k as f64 * h;
         let (k1, out) = derivative(model, &x, &now);
         fold_sample(model, &mut reduction, t, (&x, &out), &mut |_, _| None);
-        if integration.stop_at_two_wheel_lift {
-            for j in 0..n_runs {
-                if ended[j].is_none() && reduction.two_wheel_lift(j) {
-                    let summary = reduction.finish_lane(j, &x.lane(j));
-                    ended[j] = Some((Status::StoppedAtLiftOff { t_s: t }, summary));
-                    running -= 1;
-                }
-            }
-        }
-        if running == 0 || k == n {
+        ends.lift_off(integration, &reduction, &x, t);
+        if ends.all() || k == n {
             break;
         }
         let te = (k + 1) as f64 * h;
@@ -98,8 +88,8 @@ pub(super) fn run_plain_steps_lanes<const W: usize>(
             let hw_c = steer.handwheel(tc);
             let at_c = lane_inputs(hw_c / steer.ratio, heights(roads, tc));
             let xc = rk4_step(model, derivative, (&xa, &fa), hs, &mid, &at_c);
-            diverged(&mut ended, &mut running, &reduction, &xc, tc, &x);
-            if running == 0 {
+            ends.diverged(&reduction, &xc, tc, &x);
+            if ends.all() {
                 break 'steps;
             }
             let (fc, oc) = derivative(model, &xc, &at_c);
@@ -110,22 +100,14 @@ pub(super) fn run_plain_steps_lanes<const W: usize>(
         let tm = ta + 0.5 * hs;
         let mid = lane_inputs(steer.road_wheel(tm), heights(roads, tm));
         let next = rk4_step(model, derivative, (&xa, &fa), hs, &mid, &end);
-        diverged(&mut ended, &mut running, &reduction, &next, te, &x);
-        if running == 0 {
+        ends.diverged(&reduction, &next, te, &x);
+        if ends.all() {
             break;
         }
         x = next;
         now = end;
     }
-    ended
-        .into_iter()
-        .enumerate()
-        .map(|(j, end)| {
-            let (status, summary) =
-                end.unwrap_or_else(|| (Status::Ok, reduction.finish_lane(j, &x.lane(j))));
-            Run::new(status, summary, integration.duration_s)
-        })
-        .collect()
+    ends.runs(&reduction, &x, integration)
 }
 
 // The kernels' helpers are functions, not closures: a closure the compiler does not
@@ -171,29 +153,93 @@ pub(super) fn fold_sample<const W: usize>(
     reduction.fold_l(t, (x, out, &rcf), refine);
 }
 
-/// Ends the running lanes whose state `next` after a step to `t` \[s\] left the model,
-/// with their figures up to the step's start `x` (as their runs alone end).
-#[inline(always)]
-pub(super) fn diverged<const W: usize>(
-    ended: &mut [Option<(Status, Summary)>],
-    running: &mut usize,
-    reduction: &Reduction<F64x<W>>,
-    next: &State<F64x<W>>,
-    t: f64,
-    x: &State<F64x<W>>,
-) {
-    // Nearly always every lane stays within: one test, and each lane's own only if not.
-    let within = next.within_l(MAX_ROLL_RAD);
-    if F64x::all(within) {
-        return;
-    }
-    for (j, end) in ended.iter_mut().enumerate() {
-        if end.is_none()
-            && !F64x::<W>::mask_lane(within, j)
-            && let Some(s) = divergence(&next.lane(j), t)
-        {
-            *end = Some((s, reduction.finish_lane(j, &x.lane(j))));
-            *running -= 1;
+/// How the lanes of a batch ended: each lane's status and figures once it stopped, and
+/// how many still run.
+pub(super) struct Ends {
+    ended: Vec<Option<(Status, Summary)>>,
+    running: usize,
+}
+
+impl Ends {
+    /// `n_runs` running lanes.
+    pub(super) fn new(n_runs: usize) -> Self {
+        Self {
+            ended: vec![None; n_runs],
+            running: n_runs,
         }
+    }
+
+    /// True once every lane has stopped.
+    #[inline(always)]
+    pub(super) fn all(&self) -> bool {
+        self.running == 0
+    }
+
+    /// Stops, at `t` \[s\] in state `x`, the running lanes whose two wheels of one side
+    /// have lifted (where `integration` stops there).
+    #[inline(always)]
+    pub(super) fn lift_off<const W: usize>(
+        &mut self,
+        integration: &Integration,
+        reduction: &Reduction<F64x<W>>,
+        x: &State<F64x<W>>,
+        t: f64,
+    ) {
+        if !integration.stop_at_two_wheel_lift {
+            return;
+        }
+        for (j, end) in self.ended.iter_mut().enumerate() {
+            if end.is_none() && reduction.two_wheel_lift(j) {
+                *end = Some((
+                    Status::StoppedAtLiftOff { t_s: t },
+                    reduction.finish_lane(j, &x.lane(j)),
+                ));
+                self.running -= 1;
+            }
+        }
+    }
+
+    /// Stops the running lanes whose state `next` after a step to `t` \[s\] left the
+    /// model, with their figures up to the step's start `x` (as their runs alone end).
+    #[inline(always)]
+    pub(super) fn diverged<const W: usize>(
+        &mut self,
+        reduction: &Reduction<F64x<W>>,
+        next: &State<F64x<W>>,
+        t: f64,
+        x: &State<F64x<W>>,
+    ) {
+        // Nearly always every lane stays within: one test, and each lane's own only if not.
+        let within = next.within_l(MAX_ROLL_RAD);
+        if F64x::all(within) {
+            return;
+        }
+        for (j, end) in self.ended.iter_mut().enumerate() {
+            if end.is_none()
+                && !F64x::<W>::mask_lane(within, j)
+                && let Some(s) = divergence(&next.lane(j), t)
+            {
+                *end = Some((s, reduction.finish_lane(j, &x.lane(j))));
+                self.running -= 1;
+            }
+        }
+    }
+
+    /// The runs: each stopped lane as it stopped, the others as they end in state `x`.
+    pub(super) fn runs<const W: usize>(
+        self,
+        reduction: &Reduction<F64x<W>>,
+        x: &State<F64x<W>>,
+        integration: &Integration,
+    ) -> Vec<Run> {
+        self.ended
+            .into_iter()
+            .enumerate()
+            .map(|(j, end)| {
+                let (status, summary) =
+                    end.unwrap_or_else(|| (Status::Ok, reduction.finish_lane(j, &x.lane(j))));
+                Run::new(status, summary, integration.duration_s)
+            })
+            .collect()
     }
 }

@@ -8,15 +8,14 @@
 // Lane loops index several arrays by the lane number at once (see rk4_plain_lanes).
 #![allow(clippy::needless_range_loop)]
 
-use super::adams4_lanes::{next_step, off_grid_lanes};
+use super::adams4_lanes::{DeviationSample, next_step, off_grid_lanes, to_breakpoints_lanes};
 use super::breakpoints::Breakpoints;
 use super::deviation::{
     Knot, deviation_step_with, hermite, minus_response_rate, quarter_grid, shift,
 };
 use super::integration::Integration;
-use super::rk4_plain_lanes::{DynRoad, LaneDerivative, diverged, fold_sample, lane_inputs};
-use super::run::Status;
-use super::summary::{Reduction, Run, Summary};
+use super::rk4_plain_lanes::{DynRoad, Ends, LaneDerivative, fold_sample, lane_inputs};
+use super::summary::{Reduction, Run};
 use crate::dynamics::{Inputs, Model, Outputs, State};
 use crate::lanes::F64x;
 use crate::manoeuvre::Steer;
@@ -65,8 +64,7 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
         breakpoints.times.clone(),
         Limits::of(model),
     );
-    let mut ended: Vec<Option<(Status, Summary)>> = vec![None; n_runs];
-    let mut running = n_runs;
+    let mut ends = Ends::new(n_runs);
     let mut now = lane_inputs(steer.handwheel(0.0) / steer.ratio, zg[0]);
     // As in the loop of one run: the previous step's start (y, y'), for its inner
     // samples; when it was split, its breakpoints' knots and samples too.
@@ -109,16 +107,8 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
             }
         }
         fold_sample(model, &mut reduction, t, (&x, &out), no_refine);
-        if integration.stop_at_two_wheel_lift {
-            for j in 0..n_runs {
-                if ended[j].is_none() && reduction.two_wheel_lift(j) {
-                    let summary = reduction.finish_lane(j, &x.lane(j));
-                    ended[j] = Some((Status::StoppedAtLiftOff { t_s: t }, summary));
-                    running -= 1;
-                }
-            }
-        }
-        if running == 0 || k == n {
+        ends.lift_off(integration, &reduction, &x, t);
+        if ends.all() || k == n {
             break;
         }
         let te = time(k, 4);
@@ -130,29 +120,25 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
         // samples are folded with the step's dense ones; inputs and road response off
         // the grid points.
         let at = |tq: f64| off_grid_lanes(&grids, &g, steer, t, tq);
-        let mut last: Option<(f64, State<F64x<W>>, State<F64x<W>>)> = None;
-        let mut ta = t;
-        while let Some(tc) = breakpoints.first_inside(ta, te) {
-            let (ya, fa) = last.as_ref().map_or((&y, &ky), |(_, ya, fa)| (ya, fa));
-            let ((mid, r_mid), (at_c, r_c)) = (at(ta + 0.5 * (tc - ta)), at(tc));
-            let (mid, at_c) = ((&r_mid, &mid), (&r_c, &at_c));
-            let yc = deviation_step_with(derivative, ya, fa, tc - ta, mid, at_c);
-            let xc = shift(&yc, &r_c, 1.0);
-            diverged(&mut ended, &mut running, &reduction, &xc, tc, &x);
-            if running == 0 {
-                break 'steps;
-            }
-            let (fc, oc) = derivative(&xc, at_c.1);
-            let fyc = minus_response_rate(&fc, &r_c);
-            knots.push(Knot {
-                t: tc,
-                y: yc,
-                f: fyc,
-            });
-            breaks.push((tc, xc, oc));
-            ta = tc;
-            last = Some((tc, yc, fyc));
-        }
+        let keep =
+            |_: &mut Reduction<F64x<W>>, tc, ((xc, yc, fc), (oc, _)): DeviationSample<'_, W>| {
+                knots.push(Knot {
+                    t: tc,
+                    y: *yc,
+                    f: *fc,
+                });
+                breaks.push((tc, *xc, *oc));
+            };
+        let Ok(last) = to_breakpoints_lanes(
+            derivative,
+            at,
+            &mut breakpoints,
+            ((t, &y, &ky), te),
+            (&mut ends, &mut reduction, &x),
+            keep,
+        ) else {
+            break 'steps;
+        };
         let y_next = if let Some((ta, ya, fa)) = last {
             let (mid, r_mid) = at(ta + 0.5 * (te - ta));
             let (mid, end) = ((&r_mid, &mid), (&r[4], &end));
@@ -162,8 +148,8 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
             deviation_step_with(derivative, &y, &ky, h, (&r[2], &mid), (&r[4], &end))
         };
         let x_next = shift(&y_next, &r[4], 1.0);
-        diverged(&mut ended, &mut running, &reduction, &x_next, te, &x);
-        if running == 0 {
+        ends.diverged(&reduction, &x_next, te, &x);
+        if ends.all() {
             break;
         }
         previous = Some((y, ky));
@@ -174,13 +160,5 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
         x = x_next;
         now = end;
     }
-    ended
-        .into_iter()
-        .enumerate()
-        .map(|(j, end)| {
-            let (status, summary) =
-                end.unwrap_or_else(|| (Status::Ok, reduction.finish_lane(j, &x.lane(j))));
-            Run::new(status, summary, integration.duration_s)
-        })
-        .collect()
+    ends.runs(&reduction, &x, integration)
 }
