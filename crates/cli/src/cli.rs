@@ -58,7 +58,7 @@ pub struct RunArgs {
 /// `--lanes`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Lanes {
-    /// Jobs in SIMD lanes where their case has a lane kernel.
+    /// Jobs in SIMD lanes (every stepping loop has a lane kernel).
     On,
     /// One job at a time.
     Off,

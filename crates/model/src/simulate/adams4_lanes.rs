@@ -25,8 +25,8 @@ use crate::road_response::{QuarterGrid, Response, StepGrid, grid_time};
 use crate::validity::Limits;
 
 /// The runs on `roads` (1 to `W` of them; lanes past the last hold a copy of it, whose
-/// run is dropped), as [`run_adams_steps`](super::adams4::run_adams_steps) gives each alone (without a recorder), with
-/// `derivative` the kernel's [`Model::derivative_l`].
+/// run is dropped), as [`run_adams_steps`](super::adams4::run_adams_steps) gives each
+/// alone (without a recorder), with `derivative` the kernel's [`Model::derivative_l`].
 #[inline(always)]
 pub(super) fn run_adams_steps_lanes<const W: usize>(
     model: &Model,
