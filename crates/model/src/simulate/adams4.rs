@@ -2,7 +2,7 @@
 //! deviation from the wheels' road response, every grid point a peak sample.
 
 use super::breakpoints::{Breakpoints, to_breakpoints};
-use super::deviation::{deviation_step, minus_response_rate, off_grid, quarter_grid, shift};
+use super::deviation::{deviation_step, minus_response_rate, off_grid, quarter_grids, shift};
 use super::integration::Integration;
 use super::peaks::LastThree;
 use super::run::{Recorder, Sample, Status, divergence, sample_at};
@@ -38,7 +38,7 @@ where
         integration.steps(),
         0.25 * integration.dt_s,
     );
-    let (mut grid, stride) = quarter_grid(model, road, integration);
+    let ([mut grid], stride) = quarter_grids(model, |_| road, integration);
     let mut g = StepGrid::default();
     grid.next_step(&mut g);
     let time = |k: usize, m: usize| grid_time(h, 4 * k + m);

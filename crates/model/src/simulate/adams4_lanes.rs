@@ -12,7 +12,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::breakpoints::Breakpoints;
-use super::deviation::{deviation_step_with, minus_response_rate, off_grid, quarter_grid, shift};
+use super::deviation::{deviation_step_with, minus_response_rate, off_grid, quarter_grids, shift};
 use super::integration::Integration;
 use super::peaks::LastThree;
 use super::rk4_plain_lanes::{DynRoad, Ends, LaneDerivative, fold_sample, lane_inputs};
@@ -44,9 +44,8 @@ pub(super) fn run_adams_steps_lanes<const W: usize>(
     );
     let derivative = |x: &State<F64x<W>>, inputs: &Inputs<F64x<W>>| derivative(model, x, inputs);
     // Each lane's quarter-step grid and the step it is on.
-    let stride = quarter_grid(model, road(0), integration).1;
-    let mut grids: [QuarterGrid<'_, DynRoad<'_>>; W] =
-        std::array::from_fn(|j| quarter_grid(model, road(j), integration).0);
+    let (mut grids, stride): ([QuarterGrid<'_, DynRoad<'_>>; W], _) =
+        quarter_grids(model, road, integration);
     let mut g = [StepGrid::default(); W];
     let (mut zg, mut r) = next_step(&mut grids, &mut g);
     let time = |k: usize, m: usize| grid_time(h, 4 * k + m);

@@ -100,14 +100,15 @@ pub(super) struct Knot<T = f64> {
     pub(super) f: State<T>,
 }
 
-/// The quarter-step grid of a run (its road samples and, with `road_response`, the
-/// wheels' road response) and the stride of its peak samples (4 / `peak_samples`).
+/// The quarter-step grids of `N` runs on the roads `road(j)` (each run's road samples
+/// and, with `road_response`, its wheels' road response; the filter is built once) and
+/// the stride of their peak samples (4 / `peak_samples`).
 #[inline(always)]
-pub(super) fn quarter_grid<'a, R>(
+pub(super) fn quarter_grids<'a, R, const N: usize>(
     model: &Model,
-    road: &'a R,
+    road: impl Fn(usize) -> &'a R,
     integration: &Integration,
-) -> (QuarterGrid<'a, R>, usize)
+) -> ([QuarterGrid<'a, R>; N], usize)
 where
     R: Fn(f64) -> [f64; 4],
 {
@@ -116,10 +117,8 @@ where
         .road_response
         .then(|| WheelFilter::new(&model.vehicle, d));
     let stride = (4 / integration.peak_samples.clamp(1, 4)) as usize;
-    (
-        QuarterGrid::new(road, h, integration.steps(), filter),
-        stride,
-    )
+    let grid = |j| QuarterGrid::new(road(j), h, integration.steps(), filter);
+    (std::array::from_fn(grid), stride)
 }
 
 /// The inputs and the road response at `tq` \[s\], off the grid points of step `g`

@@ -51,7 +51,7 @@ use crate::lanes::F64x;
 use adams4::run_adams_steps;
 use adams4_lanes::run_adams_steps_lanes;
 use rk4_plain::run_plain_steps;
-use rk4_plain_lanes::{DynRoad, LaneDerivative, run_plain_steps_lanes};
+use rk4_plain_lanes::{DynRoad, run_plain_steps_lanes};
 use rk4_quarter::run_quarter_steps;
 use rk4_quarter_lanes::run_quarter_steps_lanes;
 
@@ -308,7 +308,7 @@ fn lane_batches(
     let mut runs = Vec::with_capacity(roads.len());
     for batch in roads.chunks(w) {
         runs.extend(match kernel {
-            LaneKernel::Portable(4) => lanes_portable::<4>(model, steer, batch, integration),
+            LaneKernel::Portable(4) => lanes_portable4(model, steer, batch, integration),
             #[cfg(target_arch = "x86_64")]
             LaneKernel::Avx2 => {
                 // SAFETY: the CPU supports AVX2 (checked above), the only requirement of
@@ -327,18 +327,30 @@ fn lane_batches(
                     lanes_avx512(model, steer, batch, integration)
                 }
             }
-            _ => lanes_portable::<8>(model, steer, batch, integration),
+            _ => lanes_portable8(model, steer, batch, integration),
         });
     }
     Some(runs)
 }
 
-/// The lane kernels, one compiled function per stepping loop and instruction set: each
-/// loop is inlined whole into its own function (one function holding all three loops
-/// took LLVM minutes to optimise). `[$attr]` is the set's target feature, `$w` the
-/// lanes, `$derivative` the set's [`Model::derivative_l`].
+/// A lane kernel set: `$kernels`, the kernel of the loop `integration` selects
+/// ([`stepping_loop`]), over one compiled function per stepping loop, each with its loop
+/// inlined whole (one function holding all three loops optimised worse and took LLVM
+/// minutes to compile). `[$attr]` is the instruction set's target feature (none for the
+/// baseline), `$w` the lanes, `$derivative` the set's [`Model::derivative_l`].
 macro_rules! lane_kernels {
-    ([$($attr:meta)*] $w:literal, $derivative:expr => $plain:ident, $adams:ident, $quarter:ident) => {
+    (
+        [$($attr:meta)*] $w:literal, $derivative:expr =>
+        $kernels:ident($plain:ident, $adams:ident, $quarter:ident)
+    ) => {
+        $(#[$attr])*
+        fn $kernels(m: &Model, s: &Steer, roads: &[DynRoad<'_>], i: &Integration) -> Vec<Run> {
+            match stepping_loop(i) {
+                SteppingLoop::Rk4Plain => $plain(m, s, roads, i),
+                SteppingLoop::Adams4 => $adams(m, s, roads, i),
+                SteppingLoop::Rk4Quarter => $quarter(m, s, roads, i),
+            }
+        }
         $(#[$attr])*
         #[inline(never)]
         fn $plain(m: &Model, s: &Steer, roads: &[DynRoad<'_>], i: &Integration) -> Vec<Run> {
@@ -357,57 +369,10 @@ macro_rules! lane_kernels {
     };
 }
 
-/// The lane kernel of the loop `integration` selects ([`stepping_loop`]) on the
-/// baseline instruction set, `W` = 4 or 8.
-fn lanes_portable<const W: usize>(
-    model: &Model,
-    steer: &Steer,
-    roads: &[DynRoad<'_>],
-    integration: &Integration,
-) -> Vec<Run> {
-    let derivative: LaneDerivative<W> = derivative_portable::<W>;
-    match stepping_loop(integration) {
-        SteppingLoop::Rk4Plain => plain_portable(model, derivative, steer, roads, integration),
-        SteppingLoop::Adams4 => adams_portable(model, derivative, steer, roads, integration),
-        SteppingLoop::Rk4Quarter => quarter_portable(model, derivative, steer, roads, integration),
-    }
-}
-
-/// [`run_plain_steps_lanes`] on the baseline instruction set.
-#[inline(never)]
-fn plain_portable<const W: usize>(
-    m: &Model,
-    d: LaneDerivative<W>,
-    s: &Steer,
-    roads: &[DynRoad<'_>],
-    i: &Integration,
-) -> Vec<Run> {
-    run_plain_steps_lanes::<W>(m, d, s, roads, i)
-}
-
-/// [`run_adams_steps_lanes`] on the baseline instruction set.
-#[inline(never)]
-fn adams_portable<const W: usize>(
-    m: &Model,
-    d: LaneDerivative<W>,
-    s: &Steer,
-    roads: &[DynRoad<'_>],
-    i: &Integration,
-) -> Vec<Run> {
-    run_adams_steps_lanes::<W>(m, d, s, roads, i)
-}
-
-/// [`run_quarter_steps_lanes`] on the baseline instruction set.
-#[inline(never)]
-fn quarter_portable<const W: usize>(
-    m: &Model,
-    d: LaneDerivative<W>,
-    s: &Steer,
-    roads: &[DynRoad<'_>],
-    i: &Integration,
-) -> Vec<Run> {
-    run_quarter_steps_lanes::<W>(m, d, s, roads, i)
-}
+lane_kernels!([] 4, derivative_portable::<4> =>
+    lanes_portable4(plain_portable4, adams_portable4, quarter_portable4));
+lane_kernels!([] 8, derivative_portable::<8> =>
+    lanes_portable8(plain_portable8, adams_portable8, quarter_portable8));
 
 /// [`Model::derivative_l`] on the baseline instruction set, one copy per width.
 #[inline(never)]
@@ -444,42 +409,8 @@ fn derivative_avx512(
 // A closure in a target-feature function inherits its features, so the calls to the
 // derivative are safe.
 #[cfg(target_arch = "x86_64")]
-lane_kernels!([target_feature(enable = "avx2")] 4, |m, x, i| derivative_avx2(m, x, i)
-    => plain_avx2, adams_avx2, quarter_avx2);
+lane_kernels!([target_feature(enable = "avx2")] 4, |m, x, i| derivative_avx2(m, x, i) =>
+    lanes_avx2(plain_avx2, adams_avx2, quarter_avx2));
 #[cfg(target_arch = "x86_64")]
-lane_kernels!([target_feature(enable = "avx512f")] 8, |m, x, i| derivative_avx512(m, x, i)
-    => plain_avx512, adams_avx512, quarter_avx512);
-
-/// The 4-lane kernel of the loop `integration` selects, compiled with AVX2 enabled, on
-/// [`derivative_avx2`].
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn lanes_avx2(
-    model: &Model,
-    steer: &Steer,
-    roads: &[DynRoad<'_>],
-    integration: &Integration,
-) -> Vec<Run> {
-    match stepping_loop(integration) {
-        SteppingLoop::Rk4Plain => plain_avx2(model, steer, roads, integration),
-        SteppingLoop::Adams4 => adams_avx2(model, steer, roads, integration),
-        SteppingLoop::Rk4Quarter => quarter_avx2(model, steer, roads, integration),
-    }
-}
-
-/// The 8-lane kernel of the loop `integration` selects, compiled with AVX-512F enabled,
-/// on [`derivative_avx512`].
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn lanes_avx512(
-    model: &Model,
-    steer: &Steer,
-    roads: &[DynRoad<'_>],
-    integration: &Integration,
-) -> Vec<Run> {
-    match stepping_loop(integration) {
-        SteppingLoop::Rk4Plain => plain_avx512(model, steer, roads, integration),
-        SteppingLoop::Adams4 => adams_avx512(model, steer, roads, integration),
-        SteppingLoop::Rk4Quarter => quarter_avx512(model, steer, roads, integration),
-    }
-}
+lane_kernels!([target_feature(enable = "avx512f")] 8, |m, x, i| derivative_avx512(m, x, i) =>
+    lanes_avx512(plain_avx512, adams_avx512, quarter_avx512));

@@ -13,8 +13,7 @@
 
 use super::breakpoints::Breakpoints;
 use super::integration::Integration;
-use super::run::Sample;
-use super::run::{MAX_ROLL_RAD, Status, divergence};
+use super::run::{MAX_ROLL_RAD, Sample, Status, divergence};
 use super::summary::{Reduction, Run, Summary};
 use crate::dynamics::{Inputs, Model, Outputs, State, rk4_combine};
 use crate::lanes::{F64x, Real};

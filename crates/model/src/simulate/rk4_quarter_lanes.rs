@@ -11,7 +11,7 @@
 use super::adams4_lanes::{DeviationSample, next_step, off_grid_lanes, to_breakpoints_lanes};
 use super::breakpoints::Breakpoints;
 use super::deviation::{
-    Knot, deviation_step_with, hermite, minus_response_rate, quarter_grid, shift,
+    Knot, deviation_step_with, hermite, minus_response_rate, quarter_grids, shift,
 };
 use super::integration::Integration;
 use super::rk4_plain_lanes::{DynRoad, Ends, LaneDerivative, fold_sample, lane_inputs};
@@ -47,9 +47,8 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
     );
     let derivative = |x: &State<F64x<W>>, inputs: &Inputs<F64x<W>>| derivative(model, x, inputs);
     let no_refine = &mut |_: usize, _: f64| None;
-    let stride = quarter_grid(model, road(0), integration).1;
-    let mut grids: [QuarterGrid<'_, DynRoad<'_>>; W] =
-        std::array::from_fn(|j| quarter_grid(model, road(j), integration).0);
+    let (mut grids, stride): ([QuarterGrid<'_, DynRoad<'_>>; W], _) =
+        quarter_grids(model, road, integration);
     // This step's grids and the previous one's (their road heights and response as
     // lanes), swapped each step.
     let (mut g, mut g_prev) = ([StepGrid::default(); W], [StepGrid::default(); W]);
