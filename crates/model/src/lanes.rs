@@ -195,9 +195,9 @@ impl<const W: usize> Neg for F64x<W> {
     }
 }
 
-/// A lane's truth value in a mask of [`F64x`]: all bits set for true, none for false
-/// (as SIMD compares give them, so that masks stay in vector registers: a `[bool; W]`
-/// mask cost a fifth of the rough-road lane kernel in byte shuffles).
+/// A lane's truth value in a mask of [`F64x`]: all bits set for true, none for false,
+/// the form SIMD compares give (so a mask can stay in a vector register; against
+/// `[bool; W]` masks no speed difference was measurable).
 const TRUE: u64 = u64::MAX;
 
 /// `TRUE` where `c`, else 0.

@@ -6,8 +6,8 @@
 //! blocks above the mmap threshold are unmapped), so every batch page-faults its roads
 //! back in and zeroes them: measured 20 % of an ISO job's time in lanes (`perf`,
 //! `exc_page_fault` under `memset`). Raising both thresholds keeps the freed memory for
-//! the next batch. The peak memory does not grow: only memory a batch already used is
-//! kept.
+//! the next batch. What is kept is memory a batch already used, up to 64 MiB free per
+//! arena (the 10^6-job scale study peaks at 77 MB, `scripts/scale.sh 1000000`).
 
 /// Raises glibc's mmap and trim thresholds (32 MiB and 64 MiB) for this process; a
 /// no-op elsewhere. Call once at start-up (the CLI and the Python module do).

@@ -154,8 +154,8 @@ fn panic_message(panic: &(dyn std::any::Any + Send)) -> String {
 }
 
 /// Whether jobs share SIMD lanes ([`run_jobs`]); on unless `ROLLSWEEP_LANES=off` or
-/// [`set_lanes`]`(false)` (on smooth roads the lane kernel is about 1.6x one job at a
-/// time, on ISO roads about the same, README Performance). Either way a job's row has
+/// [`set_lanes`]`(false)` (on smooth roads the lane kernels are 1.8-1.9x one job at a
+/// time, on ISO roads 1.07x, README Performance). Either way a job's row has
 /// the same bytes.
 static LANES: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(UNSET);
 const UNSET: u8 = 2;
