@@ -294,10 +294,11 @@ pub struct Inputs<T = f64> {
     pub zg: [T; 4],
 }
 
-impl Inputs {
-    /// Inputs at steer `delta` \[rad\] and road heights `zg` \[m\].
+impl<T> Inputs<T> {
+    /// Inputs at steer `delta` \[rad\] and road heights `zg` \[m\] (of one run, or of
+    /// `W` runs in lanes).
     #[inline(always)]
-    pub fn new(delta: f64, zg: [f64; 4]) -> Self {
+    pub fn new(delta: f64, zg: [T; 4]) -> Self {
         Self {
             delta,
             cos_delta: crate::math::cos(delta),

@@ -40,7 +40,7 @@
 
 use nalgebra::{Matrix2, SMatrix, Vector2};
 
-use crate::lanes::{F64x, Real};
+use crate::lanes::Real;
 use crate::vehicle::Vehicle;
 
 /// Exact one-sample propagator of the four corners' road-response filters.
@@ -132,38 +132,75 @@ impl WheelFilter {
     }
 
     /// The filters' state at rest on road heights `zg` \[m\]: `([p; 4], [p'; 4])`.
-    pub(crate) fn at_rest(&self, zg: &[f64; 4]) -> ([f64; 4], [f64; 4]) {
-        (std::array::from_fn(|i| self.p0_gain[i] * zg[i]), [0.0; 4])
+    #[inline(always)]
+    pub(crate) fn at_rest<T: Real>(&self, zg: &[T; 4]) -> ([T; 4], [T; 4]) {
+        let p0 = self.p0_gain.map(T::splat);
+        (std::array::from_fn(|i| p0[i] * zg[i]), [T::splat(0.0); 4])
     }
 
     /// One sample on: `(p, p')` at `t_j` to `t_{j+1}` given the road samples
     /// `u = [u_{j-1}, u_j, u_{j+1}, u_{j+2}]` (each the four wheels).
     #[inline(always)]
-    pub(crate) fn advance(&self, p: &mut [f64; 4], pv: &mut [f64; 4], u: &[[f64; 4]; 4]) {
+    pub(crate) fn advance<T: Real>(&self, p: &mut [T; 4], pv: &mut [T; 4], u: &[[T; 4]; 4]) {
         let (f, g) = (&self.phi, &self.gain);
         for i in 0..4 {
             let (z, w) = (p[i], pv[i]);
-            let gz = g[0][0][i] * u[0][i]
-                + g[0][1][i] * u[1][i]
-                + g[0][2][i] * u[2][i]
-                + g[0][3][i] * u[3][i];
-            let gw = g[1][0][i] * u[0][i]
-                + g[1][1][i] * u[1][i]
-                + g[1][2][i] * u[2][i]
-                + g[1][3][i] * u[3][i];
-            p[i] = f[0][i] * z + f[1][i] * w + gz;
-            pv[i] = f[2][i] * z + f[3][i] * w + gw;
+            let [f, g0, g1] = [f.map(|e| e[i]), g[0].map(|c| c[i]), g[1].map(|c| c[i])];
+            let ([f0, f1, f2, f3], g0, g1) = (f.map(T::splat), g0.map(T::splat), g1.map(T::splat));
+            let gz = g0[0] * u[0][i] + g0[1] * u[1][i] + g0[2] * u[2][i] + g0[3] * u[3][i];
+            let gw = g1[0] * u[0][i] + g1[1] * u[1][i] + g1[2] * u[2][i] + g1[3] * u[3][i];
+            p[i] = f0 * z + f1 * w + gz;
+            pv[i] = f2 * z + f3 * w + gw;
         }
     }
 
     /// `p''` [m/s^2] from the filter equation at road heights `zg`.
     #[inline(always)]
-    pub(crate) fn acceleration(&self, p: &[f64; 4], pv: &[f64; 4], zg: &[f64; 4]) -> [f64; 4] {
-        let mut a = [0.0; 4];
+    pub(crate) fn acceleration<T: Real>(&self, p: &[T; 4], pv: &[T; 4], zg: &[T; 4]) -> [T; 4] {
+        let mut a = [T::splat(0.0); 4];
         for i in 0..4 {
-            a[i] = self.kt_mu[i] * (zg[i] - p[i]) - self.ks_mu[i] * p[i] - self.cs_mu[i] * pv[i];
+            let (kt, ks, cs) = (
+                T::splat(self.kt_mu[i]),
+                T::splat(self.ks_mu[i]),
+                T::splat(self.cs_mu[i]),
+            );
+            a[i] = kt * (zg[i] - p[i]) - ks * p[i] - cs * pv[i];
         }
         a
+    }
+
+    /// The road response at fraction `s` of the interval of `d` \[s\] from `a` to
+    /// `b` (two samples of the response, on or off the grid), on road heights `zg` \[m\]
+    /// there: `p`, `p'` from the cubic Hermite through the two, `p''` from the filter
+    /// equation (so that the road terms still cancel in the deviation's equations).
+    /// Used only off the grid points, a few times per run; its error is of the order of
+    /// the road's own cubic interpolation.
+    #[inline(always)]
+    pub(crate) fn between<T: Real>(
+        &self,
+        (a, b): (&Response<T>, &Response<T>),
+        d: f64,
+        s: f64,
+        zg: &[T; 4],
+    ) -> Response<T> {
+        let [h00, h10, h01, h11] = crate::math::hermite_basis(s);
+        let s2 = s * s;
+        // d/ds of the basis, divided by d for d/dt.
+        let (d00, d10, d01, d11) = (
+            6.0 * s2 - 6.0 * s,
+            3.0 * s2 - 4.0 * s + 1.0,
+            6.0 * s - 6.0 * s2,
+            3.0 * s2 - 2.0 * s,
+        );
+        let [h00, h10, h01, h11, d00, d10, d01, d11, d] =
+            [h00, h10, h01, h11, d00, d10, d01, d11, d].map(T::splat);
+        let mut r = Response::zero();
+        for i in 0..4 {
+            r.p[i] = h00 * a.p[i] + h10 * d * a.pv[i] + h01 * b.p[i] + h11 * d * b.pv[i];
+            r.pv[i] = (d00 * a.p[i] + d01 * b.p[i]) / d + d10 * a.pv[i] + d11 * b.pv[i];
+        }
+        r.pa = self.acceleration(&r.p, &r.pv, zg);
+        r
     }
 }
 
@@ -193,6 +230,17 @@ pub(crate) struct Response<T = f64> {
 }
 
 impl<T: Real> Response<T> {
+    /// No response (roads without the road response).
+    #[inline(always)]
+    pub(crate) fn zero() -> Self {
+        let zero = [T::splat(0.0); 4];
+        Self {
+            p: zero,
+            pv: zero,
+            pa: zero,
+        }
+    }
+
     /// Lane `j`'s response.
     #[inline(always)]
     pub(crate) fn lane(&self, j: usize) -> Response {
@@ -205,31 +253,30 @@ impl<T: Real> Response<T> {
     }
 }
 
-impl<const W: usize> Response<F64x<W>> {
-    /// Sets lane `j` to `r`.
-    #[inline(always)]
-    pub(crate) fn set_lane(&mut self, j: usize, r: &Response) {
-        for i in 0..4 {
-            self.p[i].0[j] = r.p[i];
-            self.pv[i].0[j] = r.pv[i];
-            self.pa[i].0[j] = r.pa[i];
+/// Road heights and the wheels' road response at the five quarter-step points
+/// `t_k + m h/4`, `m = 0..=4`, of one step; `T` as in [`Response`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct StepGrid<T = f64> {
+    /// Road heights zg \[m\].
+    pub zg: [[T; 4]; 5],
+    /// Road response.
+    pub r: [Response<T>; 5],
+}
+
+impl<T: Real> Default for StepGrid<T> {
+    fn default() -> Self {
+        Self {
+            zg: [[T::splat(0.0); 4]; 5],
+            r: [Response::zero(); 5],
         }
     }
 }
 
-/// Road heights and the wheels' road response at the five quarter-step points
-/// `t_k + m h/4`, `m = 0..=4`, of one step.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(crate) struct StepGrid {
-    /// Road heights zg \[m\].
-    pub zg: [[f64; 4]; 5],
-    /// Road response.
-    pub r: [Response; 5],
-}
-
 /// Walks the quarter-step grid one step at a time: samples the road one sample ahead
-/// (the cubic needs `u_{j+2}`) and propagates the road response.
-pub(crate) struct QuarterGrid<'a, R> {
+/// (the cubic needs `u_{j+2}`) and propagates the road response. `road(t)` gives the
+/// four heights \[m\] at `t` \[s\] of one run (`T = f64`) or of `W` runs in lanes
+/// ([`crate::lanes`]), whose responses then advance together.
+pub(crate) struct QuarterGrid<'a, R, T = f64> {
     road: &'a R,
     /// Step \[s\].
     h: f64,
@@ -238,20 +285,29 @@ pub(crate) struct QuarterGrid<'a, R> {
     /// Last sample index the road may be asked for (later ones are extrapolated).
     j_last: usize,
     /// Road samples `u_{j-1}, u_j, u_{j+1}` at the current step's start.
-    u: [[f64; 4]; 3],
+    u: [[T; 4]; 3],
     filter: Option<WheelFilter>,
-    p: [f64; 4],
-    pv: [f64; 4],
+    p: [T; 4],
+    pv: [T; 4],
 }
 
-impl<'a, R: Fn(f64) -> [f64; 4]> QuarterGrid<'a, R> {
+/// The quadratic extrapolation `3 c - 3 b + a` of the road samples `a, b, c` one
+/// sample on (before the first sample, from the next three reversed).
+#[inline(always)]
+fn extrapolate<T: Real>(a: &[T; 4], b: &[T; 4], c: &[T; 4]) -> [T; 4] {
+    let three = T::splat(3.0);
+    std::array::from_fn(|i| three * c[i] - three * b[i] + a[i])
+}
+
+impl<'a, R: Fn(f64) -> [T; 4], T: Real> QuarterGrid<'a, R, T> {
     /// Starts at t = 0 for `steps` steps of `h` \[s\]; with `filter`, the road response
     /// starts at rest on the road at t = 0.
     pub(crate) fn new(road: &'a R, h: f64, steps: usize, filter: Option<WheelFilter>) -> Self {
         let (u0, u1, u2) = (road(0.0), road(grid_time(h, 1)), road(grid_time(h, 2)));
         // Quadratic extrapolation to t = -d.
-        let um: [f64; 4] = std::array::from_fn(|i| 3.0 * u0[i] - 3.0 * u1[i] + u2[i]);
-        let (p, pv) = filter.map_or(([0.0; 4], [0.0; 4]), |f| f.at_rest(&u0));
+        let um = extrapolate(&u2, &u1, &u0);
+        let zero = [T::splat(0.0); 4];
+        let (p, pv) = filter.map_or((zero, zero), |f| f.at_rest(&u0));
         Self {
             road,
             h,
@@ -265,20 +321,21 @@ impl<'a, R: Fn(f64) -> [f64; 4]> QuarterGrid<'a, R> {
     }
 
     /// Road sample `j` (extrapolated quadratically past the last step).
-    fn sample(&self, j: usize, prev: &[[f64; 4]; 3]) -> [f64; 4] {
+    #[inline(always)]
+    fn sample(&self, j: usize, prev: &[[T; 4]; 3]) -> [T; 4] {
         if j <= self.j_last {
             (self.road)(grid_time(self.h, j))
         } else {
-            std::array::from_fn(|i| 3.0 * prev[2][i] - 3.0 * prev[1][i] + prev[0][i])
+            extrapolate(&prev[0], &prev[1], &prev[2])
         }
     }
 
     /// Writes the grid of the step starting at the current sample into `g` and moves on
     /// to the next step.
     #[inline(always)]
-    pub(crate) fn next_step(&mut self, g: &mut StepGrid) {
+    pub(crate) fn next_step(&mut self, g: &mut StepGrid<T>) {
         // window[m] = u_{j+m-1}, m = 0..=6.
-        let mut window = [[0.0; 4]; 7];
+        let mut window = [[T::splat(0.0); 4]; 7];
         window[..3].copy_from_slice(&self.u);
         for m in 3..7 {
             let prev = [window[m - 3], window[m - 2], window[m - 1]];
@@ -303,55 +360,29 @@ impl<'a, R: Fn(f64) -> [f64; 4]> QuarterGrid<'a, R> {
 
     /// The road heights \[m\] and the road response at `tq` \[s\], off the grid points of
     /// step `g`, which starts at `t_step` \[s\] ([`QuarterGrid::response_between`]).
-    pub(crate) fn between(&self, g: &StepGrid, t_step: f64, tq: f64) -> ([f64; 4], Response) {
+    #[inline(always)]
+    pub(crate) fn between(&self, g: &StepGrid<T>, t_step: f64, tq: f64) -> ([T; 4], Response<T>) {
         let zg = (self.road)(tq);
         let r = self.response_between(g, (tq - t_step) / (0.25 * self.h), &zg);
         (zg, r)
     }
 }
 
-impl<R> QuarterGrid<'_, R> {
-    /// The road response `u` quarter-step points [-] (0 <= u <= 4) into step `g`, off
-    /// the grid points, on road heights `zg` \[m\] there: `p`, `p'` from the cubic Hermite
-    /// through the neighbouring points, `p''` from the filter equation (so that the road
-    /// terms still cancel in the deviation's equations). Used only at the steer's
-    /// breakpoints, a few times per run; its error is of the order of the road's own
-    /// cubic interpolation.
-    pub(crate) fn response_between(&self, g: &StepGrid, u: f64, zg: &[f64; 4]) -> Response {
-        let m = (u.floor() as usize).min(3);
-        self.response_at(&g.r[m], &g.r[m + 1], 0.25 * self.h, u - m as f64, zg)
+impl<R, T: Real> QuarterGrid<'_, R, T> {
+    /// The wheels' road-response filter (`None` without the road response).
+    pub(crate) fn filter(&self) -> Option<&WheelFilter> {
+        self.filter.as_ref()
     }
 
-    /// The road response at fraction `s` of the interval of `d` \[s\] from `a` to
-    /// `b` (two samples of the response, on or off the grid), on road heights `zg` \[m\]
-    /// there, as in [`QuarterGrid::response_between`].
-    pub(crate) fn response_at(
-        &self,
-        a: &Response,
-        b: &Response,
-        d: f64,
-        s: f64,
-        zg: &[f64; 4],
-    ) -> Response {
-        let Some(f) = &self.filter else {
-            return Response::default();
-        };
-        let [h00, h10, h01, h11] = crate::math::hermite_basis(s);
-        let s2 = s * s;
-        // d/ds of the basis, divided by d for d/dt.
-        let (d00, d10, d01, d11) = (
-            6.0 * s2 - 6.0 * s,
-            3.0 * s2 - 4.0 * s + 1.0,
-            6.0 * s - 6.0 * s2,
-            3.0 * s2 - 2.0 * s,
-        );
-        let mut r = Response::default();
-        for i in 0..4 {
-            r.p[i] = h00 * a.p[i] + h10 * d * a.pv[i] + h01 * b.p[i] + h11 * d * b.pv[i];
-            r.pv[i] = (d00 * a.p[i] + d01 * b.p[i]) / d + d10 * a.pv[i] + d11 * b.pv[i];
-        }
-        r.pa = f.acceleration(&r.p, &r.pv, zg);
-        r
+    /// The road response `u` quarter-step points [-] (0 <= u <= 4) into step `g`, off
+    /// the grid points, on road heights `zg` \[m\] there: [`WheelFilter::between`] the
+    /// neighbouring points (zero without the road response).
+    #[inline(always)]
+    pub(crate) fn response_between(&self, g: &StepGrid<T>, u: f64, zg: &[T; 4]) -> Response<T> {
+        let m = (u.floor() as usize).min(3);
+        self.filter.as_ref().map_or(Response::zero(), |f| {
+            f.between((&g.r[m], &g.r[m + 1]), 0.25 * self.h, u - m as f64, zg)
+        })
     }
 }
 

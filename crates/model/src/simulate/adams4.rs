@@ -2,7 +2,7 @@
 //! deviation from the wheels' road response, every grid point a peak sample.
 
 use super::breakpoints::{Breakpoints, to_breakpoints};
-use super::deviation::{deviation_step, minus_response_rate, off_grid, quarter_grids, shift};
+use super::deviation::{deviation_step, minus_response_rate, off_grid, quarter_grid, shift};
 use super::integration::Integration;
 use super::peaks::LastThree;
 use super::run::{Recorder, Sample, Status, divergence, sample_at};
@@ -38,7 +38,7 @@ where
         integration.steps(),
         0.25 * integration.dt_s,
     );
-    let ([mut grid], stride) = quarter_grids(model, |_| road, integration);
+    let (mut grid, stride) = quarter_grid(model, road, integration);
     let mut g = StepGrid::default();
     grid.next_step(&mut g);
     let time = |k: usize, m: usize| grid_time(h, 4 * k + m);
@@ -71,7 +71,8 @@ where
             if m % stride == 0 {
                 let sample = sample_at(model, t, hw, &inputs, &x, &out);
                 sampled.put(t, &y, &fy, &g.r[m]);
-                let mut refine = |tv: f64| Some(sampled.sample_at(model, steer, road, &grid, tv));
+                let mut refine =
+                    |tv: f64| Some(sampled.sample_at(0, (model, steer), (road, grid.filter()), tv));
                 reduction.fold_refined(&sample, &mut refine);
                 if m == 0 {
                     recorder.record(&sample);
@@ -91,7 +92,8 @@ where
             let at = |tq: f64| off_grid(&grid, &g, steer, t_step, tq);
             let fold_breakpoint = |yc: &State, fc: &State, rc: &Response, sample: Sample| {
                 sampled.put(sample.t, yc, fc, rc);
-                let mut refine = |tv: f64| Some(sampled.sample_at(model, steer, road, &grid, tv));
+                let mut refine =
+                    |tv: f64| Some(sampled.sample_at(0, (model, steer), (road, grid.filter()), tv));
                 reduction.fold_refined(&sample, &mut refine);
             };
             let last = match to_breakpoints(

@@ -1,10 +1,10 @@
 //! [`run_adams_steps`](super::adams4::run_adams_steps) for `W` runs in lanes: runs that
 //! share the model, the steer and the step grid and differ in their road (the rough-road
 //! cells of a study). The derivative evaluations, the RK4 (re)starts, the AB4 steps, the
-//! deviation from the road response and the samples' reduction run on [`F64x<W>`]; each
-//! lane keeps its own quarter-step grid (its road samples and its wheels' road
-//! response), gathered into lanes once per step. Rare work is per lane: a refined peak
-//! evaluates the model for that lane alone ([`LastThree::lane`]), and a lane that
+//! deviation from the road response, the wheels' road response itself and the samples'
+//! reduction run on [`F64x<W>`]; the lanes' road heights are gathered from their roads
+//! at each quarter-step point. Rare work is per lane: a refined peak
+//! evaluates the model for that lane alone ([`LastThree::sample_at`]), and a lane that
 //! stopped (lift-off, divergence) keeps computing with its figures taken at its stop,
 //! so each lane folds the very samples its run alone would.
 
@@ -12,16 +12,16 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::breakpoints::Breakpoints;
-use super::deviation::{deviation_step_with, minus_response_rate, off_grid, quarter_grids, shift};
+use super::deviation::{deviation_step_with, minus_response_rate, off_grid, quarter_grid, shift};
 use super::integration::Integration;
 use super::peaks::LastThree;
-use super::rk4_plain_lanes::{DynRoad, Ends, LaneDerivative, fold_sample, lane_inputs};
+use super::rk4_plain_lanes::{DynRoad, Ends, LaneDerivative, fold_sample, heights, lane_inputs};
 use super::summary::{Reduction, Run};
 use crate::adams::History;
 use crate::dynamics::{Inputs, Model, Outputs, State};
 use crate::lanes::F64x;
 use crate::manoeuvre::Steer;
-use crate::road_response::{QuarterGrid, Response, StepGrid, grid_time};
+use crate::road_response::{Response, StepGrid, WheelFilter, grid_time};
 use crate::validity::Limits;
 
 /// The runs on `roads` (1 to `W` of them; lanes past the last hold a copy of it, whose
@@ -36,21 +36,22 @@ pub(super) fn run_adams_steps_lanes<const W: usize>(
     integration: &Integration,
 ) -> Vec<Run> {
     let n_runs = roads.len().min(W);
-    let road = |j: usize| &roads[j.min(n_runs - 1)];
     let (h, n, d) = (
         integration.dt_s,
         integration.steps(),
         0.25 * integration.dt_s,
     );
     let derivative = |x: &State<F64x<W>>, inputs: &Inputs<F64x<W>>| derivative(model, x, inputs);
-    // Each lane's quarter-step grid and the step it is on.
-    let (mut grids, stride): ([QuarterGrid<'_, DynRoad<'_>>; W], _) =
-        quarter_grids(model, road, integration);
-    let mut g = [StepGrid::default(); W];
-    let (mut zg, mut r) = next_step(&mut grids, &mut g);
+    // The lanes' quarter-step grid and the step it is on.
+    let lane_roads = |t: f64| heights::<W>(roads, t);
+    let (mut grid, stride) = quarter_grid(model, &lane_roads, integration);
+    let mut g: StepGrid<F64x<W>> = StepGrid::default();
+    grid.next_step(&mut g);
     let time = |k: usize, m: usize| grid_time(h, 4 * k + m);
-    let mut x = State::gather(|j| crate::linear::static_equilibrium(&model.vehicle, &g[j].zg[0]));
-    let mut y = shift(&x, &r[0], -1.0);
+    let mut x = State::gather(|j| {
+        crate::linear::static_equilibrium(&model.vehicle, &g.zg[0].map(|z| z.0[j]))
+    });
+    let mut y = shift(&x, &g.r[0], -1.0);
     let mut breakpoints = Breakpoints::new(steer.breakpoints(), d);
     let mut reduction: Reduction<F64x<W>> = Reduction::new(
         stride as f64 * d,
@@ -65,15 +66,16 @@ pub(super) fn run_adams_steps_lanes<const W: usize>(
     let mut sampled: LastThree<F64x<W>> = LastThree::default();
     'steps: for k in 0..=n {
         if k > 0 {
-            (zg, r) = next_step(&mut grids, &mut g);
+            grid.next_step(&mut g);
         }
+        let (zg, r) = (&g.zg, &g.r);
         let t_step = time(k, 0);
         for m in 0..4 {
             let t = time(k, m);
             let hw = steer.handwheel(t);
             let (f, out) = derivative(&x, &lane_inputs(hw / steer.ratio, zg[m]));
             let fy = minus_response_rate(&f, &r[m]);
-            let lanes = (steer, roads, &grids[..]);
+            let lanes = (steer, roads, grid.filter());
             if m % stride == 0 {
                 let sample = ((&x, &y, &fy), (&out, &r[m]));
                 fold(model, lanes, &mut sampled, &mut reduction, t, sample);
@@ -85,7 +87,7 @@ pub(super) fn run_adams_steps_lanes<const W: usize>(
             let te = time(k, m + 1);
             let end = lane_inputs(steer.road_wheel(te), zg[m + 1]);
             // Inputs and road response off the grid points (restarts only).
-            let at = |tq: f64| off_grid_lanes(&grids, &g, steer, t_step, tq);
+            let at = |tq: f64| off_grid(&grid, &g, steer, t_step, tq);
             // Sub-steps to the steer breakpoints inside the quarter step (shared by the
             // lanes), each sampled.
             let Ok(last) = to_breakpoints_lanes(
@@ -129,54 +131,6 @@ pub(super) fn run_adams_steps_lanes<const W: usize>(
 
 // The helpers are functions, not closures, so that they compile into the kernel with
 // its instruction set (see rk4_plain_lanes).
-
-/// The road heights and the road response at the five points of a step, in lanes.
-pub(super) type StepLanes<const W: usize> = ([[F64x<W>; 4]; 5], [Response<F64x<W>>; 5]);
-
-/// Moves every lane's grid on to its next step, into `g`, and gathers that step's road
-/// heights and road response into lanes.
-#[inline(always)]
-pub(super) fn next_step<const W: usize>(
-    grids: &mut [QuarterGrid<'_, DynRoad<'_>>; W],
-    g: &mut [StepGrid; W],
-) -> StepLanes<W> {
-    for j in 0..W {
-        grids[j].next_step(&mut g[j]);
-    }
-    let mut zg = [[F64x::default(); 4]; 5];
-    let mut r = [Response::default(); 5];
-    for m in 0..5 {
-        for j in 0..W {
-            for i in 0..4 {
-                zg[m][i].0[j] = g[j].zg[m][i];
-            }
-            r[m].set_lane(j, &g[j].r[m]);
-        }
-    }
-    (zg, r)
-}
-
-/// Every lane's inputs and road response at `tq` \[s\], off the grid points of the
-/// steps `g` that start at `t_step` \[s\] ([`off_grid`]; the RK4 restarts only).
-#[inline(always)]
-pub(super) fn off_grid_lanes<const W: usize>(
-    grids: &[QuarterGrid<'_, DynRoad<'_>>; W],
-    g: &[StepGrid; W],
-    steer: &Steer,
-    t_step: f64,
-    tq: f64,
-) -> (Inputs<F64x<W>>, Response<F64x<W>>) {
-    let (mut zg, mut r, mut delta) = ([F64x::default(); 4], Response::default(), 0.0);
-    for j in 0..W {
-        let (inputs, rj) = off_grid(&grids[j], &g[j], steer, t_step, tq);
-        for i in 0..4 {
-            zg[i].0[j] = inputs.zg[i];
-        }
-        r.set_lane(j, &rj);
-        delta = inputs.delta;
-    }
-    (lane_inputs(delta, zg), r)
-}
 
 /// A point of the deviation in lanes: time \[s\], deviation, its rate.
 pub(super) type LaneKnot<const W: usize> = (f64, State<F64x<W>>, State<F64x<W>>);
@@ -240,7 +194,7 @@ type Deviation<'a, const W: usize> = (&'a State<F64x<W>>, &'a State<F64x<W>>, &'
 #[inline(always)]
 fn fold<const W: usize>(
     model: &Model,
-    (steer, roads, grids): (&Steer, &[DynRoad<'_>], &[QuarterGrid<'_, DynRoad<'_>>]),
+    (steer, roads, filter): (&Steer, &[DynRoad<'_>], Option<&WheelFilter>),
     sampled: &mut LastThree<F64x<W>>,
     reduction: &mut Reduction<F64x<W>>,
     t: f64,
@@ -248,12 +202,7 @@ fn fold<const W: usize>(
 ) {
     sampled.put(t, y, f, r);
     let road = |j: usize| &roads[j.min(roads.len() - 1)];
-    let mut refine = |j: usize, tv: f64| {
-        Some(
-            sampled
-                .lane(j)
-                .sample_at(model, steer, road(j), &grids[j], tv),
-        )
-    };
+    let mut refine =
+        |j: usize, tv: f64| Some(sampled.sample_at(j, (model, steer), (road(j), filter), tv));
     fold_sample(model, reduction, t, (x, out), &mut refine);
 }

@@ -100,39 +100,42 @@ pub(super) struct Knot<T = f64> {
     pub(super) f: State<T>,
 }
 
-/// The quarter-step grids of `N` runs on the roads `road(j)` (each run's road samples
-/// and, with `road_response`, its wheels' road response; the filter is built once) and
-/// the stride of their peak samples (4 / `peak_samples`).
+/// The quarter-step grid of the runs on `road` (one run's heights, or `W` runs' in
+/// lanes: their road samples and, with `road_response`, their wheels' road response)
+/// and the stride of its peak samples (4 / `peak_samples`).
 #[inline(always)]
-pub(super) fn quarter_grids<'a, R, const N: usize>(
+pub(super) fn quarter_grid<'a, R, T>(
     model: &Model,
-    road: impl Fn(usize) -> &'a R,
+    road: &'a R,
     integration: &Integration,
-) -> ([QuarterGrid<'a, R>; N], usize)
+) -> (QuarterGrid<'a, R, T>, usize)
 where
-    R: Fn(f64) -> [f64; 4],
+    R: Fn(f64) -> [T; 4],
+    T: Real,
 {
     let (h, d) = (integration.dt_s, 0.25 * integration.dt_s);
     let filter = integration
         .road_response
         .then(|| WheelFilter::new(&model.vehicle, d));
     let stride = (4 / integration.peak_samples.clamp(1, 4)) as usize;
-    let grid = |j| QuarterGrid::new(road(j), h, integration.steps(), filter);
-    (std::array::from_fn(grid), stride)
+    let grid = QuarterGrid::new(road, h, integration.steps(), filter);
+    (grid, stride)
 }
 
 /// The inputs and the road response at `tq` \[s\], off the grid points of step `g`
 /// (starting at `t_step` \[s\]): for the sub-steps to steer breakpoints and the Adams
 /// loop's RK4 restarts, a few per run.
-pub(super) fn off_grid<R>(
-    grid: &QuarterGrid<'_, R>,
-    g: &StepGrid,
+#[inline(always)]
+pub(super) fn off_grid<R, T>(
+    grid: &QuarterGrid<'_, R, T>,
+    g: &StepGrid<T>,
     steer: &Steer,
     t_step: f64,
     tq: f64,
-) -> (Inputs, Response)
+) -> (Inputs<T>, Response<T>)
 where
-    R: Fn(f64) -> [f64; 4],
+    R: Fn(f64) -> [T; 4],
+    T: Real,
 {
     let (zg, r) = grid.between(g, t_step, tq);
     (Inputs::new(steer.road_wheel(tq), zg), r)

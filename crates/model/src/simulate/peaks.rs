@@ -9,7 +9,7 @@ use super::run::{Sample, sample_at};
 use crate::dynamics::{Inputs, Model, Outputs, Rcf, State};
 use crate::lanes::Real;
 use crate::manoeuvre::Steer;
-use crate::road_response::{QuarterGrid, Response};
+use crate::road_response::{Response, WheelFilter};
 
 /// Number of signals whose extremes a [`Summary`](super::Summary) reports.
 pub const N_PEAKS: usize = 25;
@@ -239,8 +239,8 @@ impl<T: Real> PeakTracker<T> {
 /// The last three peak samples of the Adams loop (time, deviation, its rate, road
 /// response), a ring written once per sample: the three whose parabola
 /// [`PeakTracker::fold`] refines, the present one newest. `T` is `f64`, or `W` runs in
-/// lanes ([`crate::lanes`]), whose refinement takes one lane's ring
-/// ([`LastThree::lane`]).
+/// lanes ([`crate::lanes`]), a refinement reading one lane of the two knots around
+/// its vertex ([`LastThree::sample_at`]).
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct LastThree<T = f64> {
     knots: [(Knot<T>, Response<T>); 3],
@@ -257,34 +257,17 @@ impl<T: Real> LastThree<T> {
         slot.1 = *r;
     }
 
-    /// Lane `j`'s ring.
-    pub(super) fn lane(&self, j: usize) -> LastThree {
-        LastThree {
-            knots: self.knots.map(|(k, r)| {
-                let knot = Knot {
-                    t: k.t,
-                    y: k.y.lane(j),
-                    f: k.f.lane(j),
-                };
-                (knot, r.lane(j))
-            }),
-            newest: self.newest,
-        }
-    }
-}
-
-impl LastThree {
-    /// The sample at `tv` \[s\], between two of the three samples (all on one smooth
-    /// stretch): the deviation from the cubic Hermite of its values and rates, the
-    /// road response from its own (see [`QuarterGrid::response_at`]), the road and the
-    /// steer exact, the model evaluated in full. Its error is that of the Hermite,
-    /// `O(d^4)` in the knots' spacing `d` (a quarter step with 4 peak samples).
+    /// Lane `j`'s sample at `tv` \[s\], between two of the three samples (all on one
+    /// smooth stretch): the deviation from the cubic Hermite of its values and rates,
+    /// the road response from its own ([`WheelFilter::between`]), the road and
+    /// the steer exact, the model evaluated in full. Its error is that of the Hermite,
+    /// `O(d^4)` in the knots' spacing `d` (a quarter step with 4 peak samples). Only
+    /// the two knots it reads are taken out of the lanes.
     pub(super) fn sample_at<R>(
         &self,
-        model: &Model,
-        steer: &Steer,
-        road: &R,
-        grid: &QuarterGrid<'_, R>,
+        j: usize,
+        (model, steer): (&Model, &Steer),
+        (road, filter): (&R, Option<&WheelFilter>),
         tv: f64,
     ) -> Sample
     where
@@ -300,12 +283,16 @@ impl LastThree {
         } else {
             (middle, newest)
         };
-        let (ka, kb) = (&a.0, &b.0);
-        let span = kb.t - ka.t;
-        let s = (tv - ka.t) / span;
-        let yv = hermite(&ka.y, &ka.f, &kb.y, &kb.f, span, s);
+        let knot = |k: &Knot<T>| (k.t, k.y.lane(j), k.f.lane(j));
+        let ((ta, ya, fa), (tb, yb, fb)) = (knot(&a.0), knot(&b.0));
+        let span = tb - ta;
+        let s = (tv - ta) / span;
+        let yv = hermite(&ya, &fa, &yb, &fb, span, s);
         let zg = road(tv);
-        let xv = shift(&yv, &grid.response_at(&a.1, &b.1, span, s, &zg), 1.0);
+        let r = filter.map_or(Response::zero(), |f| {
+            f.between((&a.1.lane(j), &b.1.lane(j)), span, s, &zg)
+        });
+        let xv = shift(&yv, &r, 1.0);
         let hw = steer.handwheel(tv);
         let inputs = Inputs::new(hw / steer.ratio, zg);
         let (_, out) = model.derivative_at(&xv, &inputs);

@@ -127,7 +127,7 @@ pub(super) fn lane_inputs<const W: usize>(delta: f64, zg: [F64x<W>; 4]) -> Input
 /// The four road heights \[m\] of every lane at `t` \[s\] (lanes past the last road
 /// repeat it).
 #[inline(always)]
-fn heights<const W: usize>(roads: &[DynRoad<'_>], t: f64) -> [F64x<W>; 4] {
+pub(super) fn heights<const W: usize>(roads: &[DynRoad<'_>], t: f64) -> [F64x<W>; 4] {
     let mut zg = [F64x::default(); 4];
     for j in 0..W {
         let z = roads[j.min(roads.len() - 1)](t);

@@ -4,7 +4,7 @@
 
 use super::breakpoints::{Breakpoints, to_breakpoints};
 use super::deviation::{
-    Knot, deviation_step, hermite, minus_response_rate, off_grid, quarter_grids, shift,
+    Knot, deviation_step, hermite, minus_response_rate, off_grid, quarter_grid, shift,
 };
 use super::integration::Integration;
 use super::run::{Recorder, Sample, Status, divergence, sample_at};
@@ -40,7 +40,7 @@ where
         integration.steps(),
         0.25 * integration.dt_s,
     );
-    let ([mut grid], stride) = quarter_grids(model, |_| road, integration);
+    let (mut grid, stride) = quarter_grid(model, road, integration);
     // This step's grid and the previous one's, swapped each step (no copies).
     let (mut g, mut g_prev) = (StepGrid::default(), StepGrid::default());
     grid.next_step(&mut g);

@@ -1,25 +1,25 @@
 //! [`run_quarter_steps`](super::rk4_quarter::run_quarter_steps) for `W` runs in lanes:
 //! RK4 on the quarter-step grid (`scheme = "rk4"` on rough roads), its dense peak
-//! samples and its breakpoint sub-steps on [`F64x<W>`], each lane with its own
-//! quarter-step grid (as in [`adams4_lanes`](super::adams4_lanes)). A lane that stopped
+//! samples, its breakpoint sub-steps and the wheels' road response on [`F64x<W>`] (as
+//! in [`adams4_lanes`](super::adams4_lanes)). A lane that stopped
 //! (lift-off, divergence) keeps computing with its figures taken at its stop, so each
 //! lane folds the very samples its run alone would.
 
 // Lane loops index several arrays by the lane number at once (see rk4_plain_lanes).
 #![allow(clippy::needless_range_loop)]
 
-use super::adams4_lanes::{DeviationSample, next_step, off_grid_lanes, to_breakpoints_lanes};
+use super::adams4_lanes::{DeviationSample, to_breakpoints_lanes};
 use super::breakpoints::Breakpoints;
 use super::deviation::{
-    Knot, deviation_step_with, hermite, minus_response_rate, quarter_grids, shift,
+    Knot, deviation_step_with, hermite, minus_response_rate, off_grid, quarter_grid, shift,
 };
 use super::integration::Integration;
-use super::rk4_plain_lanes::{DynRoad, Ends, LaneDerivative, fold_sample, lane_inputs};
+use super::rk4_plain_lanes::{DynRoad, Ends, LaneDerivative, fold_sample, heights, lane_inputs};
 use super::summary::{Reduction, Run};
 use crate::dynamics::{Inputs, Model, Outputs, State};
 use crate::lanes::F64x;
 use crate::manoeuvre::Steer;
-use crate::road_response::{QuarterGrid, StepGrid, grid_time};
+use crate::road_response::{StepGrid, grid_time};
 use crate::validity::Limits;
 
 /// A breakpoint's sample in lanes, folded after the dense samples before it: time \[s\],
@@ -39,7 +39,6 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
     integration: &Integration,
 ) -> Vec<Run> {
     let n_runs = roads.len().min(W);
-    let road = |j: usize| &roads[j.min(n_runs - 1)];
     let (h, n, d) = (
         integration.dt_s,
         integration.steps(),
@@ -47,16 +46,16 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
     );
     let derivative = |x: &State<F64x<W>>, inputs: &Inputs<F64x<W>>| derivative(model, x, inputs);
     let no_refine = &mut |_: usize, _: f64| None;
-    let (mut grids, stride): ([QuarterGrid<'_, DynRoad<'_>>; W], _) =
-        quarter_grids(model, road, integration);
-    // This step's grids and the previous one's (their road heights and response as
-    // lanes), swapped each step.
-    let (mut g, mut g_prev) = ([StepGrid::default(); W], [StepGrid::default(); W]);
-    let (mut zg, mut r) = next_step(&mut grids, &mut g);
-    let (mut zg_prev, mut r_prev) = (zg, r);
+    let lane_roads = |t: f64| heights::<W>(roads, t);
+    let (mut grid, stride) = quarter_grid(model, &lane_roads, integration);
+    // This step's grid and the previous one's, swapped each step (no copies).
+    let (mut g, mut g_prev): (StepGrid<F64x<W>>, _) = (StepGrid::default(), StepGrid::default());
+    grid.next_step(&mut g);
     let time = |k: usize, m: usize| grid_time(h, 4 * k + m);
-    let mut x = State::gather(|j| crate::linear::static_equilibrium(&model.vehicle, &g[j].zg[0]));
-    let mut y = shift(&x, &r[0], -1.0);
+    let mut x = State::gather(|j| {
+        crate::linear::static_equilibrium(&model.vehicle, &g.zg[0].map(|z| z.0[j]))
+    });
+    let mut y = shift(&x, &g.r[0], -1.0);
     let mut breakpoints = Breakpoints::new(steer.breakpoints(), h);
     let mut reduction: Reduction<F64x<W>> = Reduction::new(
         stride as f64 * d,
@@ -64,7 +63,7 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
         Limits::of(model),
     );
     let mut ends = Ends::new(n_runs);
-    let mut now = lane_inputs(steer.handwheel(0.0) / steer.ratio, zg[0]);
+    let mut now = lane_inputs(steer.handwheel(0.0) / steer.ratio, g.zg[0]);
     // As in the loop of one run: the previous step's start (y, y'), for its inner
     // samples; when it was split, its breakpoints' knots and samples too.
     let mut previous: Option<(State<F64x<W>>, State<F64x<W>>)> = None;
@@ -73,7 +72,7 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
     'steps: for k in 0..=n {
         let t = time(k, 0);
         let (f, out) = derivative(&x, &now);
-        let ky = minus_response_rate(&f, &r[0]);
+        let ky = minus_response_rate(&f, &g.r[0]);
         if let Some((y0, k0)) = &previous {
             let mut pending = breaks.iter().peekable();
             for m in (stride..4).step_by(stride) {
@@ -81,7 +80,7 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
                 while let Some((tb, xb, ob)) = pending.next_if(|b| b.0 < tq) {
                     fold_sample(model, &mut reduction, *tb, (xb, ob), no_refine);
                 }
-                let inputs = lane_inputs(steer.handwheel(tq) / steer.ratio, zg_prev[m]);
+                let inputs = lane_inputs(steer.handwheel(tq) / steer.ratio, g_prev.zg[m]);
                 let yq = if knots.is_empty() {
                     hermite(y0, k0, &y, &ky, h, m as f64 * 0.25)
                 } else {
@@ -97,7 +96,7 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
                     let b = knots.get(i).unwrap_or(&stop);
                     hermite(&a.y, &a.f, &b.y, &b.f, b.t - a.t, (tq - a.t) / (b.t - a.t))
                 };
-                let xq = shift(&yq, &r_prev[m], 1.0);
+                let xq = shift(&yq, &g_prev.r[m], 1.0);
                 let (_, oq) = derivative(&xq, &inputs);
                 fold_sample(model, &mut reduction, tq, (&xq, &oq), no_refine);
             }
@@ -112,13 +111,13 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
         }
         let te = time(k, 4);
         let hw_end = steer.handwheel(te);
-        let end = lane_inputs(hw_end / steer.ratio, zg[4]);
+        let end = lane_inputs(hw_end / steer.ratio, g.zg[4]);
         knots.clear();
         breaks.clear();
         // Sub-steps up to each breakpoint inside the step (shared by the lanes), whose
         // samples are folded with the step's dense ones; inputs and road response off
         // the grid points.
-        let at = |tq: f64| off_grid_lanes(&grids, &g, steer, t, tq);
+        let at = |tq: f64| off_grid(&grid, &g, steer, t, tq);
         let keep =
             |_: &mut Reduction<F64x<W>>, tc, ((xc, yc, fc), (oc, _)): DeviationSample<'_, W>| {
                 knots.push(Knot {
@@ -140,21 +139,20 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
         };
         let y_next = if let Some((ta, ya, fa)) = last {
             let (mid, r_mid) = at(ta + 0.5 * (te - ta));
-            let (mid, end) = ((&r_mid, &mid), (&r[4], &end));
+            let (mid, end) = ((&r_mid, &mid), (&g.r[4], &end));
             deviation_step_with(derivative, &ya, &fa, te - ta, mid, end)
         } else {
-            let mid = lane_inputs(steer.road_wheel(time(k, 2)), zg[2]);
-            deviation_step_with(derivative, &y, &ky, h, (&r[2], &mid), (&r[4], &end))
+            let mid = lane_inputs(steer.road_wheel(time(k, 2)), g.zg[2]);
+            deviation_step_with(derivative, &y, &ky, h, (&g.r[2], &mid), (&g.r[4], &end))
         };
-        let x_next = shift(&y_next, &r[4], 1.0);
+        let x_next = shift(&y_next, &g.r[4], 1.0);
         ends.diverged(&reduction, &x_next, te, &x);
         if ends.all() {
             break;
         }
         previous = Some((y, ky));
         std::mem::swap(&mut g, &mut g_prev);
-        (zg_prev, r_prev) = (zg, r);
-        (zg, r) = next_step(&mut grids, &mut g);
+        grid.next_step(&mut g);
         y = y_next;
         x = x_next;
         now = end;
