@@ -252,9 +252,12 @@ impl<T: Real> LastThree<T> {
     #[inline(always)]
     pub(super) fn put(&mut self, t: f64, y: &State<T>, f: &State<T>, r: &Response<T>) {
         self.newest = (self.newest + 1) % 3;
-        let slot = &mut self.knots[self.newest];
-        slot.0 = Knot { t, y: *y, f: *f };
-        slot.1 = *r;
+        // Field by field, into the slot: a whole `Knot` built first would be copied twice.
+        let (knot, response) = &mut self.knots[self.newest];
+        knot.t = t;
+        knot.y = *y;
+        knot.f = *f;
+        *response = *r;
     }
 
     /// Lane `j`'s sample at `tv` \[s\], between two of the three samples (all on one
