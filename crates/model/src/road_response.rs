@@ -142,15 +142,21 @@ impl WheelFilter {
     /// `u = [u_{j-1}, u_j, u_{j+1}, u_{j+2}]` (each the four wheels).
     #[inline(always)]
     pub(crate) fn advance<T: Real>(&self, p: &mut [T; 4], pv: &mut [T; 4], u: &[[T; 4]; 4]) {
-        let (f, g) = (&self.phi, &self.gain);
+        // Indexed as the one-run loop wants it (the corners, innermost, are one vector
+        // there); `T::splat` is the identity on f64.
+        let (f, g, s) = (&self.phi, &self.gain, T::splat);
         for i in 0..4 {
             let (z, w) = (p[i], pv[i]);
-            let [f, g0, g1] = [f.map(|e| e[i]), g[0].map(|c| c[i]), g[1].map(|c| c[i])];
-            let ([f0, f1, f2, f3], g0, g1) = (f.map(T::splat), g0.map(T::splat), g1.map(T::splat));
-            let gz = g0[0] * u[0][i] + g0[1] * u[1][i] + g0[2] * u[2][i] + g0[3] * u[3][i];
-            let gw = g1[0] * u[0][i] + g1[1] * u[1][i] + g1[2] * u[2][i] + g1[3] * u[3][i];
-            p[i] = f0 * z + f1 * w + gz;
-            pv[i] = f2 * z + f3 * w + gw;
+            let gz = s(g[0][0][i]) * u[0][i]
+                + s(g[0][1][i]) * u[1][i]
+                + s(g[0][2][i]) * u[2][i]
+                + s(g[0][3][i]) * u[3][i];
+            let gw = s(g[1][0][i]) * u[0][i]
+                + s(g[1][1][i]) * u[1][i]
+                + s(g[1][2][i]) * u[2][i]
+                + s(g[1][3][i]) * u[3][i];
+            p[i] = s(f[0][i]) * z + s(f[1][i]) * w + gz;
+            pv[i] = s(f[2][i]) * z + s(f[3][i]) * w + gw;
         }
     }
 
