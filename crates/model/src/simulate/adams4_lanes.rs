@@ -15,7 +15,7 @@ use super::breakpoints::Breakpoints;
 use super::deviation::{deviation_step_with, minus_response_rate, off_grid, quarter_grid, shift};
 use super::integration::Integration;
 use super::peaks::LastThree;
-use super::rk4_plain_lanes::{DynRoad, Ends, LaneDerivative, fold_sample, heights, lane_inputs};
+use super::rk4_plain_lanes::{DynRoad, Ends, LaneDerivative, fold_sample, heights};
 use super::summary::{Reduction, Run};
 use crate::adams::History;
 use crate::dynamics::{Inputs, Model, Outputs, State};
@@ -48,10 +48,7 @@ pub(super) fn run_adams_steps_lanes<const W: usize>(
     let mut g: StepGrid<F64x<W>> = StepGrid::default();
     grid.next_step(&mut g);
     let time = |k: usize, m: usize| grid_time(h, 4 * k + m);
-    let mut x = State::gather(|j| {
-        crate::linear::static_equilibrium(&model.vehicle, &g.zg[0].map(|z| z.0[j]))
-    });
-    let mut y = shift(&x, &g.r[0], -1.0);
+    let (mut x, mut y) = at_rest(model, &g);
     let mut breakpoints = Breakpoints::new(steer.breakpoints(), d);
     let mut reduction: Reduction<F64x<W>> = Reduction::new(
         stride as f64 * d,
@@ -73,7 +70,7 @@ pub(super) fn run_adams_steps_lanes<const W: usize>(
         for m in 0..4 {
             let t = time(k, m);
             let hw = steer.handwheel(t);
-            let (f, out) = derivative(&x, &lane_inputs(hw / steer.ratio, zg[m]));
+            let (f, out) = derivative(&x, &Inputs::new(hw / steer.ratio, zg[m]));
             let fy = minus_response_rate(&f, &r[m]);
             let lanes = (steer, roads, grid.filter());
             if m % stride == 0 {
@@ -85,7 +82,7 @@ pub(super) fn run_adams_steps_lanes<const W: usize>(
                 break 'steps;
             }
             let te = time(k, m + 1);
-            let end = lane_inputs(steer.road_wheel(te), zg[m + 1]);
+            let end = Inputs::new(steer.road_wheel(te), zg[m + 1]);
             // Inputs and road response off the grid points (restarts only).
             let at = |tq: f64| off_grid(&grid, &g, steer, t_step, tq);
             // Sub-steps to the steer breakpoints inside the quarter step (shared by the
@@ -131,6 +128,21 @@ pub(super) fn run_adams_steps_lanes<const W: usize>(
 
 // The helpers are functions, not closures, so that they compile into the kernel with
 // its instruction set (see rk4_plain_lanes).
+
+/// The lanes' state at rest on the road at t = 0 (each lane's static equilibrium on its
+/// heights `g.zg[0]`, the first point of step `g`) and its deviation from the road
+/// response there.
+#[inline(always)]
+pub(super) fn at_rest<const W: usize>(
+    model: &Model,
+    g: &StepGrid<F64x<W>>,
+) -> (State<F64x<W>>, State<F64x<W>>) {
+    let x = State::gather(|j| {
+        crate::linear::static_equilibrium(&model.vehicle, &g.zg[0].map(|z| z.0[j]))
+    });
+    let y = shift(&x, &g.r[0], -1.0);
+    (x, y)
+}
 
 /// A point of the deviation in lanes: time \[s\], deviation, its rate.
 pub(super) type LaneKnot<const W: usize> = (f64, State<F64x<W>>, State<F64x<W>>);

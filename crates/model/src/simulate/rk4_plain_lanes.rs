@@ -66,7 +66,7 @@ pub(super) fn run_plain_steps_lanes<const W: usize>(
     let mut reduction: Reduction<F64x<W>> =
         Reduction::new(h, breakpoints.times.clone(), Limits::of(model));
     let mut ends = Ends::new(n_runs);
-    let mut now = lane_inputs(steer.handwheel(0.0) / steer.ratio, heights(roads, 0.0));
+    let mut now = Inputs::new(steer.handwheel(0.0) / steer.ratio, heights(roads, 0.0));
     'steps: for k in 0..=n {
         let t = k as f64 * h;
         let (k1, out) = derivative(model, &x, &now);
@@ -77,15 +77,15 @@ pub(super) fn run_plain_steps_lanes<const W: usize>(
         }
         let te = (k + 1) as f64 * h;
         let hw_end = steer.handwheel(te);
-        let end = lane_inputs(hw_end / steer.ratio, heights(roads, te));
+        let end = Inputs::new(hw_end / steer.ratio, heights(roads, te));
         // Sub-steps up to each breakpoint inside the step (shared by the lanes).
         let (mut xa, mut fa, mut ta) = (x, k1, t);
         while let Some(tc) = breakpoints.first_inside(ta, te) {
             let hs = tc - ta;
             let tm = ta + 0.5 * hs;
-            let mid = lane_inputs(steer.road_wheel(tm), heights(roads, tm));
+            let mid = Inputs::new(steer.road_wheel(tm), heights(roads, tm));
             let hw_c = steer.handwheel(tc);
-            let at_c = lane_inputs(hw_c / steer.ratio, heights(roads, tc));
+            let at_c = Inputs::new(hw_c / steer.ratio, heights(roads, tc));
             let xc = rk4_step(model, derivative, (&xa, &fa), hs, &mid, &at_c);
             ends.diverged(&reduction, &xc, tc, &x);
             if ends.all() {
@@ -97,7 +97,7 @@ pub(super) fn run_plain_steps_lanes<const W: usize>(
         }
         let hs = if ta == t { h } else { te - ta };
         let tm = ta + 0.5 * hs;
-        let mid = lane_inputs(steer.road_wheel(tm), heights(roads, tm));
+        let mid = Inputs::new(steer.road_wheel(tm), heights(roads, tm));
         let next = rk4_step(model, derivative, (&xa, &fa), hs, &mid, &end);
         ends.diverged(&reduction, &next, te, &x);
         if ends.all() {
@@ -112,17 +112,6 @@ pub(super) fn run_plain_steps_lanes<const W: usize>(
 // The kernels' helpers are functions, not closures: a closure the compiler does not
 // inline is compiled apart from the kernel, without its instruction set (measured: the
 // samples' reduction ran on SSE2 in the AVX-512 kernel).
-
-/// The inputs of every lane at road-wheel steer `delta` \[rad\] and road heights `zg`
-/// \[m\] (the steer is shared).
-#[inline(always)]
-pub(super) fn lane_inputs<const W: usize>(delta: f64, zg: [F64x<W>; 4]) -> Inputs<F64x<W>> {
-    Inputs {
-        delta,
-        cos_delta: crate::math::cos(delta),
-        zg,
-    }
-}
 
 /// The four road heights \[m\] of every lane at `t` \[s\] (lanes past the last road
 /// repeat it).

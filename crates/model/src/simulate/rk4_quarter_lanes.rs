@@ -8,13 +8,13 @@
 // Lane loops index several arrays by the lane number at once (see rk4_plain_lanes).
 #![allow(clippy::needless_range_loop)]
 
-use super::adams4_lanes::{DeviationSample, to_breakpoints_lanes};
+use super::adams4_lanes::{DeviationSample, at_rest, to_breakpoints_lanes};
 use super::breakpoints::Breakpoints;
 use super::deviation::{
     Knot, deviation_step_with, hermite, minus_response_rate, off_grid, quarter_grid, shift,
 };
 use super::integration::Integration;
-use super::rk4_plain_lanes::{DynRoad, Ends, LaneDerivative, fold_sample, heights, lane_inputs};
+use super::rk4_plain_lanes::{DynRoad, Ends, LaneDerivative, fold_sample, heights};
 use super::summary::{Reduction, Run};
 use crate::dynamics::{Inputs, Model, Outputs, State};
 use crate::lanes::F64x;
@@ -52,10 +52,7 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
     let (mut g, mut g_prev): (StepGrid<F64x<W>>, _) = (StepGrid::default(), StepGrid::default());
     grid.next_step(&mut g);
     let time = |k: usize, m: usize| grid_time(h, 4 * k + m);
-    let mut x = State::gather(|j| {
-        crate::linear::static_equilibrium(&model.vehicle, &g.zg[0].map(|z| z.0[j]))
-    });
-    let mut y = shift(&x, &g.r[0], -1.0);
+    let (mut x, mut y) = at_rest(model, &g);
     let mut breakpoints = Breakpoints::new(steer.breakpoints(), h);
     let mut reduction: Reduction<F64x<W>> = Reduction::new(
         stride as f64 * d,
@@ -63,7 +60,7 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
         Limits::of(model),
     );
     let mut ends = Ends::new(n_runs);
-    let mut now = lane_inputs(steer.handwheel(0.0) / steer.ratio, g.zg[0]);
+    let mut now = Inputs::new(steer.handwheel(0.0) / steer.ratio, g.zg[0]);
     // As in the loop of one run: the previous step's start (y, y'), for its inner
     // samples; when it was split, its breakpoints' knots and samples too.
     let mut previous: Option<(State<F64x<W>>, State<F64x<W>>)> = None;
@@ -80,7 +77,7 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
                 while let Some((tb, xb, ob)) = pending.next_if(|b| b.0 < tq) {
                     fold_sample(model, &mut reduction, *tb, (xb, ob), no_refine);
                 }
-                let inputs = lane_inputs(steer.handwheel(tq) / steer.ratio, g_prev.zg[m]);
+                let inputs = Inputs::new(steer.handwheel(tq) / steer.ratio, g_prev.zg[m]);
                 let yq = if knots.is_empty() {
                     hermite(y0, k0, &y, &ky, h, m as f64 * 0.25)
                 } else {
@@ -111,7 +108,7 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
         }
         let te = time(k, 4);
         let hw_end = steer.handwheel(te);
-        let end = lane_inputs(hw_end / steer.ratio, g.zg[4]);
+        let end = Inputs::new(hw_end / steer.ratio, g.zg[4]);
         knots.clear();
         breaks.clear();
         // Sub-steps up to each breakpoint inside the step (shared by the lanes), whose
@@ -142,7 +139,7 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
             let (mid, end) = ((&r_mid, &mid), (&g.r[4], &end));
             deviation_step_with(derivative, &ya, &fa, te - ta, mid, end)
         } else {
-            let mid = lane_inputs(steer.road_wheel(time(k, 2)), g.zg[2]);
+            let mid = Inputs::new(steer.road_wheel(time(k, 2)), g.zg[2]);
             deviation_step_with(derivative, &y, &ky, h, (&g.r[2], &mid), (&g.r[4], &end))
         };
         let x_next = shift(&y_next, &g.r[4], 1.0);
