@@ -40,6 +40,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+mod chacha;
 pub mod coherence;
 pub mod delay;
 pub mod envelope;

@@ -41,8 +41,10 @@
 
 use std::sync::OnceLock;
 
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+
+use crate::chacha::{BLOCK_WORDS, GROUP, Group, Keystream, blocks};
 
 /// Stream of the left track's white noise (and of its initial value).
 pub const STREAM_LEFT: u64 = 0;
@@ -99,18 +101,20 @@ impl ZigTable {
     }
 }
 
-/// `u64` words drawn from the generator per refill of a [`NormalStream`]'s buffer: 2 KiB,
-/// eight of rand_chacha's own 4-block (256 byte) refills. Bulk `fill_bytes` gives the same
-/// words as consecutive `next_u64()` calls (both read the keystream's `u32` words in
-/// order, `u64` = little-endian pair, first word low), so buffering changes no value.
-const BUF_WORDS: usize = 256;
+/// `u64` words of one refill of a [`NormalStream`]: [`GROUP`] ChaCha blocks (1 KiB).
+/// The buffer size changes no value: the words are the keystream's in order (`u64` =
+/// little-endian pair of `u32`, first word low, as `rand_chacha`'s `next_u64`).
+const BUF_WORDS: usize = GROUP * BLOCK_WORDS / 2;
 
 /// A seeded stream of standard normal deviates (the module docs give the mapping).
 #[derive(Debug, Clone)]
 pub struct NormalStream {
-    rng: ChaCha8Rng,
-    /// Keystream words not yet used are `buf[pos..]`.
+    keystream: Keystream,
+    /// Block counter of the next refill.
+    counter: u64,
+    /// The current group of blocks as `u64` words, in keystream order.
     buf: [u64; BUF_WORDS],
+    /// Index of the next unused word of `buf`.
     pos: usize,
     table: &'static ZigTable,
 }
@@ -118,10 +122,10 @@ pub struct NormalStream {
 impl NormalStream {
     /// The stream `stream` of the generator seeded with `seed`.
     pub fn new(seed: u64, stream: u64) -> Self {
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(stream);
+        let key = ChaCha8Rng::seed_from_u64(seed).get_seed();
         Self {
-            rng,
+            keystream: Keystream::new(&key, stream),
+            counter: 0,
             buf: [0; BUF_WORDS],
             pos: BUF_WORDS,
             table: ZigTable::get(),
@@ -139,16 +143,18 @@ impl NormalStream {
         w
     }
 
-    /// Refills the buffer with the next `BUF_WORDS` words of the keystream.
+    /// Refills the buffer with the keystream's next [`GROUP`] blocks: the `u64` word
+    /// `8 b + j` of the buffer is the word pair `2j, 2j + 1` of block `b`.
     #[inline(never)]
     fn refill(&mut self) {
-        let mut bytes = [0u8; BUF_WORDS * 8];
-        self.rng.fill_bytes(&mut bytes);
-        for (w, b) in self.buf.iter_mut().zip(bytes.chunks_exact(8)) {
-            let mut le = [0u8; 8];
-            le.copy_from_slice(b);
-            *w = u64::from_le_bytes(le);
+        let mut group: Group = [[0; GROUP]; BLOCK_WORDS];
+        blocks(&self.keystream, self.counter, &mut group);
+        for (b, words) in self.buf.chunks_exact_mut(BLOCK_WORDS / 2).enumerate() {
+            for (j, w) in words.iter_mut().enumerate() {
+                *w = u64::from(group[2 * j][b]) | u64::from(group[2 * j + 1][b]) << 32;
+            }
         }
+        self.counter = self.counter.wrapping_add(GROUP as u64);
         self.pos = 0;
     }
 
