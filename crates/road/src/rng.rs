@@ -10,7 +10,9 @@
 //!    `state = state * 0x5851_F42D_4C95_7F2D + 0xA176_54E4_6FBE_17F3`, then the XSH-RR
 //!    output, written as eight little-endian `u32` words), and `from_seed` builds the
 //!    ChaCha8 state with a block counter of 0. rand_core documents a change of this
-//!    function as value-breaking.
+//!    function as value-breaking. Only the key is taken from `rand_chacha`: the keystream
+//!    is computed by `chacha.rs`, 16 blocks per AVX-512 pass (through `rand_chacha`
+//!    without AVX-512), word for word the same (tested against `rand_chacha`).
 //! 2. **Streams.** `set_stream(k)` sets ChaCha's 64-bit nonce; each stream is an independent
 //!    keystream of the same key. Stream use:
 //!    [`STREAM_LEFT`] = 0: the left track's white noise (its initial value first);
