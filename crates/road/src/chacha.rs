@@ -39,8 +39,8 @@ impl Keystream {
 }
 
 /// Writes blocks `counter .. counter + GROUP` of `ks` into `out` (word-major, see
-/// [`Group`]): with AVX-512F in one pass of 16 blocks side by side, else through
-/// `rand_chacha` (whose AVX2 code advances 4 blocks at a time).
+/// [`Group`]): with AVX-512F in one pass of 16 blocks side by side, with AVX2 in two
+/// passes of 8, else through `rand_chacha`.
 pub(crate) fn blocks(ks: &Keystream, counter: u64, out: &mut Group) {
     #[cfg(target_arch = "x86_64")]
     {
@@ -49,6 +49,11 @@ pub(crate) fn blocks(ks: &Keystream, counter: u64, out: &mut Group) {
             // requirement of calling a `#[target_feature(enable = "avx512f")]` function.
             #[allow(unsafe_code)]
             return unsafe { avx512::blocks(ks, counter, out) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: as above, for AVX2.
+            #[allow(unsafe_code)]
+            return unsafe { avx2::blocks(ks, counter, out) };
         }
     }
     blocks_rand_chacha(ks, counter, out);
@@ -71,44 +76,48 @@ fn blocks_rand_chacha(ks: &Keystream, counter: u64, out: &mut Group) {
     }
 }
 
-/// The 16-lane block function: one `__m512i` per state word, 16 blocks per pass.
+/// The input state of `L` blocks from `counter` on, word by word (`L` lanes each): the
+/// block counter's low and high words per lane, the other words the same in every lane.
 #[cfg(target_arch = "x86_64")]
-mod avx512 {
-    use super::{BLOCK_WORDS, GROUP, Group, Keystream};
-    use std::arch::x86_64::{
-        __m512i, _mm512_add_epi32, _mm512_loadu_epi32, _mm512_rol_epi32, _mm512_set1_epi32,
-        _mm512_storeu_epi32, _mm512_xor_si512,
-    };
+fn initial_words<const L: usize>(ks: &Keystream, counter: u64) -> [[u32; L]; BLOCK_WORDS] {
+    const SIGMA: [u32; 4] = [0x6170_7865, 0x3320_646e, 0x7962_2d32, 0x6b20_6574];
+    let mut x = [[0; L]; BLOCK_WORDS];
+    for (w, s) in x.iter_mut().zip(SIGMA.iter().chain(&ks.key)) {
+        *w = [*s; L];
+    }
+    let [.., lo, hi, _, _] = &mut x;
+    for (b, (lo, hi)) in lo.iter_mut().zip(hi).enumerate() {
+        let block = counter.wrapping_add(b as u64);
+        (*lo, *hi) = (block as u32, (block >> 32) as u32);
+    }
+    x[14] = [ks.stream as u32; L];
+    x[15] = [(ks.stream >> 32) as u32; L];
+    x
+}
 
-    /// [`super::blocks`] with AVX-512F.
-    #[target_feature(enable = "avx512f")]
-    pub(super) fn blocks(ks: &Keystream, counter: u64, out: &mut Group) {
-        const SIGMA: [u32; 4] = [0x6170_7865, 0x3320_646e, 0x7962_2d32, 0x6b20_6574];
-        let splat = |w: u32| _mm512_set1_epi32(w as i32);
-        let (mut lo, mut hi) = ([0u32; GROUP], [0u32; GROUP]);
-        for (b, (lo, hi)) in lo.iter_mut().zip(&mut hi).enumerate() {
-            let block = counter.wrapping_add(b as u64);
-            (*lo, *hi) = (block as u32, (block >> 32) as u32);
-        }
-        let k = ks.key;
-        let input: [__m512i; BLOCK_WORDS] = [
-            splat(SIGMA[0]),
-            splat(SIGMA[1]),
-            splat(SIGMA[2]),
-            splat(SIGMA[3]),
-            splat(k[0]),
-            splat(k[1]),
-            splat(k[2]),
-            splat(k[3]),
-            splat(k[4]),
-            splat(k[5]),
-            splat(k[6]),
-            splat(k[7]),
-            load(&lo),
-            load(&hi),
-            splat(ks.stream as u32),
-            splat((ks.stream >> 32) as u32),
-        ];
+/// ChaCha's quarter round on the state words `a, b, c, d`, with the lane type's
+/// `add` and `xor` functions and `rot!(v, k)` rotating each lane left by `k` bits.
+#[cfg(target_arch = "x86_64")]
+macro_rules! quarter_round {
+    ($add:path, $xor:path, $rot:ident; $a:ident, $b:ident, $c:ident, $d:ident) => {
+        $a = $add($a, $b);
+        $d = $rot!($xor($d, $a), 16);
+        $c = $add($c, $d);
+        $b = $rot!($xor($b, $c), 12);
+        $a = $add($a, $b);
+        $d = $rot!($xor($d, $a), 8);
+        $c = $add($c, $d);
+        $b = $rot!($xor($b, $c), 7);
+    };
+}
+
+/// ChaCha8's block function on the input state `input` (sixteen vectors, one block per
+/// lane): four double rounds on sixteen locals (so they stay in registers), then the
+/// addition of the input. The ops as in [`quarter_round`].
+#[cfg(target_arch = "x86_64")]
+macro_rules! chacha8 {
+    ($add:path, $xor:path, $rot:ident; $input:expr) => {{
+        let input = $input;
         let [
             mut x0,
             mut x1,
@@ -127,41 +136,60 @@ mod avx512 {
             mut x14,
             mut x15,
         ] = input;
-        // ChaCha's quarter round on four state words, in every lane.
-        macro_rules! quarter_round {
-            ($a:ident, $b:ident, $c:ident, $d:ident) => {
-                $a = _mm512_add_epi32($a, $b);
-                $d = _mm512_rol_epi32::<16>(_mm512_xor_si512($d, $a));
-                $c = _mm512_add_epi32($c, $d);
-                $b = _mm512_rol_epi32::<12>(_mm512_xor_si512($b, $c));
-                $a = _mm512_add_epi32($a, $b);
-                $d = _mm512_rol_epi32::<8>(_mm512_xor_si512($d, $a));
-                $c = _mm512_add_epi32($c, $d);
-                $b = _mm512_rol_epi32::<7>(_mm512_xor_si512($b, $c));
-            };
-        }
         for _ in 0..4 {
             // A double round: the columns, then the diagonals.
-            quarter_round!(x0, x4, x8, x12);
-            quarter_round!(x1, x5, x9, x13);
-            quarter_round!(x2, x6, x10, x14);
-            quarter_round!(x3, x7, x11, x15);
-            quarter_round!(x0, x5, x10, x15);
-            quarter_round!(x1, x6, x11, x12);
-            quarter_round!(x2, x7, x8, x13);
-            quarter_round!(x3, x4, x9, x14);
+            quarter_round!($add, $xor, $rot; x0, x4, x8, x12);
+            quarter_round!($add, $xor, $rot; x1, x5, x9, x13);
+            quarter_round!($add, $xor, $rot; x2, x6, x10, x14);
+            quarter_round!($add, $xor, $rot; x3, x7, x11, x15);
+            quarter_round!($add, $xor, $rot; x0, x5, x10, x15);
+            quarter_round!($add, $xor, $rot; x1, x6, x11, x12);
+            quarter_round!($add, $xor, $rot; x2, x7, x8, x13);
+            quarter_round!($add, $xor, $rot; x3, x4, x9, x14);
         }
         let x = [
             x0, x1, x2, x3, x4, x5, x6, x7, x8, x9, x10, x11, x12, x13, x14, x15,
         ];
-        for ((o, w), w0) in out.iter_mut().zip(x).zip(input) {
-            store(o, _mm512_add_epi32(w, w0));
+        let mut words = input;
+        for (w, x) in words.iter_mut().zip(x) {
+            *w = $add(x, *w);
+        }
+        words
+    }};
+}
+
+/// 16 lanes: one `__m512i` per state word, the whole group in one pass.
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use super::{BLOCK_WORDS, GROUP, Group, Keystream, initial_words};
+    use std::arch::x86_64::{
+        __m512i, _mm512_add_epi32, _mm512_loadu_epi32, _mm512_rol_epi32, _mm512_setzero_si512,
+        _mm512_storeu_epi32, _mm512_xor_si512,
+    };
+
+    /// Rotates each lane left by `k` bits.
+    macro_rules! rot {
+        ($v:expr, $k:literal) => {
+            _mm512_rol_epi32::<$k>($v)
+        };
+    }
+
+    /// [`super::blocks`] with AVX-512F.
+    #[target_feature(enable = "avx512f")]
+    pub(super) fn blocks(ks: &Keystream, counter: u64, out: &mut Group) {
+        let mut input = [_mm512_setzero_si512(); BLOCK_WORDS];
+        for (v, w) in input.iter_mut().zip(&initial_words::<GROUP>(ks, counter)) {
+            *v = load(w);
+        }
+        let words = chacha8!(_mm512_add_epi32, _mm512_xor_si512, rot; input);
+        for (o, w) in out.iter_mut().zip(words) {
+            store(o, w);
         }
     }
 
     /// The 16 words of `a` as a vector.
     #[target_feature(enable = "avx512f")]
-    fn load(a: &[u32; GROUP]) -> __m512i {
+    fn load(a: &[u32; 16]) -> __m512i {
         // SAFETY: `a` is 16 readable `u32`, what the unaligned load reads.
         #[allow(unsafe_code)]
         unsafe {
@@ -171,11 +199,119 @@ mod avx512 {
 
     /// Writes the 16 words of `v` to `a`.
     #[target_feature(enable = "avx512f")]
-    fn store(a: &mut [u32; GROUP], v: __m512i) {
+    fn store(a: &mut [u32; 16], v: __m512i) {
         // SAFETY: `a` is 16 writable `u32`, what the unaligned store writes.
         #[allow(unsafe_code)]
         unsafe {
             _mm512_storeu_epi32(a.as_mut_ptr().cast(), v)
+        }
+    }
+}
+
+/// 8 lanes: one `__m256i` per state word, the group in two passes of 8 blocks.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::{BLOCK_WORDS, GROUP, Group, Keystream, initial_words};
+    use std::arch::x86_64::{
+        __m256i, _mm256_add_epi32, _mm256_loadu_si256, _mm256_or_si256, _mm256_setr_epi8,
+        _mm256_setzero_si256, _mm256_shuffle_epi8, _mm256_slli_epi32, _mm256_srli_epi32,
+        _mm256_storeu_si256, _mm256_xor_si256,
+    };
+
+    /// Rotates each lane left by `k` bits: a byte shuffle for 16 and 8, else two shifts.
+    macro_rules! rot {
+        ($v:expr, 16) => {
+            _mm256_shuffle_epi8($v, byte_rotation(2))
+        };
+        ($v:expr, 8) => {
+            _mm256_shuffle_epi8($v, byte_rotation(1))
+        };
+        ($v:expr, $k:literal) => {{
+            let v = $v;
+            _mm256_or_si256(
+                _mm256_slli_epi32::<$k>(v),
+                _mm256_srli_epi32::<{ 32 - $k }>(v),
+            )
+        }};
+    }
+
+    /// The `pshufb` pattern that rotates each 32-bit lane left by `n` bytes: its byte `i`
+    /// takes byte `(i - n) mod 4` of the same lane (`n = 2`: 16 bits, `n = 1`: 8 bits).
+    #[target_feature(enable = "avx2")]
+    fn byte_rotation(n: i8) -> __m256i {
+        let b = |i: i8| (i & !3) | ((i - n) & 3);
+        _mm256_setr_epi8(
+            b(0),
+            b(1),
+            b(2),
+            b(3),
+            b(4),
+            b(5),
+            b(6),
+            b(7),
+            b(8),
+            b(9),
+            b(10),
+            b(11),
+            b(12),
+            b(13),
+            b(14),
+            b(15),
+            b(0),
+            b(1),
+            b(2),
+            b(3),
+            b(4),
+            b(5),
+            b(6),
+            b(7),
+            b(8),
+            b(9),
+            b(10),
+            b(11),
+            b(12),
+            b(13),
+            b(14),
+            b(15),
+        )
+    }
+
+    /// [`super::blocks`] with AVX2.
+    #[target_feature(enable = "avx2")]
+    pub(super) fn blocks(ks: &Keystream, counter: u64, out: &mut Group) {
+        for first in (0..GROUP).step_by(8) {
+            let mut input = [_mm256_setzero_si256(); BLOCK_WORDS];
+            let words = initial_words::<8>(ks, counter.wrapping_add(first as u64));
+            for (v, w) in input.iter_mut().zip(&words) {
+                *v = load(w);
+            }
+            let words = chacha8!(_mm256_add_epi32, _mm256_xor_si256, rot; input);
+            for (o, w) in out.iter_mut().zip(words) {
+                let half: &mut [u32; 8] = (&mut o[first..first + 8])
+                    .try_into()
+                    .expect("8 of the group's 16 lanes");
+                store(half, w);
+            }
+        }
+    }
+
+    /// The 8 words of `a` as a vector.
+    #[target_feature(enable = "avx2")]
+    fn load(a: &[u32; 8]) -> __m256i {
+        // SAFETY: `a` is 8 readable `u32` (32 bytes), what the unaligned load reads.
+        #[allow(unsafe_code)]
+        unsafe {
+            _mm256_loadu_si256(a.as_ptr().cast())
+        }
+    }
+
+    /// Writes the 8 words of `v` to `a`.
+    #[target_feature(enable = "avx2")]
+    fn store(a: &mut [u32; 8], v: __m256i) {
+        // SAFETY: `a` is 8 writable `u32` (32 bytes), what the unaligned store writes.
+        #[allow(unsafe_code)]
+        unsafe {
+            _mm256_storeu_si256(a.as_mut_ptr().cast(), v)
         }
     }
 }
@@ -215,11 +351,39 @@ mod tests {
             let want = reference(seed, stream, counter, GROUP * BLOCK_WORDS);
             let mut g = [[0; GROUP]; BLOCK_WORDS];
             blocks(&ks, counter, &mut g);
-            assert_eq!(in_order(&g), want, "seed {seed} stream {stream} at {counter}");
-            // The fallback gives the same words as the dispatched path.
+            assert_eq!(
+                in_order(&g),
+                want,
+                "seed {seed} stream {stream} at {counter}"
+            );
+            // The fallback, and each SIMD path the CPU has, give the same words.
             let mut fallback = [[0; GROUP]; BLOCK_WORDS];
             blocks_rand_chacha(&ks, counter, &mut fallback);
             assert_eq!(fallback, g);
+            #[cfg(target_arch = "x86_64")]
+            {
+                let mut p = [[0; GROUP]; BLOCK_WORDS];
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: AVX2 is supported (checked just above).
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        avx2::blocks(&ks, counter, &mut p)
+                    };
+                    assert_eq!(p, g, "AVX2");
+                } else {
+                    eprintln!("NOTE: no AVX2 here, its ChaCha path is not tested");
+                }
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: AVX-512F is supported (checked just above).
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        avx512::blocks(&ks, counter, &mut p)
+                    };
+                    assert_eq!(p, g, "AVX-512");
+                } else {
+                    eprintln!("NOTE: no AVX-512F here, its ChaCha path is not tested");
+                }
+            }
         }
     }
 }
