@@ -79,6 +79,7 @@ fn blocks_rand_chacha(ks: &Keystream, counter: u64, out: &mut Group) {
 /// The input state of `L` blocks from `counter` on, word by word (`L` lanes each): the
 /// block counter's low and high words per lane, the other words the same in every lane.
 #[cfg(target_arch = "x86_64")]
+#[inline(always)]
 fn initial_words<const L: usize>(ks: &Keystream, counter: u64) -> [[u32; L]; BLOCK_WORDS] {
     const SIGMA: [u32; 4] = [0x6170_7865, 0x3320_646e, 0x7962_2d32, 0x6b20_6574];
     let mut x = [[0; L]; BLOCK_WORDS];
