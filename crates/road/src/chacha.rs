@@ -159,6 +159,57 @@ macro_rules! chacha8 {
     }};
 }
 
+/// A lane module's `blocks` (the group in passes of `$lanes` blocks, one vector of
+/// `$lanes` words per state word) and its unaligned `load` and `store` of `$lanes` words,
+/// for the instruction set `$feature` with the vector type `$v` and its intrinsics; the
+/// module defines `rot!(v, k)`.
+#[cfg(target_arch = "x86_64")]
+macro_rules! lane_blocks {
+    ($feature:literal, $v:ty, $lanes:literal, $zero:path, $add:path, $xor:path,
+     $load:path, $store:path) => {
+        /// [`super::blocks`] with this module's instruction set.
+        #[target_feature(enable = $feature)]
+        pub(super) fn blocks(ks: &Keystream, counter: u64, out: &mut Group) {
+            for first in (0..GROUP).step_by($lanes) {
+                let mut input = [$zero(); BLOCK_WORDS];
+                let words = initial_words::<$lanes>(ks, counter.wrapping_add(first as u64));
+                for (v, w) in input.iter_mut().zip(&words) {
+                    *v = load(w);
+                }
+                let words = chacha8!($add, $xor, rot; input);
+                for (o, w) in out.iter_mut().zip(words) {
+                    let lanes: &mut [u32; $lanes] = (&mut o[first..first + $lanes])
+                        .try_into()
+                        .expect("a pass fills whole lanes of the group");
+                    store(lanes, w);
+                }
+            }
+        }
+
+        /// The words of `a` as a vector.
+        #[target_feature(enable = $feature)]
+        fn load(a: &[u32; $lanes]) -> $v {
+            // SAFETY: `a` is as many readable `u32` as the vector has lanes, what the
+            // unaligned load reads.
+            #[allow(unsafe_code)]
+            unsafe {
+                $load(a.as_ptr().cast())
+            }
+        }
+
+        /// Writes the words of `v` to `a`.
+        #[target_feature(enable = $feature)]
+        fn store(a: &mut [u32; $lanes], v: $v) {
+            // SAFETY: `a` is as many writable `u32` as the vector has lanes, what the
+            // unaligned store writes.
+            #[allow(unsafe_code)]
+            unsafe {
+                $store(a.as_mut_ptr().cast(), v)
+            }
+        }
+    };
+}
+
 /// 16 lanes: one `__m512i` per state word, the whole group in one pass.
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
@@ -175,38 +226,16 @@ mod avx512 {
         };
     }
 
-    /// [`super::blocks`] with AVX-512F.
-    #[target_feature(enable = "avx512f")]
-    pub(super) fn blocks(ks: &Keystream, counter: u64, out: &mut Group) {
-        let mut input = [_mm512_setzero_si512(); BLOCK_WORDS];
-        for (v, w) in input.iter_mut().zip(&initial_words::<GROUP>(ks, counter)) {
-            *v = load(w);
-        }
-        let words = chacha8!(_mm512_add_epi32, _mm512_xor_si512, rot; input);
-        for (o, w) in out.iter_mut().zip(words) {
-            store(o, w);
-        }
-    }
-
-    /// The 16 words of `a` as a vector.
-    #[target_feature(enable = "avx512f")]
-    fn load(a: &[u32; 16]) -> __m512i {
-        // SAFETY: `a` is 16 readable `u32`, what the unaligned load reads.
-        #[allow(unsafe_code)]
-        unsafe {
-            _mm512_loadu_epi32(a.as_ptr().cast())
-        }
-    }
-
-    /// Writes the 16 words of `v` to `a`.
-    #[target_feature(enable = "avx512f")]
-    fn store(a: &mut [u32; 16], v: __m512i) {
-        // SAFETY: `a` is 16 writable `u32`, what the unaligned store writes.
-        #[allow(unsafe_code)]
-        unsafe {
-            _mm512_storeu_epi32(a.as_mut_ptr().cast(), v)
-        }
-    }
+    lane_blocks!(
+        "avx512f",
+        __m512i,
+        16,
+        _mm512_setzero_si512,
+        _mm512_add_epi32,
+        _mm512_xor_si512,
+        _mm512_loadu_epi32,
+        _mm512_storeu_epi32
+    );
 }
 
 /// 8 lanes: one `__m256i` per state word, the group in two passes of 8 blocks.
@@ -214,18 +243,18 @@ mod avx512 {
 mod avx2 {
     use super::{BLOCK_WORDS, GROUP, Group, Keystream, initial_words};
     use std::arch::x86_64::{
-        __m256i, _mm256_add_epi32, _mm256_loadu_si256, _mm256_or_si256, _mm256_setr_epi8,
-        _mm256_setzero_si256, _mm256_shuffle_epi8, _mm256_slli_epi32, _mm256_srli_epi32,
-        _mm256_storeu_si256, _mm256_xor_si256,
+        __m256i, _mm256_add_epi32, _mm256_loadu_si256, _mm256_or_si256, _mm256_setzero_si256,
+        _mm256_shuffle_epi8, _mm256_slli_epi32, _mm256_srli_epi32, _mm256_storeu_si256,
+        _mm256_xor_si256,
     };
 
     /// Rotates each lane left by `k` bits: a byte shuffle for 16 and 8, else two shifts.
     macro_rules! rot {
         ($v:expr, 16) => {
-            _mm256_shuffle_epi8($v, byte_rotation(2))
+            _mm256_shuffle_epi8($v, load(&BYTE_ROTATION_2))
         };
         ($v:expr, 8) => {
-            _mm256_shuffle_epi8($v, byte_rotation(1))
+            _mm256_shuffle_epi8($v, load(&BYTE_ROTATION_1))
         };
         ($v:expr, $k:literal) => {{
             let v = $v;
@@ -236,85 +265,38 @@ mod avx2 {
         }};
     }
 
-    /// The `pshufb` pattern that rotates each 32-bit lane left by `n` bytes: its byte `i`
-    /// takes byte `(i - n) mod 4` of the same lane (`n = 2`: 16 bits, `n = 1`: 8 bits).
-    #[target_feature(enable = "avx2")]
-    fn byte_rotation(n: i8) -> __m256i {
-        let b = |i: i8| (i & !3) | ((i - n) & 3);
-        _mm256_setr_epi8(
-            b(0),
-            b(1),
-            b(2),
-            b(3),
-            b(4),
-            b(5),
-            b(6),
-            b(7),
-            b(8),
-            b(9),
-            b(10),
-            b(11),
-            b(12),
-            b(13),
-            b(14),
-            b(15),
-            b(0),
-            b(1),
-            b(2),
-            b(3),
-            b(4),
-            b(5),
-            b(6),
-            b(7),
-            b(8),
-            b(9),
-            b(10),
-            b(11),
-            b(12),
-            b(13),
-            b(14),
-            b(15),
-        )
-    }
+    /// The `pshufb` patterns that rotate each 32-bit lane left by 2 bytes (16 bits) and
+    /// by 1 byte (8 bits).
+    const BYTE_ROTATION_2: [u32; 8] = byte_rotation(2);
+    const BYTE_ROTATION_1: [u32; 8] = byte_rotation(1);
 
-    /// [`super::blocks`] with AVX2.
-    #[target_feature(enable = "avx2")]
-    pub(super) fn blocks(ks: &Keystream, counter: u64, out: &mut Group) {
-        for first in (0..GROUP).step_by(8) {
-            let mut input = [_mm256_setzero_si256(); BLOCK_WORDS];
-            let words = initial_words::<8>(ks, counter.wrapping_add(first as u64));
-            for (v, w) in input.iter_mut().zip(&words) {
-                *v = load(w);
+    /// The `pshufb` pattern that rotates each 32-bit lane left by `n` bytes, as 8 words:
+    /// byte `i` of lane `j` takes byte `(i - n) mod 4` of the same lane (the pattern's
+    /// byte indices count within each 128-bit half, so lane `j` starts at `4 (j mod 4)`).
+    const fn byte_rotation(n: u32) -> [u32; 8] {
+        let mut words = [0; 8];
+        let mut j = 0;
+        while j < 8 {
+            let mut i = 0;
+            while i < 4 {
+                words[j] |= (4 * (j as u32 % 4) + (i + 4 - n) % 4) << (8 * i);
+                i += 1;
             }
-            let words = chacha8!(_mm256_add_epi32, _mm256_xor_si256, rot; input);
-            for (o, w) in out.iter_mut().zip(words) {
-                let half: &mut [u32; 8] = (&mut o[first..first + 8])
-                    .try_into()
-                    .expect("8 of the group's 16 lanes");
-                store(half, w);
-            }
+            j += 1;
         }
+        words
     }
 
-    /// The 8 words of `a` as a vector.
-    #[target_feature(enable = "avx2")]
-    fn load(a: &[u32; 8]) -> __m256i {
-        // SAFETY: `a` is 8 readable `u32` (32 bytes), what the unaligned load reads.
-        #[allow(unsafe_code)]
-        unsafe {
-            _mm256_loadu_si256(a.as_ptr().cast())
-        }
-    }
-
-    /// Writes the 8 words of `v` to `a`.
-    #[target_feature(enable = "avx2")]
-    fn store(a: &mut [u32; 8], v: __m256i) {
-        // SAFETY: `a` is 8 writable `u32` (32 bytes), what the unaligned store writes.
-        #[allow(unsafe_code)]
-        unsafe {
-            _mm256_storeu_si256(a.as_mut_ptr().cast(), v)
-        }
-    }
+    lane_blocks!(
+        "avx2",
+        __m256i,
+        8,
+        _mm256_setzero_si256,
+        _mm256_add_epi32,
+        _mm256_xor_si256,
+        _mm256_loadu_si256,
+        _mm256_storeu_si256
+    );
 }
 
 #[cfg(test)]
