@@ -100,6 +100,34 @@ pub(super) struct Knot<T = f64> {
     pub(super) f: State<T>,
 }
 
+/// The dense output at point `m` (time `tq`) of the quarter grid of a step of `h` \[s\]
+/// that starts at `t0` with `(y0, f0)` and ends at `t1` with `(y1, f1)`, split at the
+/// breakpoint knots `knots` (in time order, inside the step): the step's Hermite cubic
+/// at `s = m / 4` without knots, else the cubic of the sub-step that holds `tq`.
+#[inline(always)]
+pub(super) fn dense_at<T: Real>(
+    (t0, y0, f0): (f64, &State<T>, &State<T>),
+    (t1, y1, f1): (f64, &State<T>, &State<T>),
+    knots: &[Knot<T>],
+    h: f64,
+    m: usize,
+    tq: f64,
+) -> State<T> {
+    if knots.is_empty() {
+        return hermite(y0, f0, y1, f1, h, m as f64 * 0.25);
+    }
+    // Points 0 (the start), 1..=len (the knots) and len + 1 (the end); the sub-step
+    // [a, b] that holds tq is [point i, point i + 1].
+    let point = |j: usize| match j {
+        0 => (t0, y0, f0),
+        j if j > knots.len() => (t1, y1, f1),
+        j => (knots[j - 1].t, &knots[j - 1].y, &knots[j - 1].f),
+    };
+    let i = knots.partition_point(|kn| kn.t <= tq);
+    let ((ta, ya, fa), (tb, yb, fb)) = (point(i), point(i + 1));
+    hermite(ya, fa, yb, fb, tb - ta, (tq - ta) / (tb - ta))
+}
+
 /// The quarter-step grid of the runs on `road` (one run's heights, or `W` runs' in
 /// lanes: their road samples and, with `road_response`, their wheels' road response)
 /// and the stride of its peak samples (4 / `peak_samples`).

@@ -4,7 +4,7 @@
 
 use super::breakpoints::{Breakpoints, to_breakpoints};
 use super::deviation::{
-    Knot, deviation_step, hermite, minus_response_rate, off_grid, quarter_grid, shift,
+    Knot, dense_at, deviation_step, minus_response_rate, off_grid, quarter_grid, shift,
 };
 use super::integration::Integration;
 use super::run::{Recorder, Sample, Status, divergence, sample_at};
@@ -76,21 +76,7 @@ where
                 }
                 let hw = steer.handwheel(tq);
                 let inputs = Inputs::new(hw / steer.ratio, gp.zg[m]);
-                let yq = if knots.is_empty() {
-                    hermite(y0, k0, &y, &ky, h, m as f64 * 0.25)
-                } else {
-                    // The sub-step [a, b] that holds tq.
-                    let start = Knot {
-                        t: time(k - 1, 0),
-                        y: *y0,
-                        f: *k0,
-                    };
-                    let stop = Knot { t, y, f: ky };
-                    let i = knots.partition_point(|kn| kn.t <= tq);
-                    let a = if i == 0 { &start } else { &knots[i - 1] };
-                    let b = knots.get(i).unwrap_or(&stop);
-                    hermite(&a.y, &a.f, &b.y, &b.f, b.t - a.t, (tq - a.t) / (b.t - a.t))
-                };
+                let yq = dense_at((time(k - 1, 0), y0, k0), (t, &y, &ky), &knots, h, m, tq);
                 let xq = shift(&yq, &gp.r[m], 1.0);
                 let (_, oq) = model.derivative_at(&xq, &inputs);
                 reduction.fold(&sample_at(model, tq, hw, &inputs, &xq, &oq));

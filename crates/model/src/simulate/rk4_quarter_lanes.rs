@@ -11,7 +11,7 @@
 use super::adams4_lanes::{DeviationSample, at_rest, to_breakpoints_lanes};
 use super::breakpoints::Breakpoints;
 use super::deviation::{
-    Knot, deviation_step_with, hermite, minus_response_rate, off_grid, quarter_grid, shift,
+    Knot, dense_at, deviation_step_with, minus_response_rate, off_grid, quarter_grid, shift,
 };
 use super::integration::Integration;
 use super::rk4_plain_lanes::{DynRoad, Ends, LaneDerivative, fold_sample, heights};
@@ -78,21 +78,7 @@ pub(super) fn run_quarter_steps_lanes<const W: usize>(
                     fold_sample(model, &mut reduction, *tb, (xb, ob), no_refine);
                 }
                 let inputs = Inputs::new(steer.handwheel(tq) / steer.ratio, g_prev.zg[m]);
-                let yq = if knots.is_empty() {
-                    hermite(y0, k0, &y, &ky, h, m as f64 * 0.25)
-                } else {
-                    // The sub-step [a, b] that holds tq.
-                    let start = Knot {
-                        t: time(k - 1, 0),
-                        y: *y0,
-                        f: *k0,
-                    };
-                    let stop = Knot { t, y, f: ky };
-                    let i = knots.partition_point(|kn| kn.t <= tq);
-                    let a = if i == 0 { &start } else { &knots[i - 1] };
-                    let b = knots.get(i).unwrap_or(&stop);
-                    hermite(&a.y, &a.f, &b.y, &b.f, b.t - a.t, (tq - a.t) / (b.t - a.t))
-                };
+                let yq = dense_at((time(k - 1, 0), y0, k0), (t, &y, &ky), &knots, h, m, tq);
                 let xq = shift(&yq, &g_prev.r[m], 1.0);
                 let (_, oq) = derivative(&xq, &inputs);
                 fold_sample(model, &mut reduction, tq, (&xq, &oq), no_refine);
