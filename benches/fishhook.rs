@@ -123,15 +123,10 @@ fn fishhook(c: &mut Criterion) {
     c.bench_function("generate_iso_c_coh3_road_10s", |b| {
         b.iter(|| black_box(Road::generate(&iso, 15.0, 2.642, 10.0, 1)))
     });
-    // The road's deviates alone: the ChaCha8 keystream and the ziggurat, as many as the
-    // ISO road above draws for its left track (150 m at 0.01 m, envelope margins).
-    let mut normals = vec![0.0; 15_021];
-    c.bench_function("normals_15021", |b| {
-        b.iter(|| {
-            let mut s = rollsweep_road::rng::NormalStream::new(1, 0);
-            s.fill_normals(&mut normals);
-            black_box(normals[15_020])
-        })
+    // The same road's standard normals alone (all it draws from its streams: the ChaCha8
+    // keystream and the ziggurat), without the filters and the envelope.
+    c.bench_function("generate_iso_c_coh3_road_10s_normals", |b| {
+        b.iter(|| black_box(Road::seed_noise(&iso, 15.0, 2.642, 10.0, 1)))
     });
     c.bench_function("resolve_reference_case_with_sis", |b| {
         b.iter(|| black_box(Case::default().resolve()))

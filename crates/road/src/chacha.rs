@@ -345,26 +345,32 @@ mod tests {
             assert_eq!(fallback, g);
             #[cfg(target_arch = "x86_64")]
             {
-                let mut p = [[0; GROUP]; BLOCK_WORDS];
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: AVX2 is supported (checked just above).
+                type Path = unsafe fn(&Keystream, u64, &mut Group);
+                let paths: [(&str, bool, Path); 2] = [
+                    (
+                        "AVX2",
+                        std::arch::is_x86_feature_detected!("avx2"),
+                        avx2::blocks,
+                    ),
+                    (
+                        "AVX-512F",
+                        std::arch::is_x86_feature_detected!("avx512f"),
+                        avx512::blocks,
+                    ),
+                ];
+                for (name, supported, path) in paths {
+                    if !supported {
+                        eprintln!("NOTE: no {name} here, its ChaCha path is not tested");
+                        continue;
+                    }
+                    let mut p = [[0; GROUP]; BLOCK_WORDS];
+                    // SAFETY: the CPU supports the path's instruction set (checked
+                    // just above), the only requirement of calling it.
                     #[allow(unsafe_code)]
                     unsafe {
-                        avx2::blocks(&ks, counter, &mut p)
+                        path(&ks, counter, &mut p)
                     };
-                    assert_eq!(p, g, "AVX2");
-                } else {
-                    eprintln!("NOTE: no AVX2 here, its ChaCha path is not tested");
-                }
-                if std::arch::is_x86_feature_detected!("avx512f") {
-                    // SAFETY: AVX-512F is supported (checked just above).
-                    #[allow(unsafe_code)]
-                    unsafe {
-                        avx512::blocks(&ks, counter, &mut p)
-                    };
-                    assert_eq!(p, g, "AVX-512");
-                } else {
-                    eprintln!("NOTE: no AVX-512F here, its ChaCha path is not tested");
+                    assert_eq!(p, g, "{name}");
                 }
             }
         }

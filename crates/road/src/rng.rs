@@ -11,8 +11,8 @@
 //!    output, written as eight little-endian `u32` words), and `from_seed` builds the
 //!    ChaCha8 state with a block counter of 0. rand_core documents a change of this
 //!    function as value-breaking. Only the key is taken from `rand_chacha`: the keystream
-//!    is computed by `chacha.rs`, 16 blocks per AVX-512 pass (through `rand_chacha`
-//!    without AVX-512), word for word the same (tested against `rand_chacha`).
+//!    is computed by `chacha.rs`, 16 blocks per AVX-512 pass or 8 per AVX2 pass (through
+//!    `rand_chacha` without either), word for word the same (tested against it).
 //! 2. **Streams.** `set_stream(k)` sets ChaCha's 64-bit nonce; each stream is an independent
 //!    keystream of the same key. Stream use:
 //!    [`STREAM_LEFT`] = 0: the left track's white noise (its initial value first);
